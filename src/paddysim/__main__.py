@@ -1,0 +1,5 @@
+import sys
+
+from paddysim.cli import main
+
+sys.exit(main())

@@ -1,0 +1,62 @@
+"""The ``paddysim`` command line: one entry point, one module per subcommand.
+
+Each module in :mod:`paddysim.commands` exposes ``add_parser(subparsers)`` (registers
+its subcommand and sets ``func`` to a ``run(args) -> int``).  Exit codes: 0 success,
+1 internal error, 2 bad input or usage (one line on stderr, never a traceback).
+"""
+
+from __future__ import annotations
+
+import argparse
+import importlib
+import sys
+
+from paddysim import __version__
+from paddysim.errors import UsageError
+
+#: Subcommand modules, in the order ``paddysim --help`` lists them.
+COMMANDS = ("simulate", "sweep", "detect")
+
+
+class _Parser(argparse.ArgumentParser):
+    """ArgumentParser whose errors are one line and exit 2 (argparse's own convention)."""
+
+    def error(self, message: str) -> None:  # type: ignore[override]
+        self.exit(2, f"paddysim: error: {message}\n")
+
+
+def build_parser() -> argparse.ArgumentParser:
+    """Return the top-level parser with every available subcommand registered."""
+    parser = _Parser(prog="paddysim", description=__doc__.splitlines()[0])
+    parser.add_argument("--version", action="version", version=f"paddysim {__version__}")
+    sub = parser.add_subparsers(dest="command", required=True, parser_class=_Parser)
+    for name in COMMANDS:
+        try:
+            module = importlib.import_module(f"paddysim.commands.{name}")
+        except ModuleNotFoundError as exc:  # a subcommand not built yet
+            if exc.name != f"paddysim.commands.{name}":
+                raise
+            continue
+        module.add_parser(sub)
+    return parser
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Run the CLI in-process and return its exit code (tests call this directly)."""
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    try:
+        return int(args.func(args))
+    except UsageError as exc:
+        print(f"paddysim: error: {exc}", file=sys.stderr)
+        return 2
+    except KeyboardInterrupt:
+        print("paddysim: interrupted", file=sys.stderr)
+        return 130
+    except Exception as exc:  # noqa: BLE001 - last line of defence: one line, exit 1
+        print(f"paddysim: internal error: {type(exc).__name__}: {exc}", file=sys.stderr)
+        return 1
+
+
+if __name__ == "__main__":
+    sys.exit(main())

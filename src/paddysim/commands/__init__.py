@@ -1,0 +1,1 @@
+"""Subcommands of the ``paddysim`` CLI (one module each)."""

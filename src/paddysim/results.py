@@ -1,0 +1,105 @@
+"""Plain result types of a simulated trial: ground-truth series and the trial summary.
+
+Frames: world frame W (REP-103: X along the tank's travel direction, Y left, Z up,
+origin on the bed surface at the robot's start line). Units SI.
+"""
+
+from __future__ import annotations
+
+from dataclasses import asdict, dataclass, field
+from typing import Any
+
+import numpy as np
+
+from detector.trace import FloatArray, ImuTrace
+
+
+@dataclass(frozen=True, kw_only=True)
+class GroundTruthSeries:
+    """Ground truth sampled at ``t`` (the ground-truth rate, a multiple of the IMU rate).
+
+    Attributes:
+        t: times, s, shape (M,), same time base as the IMU trace (0 = trial start).
+        pos: base-link position in W, m, (M, 3).
+        quat: base-link orientation, unit quaternion (w, x, y, z) W <- body, (M, 4).
+        linvel: base-link linear velocity in W, m/s, (M, 3).
+        angvel: base-link angular velocity in the body frame, rad/s, (M, 3).
+        ridge_force: net force of the ridge on the robot in W, N, (M, 3).
+        ridge_normal: sum of robot-ridge contact normal forces, N, (M,).
+        buoyancy: net buoyancy force on the robot in W, N, (M, 3).
+        drag: net water-drag force on the robot in W, N, (M, 3).
+        wheel_load: normal load on the left and right wheel (bed + ridge), N, (M, 2).
+        motor: motor command u_m applied (mean of both wheels, 0..1), (M,).
+    """
+
+    t: FloatArray
+    pos: FloatArray
+    quat: FloatArray
+    linvel: FloatArray
+    angvel: FloatArray
+    ridge_force: FloatArray
+    ridge_normal: FloatArray
+    buoyancy: FloatArray
+    drag: FloatArray
+    wheel_load: FloatArray
+    motor: FloatArray
+
+
+@dataclass(frozen=True, kw_only=True)
+class TrialSummary:
+    """Outcome of one trial (what the CLI's ``--json`` and a sweep's manifest report).
+
+    Attributes:
+        height_mm: ridge height, mm (user-facing unit).
+        seed: the trial's seed.
+        status: "ok" or "failed".
+        error: failure reason ("" when ok).
+        t_contact_s: first time the robot-ridge normal force exceeds the contact
+            threshold, s from trial start, or None when there was no contact.
+        stranded: forward progress below the stranding threshold over the last
+            window of motor-on time.
+        cleared: the robot's rear passed the ridge's far face.
+        duration_s: simulated duration, s.
+        wall_s: wall-clock time of the simulation, s.
+        peak_ridge_force_n: largest robot-ridge normal force, N.
+        ridge_deformation_mm: largest permanent (plastic) cell displacement after the
+            trial, mm; 0 without a ridge.
+        ridge_volume_displaced_cm3: sum over cells of plastic displacement x cell
+            footprint, cm^3 (a measure of compaction and bulldozing).
+        mean_speed_before_contact_mps: mean forward speed while driving before contact
+            (or over the whole motor-on time without contact), m/s.
+        file: the MCAP file written, or "" when none.
+    """
+
+    height_mm: float
+    seed: int
+    status: str = "ok"
+    error: str = ""
+    t_contact_s: float | None = None
+    stranded: bool = False
+    cleared: bool = False
+    duration_s: float = 0.0
+    wall_s: float = 0.0
+    peak_ridge_force_n: float = 0.0
+    ridge_deformation_mm: float = 0.0
+    ridge_volume_displaced_cm3: float = 0.0
+    mean_speed_before_contact_mps: float = float("nan")
+    file: str = ""
+
+    def to_dict(self) -> dict[str, Any]:
+        """JSON-ready dict (NaN becomes None)."""
+        out = asdict(self)
+        for key, value in out.items():
+            if isinstance(value, float) and not np.isfinite(value):
+                out[key] = None
+        return out
+
+
+@dataclass(frozen=True, kw_only=True)
+class TrialResult:
+    """Everything one trial produced."""
+
+    imu: ImuTrace
+    ground_truth: GroundTruthSeries
+    summary: TrialSummary
+    parameters: dict[str, Any] = field(default_factory=dict)
