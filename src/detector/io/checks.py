@@ -1,0 +1,409 @@
+"""Validation, resampling, sensor mounting and motor signal, shared by every reader.
+
+Every reader parses its format into :class:`RawSamples` (SI units, sensor frame, times
+in s on any origin) and hands them to :func:`finalize`, which applies the same checks
+in the same order and returns an :class:`~detector.trace.ImuTrace`:
+
+1. NaN or infinite values -> :class:`ReadError` (first bad sample index and time);
+2. unsorted or duplicated timestamps -> :class:`ReadError`;
+3. a gap longer than ``CheckLimits.max_gap_s`` -> :class:`ReadError`;
+4. a trace shorter than ``CheckLimits.min_duration_s`` -> :class:`ReadError`;
+5. irregular timestamps (jitter above ``CheckLimits.jitter_tolerance`` x dt) -> linear
+   resampling onto a uniform grid, with a warning stating the jitter and sample counts;
+6. samples at the sensor's full scale -> warning (clipped data);
+7. the sensor mounting (:class:`Mount`) rotates accel, gyro and angles into the robot's
+   axes; the motor command comes from the file, from given on/off times, or is inferred
+   from the onset of vibration (flagged ``motor_inferred`` with a warning).
+
+Warnings go into ``ImuTrace.meta["warnings"]`` (a list of str); nothing is printed.
+"""
+
+from __future__ import annotations
+
+import math
+import re
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+from scipy.spatial.transform import Rotation
+
+from detector.trace import FloatArray, ImuTrace
+
+#: Standard gravity, m/s^2 (CGPM 1901); converts readings in g to SI.
+STANDARD_GRAVITY = 9.80665
+
+
+class ReadError(ValueError):
+    """A recording cannot be read or fails a check; the message is one line."""
+
+
+@dataclass(frozen=True, kw_only=True)
+class CheckLimits:
+    """Limits of the input checks."""
+
+    max_gap_s: float = 0.5  # s; longest tolerated gap between samples (10 samples at 20 Hz)
+    min_duration_s: float = 16.0  # s; 2 x the longest wavelet band period (8 s, paper sec. 4)
+    jitter_tolerance: float = 0.02  # fraction of dt; larger deviations trigger resampling
+    accel_full_scale: float = 16.0 * STANDARD_GRAVITY  # m/s^2; HWT905 range (datasheet)
+    gyro_full_scale: float = math.radians(2000.0)  # rad/s; HWT905 range (datasheet)
+    clip_fraction: float = 32767.0 / 32768.0  # of full scale; the largest int16 reading
+
+
+DEFAULT_LIMITS = CheckLimits()
+
+
+@dataclass(frozen=True, kw_only=True)
+class MotorInference:
+    """Parameters of the motor-on/off inference from vibration onset."""
+
+    window_s: float = 1.0  # s; moving window of the vibration level (about 1 pitching cycle)
+    min_contrast: float = 4.0  # ratio of driving to resting vibration level to trust it
+
+
+@dataclass(frozen=True, kw_only=True)
+class RawSamples:
+    """Samples as parsed, before any check.
+
+    Attributes:
+        t: sample times, s, shape (N,), any origin (epoch, chip clock, 0).
+        accel: specific force in the sensor frame, m/s^2, (N, 3).
+        gyro: angular rate in the sensor frame, rad/s, (N, 3).
+        angles: fused roll, pitch, yaw (ZYX), rad, (N, 3), or None.
+        motor: motor command u_m, (N,), or None when the file has none.
+    """
+
+    t: FloatArray
+    accel: FloatArray
+    gyro: FloatArray
+    angles: FloatArray | None = None
+    motor: FloatArray | None = None
+
+
+@dataclass(frozen=True, kw_only=True)
+class Mount:
+    """Sensor mounting: robot axis i = sign[i] x sensor axis axis[i].
+
+    Attributes:
+        matrix: signed permutation M with v_robot = M @ v_sensor, (3, 3).
+        spec: the text it was parsed from (e.g. ``"x=-y,y=x,z=z"``).
+    """
+
+    matrix: FloatArray = field(default_factory=lambda: np.eye(3))
+    spec: str = "x=x,y=y,z=z"
+
+    @property
+    def is_identity(self) -> bool:
+        """True when the sensor axes are the robot axes."""
+        return bool(np.array_equal(self.matrix, np.eye(3)))
+
+
+_MOUNT_ITEM = re.compile(r"^\s*([xyz])\s*=\s*([+-]?)\s*([xyz])\s*$")
+
+
+def parse_mount(spec: str) -> Mount:
+    """Parse ``"x=-y,y=x,z=z"`` (robot axis = signed sensor axis) into a :class:`Mount`.
+
+    Every robot axis must be given once, every sensor axis used once, and the result a
+    proper rotation (determinant +1, no mirror).  Raises :class:`ReadError` otherwise.
+    """
+    axes = "xyz"
+    matrix = np.zeros((3, 3))
+    seen_robot: set[str] = set()
+    for item in spec.split(","):
+        match = _MOUNT_ITEM.match(item)
+        if match is None:
+            raise ReadError(f"bad mount item {item.strip()!r} in {spec!r}: expected e.g. 'x=-y'")
+        robot, sign, sensor = match.groups()
+        if robot in seen_robot:
+            raise ReadError(f"mount {spec!r} gives robot axis {robot} twice")
+        seen_robot.add(robot)
+        matrix[axes.index(robot), axes.index(sensor)] = -1.0 if sign == "-" else 1.0
+    if len(seen_robot) != 3:
+        raise ReadError(f"mount {spec!r} must give all of x, y and z")
+    if not np.array_equal(np.abs(matrix).sum(axis=0), np.ones(3)):
+        raise ReadError(f"mount {spec!r} uses a sensor axis twice")
+    if np.linalg.det(matrix) < 0:
+        raise ReadError(f"mount {spec!r} is a mirror image (left-handed), not a rotation")
+    return Mount(matrix=matrix, spec=spec.replace(" ", ""))
+
+
+def apply_mount(mount: Mount, raw: RawSamples) -> RawSamples:
+    """Rotate sensor-frame accel (m/s^2), gyro (rad/s) and fused angles (rad) to robot axes.
+
+    Angles are roll, pitch, yaw (ZYX) of the sensor in the world; the robot's are those of
+    R_world<-robot = R_world<-sensor @ M^T.  Times and motor are passed through.
+    """
+    if mount.is_identity:
+        return raw
+    m = mount.matrix
+    angles = None
+    if raw.angles is not None:
+        r_ws = Rotation.from_euler("ZYX", raw.angles[:, ::-1])
+        r_wr = r_ws * Rotation.from_matrix(m.T)
+        angles = r_wr.as_euler("ZYX")[:, ::-1].copy()
+    return RawSamples(
+        t=raw.t, accel=raw.accel @ m.T, gyro=raw.gyro @ m.T, angles=angles, motor=raw.motor
+    )
+
+
+def motor_from_times(t: FloatArray, on_s: float | None, off_s: float | None) -> FloatArray:
+    """u_m = 1 for on_s <= t < off_s, else 0 (t in s from the first sample).
+
+    A missing ``on_s`` means on from the start; a missing ``off_s`` means on to the end.
+    """
+    on = -math.inf if on_s is None else on_s
+    off = math.inf if off_s is None else off_s
+    if off <= on:
+        raise ReadError(f"motor off time {off_s} s is not after motor on time {on_s} s")
+    return ((t >= on) & (t < off)).astype(float)
+
+
+@dataclass(frozen=True, kw_only=True)
+class MotorEstimate:
+    """An inferred motor command: u_m per sample, (N,), and the warning to report."""
+
+    motor: FloatArray
+    warning: str
+
+
+def infer_motor(
+    t: FloatArray,
+    accel: FloatArray,
+    gyro: FloatArray,
+    params: MotorInference | None = None,
+) -> MotorEstimate:
+    """Infer u_m from the vibration level (accel m/s^2, gyro rad/s, t s).
+
+    The level is the moving standard deviation (``params.window_s``) of the accel and
+    gyro magnitudes, each normalised by its median, summed.  Driving (star-wheel
+    pitching at about 1.3 Hz) raises it well above the resting sensor noise.  The motor
+    is taken as on from the first to the last sample above the geometric mean of the
+    10th and 90th percentiles.  Without enough contrast the motor is assumed on
+    throughout.  This is a heuristic: record ``/motor/command`` or give the times.
+    """
+    params = params or MotorInference()
+    n = t.shape[0]
+    dt = float(np.median(np.diff(t))) if n > 1 else 1.0
+    width = max(3, round(params.window_s / dt))
+    kernel = np.ones(width) / width
+    level = np.zeros(n)
+    for signal in (np.linalg.norm(accel, axis=1), np.linalg.norm(gyro, axis=1)):
+        mean = np.convolve(signal, kernel, mode="same")
+        var = np.maximum(np.convolve(signal**2, kernel, mode="same") - mean**2, 0.0)
+        std = np.sqrt(var)
+        level += std / max(float(np.median(std)), 1e-12)
+    p10, p90 = np.percentile(level, [10.0, 90.0])
+    if p90 < params.min_contrast * max(p10, 1e-12):
+        return MotorEstimate(
+            motor=np.ones(n),
+            warning=(
+                "motor command inferred: no clear motor start/stop in the vibration level; "
+                "assumed on throughout (give --motor-on/--motor-off)"
+            ),
+        )
+    above = np.flatnonzero(level > math.sqrt(p10 * p90))
+    first, last = int(above[0]), int(above[-1])
+    motor = np.zeros(n)
+    motor[first : last + 1] = 1.0
+    return MotorEstimate(
+        motor=motor,
+        warning=(
+            f"motor command inferred from vibration onset: on {t[first]:.2f} s, "
+            f"off {t[last]:.2f} s (give --motor-on/--motor-off to override)"
+        ),
+    )
+
+
+def _first_bad(mask: np.ndarray) -> int:
+    return int(np.flatnonzero(mask)[0])
+
+
+def check_values(raw: RawSamples) -> None:
+    """Raise :class:`ReadError` on NaN/inf values or unsorted/duplicated timestamps."""
+    t = raw.t
+    if t.shape[0] == 0:
+        raise ReadError("no samples")
+    if not np.all(np.isfinite(t)):
+        i = _first_bad(~np.isfinite(t))
+        raise ReadError(f"non-finite timestamp at sample {i}")
+    for name in ("accel", "gyro", "angles", "motor"):
+        arr = getattr(raw, name)
+        if arr is None:
+            continue
+        bad = ~np.isfinite(arr) if arr.ndim == 1 else ~np.all(np.isfinite(arr), axis=1)
+        if bad.any():
+            i = _first_bad(bad)
+            raise ReadError(f"NaN or infinite {name} at sample {i} (t = {t[i] - t[0]:.3f} s)")
+    d = np.diff(t)
+    if (d < 0).any():
+        i = _first_bad(d < 0) + 1
+        raise ReadError(f"timestamps go backwards at sample {i} (t = {t[i] - t[0]:.3f} s)")
+    if (d == 0).any():
+        i = _first_bad(d == 0) + 1
+        raise ReadError(f"duplicated timestamp at sample {i} (t = {t[i] - t[0]:.3f} s)")
+
+
+@dataclass(frozen=True, kw_only=True)
+class Resampled:
+    """Samples on a uniform time grid.
+
+    Attributes:
+        raw: the samples, times in s from the first sample (t[0] == 0).
+        dt: the grid interval, s.
+        warnings: what was done (empty when the input was already uniform).
+    """
+
+    raw: RawSamples
+    dt: float
+    warnings: tuple[str, ...] = ()
+
+
+def _hold(t_src: FloatArray, v: FloatArray, t_new: FloatArray) -> FloatArray:
+    """Zero-order hold of a step signal (motor command)."""
+    idx = np.clip(np.searchsorted(t_src, t_new, side="right") - 1, 0, t_src.shape[0] - 1)
+    return v[idx]
+
+
+def resample_uniform(raw: RawSamples, *, dt: float | None, limits: CheckLimits) -> Resampled:
+    """Check gaps and length; resample to a uniform grid when the timestamps jitter.
+
+    ``dt`` (s) is the target interval (None: the median interval).  Times are returned
+    relative to the first sample.  Accel, gyro and angles (unwrapped) are interpolated
+    linearly; the motor command is held (zero-order).
+    """
+    t = raw.t - raw.t[0]
+    n = t.shape[0]
+    d = np.diff(t)
+    if n >= 2 and d.max() > limits.max_gap_s:
+        i = int(np.argmax(d))
+        raise ReadError(
+            f"gap of {d[i]:.3f} s after sample {i} (t = {t[i]:.3f} s) exceeds the "
+            f"{limits.max_gap_s:g} s limit"
+        )
+    duration = float(t[-1]) if n else 0.0
+    if duration < limits.min_duration_s:
+        raise ReadError(
+            f"trace is {duration:.2f} s long ({n} samples); the wavelet bands need at "
+            f"least {limits.min_duration_s:g} s"
+        )
+    median = float(np.median(d))
+    target = median if dt is None else dt
+    jitter = np.abs(d - target)
+    if dt is None or math.isclose(dt, median, rel_tol=limits.jitter_tolerance):
+        irregular = jitter > limits.jitter_tolerance * target
+        if not irregular.any():
+            return Resampled(raw=_replace_t(raw, t), dt=target)
+    else:
+        irregular = np.ones_like(d, dtype=bool)
+    t_new = np.arange(0.0, duration + 0.5 * target, target)
+    t_new = t_new[t_new <= duration + 1e-9 * target]
+
+    def interp(arr: FloatArray | None, unwrap: bool = False) -> FloatArray | None:
+        if arr is None:
+            return None
+        src = np.unwrap(arr, axis=0) if unwrap else arr
+        out = np.column_stack([np.interp(t_new, t, src[:, k]) for k in range(3)])
+        if unwrap:
+            out = (out + np.pi) % (2 * np.pi) - np.pi
+        return out
+
+    accel = interp(raw.accel)
+    gyro = interp(raw.gyro)
+    assert accel is not None and gyro is not None
+    resampled = RawSamples(
+        t=t_new,
+        accel=accel,
+        gyro=gyro,
+        angles=interp(raw.angles, unwrap=True),
+        motor=None if raw.motor is None else _hold(t, raw.motor, t_new),
+    )
+    warning = (
+        f"resampled {n} samples to {t_new.shape[0]} at dt = {target * 1e3:.3f} ms: "
+        f"{int(irregular.sum())} intervals off by more than "
+        f"{limits.jitter_tolerance * 100:g} % (max jitter {jitter.max() * 1e3:.3f} ms)"
+    )
+    return Resampled(raw=resampled, dt=target, warnings=(warning,))
+
+
+def _replace_t(raw: RawSamples, t: FloatArray) -> RawSamples:
+    return RawSamples(t=t, accel=raw.accel, gyro=raw.gyro, angles=raw.angles, motor=raw.motor)
+
+
+def clipping_warnings(raw: RawSamples, limits: CheckLimits) -> list[str]:
+    """Warnings for samples at the accelerometer's or gyro's full scale (sensor frame)."""
+    out = []
+    for name, arr, full in (
+        ("accel", raw.accel, limits.accel_full_scale),
+        ("gyro", raw.gyro, limits.gyro_full_scale),
+    ):
+        clipped = np.any(np.abs(arr) >= limits.clip_fraction * full * (1 - 1e-9), axis=1)
+        if clipped.any():
+            i = _first_bad(clipped)
+            out.append(
+                f"{int(clipped.sum())} {name} samples at full scale (clipped), first at "
+                f"sample {i} (t = {raw.t[i] - raw.t[0]:.3f} s)"
+            )
+    return out
+
+
+def finalize(
+    raw: RawSamples,
+    *,
+    source: str,
+    t0_stamp_s: float | None = None,
+    dt: float | None = None,
+    mount: Mount | None = None,
+    motor_on_s: float | None = None,
+    motor_off_s: float | None = None,
+    limits: CheckLimits = DEFAULT_LIMITS,
+    warnings: list[str] | None = None,
+    meta: dict[str, Any] | None = None,
+) -> ImuTrace:
+    """Check ``raw``, resample if needed, apply the mounting and build the trace.
+
+    Args:
+        raw: parsed samples (SI, sensor frame).
+        source: description for ``ImuTrace.source`` (usually the file name).
+        t0_stamp_s: absolute stamp of the first sample, s (default: ``raw.t[0]``).
+        dt: target sample interval, s (None: the median interval).
+        mount: sensor mounting (None: sensor axes are robot axes).
+        motor_on_s, motor_off_s: motor start/stop, s from the first sample; used when
+            the recording has no motor command (given times win over a recorded one).
+        limits: check limits.
+        warnings: warnings from the reader itself, kept first.
+        meta: extra metadata for ``ImuTrace.meta``.
+
+    Raises :class:`ReadError` (one line) on any failed check.
+    """
+    check_values(raw)
+    out_warnings = list(warnings or [])
+    out_warnings += clipping_warnings(raw, limits)
+    res = resample_uniform(raw, dt=dt, limits=limits)
+    out_warnings += list(res.warnings)
+    m = mount or Mount()
+    r = apply_mount(m, res.raw)
+    motor_inferred = False
+    if motor_on_s is not None or motor_off_s is not None:
+        motor = motor_from_times(r.t, motor_on_s, motor_off_s)
+    elif r.motor is not None:
+        motor = r.motor
+    else:
+        estimate = infer_motor(r.t, r.accel, r.gyro)
+        motor = estimate.motor
+        motor_inferred = True
+        out_warnings.append(estimate.warning)
+    full_meta = dict(meta or {})
+    full_meta["warnings"] = out_warnings
+    full_meta["mount"] = m.spec
+    return ImuTrace(
+        t=r.t,
+        accel=r.accel,
+        gyro=r.gyro,
+        angles=r.angles,
+        motor=motor,
+        t0_stamp_s=float(raw.t[0]) if t0_stamp_s is None else float(t0_stamp_s),
+        motor_inferred=motor_inferred,
+        source=source,
+        meta=full_meta,
+    )

@@ -1,0 +1,356 @@
+"""Read IMU traces, trial metadata and ground truth from ROS 2 MCAP files.
+
+Reads any MCAP with a ``sensor_msgs/msg/Imu`` channel in ROS 2 CDR (``ros2msg`` schema,
+``cdr`` message encoding), as ``ros2 bag record --storage mcap`` and
+:func:`paddysim.recording.write_trial_mcap` write it.
+
+Time base: ``ImuTrace.t`` is the IMU header stamp in s from the first IMU sample;
+``t0_stamp_s`` is that first stamp (epoch for real bags, 0 for simulated trials).  When
+every header stamp is zero (an unstamped driver) the log time is used instead, with a
+warning.  The motor command (``/motor/command``, ``std_msgs/msg/Float64``) is held
+(zero-order) and sampled at each IMU message's log time; without it, given on/off times
+are used, else it is inferred (see :func:`detector.io.checks.infer_motor`).
+"""
+
+from __future__ import annotations
+
+import json
+import os
+from dataclasses import dataclass
+from pathlib import Path
+from typing import IO, Any
+
+import numpy as np
+from mcap.exceptions import McapError
+from mcap.reader import McapReader, make_reader
+from mcap_ros2.decoder import DecoderFactory
+from scipy.spatial.transform import Rotation
+
+from detector.io import ros2_msgs
+from detector.io.checks import (
+    DEFAULT_LIMITS,
+    CheckLimits,
+    Mount,
+    RawSamples,
+    ReadError,
+    finalize,
+)
+from detector.trace import FloatArray, ImuTrace
+
+#: The MCAP file magic (MCAP spec, "Magic").
+MCAP_MAGIC = b"\x89MCAP0\r\n"
+
+#: Topic of the motor command written by paddysim (std_msgs/msg/Float64, u_m).
+MOTOR_TOPIC = "/motor/command"
+#: Name of the metadata record written by paddysim.
+TRIAL_METADATA = "paddysim.trial"
+#: The IMU topic preferred when a file has several IMU channels.
+DEFAULT_IMU_TOPIC = "/imu"
+
+_NS = 1e-9  # s per ns
+
+
+@dataclass(frozen=True, kw_only=True)
+class ChannelInfo:
+    """One channel of an MCAP file: topic, schema name, message count (None if unknown)."""
+
+    topic: str
+    schema: str
+    count: int | None
+
+
+def _open_reader(stream: IO[bytes], path: Path) -> McapReader:
+    head = stream.read(len(MCAP_MAGIC))
+    if not head:
+        raise ReadError(f"{path.name}: empty file")
+    if head != MCAP_MAGIC:
+        raise ReadError(f"{path.name}: not an MCAP file (bad magic bytes)")
+    stream.seek(0)
+    return make_reader(stream, decoder_factories=[DecoderFactory()])
+
+
+def _summary_channels(reader: McapReader, path: Path) -> list[ChannelInfo]:
+    try:
+        summary = reader.get_summary()
+    except (McapError, EOFError, ValueError, OSError) as exc:
+        raise ReadError(
+            f"{path.name}: truncated or corrupt MCAP file ({type(exc).__name__}: {exc}); "
+            "try `mcap recover`"
+        ) from exc
+    if summary is None:
+        raise ReadError(f"{path.name}: MCAP file has no summary section; try `mcap recover`")
+    counts = summary.statistics.channel_message_counts if summary.statistics else {}
+    out = []
+    for cid, channel in sorted(summary.channels.items()):
+        schema = summary.schemas.get(channel.schema_id)
+        out.append(
+            ChannelInfo(
+                topic=channel.topic,
+                schema=schema.name if schema is not None else "",
+                count=counts.get(cid),
+            )
+        )
+    return out
+
+
+def list_channels(path: str | os.PathLike[str]) -> list[ChannelInfo]:
+    """List the channels of an MCAP file (topic, schema name, message count)."""
+    p = Path(path)
+    with _open_file(p) as f:
+        return _summary_channels(_open_reader(f, p), p)
+
+
+def _open_file(p: Path) -> IO[bytes]:
+    try:
+        return open(p, "rb")
+    except OSError as exc:
+        raise ReadError(f"cannot open {p}: {exc.strerror}") from exc
+
+
+def _pick_imu_topic(channels: list[ChannelInfo], topic: str | None, name: str) -> str:
+    imu = [c.topic for c in channels if c.schema in ros2_msgs.IMU_SCHEMA_NAMES]
+    listing = ", ".join(f"{c.topic} ({c.schema})" for c in channels) or "none"
+    if topic is not None:
+        if topic not in imu:
+            raise ReadError(f"{name}: no sensor_msgs/msg/Imu topic {topic!r}; channels: {listing}")
+        return topic
+    if not imu:
+        raise ReadError(f"{name}: no sensor_msgs/msg/Imu channel; channels: {listing}")
+    if len(imu) == 1:
+        return imu[0]
+    if DEFAULT_IMU_TOPIC in imu:
+        return DEFAULT_IMU_TOPIC
+    raise ReadError(f"{name}: several Imu channels ({', '.join(imu)}); pick one with --topic")
+
+
+def _decoded(reader: McapReader, topics: list[str], name: str):
+    try:
+        yield from reader.iter_decoded_messages(topics=topics, log_time_order=True)
+    except (McapError, EOFError, ValueError, OSError, KeyError, IndexError) as exc:
+        raise ReadError(f"{name}: cannot decode messages ({type(exc).__name__}: {exc})") from exc
+
+
+def _stamp_ns(header: Any) -> int:
+    return int(header.stamp.sec) * 1_000_000_000 + int(header.stamp.nanosec)
+
+
+def read_mcap(
+    path: str | os.PathLike[str],
+    *,
+    topic: str | None = None,
+    motor_on_s: float | None = None,
+    motor_off_s: float | None = None,
+    dt: float | None = None,
+    mount: Mount | None = None,
+    limits: CheckLimits = DEFAULT_LIMITS,
+) -> ImuTrace:
+    """Read the IMU trace of a ROS 2 MCAP file.
+
+    Args:
+        path: the file.
+        topic: the Imu topic (default: the only Imu channel, or ``/imu`` among several).
+        motor_on_s, motor_off_s: motor start/stop, s from the first IMU sample; override
+            a recorded ``/motor/command``.
+        dt: target sample interval, s (None: the median interval).
+        mount: sensor mounting (None: the sensor axes are the robot axes).
+        limits: input check limits.
+
+    Returns an :class:`ImuTrace` in SI units, robot axes, t in s from the first sample;
+    ``meta`` has ``topic``, ``frame_id`` and ``warnings``.
+    Raises :class:`ReadError` with a one-line message on any problem.
+    """
+    p = Path(path)
+    name = p.name
+    with _open_file(p) as f:
+        reader = _open_reader(f, p)
+        channels = _summary_channels(reader, p)
+        imu_topic = _pick_imu_topic(channels, topic, name)
+        has_motor = any(c.topic == MOTOR_TOPIC and c.schema == ros2_msgs.FLOAT64 for c in channels)
+        topics = [imu_topic] + ([MOTOR_TOPIC] if has_motor else [])
+        stamps: list[int] = []
+        log_times: list[int] = []
+        rows: list[list[float]] = []
+        quats: list[list[float]] = []
+        orientation_valid = True
+        frame_id = ""
+        motor_t: list[int] = []
+        motor_v: list[float] = []
+        for _schema, channel, message, msg in _decoded(reader, topics, name):
+            if channel.topic == MOTOR_TOPIC:
+                motor_t.append(message.log_time)
+                motor_v.append(float(msg.data))
+                continue
+            stamps.append(_stamp_ns(msg.header))
+            log_times.append(message.log_time)
+            frame_id = frame_id or msg.header.frame_id
+            a, w, q = msg.linear_acceleration, msg.angular_velocity, msg.orientation
+            rows.append([a.x, a.y, a.z, w.x, w.y, w.z])
+            quats.append([q.x, q.y, q.z, q.w])
+            if msg.orientation_covariance[0] == -1.0:
+                orientation_valid = False
+    if not rows:
+        raise ReadError(f"{name}: topic {imu_topic} has no messages")
+    warnings: list[str] = []
+    stamp_arr = np.asarray(stamps, dtype=np.int64)
+    log_arr = np.asarray(log_times, dtype=np.int64)
+    if not stamp_arr.any():
+        warnings.append(f"{imu_topic}: header stamps are all zero; using log times")
+        stamp_arr = log_arr
+    data = np.asarray(rows, dtype=float)
+    angles = _angles(np.asarray(quats, dtype=float)) if orientation_valid else None
+    motor = None
+    if motor_t:
+        mt = np.asarray(motor_t, dtype=np.int64)
+        idx = np.searchsorted(mt, log_arr, side="right") - 1
+        motor = np.where(idx >= 0, np.asarray(motor_v)[np.clip(idx, 0, None)], 0.0)
+    t_ns = stamp_arr - stamp_arr[0]
+    raw = RawSamples(t=t_ns * _NS, accel=data[:, :3], gyro=data[:, 3:], angles=angles, motor=motor)
+    return finalize(
+        raw,
+        source=name,
+        t0_stamp_s=float(stamp_arr[0]) * _NS,
+        dt=dt,
+        mount=mount,
+        motor_on_s=motor_on_s,
+        motor_off_s=motor_off_s,
+        limits=limits,
+        warnings=warnings,
+        meta={"topic": imu_topic, "frame_id": frame_id, "format": "mcap"},
+    )
+
+
+def _angles(quat_xyzw: FloatArray) -> FloatArray | None:
+    """Roll, pitch, yaw (ZYX, rad) from ROS quaternions (x, y, z, w); None if invalid."""
+    norms = np.linalg.norm(quat_xyzw, axis=1)
+    if not np.all(np.abs(norms - 1.0) < 1e-3):
+        return None
+    return Rotation.from_quat(quat_xyzw).as_euler("ZYX")[:, ::-1].copy()
+
+
+def read_trial_metadata(path: str | os.PathLike[str]) -> dict[str, Any]:
+    """Return the ``paddysim.trial`` metadata record, parsed, or {} when absent.
+
+    Keys: ``parameters`` (dict), ``summary`` (dict), ``seed`` (int), ``version`` (str),
+    ``t_contact_s`` (float or None), ``stranded`` and ``cleared`` (bool); any other key
+    is returned as its string.
+    """
+    p = Path(path)
+    with _open_file(p) as f:
+        reader = _open_reader(f, p)
+        try:
+            records = [m for m in reader.iter_metadata() if m.name == TRIAL_METADATA]
+        except (McapError, EOFError, ValueError, OSError) as exc:
+            raise ReadError(f"{p.name}: truncated or corrupt MCAP file ({exc})") from exc
+    if not records:
+        return {}
+    raw = dict(records[0].metadata)
+    out: dict[str, Any] = dict(raw)
+    try:
+        for key in ("parameters", "summary"):
+            if key in raw:
+                out[key] = json.loads(raw[key])
+        if "seed" in raw:
+            out["seed"] = int(raw["seed"])
+        if "t_contact_s" in raw:
+            out["t_contact_s"] = (
+                None if raw["t_contact_s"] in ("", "none") else float(raw["t_contact_s"])
+            )
+        for key in ("stranded", "cleared"):
+            if key in raw:
+                out[key] = raw[key] == "true"
+    except ValueError as exc:
+        raise ReadError(f"{p.name}: bad {TRIAL_METADATA} metadata: {exc}") from exc
+    return out
+
+
+#: Ground-truth topics and how each decodes: key -> (topic, kind).
+GROUND_TRUTH_TOPICS: dict[str, tuple[str, str]] = {
+    "odom": ("/ground_truth/odom", "odom"),
+    "ridge_force": ("/ground_truth/ridge_wrench", "force"),
+    "buoyancy": ("/ground_truth/buoyancy", "force"),
+    "drag": ("/ground_truth/drag", "force"),
+    "wheel_load_left": ("/ground_truth/wheel_load/left", "force_z"),
+    "wheel_load_right": ("/ground_truth/wheel_load/right", "force_z"),
+    "ridge_normal": ("/ground_truth/ridge_normal", "float"),
+    "motor": (MOTOR_TOPIC, "float"),
+}
+
+
+def read_ground_truth(path: str | os.PathLike[str]) -> dict[str, FloatArray]:
+    """Read the ground-truth topics of a paddysim trial file for scoring.
+
+    Returns numpy arrays (SI, world frame W unless stated), each series with its own
+    time key, s on the IMU time base (stamp - first IMU stamp; log time for Float64):
+    ``t`` (odometry times), ``pos`` (M, 3), ``quat`` (w, x, y, z, W <- body, (M, 4)),
+    ``linvel`` (W, (M, 3); converted back from the body-frame twist), ``angvel`` (body,
+    (M, 3)); ``ridge_force``, ``buoyancy``, ``drag`` (M, 3) with ``<key>_t``;
+    ``wheel_load`` (M, 2, left/right, N) with ``wheel_load_t``; ``ridge_normal`` (M,)
+    with ``ridge_normal_t``; ``motor`` (u_m as written, every change included) with
+    ``motor_t``.  Topics absent from the file are absent from the dict.
+    """
+    p = Path(path)
+    with _open_file(p) as f:
+        reader = _open_reader(f, p)
+        channels = _summary_channels(reader, p)
+        present = {c.topic for c in channels}
+        imu_topic = None
+        try:
+            imu_topic = _pick_imu_topic(channels, None, p.name)
+        except ReadError:
+            imu_topic = None
+        wanted = {topic: key for key, (topic, _kind) in GROUND_TRUTH_TOPICS.items()}
+        topics = [t for t in wanted if t in present]
+        series: dict[str, tuple[list[int], list[list[float]]]] = {k: ([], []) for k in wanted}
+        t_first: int | None = None
+        if imu_topic is not None:
+            for _s, _c, _m, msg in _decoded(reader, [imu_topic], p.name):
+                t_first = _stamp_ns(msg.header)
+                break
+        for _s, channel, message, msg in _decoded(reader, topics, p.name):
+            key = wanted[channel.topic]
+            kind = GROUND_TRUTH_TOPICS[key][1]
+            times, values = series[channel.topic]
+            if kind == "float":
+                times.append(message.log_time)
+                values.append([float(msg.data)])
+                continue
+            times.append(_stamp_ns(msg.header))
+            if kind == "odom":
+                pos, q = msg.pose.pose.position, msg.pose.pose.orientation
+                lin, ang = msg.twist.twist.linear, msg.twist.twist.angular
+                pose_row = [pos.x, pos.y, pos.z, q.w, q.x, q.y, q.z]
+                values.append([*pose_row, lin.x, lin.y, lin.z, ang.x, ang.y, ang.z])
+            elif kind == "force":
+                values.append([msg.wrench.force.x, msg.wrench.force.y, msg.wrench.force.z])
+            else:
+                values.append([msg.wrench.force.z])
+    base = t_first if t_first is not None else 0
+    out: dict[str, FloatArray] = {}
+    for topic, (times, values) in series.items():
+        if not times:
+            continue
+        key = wanted[topic]
+        t = (np.asarray(times, dtype=np.int64) - base) * _NS
+        v = np.asarray(values, dtype=float)
+        if key == "odom":
+            out["t"] = t
+            out["pos"] = v[:, 0:3]
+            out["quat"] = v[:, 3:7]
+            rot = Rotation.from_quat(v[:, [4, 5, 6, 3]])
+            out["linvel"] = rot.apply(v[:, 7:10])
+            out["angvel"] = v[:, 10:13]
+        elif key.startswith("wheel_load_"):
+            out[key] = v[:, 0]
+            out[f"{key}_t"] = t
+        elif v.shape[1] == 1:
+            out[key] = v[:, 0]
+            out[f"{key}_t"] = t
+        else:
+            out[key] = v
+            out[f"{key}_t"] = t
+    if "wheel_load_left" in out and "wheel_load_right" in out:
+        left, right = out.pop("wheel_load_left"), out.pop("wheel_load_right")
+        out["wheel_load_t"] = out.pop("wheel_load_left_t")
+        out.pop("wheel_load_right_t")
+        out["wheel_load"] = np.column_stack([left, right])
+    return out

@@ -1,0 +1,111 @@
+"""ROS 2 message definitions (``ros2msg`` schema text) for the MCAP files we write.
+
+Each complete definition is the top-level ``.msg`` text followed by every dependent
+definition, each preceded by a line of 80 ``=`` and a ``MSG: pkg/msg/Type`` line: the
+form rosbag2 stores (ros2/rosbag2 ``docs/message_definition_encoding.md``).  Field
+layouts follow the ROS 2 Humble interface packages; comments are left out (they do not
+change the CDR layout).  Both writers (:mod:`paddysim.recording` and
+:mod:`detector.io.mcap_writer`) register their schemas from :data:`DEFINITIONS`.
+"""
+
+from __future__ import annotations
+
+_SEPARATOR = "=" * 80
+
+#: Bare ``.msg`` texts, keyed by full type name.  Same-package field types are written
+#: without their package prefix, as in the ROS 2 sources.
+_MSG: dict[str, str] = {
+    "builtin_interfaces/msg/Time": "int32 sec\nuint32 nanosec\n",
+    "std_msgs/msg/Header": "builtin_interfaces/Time stamp\nstring frame_id\n",
+    "std_msgs/msg/Float64": "float64 data\n",
+    "std_msgs/msg/String": "string data\n",
+    "std_msgs/msg/MultiArrayDimension": "string label\nuint32 size\nuint32 stride\n",
+    "std_msgs/msg/MultiArrayLayout": "MultiArrayDimension[] dim\nuint32 data_offset\n",
+    "std_msgs/msg/Float64MultiArray": "MultiArrayLayout layout\nfloat64[] data\n",
+    "geometry_msgs/msg/Vector3": "float64 x\nfloat64 y\nfloat64 z\n",
+    "geometry_msgs/msg/Point": "float64 x\nfloat64 y\nfloat64 z\n",
+    "geometry_msgs/msg/Quaternion": "float64 x 0\nfloat64 y 0\nfloat64 z 0\nfloat64 w 1\n",
+    "geometry_msgs/msg/Pose": "Point position\nQuaternion orientation\n",
+    "geometry_msgs/msg/PoseWithCovariance": "Pose pose\nfloat64[36] covariance\n",
+    "geometry_msgs/msg/Twist": "Vector3 linear\nVector3 angular\n",
+    "geometry_msgs/msg/TwistWithCovariance": "Twist twist\nfloat64[36] covariance\n",
+    "geometry_msgs/msg/Wrench": "Vector3 force\nVector3 torque\n",
+    "geometry_msgs/msg/WrenchStamped": "std_msgs/Header header\nWrench wrench\n",
+    "sensor_msgs/msg/Imu": (
+        "std_msgs/Header header\n"
+        "geometry_msgs/Quaternion orientation\n"
+        "float64[9] orientation_covariance\n"
+        "geometry_msgs/Vector3 angular_velocity\n"
+        "float64[9] angular_velocity_covariance\n"
+        "geometry_msgs/Vector3 linear_acceleration\n"
+        "float64[9] linear_acceleration_covariance\n"
+    ),
+    "nav_msgs/msg/Odometry": (
+        "std_msgs/Header header\n"
+        "string child_frame_id\n"
+        "geometry_msgs/PoseWithCovariance pose\n"
+        "geometry_msgs/TwistWithCovariance twist\n"
+    ),
+}
+
+#: Dependencies of each type, in the order they are appended (depth-first).
+_DEPS: dict[str, tuple[str, ...]] = {
+    "std_msgs/msg/Header": ("builtin_interfaces/msg/Time",),
+    "std_msgs/msg/MultiArrayLayout": ("std_msgs/msg/MultiArrayDimension",),
+    "std_msgs/msg/Float64MultiArray": ("std_msgs/msg/MultiArrayLayout",),
+    "geometry_msgs/msg/Pose": ("geometry_msgs/msg/Point", "geometry_msgs/msg/Quaternion"),
+    "geometry_msgs/msg/PoseWithCovariance": ("geometry_msgs/msg/Pose",),
+    "geometry_msgs/msg/Twist": ("geometry_msgs/msg/Vector3",),
+    "geometry_msgs/msg/TwistWithCovariance": ("geometry_msgs/msg/Twist",),
+    "geometry_msgs/msg/Wrench": ("geometry_msgs/msg/Vector3",),
+    "geometry_msgs/msg/WrenchStamped": ("std_msgs/msg/Header", "geometry_msgs/msg/Wrench"),
+    "sensor_msgs/msg/Imu": (
+        "std_msgs/msg/Header",
+        "geometry_msgs/msg/Quaternion",
+        "geometry_msgs/msg/Vector3",
+    ),
+    "nav_msgs/msg/Odometry": (
+        "std_msgs/msg/Header",
+        "geometry_msgs/msg/PoseWithCovariance",
+        "geometry_msgs/msg/TwistWithCovariance",
+    ),
+}
+
+
+def _dependencies(name: str) -> list[str]:
+    """All types ``name`` depends on, each once, depth-first in first-use order."""
+    out: list[str] = []
+
+    def visit(type_name: str) -> None:
+        for dep in _DEPS.get(type_name, ()):
+            if dep not in out:
+                out.append(dep)
+                visit(dep)
+
+    visit(name)
+    return out
+
+
+def complete_definition(name: str) -> str:
+    """Return the complete ``ros2msg`` definition of ``name`` (e.g. ``sensor_msgs/msg/Imu``).
+
+    Raises ``KeyError`` for a type not defined here.
+    """
+    parts = [_MSG[name].rstrip("\n")]
+    for dep in _dependencies(name):
+        parts.append(f"{_SEPARATOR}\nMSG: {dep}\n{_MSG[dep].rstrip(chr(10))}")
+    return "\n".join(parts) + "\n"
+
+
+#: Complete definitions of every type a writer may register, keyed by full type name.
+DEFINITIONS: dict[str, str] = {name: complete_definition(name) for name in _MSG}
+
+IMU = "sensor_msgs/msg/Imu"
+FLOAT64 = "std_msgs/msg/Float64"
+STRING = "std_msgs/msg/String"
+FLOAT64_MULTI_ARRAY = "std_msgs/msg/Float64MultiArray"
+ODOMETRY = "nav_msgs/msg/Odometry"
+WRENCH_STAMPED = "geometry_msgs/msg/WrenchStamped"
+
+#: Schema names under which other tools store an IMU message (rosbag2 uses the first).
+IMU_SCHEMA_NAMES = ("sensor_msgs/msg/Imu", "sensor_msgs/Imu")
