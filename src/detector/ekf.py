@@ -1,0 +1,376 @@
+"""Continuous-discrete extended Kalman filter (the paper's Appendix B).
+
+Between samples the filter integrates the mean ``dx/dt = f(x, u)`` and the Riccati
+equation ``dP/dt = F P + P F^T + Q_c`` with one classical Runge-Kutta (RK4) step per
+substep, re-evaluating the Jacobian F at every stage (Gelb 1974, table 6.1-1; Simon
+2006, section 13.2). At each sample it applies the discrete update with the
+measurement Jacobian H: innovation ``y = y_k - h(x)``, ``S = H P H^T + R``,
+``K = P H^T S^-1`` (by ``np.linalg.solve``), Joseph-form covariance and a
+symmetrisation. See ``docs/detector.md`` for why RK4 and not Van Loan.
+
+Two interfaces that give bit-identical results (the batch loop calls ``step``):
+    * :func:`estimate` over a whole recording;
+    * :func:`initial_state` then :func:`step` (or :func:`predict` + :func:`update`)
+      one sample at a time, for online use.
+
+Input convention: the command ``u_k`` given with sample k is held (zero-order hold)
+over the interval from t_k to t_{k+1}; the first sample is updated without a
+prediction (the initial state is the prior at t_0).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from detector.model import (
+    IAX,
+    IBETA,
+    IV,
+    N_STATE,
+    FloatArray,
+    ModelParams,
+    dynamics_jacobian,
+    measurement_dim,
+    measurement_noise,
+    process_noise,
+)
+
+
+@dataclass(frozen=True, kw_only=True)
+class EkfConfig:
+    """Everything the filter needs that does not change from sample to sample.
+
+    Attributes:
+        params: the robot model.
+        dt: sample interval, s.
+        use_gyro: add the gyro pitch rate (sensor Y') as a measurement row.
+        use_angle: add the sensor's fused pitch angle as a measurement row.
+        n_substeps: RK4 steps per sample interval, 1.
+    """
+
+    params: ModelParams
+    dt: float  # s, sample interval (the trace's dt)
+    use_gyro: bool = False  # 1, gyro pitch-rate row y3
+    use_angle: bool = False  # 1, fused pitch-angle row y4
+    n_substeps: int = 1  # 1, RK4 steps per sample; 1 is enough for |F| dt < 0.5
+    Qc: FloatArray = field(init=False, repr=False)  # continuous process noise, (6, 6)
+    R: FloatArray = field(init=False, repr=False)  # measurement covariance, (m, m)
+    F0: FloatArray = field(init=False, repr=False)  # Jacobian at v = 0, beta = 0, (6, 6)
+    eye: FloatArray = field(init=False, repr=False)  # identity, (6, 6)
+    r_diag: FloatArray = field(init=False, repr=False)  # diagonal of R, (m,)
+
+    def __post_init__(self) -> None:
+        if not (math.isfinite(self.dt) and self.dt > 0.0):
+            raise ValueError(f"EKF sample interval dt must be finite and > 0 s, got {self.dt}")
+        if self.n_substeps < 1:
+            raise ValueError(f"n_substeps must be >= 1, got {self.n_substeps}")
+        kw = {"use_gyro": self.use_gyro, "use_angle": self.use_angle}
+        object.__setattr__(self, "Qc", process_noise(self.params))
+        object.__setattr__(self, "R", measurement_noise(self.params, **kw))
+        object.__setattr__(self, "F0", dynamics_jacobian(np.zeros(N_STATE), self.params))
+        object.__setattr__(self, "eye", np.eye(N_STATE))
+        object.__setattr__(self, "r_diag", np.diagonal(self.R).copy())
+
+    @property
+    def m(self) -> int:
+        """Number of measurement rows."""
+        return measurement_dim(use_gyro=self.use_gyro, use_angle=self.use_angle)
+
+
+@dataclass(frozen=True, kw_only=True)
+class EkfState:
+    """Filter state at time ``t`` (immutable; every operation returns a new one).
+
+    Attributes:
+        config: the filter configuration.
+        t: time of the estimate, s.
+        x: state estimate [v, a_x, a_z, theta, omega, beta], shape (6,).
+        P: its covariance, shape (6, 6).
+        u: motor command held from ``t`` until the next sample, 1.
+        is_prior: True for a prediction (before the update at ``t``).
+        innovation: y_k - h(x_prior) of the last update, shape (m,), or None.
+        S: its covariance H P H^T + R, shape (m, m), or None.
+        nis: normalised innovation squared y^T S^-1 y of the last update (NaN before).
+    """
+
+    config: EkfConfig
+    t: float
+    x: FloatArray
+    P: FloatArray
+    u: float = 0.0
+    is_prior: bool = True
+    innovation: FloatArray | None = None
+    S: FloatArray | None = None
+    nis: float = math.nan
+
+
+@dataclass(frozen=True, kw_only=True)
+class Estimates:
+    """Output of a batch run.
+
+    Attributes:
+        t: sample times, s, shape (N,).
+        x: posterior states, shape (N, 6) (see :mod:`detector.model` for the order).
+        P_diag: posterior variances, shape (N, 6).
+        innovations: y_k - h(x_prior), shape (N, m).
+        S: innovation covariances, shape (N, m, m).
+        nis: normalised innovation squared, shape (N,).
+        use_gyro: the gyro row was used.
+        use_angle: the fused-angle row was used.
+    """
+
+    t: FloatArray
+    x: FloatArray
+    P_diag: FloatArray
+    innovations: FloatArray
+    S: FloatArray
+    nis: FloatArray
+    use_gyro: bool = False
+    use_angle: bool = False
+
+    @property
+    def a_x(self) -> FloatArray:
+        """Estimated forward acceleration, m/s^2, shape (N,)."""
+        return self.x[:, IAX]
+
+    @property
+    def beta(self) -> FloatArray:
+        """Estimated collision-force magnitude, 1/s, shape (N,)."""
+        return self.x[:, IBETA]
+
+
+def initial_state(config: EkfConfig, *, t0: float = 0.0, u0: float = 0.0) -> EkfState:
+    """The prior at ``t0`` from ``config.params.x0`` and ``p0_diag``."""
+    p = config.params
+    return EkfState(
+        config=config,
+        t=t0,
+        x=np.array(p.x0, dtype=float),
+        P=np.diag(np.array(p.p0_diag, dtype=float)),
+        u=u0,
+        is_prior=True,
+    )
+
+
+def _propagate(
+    x: FloatArray, P: FloatArray, u: float, config: EkfConfig
+) -> tuple[FloatArray, FloatArray]:
+    """RK4 integration of the mean and the Riccati equation over one sample interval.
+
+    The mean rates are those of :func:`detector.model.dynamics`, inlined as plain floats
+    (beta is constant during a prediction, d beta/dt = 0); F is re-evaluated at every
+    stage (only F[a_x, beta] = -v/tau changes within the interval).
+    """
+    p = config.params
+    Qc = config.Qc
+    h = config.dt / config.n_substeps
+    hh = 0.5 * h
+    inv_tau = 1.0 / p.tau
+    v, a_x, a_z, th, om, beta = x.tolist()
+    k = (p.c + beta) * inv_tau  # 1/s^2, velocity feedback incl. the collision term
+    bu = p.b * u * inv_tau  # m/s^3, drive input
+    al = p.alpha_z
+    w2 = p.omega_p * p.omega_p
+    zw = 2.0 * p.zeta_p * p.omega_p
+    F = config.F0.copy()
+    F[IAX, IV] = -k
+    for _ in range(config.n_substeps):
+        # stage 1 (mean rates: dv = a_x, da_x = (b u - (c+beta) v - a_x)/tau, ...)
+        d1 = (a_x, bu - k * v - a_x * inv_tau, -al * a_z, om, -w2 * th - zw * om)
+        F[IAX, IBETA] = -v * inv_tau
+        M = F @ P
+        K1 = M + M.T
+        K1 += Qc
+        s2 = (v + hh * d1[0], a_x + hh * d1[1], a_z + hh * d1[2], th + hh * d1[3], om + hh * d1[4])
+        d2 = (s2[1], bu - k * s2[0] - s2[1] * inv_tau, -al * s2[2], s2[4], -w2 * s2[3] - zw * s2[4])
+        F[IAX, IBETA] = -s2[0] * inv_tau
+        Pa = K1 * hh
+        Pa += P
+        M = F @ Pa
+        K2 = M + M.T
+        K2 += Qc
+        s3 = (v + hh * d2[0], a_x + hh * d2[1], a_z + hh * d2[2], th + hh * d2[3], om + hh * d2[4])
+        d3 = (s3[1], bu - k * s3[0] - s3[1] * inv_tau, -al * s3[2], s3[4], -w2 * s3[3] - zw * s3[4])
+        F[IAX, IBETA] = -s3[0] * inv_tau
+        Pa = K2 * hh
+        Pa += P
+        M = F @ Pa
+        K3 = M + M.T
+        K3 += Qc
+        s4 = (v + h * d3[0], a_x + h * d3[1], a_z + h * d3[2], th + h * d3[3], om + h * d3[4])
+        d4 = (s4[1], bu - k * s4[0] - s4[1] * inv_tau, -al * s4[2], s4[4], -w2 * s4[3] - zw * s4[4])
+        F[IAX, IBETA] = -s4[0] * inv_tau
+        Pa = K3 * h
+        Pa += P
+        M = F @ Pa
+        K4 = M + M.T
+        K4 += Qc
+        h6 = h / 6.0
+        v += h6 * (d1[0] + 2.0 * (d2[0] + d3[0]) + d4[0])
+        a_x += h6 * (d1[1] + 2.0 * (d2[1] + d3[1]) + d4[1])
+        a_z += h6 * (d1[2] + 2.0 * (d2[2] + d3[2]) + d4[2])
+        th += h6 * (d1[3] + 2.0 * (d2[3] + d3[3]) + d4[3])
+        om += h6 * (d1[4] + 2.0 * (d2[4] + d3[4]) + d4[4])
+        K2 += K3
+        K2 *= 2.0
+        K2 += K1
+        K2 += K4
+        K2 *= h6
+        P = P + K2
+    P_sym = P + P.T
+    P_sym *= 0.5
+    return np.array([v, a_x, a_z, th, om, beta]), P_sym
+
+
+def _update(
+    x: FloatArray, P: FloatArray, y: FloatArray, config: EkfConfig
+) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray, float]:
+    """Discrete update; returns (x+, P+, innovation, S, NIS) for :func:`update`."""
+    p = config.params
+    R = config.R
+    m = R.shape[0]
+    a_x, a_z, theta = float(x[1]), float(x[2]), float(x[3])
+    ct, st = math.cos(theta), math.sin(theta)
+    gz = a_z + p.g
+    H = np.zeros((m, N_STATE))  # H = dh/dz (model.observe_jacobian, inlined)
+    H[0, 1], H[0, 2], H[0, 3] = ct, -st, -a_x * st - gz * ct
+    H[1, 1], H[1, 2], H[1, 3] = st, ct, a_x * ct - gz * st
+    hx = [a_x * ct - gz * st, a_x * st + gz * ct]  # h(z) (model.observe, inlined)
+    row = 2
+    if config.use_gyro:
+        H[row, 4] = 1.0
+        hx.append(float(x[4]))
+        row += 1
+    if config.use_angle:
+        H[row, 3] = 1.0
+        hx.append(theta)
+    innovation = y - np.array(hx)
+    PHt = P @ H.T
+    S = H @ PHt
+    S += R
+    rhs = np.empty((m, N_STATE + 1))
+    rhs[:, :N_STATE] = PHt.T
+    rhs[:, N_STATE] = innovation
+    sol = np.linalg.solve(S, rhs)  # S^-1 [H P, y]: K^T and S^-1 y without an inverse
+    K = sol[:, :N_STATE].T
+    nis = float(innovation @ sol[:, N_STATE])
+    x_post = x + K @ innovation
+    if p.beta_nonnegative and x_post[IBETA] < 0.0:
+        x_post[IBETA] = 0.0  # projection onto beta >= 0 (mean only)
+    IKH = config.eye - K @ H
+    P_post = IKH @ P @ IKH.T
+    P_post += (K * config.r_diag) @ K.T  # Joseph form: (I-KH) P (I-KH)^T + K R K^T
+    P_sym = P_post + P_post.T
+    P_sym *= 0.5
+    return x_post, P_sym, innovation, S, nis
+
+
+def predict(state: EkfState) -> EkfState:
+    """Propagate a posterior (or prior) from ``state.t`` to ``state.t + dt`` with u held."""
+    x, P = _propagate(state.x, state.P, state.u, state.config)
+    return EkfState(
+        config=state.config,
+        t=state.t + state.config.dt,
+        x=x,
+        P=P,
+        u=state.u,
+        is_prior=True,
+    )
+
+
+def update(state: EkfState, y: FloatArray, *, u: float | None = None) -> EkfState:
+    """Measurement update at ``state.t`` with ``y`` (shape (m,)); ``u`` replaces the held input.
+
+    Implements K = P H^T S^-1 (solve, not inverse) and the Joseph form
+    P+ = (I - K H) P (I - K H)^T + K R K^T, then symmetrises P+.
+    """
+    y = np.asarray(y, dtype=float)
+    x, P, innovation, S, nis = _update(state.x, state.P, y, state.config)
+    return EkfState(
+        config=state.config,
+        t=state.t,
+        x=x,
+        P=P,
+        u=state.u if u is None else float(u),
+        is_prior=False,
+        innovation=innovation,
+        S=S,
+        nis=nis,
+    )
+
+
+def step(state: EkfState, y_k: FloatArray, u_k: float) -> EkfState:
+    """One sample: predict from the last posterior (unless ``state`` is a prior), update.
+
+    Args:
+        state: the previous posterior, or the initial prior for the first sample.
+        y_k: measurement at the new sample, shape (m,) (see :mod:`detector.model`).
+        u_k: motor command at the new sample, held until the next one, 1.
+    """
+    prior = state if state.is_prior else predict(state)
+    return update(prior, y_k, u=u_k)
+
+
+def estimate(
+    y: FloatArray,
+    u: FloatArray,
+    dt: float,
+    params: ModelParams,
+    *,
+    use_gyro: bool = False,
+    use_angle: bool = False,
+    n_substeps: int = 1,
+    t0: float = 0.0,
+) -> Estimates:
+    """Run the filter over a whole recording.
+
+    Args:
+        y: measurements, shape (N, m) (columns as in :func:`detector.model.observe`).
+        u: motor command per sample, shape (N,).
+        dt: sample interval, s.
+        params: the robot model.
+        use_gyro, use_angle: which optional measurement rows ``y`` holds.
+        n_substeps: RK4 steps per sample interval.
+        t0: time of the first sample, s.
+    """
+    config = EkfConfig(
+        params=params, dt=dt, use_gyro=use_gyro, use_angle=use_angle, n_substeps=n_substeps
+    )
+    y = np.asarray(y, dtype=float)
+    u = np.asarray(u, dtype=float)
+    n = y.shape[0]
+    if y.ndim != 2 or y.shape[1] != config.m:
+        raise ValueError(f"measurements must have shape (N, {config.m}), got {y.shape}")
+    if u.shape != (n,):
+        raise ValueError(f"motor command must have shape ({n},), got {u.shape}")
+    if not (np.all(np.isfinite(y)) and np.all(np.isfinite(u))):
+        raise ValueError("measurements and motor command must be finite (no NaN or inf)")
+    m = config.m
+    xs = np.empty((n, N_STATE))
+    pd = np.empty((n, N_STATE))
+    innov = np.empty((n, m))
+    Ss = np.empty((n, m, m))
+    nis = np.empty(n)
+    state = initial_state(config, t0=t0)
+    x, P = state.x, state.P
+    u_list = u.tolist()
+    for k in range(n):
+        # identical arithmetic to step(): predict (not before the first sample), update
+        if k > 0:
+            x, P = _propagate(x, P, u_list[k - 1], config)
+        x, P, innov[k], Ss[k], nis[k] = _update(x, P, y[k], config)
+        xs[k] = x
+        pd[k] = np.diagonal(P)
+    return Estimates(
+        t=t0 + dt * np.arange(n),
+        x=xs,
+        P_diag=pd,
+        innovations=innov,
+        S=Ss,
+        nis=nis,
+        use_gyro=use_gyro,
+        use_angle=use_angle,
+    )
