@@ -57,7 +57,8 @@ def synthetic_trial(rng: np.random.Generator, *, with_angles: bool = True) -> Tr
         motor=((tg >= 2.01) & (tg < 14.01)).astype(float),
     )
     summary = TrialSummary(height_mm=40.0, seed=7, t_contact_s=5.25, stranded=True)
-    params = {"height_mm": 40.0, "imu": {"accel_noise_density": 0.003}, "array": [1, 2]}
+    imu_params = {"accel_noise_density": 0.003, "bandwidth_hz": 20.0, "gyro_noise_std": 0.001}
+    params = {"height_mm": 40.0, "imu": imu_params, "array": [1, 2]}
     return TrialResult(imu=imu, ground_truth=gt, summary=summary, parameters=params)
 
 
@@ -165,10 +166,12 @@ def test_imu_covariance_from_noise_parameters(trial_file, trial):
     with open(trial_file, "rb") as f:
         reader = make_reader(f, decoder_factories=[DecoderFactory()])
         msg = next(reader.iter_decoded_messages(topics=["/imu"]))[3]
-    var = 0.003**2 / DT  # density^2 x rate
+    var = 0.003**2 * 20.0  # density^2 x bandwidth
     assert msg.linear_acceleration_covariance[0] == pytest.approx(var)
-    assert msg.linear_acceleration_covariance[4] == pytest.approx(var)
-    assert list(msg.angular_velocity_covariance) == [0.0] * 9  # unknown
+    assert msg.linear_acceleration_covariance[8] == pytest.approx(var)
+    assert msg.linear_acceleration_covariance[1] == 0.0
+    assert msg.angular_velocity_covariance[4] == pytest.approx(0.001**2)
+    assert list(msg.orientation_covariance) == [0.0] * 9  # angles present, accuracy unknown
 
 
 def test_ground_truth_round_trips(trial_file, trial):

@@ -59,15 +59,10 @@ BASE_FRAME = "base_link"
 #: Name of the trial metadata record.
 TRIAL_METADATA = "paddysim.trial"
 
-#: Keys of ``parameters["imu"]`` giving white-noise densities (continuous-time, one-sided):
-#: accel in m/s^2/sqrt(Hz), gyro in rad/s/sqrt(Hz).  Per-sample variance = density^2 x rate.
-ACCEL_NOISE_KEY = "accel_noise_density"
-GYRO_NOISE_KEY = "gyro_noise_density"
-
 
 def stamp(t_s: float) -> dict[str, int]:
     """A ``builtin_interfaces/Time`` for ``t_s`` seconds (>= 0)."""
-    ns = round(t_s * 1e9)
+    ns = _ns(t_s)
     return {"sec": ns // 1_000_000_000, "nanosec": ns % 1_000_000_000}
 
 
@@ -80,26 +75,40 @@ def quaternion_xyzw(angles: np.ndarray) -> np.ndarray:
     return Rotation.from_euler("ZYX", angles[:, ::-1]).as_quat()
 
 
-def imu_covariances(parameters: dict[str, Any], rate_hz: float) -> dict[str, list[float]]:
-    """Imu covariance fields (row-major 3x3) from the IMU noise parameters.
+def _diag3(var: tuple[float, float, float]) -> list[float]:
+    return [var[0], 0.0, 0.0, 0.0, var[1], 0.0, 0.0, 0.0, var[2]]
 
-    ``parameters["imu"][ACCEL_NOISE_KEY]`` / ``[GYRO_NOISE_KEY]`` (noise densities) give a
-    diagonal of density^2 x rate (discrete white noise at ``rate_hz``).  Without them the
-    matrices are all zero, which REP-145 / sensor_msgs read as "covariance unknown".
-    The orientation covariance is zero (unknown) when angles exist; the caller sets
-    element 0 to -1 when the trace has no angles ("not produced", sensor_msgs/Imu).
+
+def imu_covariances(parameters: dict[str, Any], rate_hz: float) -> dict[str, list[float]]:
+    """Imu covariance fields (row-major 3x3) from ``parameters["imu"]`` (ImuParams names).
+
+    Per axis, the variance of one sample: ``accel_noise_std``/``gyro_noise_std`` squared
+    when given, else density^2 x bandwidth (``accel_noise_density``/``gyro_noise_density``
+    times ``bandwidth_hz``, or rate/2 without it: white noise band-limited by the sensor's
+    filter).  Orientation: ``roll_pitch_noise_std``^2 on roll and pitch and
+    ``yaw_offset_std``^2 on yaw.  Anything unknown stays 0, which sensor_msgs/Imu reads
+    as "covariance unknown"; the caller sets element 0 of the orientation covariance to -1
+    when the trace has no angles ("orientation not produced").
     """
-    imu = parameters.get("imu", {}) if isinstance(parameters, dict) else {}
-    out = {}
-    for field, key in (
-        ("linear_acceleration_covariance", ACCEL_NOISE_KEY),
-        ("angular_velocity_covariance", GYRO_NOISE_KEY),
-    ):
-        density = imu.get(key) if isinstance(imu, dict) else None
-        var = float(density) ** 2 * rate_hz if density is not None else 0.0
-        out[field] = [var, 0.0, 0.0, 0.0, var, 0.0, 0.0, 0.0, var]
-    out["orientation_covariance"] = [0.0] * 9
-    return out
+    imu = parameters.get("imu") if isinstance(parameters, dict) else None
+    imu = imu if isinstance(imu, dict) else {}
+    bandwidth = float(imu.get("bandwidth_hz", 0.5 * rate_hz))
+
+    def variance(kind: str) -> float:
+        if imu.get(f"{kind}_noise_std") is not None:
+            return float(imu[f"{kind}_noise_std"]) ** 2
+        if imu.get(f"{kind}_noise_density") is not None:
+            return float(imu[f"{kind}_noise_density"]) ** 2 * bandwidth
+        return 0.0
+
+    rp = float(imu.get("roll_pitch_noise_std", 0.0)) ** 2
+    yaw = float(imu.get("yaw_offset_std", 0.0)) ** 2
+    va, vg = variance("accel"), variance("gyro")
+    return {
+        "linear_acceleration_covariance": _diag3((va, va, va)),
+        "angular_velocity_covariance": _diag3((vg, vg, vg)),
+        "orientation_covariance": _diag3((rp, rp, yaw)),
+    }
 
 
 def _imu_messages(imu: ImuTrace, parameters: dict[str, Any]) -> Iterator[_Record]:

@@ -3,11 +3,107 @@
 Every reader returns a :class:`detector.trace.ImuTrace` (SI units, robot axes after the
 optional mounting, t in s from the first sample) and raises :class:`ReadError` (a
 ``ValueError`` with a one-line message) on bad input.  Warnings (resampling, clipping,
-inferred motor) are in ``trace.meta["warnings"]``.
+inferred motor) are in ``trace.meta["warnings"]``.  :func:`read_trace` picks the reader
+from the format name or, for ``"auto"``, from the file's content and extension.
 """
 
 from __future__ import annotations
 
-from detector.io.checks import CheckLimits, Mount, ReadError, parse_mount
+import os
+from dataclasses import dataclass
+from pathlib import Path
 
-__all__ = ["CheckLimits", "Mount", "ReadError", "parse_mount"]
+from detector.io.checks import DEFAULT_LIMITS, CheckLimits, Mount, ReadError, parse_mount
+from detector.trace import ImuTrace
+
+__all__ = [
+    "FORMATS",
+    "CheckLimits",
+    "Mount",
+    "ReadError",
+    "ReadOptions",
+    "detect_format",
+    "parse_mount",
+    "read_trace",
+]
+
+#: Format names accepted by :func:`read_trace` (CLI ``--format``).
+FORMATS = ("auto", "mcap", "csv", "witmotion-txt", "witmotion-bin")
+
+_SNIFF_BYTES = 4096
+_MCAP_MAGIC = b"\x89MCAP0\r\n"
+_WITMOTION_MARKERS = ("chiptime", "chip time", "anglex(deg)", "angle x(deg)")
+
+
+@dataclass(frozen=True, kw_only=True)
+class ReadOptions:
+    """Options shared by the readers (each ignores what its format cannot use)."""
+
+    topic: str | None = None  # MCAP: the Imu topic (default: the only one, or /imu)
+    units: str | None = None  # CSV: units for columns without one ("accel=g,gyro=deg/s")
+    mount: Mount | None = None  # sensor mounting (None: sensor axes are robot axes)
+    motor_on_s: float | None = None  # s from the first sample; overrides a recorded u_m
+    motor_off_s: float | None = None  # s from the first sample
+    rate_hz: float | None = None  # Hz; binary: stamping rate (default 20); others: resample
+    limits: CheckLimits = DEFAULT_LIMITS  # input check limits
+
+
+def detect_format(path: str | os.PathLike[str]) -> str:
+    """Guess the format of a file from its first bytes, then its extension.
+
+    MCAP magic -> ``mcap``; a valid WitMotion frame at the start -> ``witmotion-bin``;
+    text with WitMotion column names (``Chiptime``, ``AngleX(deg)``) ->
+    ``witmotion-txt``; other text -> ``csv``.  Raises :class:`ReadError` for an empty or
+    unreadable file.
+    """
+    from detector.io.witmotion import FRAME_LEN, KNOWN_TYPES, checksum
+
+    p = Path(path)
+    try:
+        with open(p, "rb") as f:
+            head = f.read(_SNIFF_BYTES)
+    except OSError as exc:
+        raise ReadError(f"cannot open {p}: {exc.strerror}") from exc
+    if not head:
+        raise ReadError(f"{p.name}: empty file")
+    if head.startswith(_MCAP_MAGIC) or p.suffix.lower() == ".mcap":
+        return "mcap"
+    for k in range(min(len(head) - FRAME_LEN, 2 * FRAME_LEN) + 1):
+        frame = head[k : k + FRAME_LEN]
+        if frame[0] == 0x55 and frame[1] in KNOWN_TYPES and checksum(frame) == frame[10]:
+            return "witmotion-bin"
+    text = head.decode("latin-1").lower()
+    if any(marker in text for marker in _WITMOTION_MARKERS):
+        return "witmotion-txt"
+    if p.suffix.lower() in (".bin", ".raw", ".dat"):
+        return "witmotion-bin"
+    return "csv"
+
+
+def read_trace(
+    path: str | os.PathLike[str], fmt: str = "auto", options: ReadOptions | None = None
+) -> ImuTrace:
+    """Read ``path`` as ``fmt`` (one of :data:`FORMATS`) with ``options``."""
+    from detector.io.csv_reader import read_csv
+    from detector.io.mcap_reader import read_mcap
+    from detector.io.witmotion import read_witmotion_bin, read_witmotion_txt
+
+    o = options or ReadOptions()
+    if fmt not in FORMATS:
+        raise ReadError(f"unknown format {fmt!r}; known: {', '.join(FORMATS)}")
+    if fmt == "auto":
+        fmt = detect_format(path)
+    dt = None if o.rate_hz is None else 1.0 / o.rate_hz
+    common = {
+        "motor_on_s": o.motor_on_s,
+        "motor_off_s": o.motor_off_s,
+        "mount": o.mount,
+        "limits": o.limits,
+    }
+    if fmt == "mcap":
+        return read_mcap(path, topic=o.topic, dt=dt, **common)
+    if fmt == "csv":
+        return read_csv(path, units=o.units, dt=dt, **common)
+    if fmt == "witmotion-txt":
+        return read_witmotion_txt(path, dt=dt, **common)
+    return read_witmotion_bin(path, rate_hz=o.rate_hz or 20.0, **common)

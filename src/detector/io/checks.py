@@ -265,10 +265,21 @@ def _hold(t_src: FloatArray, v: FloatArray, t_new: FloatArray) -> FloatArray:
     return v[idx]
 
 
+def nominal_interval(median_dt: float, limits: CheckLimits) -> float:
+    """The sensor's nominal interval, s: 1 / (whole Hz) when the median interval is within
+    the jitter tolerance of one (sensors run at whole-Hz rates), else the median itself."""
+    rate = 1.0 / median_dt
+    whole = round(rate)
+    if whole >= 1 and abs(rate - whole) <= limits.jitter_tolerance * rate:
+        return 1.0 / whole
+    return median_dt
+
+
 def resample_uniform(raw: RawSamples, *, dt: float | None, limits: CheckLimits) -> Resampled:
     """Check gaps and length; resample to a uniform grid when the timestamps jitter.
 
-    ``dt`` (s) is the target interval (None: the median interval).  Times are returned
+    ``dt`` (s) is the target interval (None: the median interval, snapped to a whole-Hz
+    rate by :func:`nominal_interval`).  Times are returned
     relative to the first sample.  Accel, gyro and angles (unwrapped) are interpolated
     linearly; the motor command is held (zero-order).
     """
@@ -288,7 +299,7 @@ def resample_uniform(raw: RawSamples, *, dt: float | None, limits: CheckLimits) 
             f"least {limits.min_duration_s:g} s"
         )
     median = float(np.median(d))
-    target = median if dt is None else dt
+    target = nominal_interval(median, limits) if dt is None else dt
     jitter = np.abs(d - target)
     if dt is None or math.isclose(dt, median, rel_tol=limits.jitter_tolerance):
         irregular = jitter > limits.jitter_tolerance * target
