@@ -62,13 +62,21 @@ def test_collision_figure_is_written(tmp_path: Path, rng: np.random.Generator) -
     assert _leftovers(tmp_path) == ["trial.png"]  # no temporary file left
 
 
-@pytest.mark.parametrize("wavelet", ["morlet", "mexhat", Morlet()])
+@pytest.mark.parametrize(
+    ("wavelet", "background"), [("morlet", "filtered"), ("mexhat", "tc"), (Morlet(), "tc")]
+)
 def test_collision_figure_other_wavelets(
-    tmp_path: Path, rng: np.random.Generator, wavelet: object
+    tmp_path: Path, rng: np.random.Generator, wavelet: object, background: str
 ) -> None:
     data = _trace(rng)
     out = tmp_path / "w.png"
-    plot_collision_analysis(**data, wavelet=wavelet, out_path=out, dpi=50)  # type: ignore[arg-type]
+    plot_collision_analysis(
+        **data,
+        wavelet=wavelet,  # type: ignore[arg-type]
+        background=background,
+        out_path=out,
+        dpi=50,
+    )
     assert imread(out).shape[:2] == (450, 600)  # default 12 x 9 in
 
 
@@ -91,6 +99,7 @@ def test_constant_beta_is_drawn_without_significance(
         ({"t": np.arange(360) ** 1.1 * DT}, "uniformly sampled"),
         ({"wavelet": "haar"}, "unknown wavelet 'haar'"),
         ({"beta_band": (0.0, 0.05)}, "holds no scale"),
+        ({"background": "pink"}, "unknown background model 'pink'"),
     ],
 )
 def test_bad_input_leaves_no_file(

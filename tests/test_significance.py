@@ -230,3 +230,45 @@ def test_time_average_dof_follows_eq23() -> None:
     assert sig.n_avg == 1000
     with pytest.raises(ValueError, match="n_avg"):
         time_average_significance(result, 0.2, 0)
+
+
+@pytest.mark.parametrize("mother", MOTHERS, ids=MOTHER_IDS)
+def test_filtered_background_holds_for_strongly_red_noise(
+    mother: MotherWavelet, rng: np.random.Generator
+) -> None:
+    """alpha = 0.9 (the regime of 20 Hz estimates): the "filtered" model keeps 3-8 %.
+
+    Local values and both of the paper's band averages (2-10 %, as above). T&C's point
+    evaluation ("tc") gives 6-13 % here for the broad wavelets (docs/detector_wavelets.md).
+    """
+    alpha = 0.9
+    local = [0, 0]
+    bands = {(2.0, 8.0): [0, 0], (0.0, 1.0): [0, 0]}
+    for _ in range(N_SERIES):
+        result = cwt(_red_noise(rng, alpha, N_SAMPLES), DT, wavelet=mother)
+        sig = power_significance(result, alpha, background="filtered")
+        assert sig.model == "filtered"
+        outside = ~in_coi(result)
+        local[0] += int(np.count_nonzero((sig.ratio(result.power) > 1.0) & outside))
+        local[1] += int(np.count_nonzero(outside))
+        for band, counts in bands.items():
+            avg = scale_average_significance(result, alpha, band, background="filtered")
+            usable = ~band_in_coi(result, band)
+            counts[0] += int(
+                np.count_nonzero((scale_average(result, band) > avg.threshold) & usable)
+            )
+            counts[1] += int(np.count_nonzero(usable))
+    assert 0.03 <= local[0] / local[1] <= 0.08
+    for band, (exceed, total) in bands.items():
+        assert 0.02 <= exceed / total <= 0.10, band
+
+
+def test_background_models_agree_for_white_noise_at_resolved_scales() -> None:
+    """alpha = 0: "filtered" is the wavelet's energy on the FFT grid, 1 away from Nyquist."""
+    result = cwt(np.sin(np.arange(2048) * 0.21), DT, wavelet=Paul())
+    tc = power_significance(result, 0.0, background="tc")
+    filtered = power_significance(result, 0.0, background="filtered")
+    resolved = result.periods > 1.0  # well above the Nyquist period 2 dt
+    np.testing.assert_allclose(filtered.background[resolved], tc.background[resolved], rtol=0.02)
+    with pytest.raises(ValueError, match="unknown background model 'pink'; choose one of tc"):
+        power_significance(result, 0.0, background="pink")

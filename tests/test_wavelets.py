@@ -19,6 +19,7 @@ from detector.wavelets import (
     band_mask,
     cone_of_influence,
     cwt,
+    expected_power,
     get_wavelet,
     in_coi,
     scale_average,
@@ -261,6 +262,7 @@ def test_get_wavelet() -> None:
     assert WAVELET_NAMES == ("paul", "morlet", "mexhat")
     for name in WAVELET_NAMES:
         assert get_wavelet(name).name == name
+        assert isinstance(get_wavelet(name), MotherWavelet)  # satisfies the Protocol
     assert get_wavelet("Paul") == Paul()
     with pytest.raises(ValueError, match=r"unknown wavelet 'haar'; choose one of paul, morlet"):
         get_wavelet("haar")
@@ -352,3 +354,29 @@ def test_band_in_coi_agrees_with_in_coi() -> None:
         result.periods[largest] * paul.coi_factor / paul.fourier_factor, abs=DT
     )
     assert first_clear == pytest.approx(4.0, abs=0.1)
+
+
+@pytest.mark.parametrize("mother", MOTHERS, ids=MOTHER_IDS)
+def test_expected_power_matches_white_noise(
+    mother: MotherWavelet, rng: np.random.Generator
+) -> None:
+    """expected_power(P = 1) predicts the mean white-noise power per scale, Nyquist cut included.
+
+    Scales 0.1-0.4 s (J = 48), where the Morlet loses part of its spectrum beyond the
+    Nyquist frequency. 8 series of 16384 samples hold > 10^4 independent values per scale
+    (decorrelation time gamma s), a standard error <= 1.5 % even for the real Mexican
+    hat's chi-square(1) values, so the 5 % tolerance is over 3 standard errors.
+    """
+    J = 48
+    sums = np.zeros(J + 1)
+    counts = np.zeros(J + 1)
+    for _ in range(8):
+        result = cwt(rng.standard_normal(16384), DT, wavelet=mother, J=J)
+        outside = ~in_coi(result)
+        sums += np.where(outside, result.power, 0.0).sum(axis=1) / result.variance
+        counts += outside.sum(axis=1)
+    predicted = expected_power(result, np.ones_like)
+    np.testing.assert_allclose(sums / counts, predicted, rtol=0.05)
+    if isinstance(mother, Morlet):
+        assert predicted[0] < 0.8  # much of the s0 = 2 dt Morlet lies beyond Nyquist
+    assert predicted[J] == pytest.approx(1.0, rel=0.01)  # resolved scale: T&C eq. 8

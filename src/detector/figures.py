@@ -22,6 +22,7 @@ from numpy.typing import ArrayLike, NDArray
 
 from detector.fileio import atomic_path
 from detector.significance import (
+    BACKGROUND_MODELS,
     ar1_coefficient,
     power_significance,
     scale_average_significance,
@@ -107,7 +108,12 @@ def _resolve_wavelet(wavelet: str | MotherWavelet) -> MotherWavelet:
 
 
 def _analyse(
-    x: FloatArray, dt: float, wavelet: MotherWavelet, band: tuple[float, float], J: int
+    x: FloatArray,
+    dt: float,
+    wavelet: MotherWavelet,
+    band: tuple[float, float],
+    J: int,
+    background: str,
 ) -> _Column:
     result = cwt(x, dt, wavelet=wavelet, J=J)
     band_power = scale_average(result, band)
@@ -117,8 +123,12 @@ def _analyse(
         floor = result.variance * 10.0 ** (-SCALOGRAM_RANGE_DB / 10.0) * 1e-3
         power_db = 10.0 * np.log10(np.maximum(power, floor) / result.variance)
         alpha = ar1_coefficient(x)
-        ratio = power_significance(result, alpha, SIGNIFICANCE_LEVEL).ratio(power)
-        threshold = scale_average_significance(result, alpha, band, SIGNIFICANCE_LEVEL).threshold
+        ratio = power_significance(result, alpha, SIGNIFICANCE_LEVEL, background=background).ratio(
+            power
+        )
+        threshold = scale_average_significance(
+            result, alpha, band, SIGNIFICANCE_LEVEL, background=background
+        ).threshold
     else:  # a constant series: no power, no significance
         power_db = np.full(result.W.shape, -SCALOGRAM_RANGE_DB)
         ratio = None
@@ -230,6 +240,7 @@ def plot_collision_analysis(
     beta_band: tuple[float, float] = (0.0, 1.0),
     title: str = "",
     J: int = 168,
+    background: str = "filtered",
     figsize_in: tuple[float, float] = (12.0, 9.0),
     dpi: int = 100,
 ) -> Path:
@@ -240,7 +251,8 @@ def plot_collision_analysis(
     scalogram (period on a log axis, dB re the series variance; hatched: cone of
     influence; black contour: 95 % AR(1) red-noise significance, T&C eq. 18), (c)
     scale-averaged power in the band (T&C eq. 24) with the 95 % significance line
-    (T&C eq. 26), the AR(1) coefficient estimated from each series. Vertical lines:
+    (T&C eq. 26), the AR(1) coefficient estimated from each series (lag-1
+    autocorrelation) and the series variance as sigma^2. Vertical lines:
     motor on/off (dashed), true contact (solid), detections (dotted).
 
     Args:
@@ -255,6 +267,9 @@ def plot_collision_analysis(
         accel_band, beta_band: period bands (p_min, p_max) in s for the averages.
         title: figure title.
         J: number of scales minus one for the CWT (dj = 1/24, s0 = 2 dt).
+        background: red-noise background model for the significance lines, "filtered"
+            (default: right for the strongly red 20 Hz estimates) or "tc" (T&C's
+            eq. 16 at the Fourier period); see :mod:`detector.significance`.
         figsize_in, dpi: figure size in inches and resolution; the PNG is exactly
             round(width * dpi) x round(height * dpi) pixels.
 
@@ -273,8 +288,12 @@ def plot_collision_analysis(
     ax_hat = _as_series("a_x_hat", a_x_hat, n)
     beta = _as_series("beta_hat", beta_hat, n)
     mother = _resolve_wavelet(wavelet)
-    accel_col = _analyse(ax_hat, dt, mother, accel_band, J)
-    beta_col = _analyse(beta, dt, mother, beta_band, J)
+    if background not in BACKGROUND_MODELS:
+        raise ValueError(
+            f"unknown background model {background!r}; choose one of {', '.join(BACKGROUND_MODELS)}"
+        )
+    accel_col = _analyse(ax_hat, dt, mother, accel_band, J, background)
+    beta_col = _analyse(beta, dt, mother, beta_band, J, background)
     events = {
         "motor_on_s": motor_on_s,
         "motor_off_s": motor_off_s,

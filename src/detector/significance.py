@@ -18,7 +18,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 from scipy.stats import chi2
 
-from detector.wavelets import CWTResult, band_mask
+from detector.wavelets import CWTResult, band_mask, expected_power
 
 FloatArray = NDArray[np.float64]
 BoolArray = NDArray[np.bool_]
@@ -26,6 +26,14 @@ BoolArray = NDArray[np.bool_]
 #: Degrees of freedom of one wavelet power value (T&C sec. 4; dimensionless).
 _DOF_COMPLEX = 2.0
 _DOF_REAL = 1.0
+
+#: Background models: "tc" evaluates T&C eq. 16 at each scale's Fourier period (the
+#: paper's method); "filtered" weights eq. 16 by each daughter wavelet's energy
+#: spectrum (:func:`detector.wavelets.expected_power`), exact for stationary AR(1)
+#: noise away from the edges. They agree for slowly varying spectra; for strongly red
+#: noise (alpha >= 0.8) "tc" underestimates the background of the broad Paul and
+#: Mexican-hat wavelets (see docs/detector_wavelets.md).
+BACKGROUND_MODELS: tuple[str, ...] = ("tc", "filtered")
 
 
 def ar1_coefficient(x: ArrayLike) -> float:
@@ -78,8 +86,23 @@ def red_noise_spectrum(alpha: float, periods: ArrayLike, dt: float) -> FloatArra
         raise ValueError(f"dt must be positive, got {dt}")
     if not np.all(p > 0.0):
         raise ValueError("periods must all be positive")
-    freq = dt / p  # normalised frequency k / N
+    return _ar1_spectrum(alpha, dt / p)  # normalised frequency k / N = dt / period
+
+
+def _ar1_spectrum(alpha: float, freq: FloatArray) -> FloatArray:
+    """T&C eq. 16 at normalised frequency ``freq`` (cycles per sample)."""
     return (1.0 - alpha**2) / (1.0 + alpha**2 - 2.0 * alpha * np.cos(2.0 * math.pi * freq))
+
+
+def _background_factors(result: CWTResult, alpha: float, background: str) -> FloatArray:
+    """Expected red-noise |W|^2 / sigma^2 per scale under the chosen model, (J+1,)."""
+    if background == "tc":
+        return red_noise_spectrum(alpha, result.periods, result.dt)
+    if background == "filtered":
+        return expected_power(result, lambda f: _ar1_spectrum(alpha, f))
+    raise ValueError(
+        f"unknown background model {background!r}; choose one of {', '.join(BACKGROUND_MODELS)}"
+    )
 
 
 def _dof_min(result: CWTResult) -> float:
@@ -98,6 +121,7 @@ class PowerSignificance:
         level: the confidence level (e.g. 0.95).
         alpha: the AR(1) coefficient used.
         variance: sigma^2 used, signal units^2.
+        model: the background model ("tc" or "filtered").
     """
 
     threshold: FloatArray
@@ -106,6 +130,7 @@ class PowerSignificance:
     level: float
     alpha: float
     variance: float
+    model: str
 
     def ratio(self, power: FloatArray) -> FloatArray:
         """power / threshold per (scale, time); > 1 is significant. ``power`` (J+1, N)."""
@@ -113,7 +138,12 @@ class PowerSignificance:
 
 
 def power_significance(
-    result: CWTResult, alpha: float, level: float = 0.95, *, variance: float | None = None
+    result: CWTResult,
+    alpha: float,
+    level: float = 0.95,
+    *,
+    variance: float | None = None,
+    background: str = "tc",
 ) -> PowerSignificance:
     """Red-noise significance threshold of |W|^2 at every scale (T&C eqs. 16-18).
 
@@ -122,20 +152,23 @@ def power_significance(
         alpha: lag-1 autocorrelation of the background (e.g. :func:`ar1_coefficient`).
         level: confidence level in (0, 1).
         variance: sigma^2, signal units^2 (default: the variance of the transformed series).
+        background: "tc" (T&C eq. 16 at the Fourier period) or "filtered"
+            (see ``BACKGROUND_MODELS``).
     """
     alpha = _check_alpha(alpha)
     level = _check_level(level)
     sigma2 = result.variance if variance is None else float(variance)
-    background = sigma2 * red_noise_spectrum(alpha, result.periods, result.dt)
+    mean = sigma2 * _background_factors(result, alpha, background)
     dof = _dof_min(result)
-    threshold = background * chi2.ppf(level, dof) / dof  # T&C eq. 18
+    threshold = mean * chi2.ppf(level, dof) / dof  # T&C eq. 18
     return PowerSignificance(
         threshold=threshold,
-        background=background,
+        background=mean,
         dof=dof,
         level=level,
         alpha=alpha,
         variance=sigma2,
+        model=background,
     )
 
 
@@ -154,6 +187,7 @@ class ScaleAverageSignificance:
         level: the confidence level.
         alpha: the AR(1) coefficient used.
         variance: sigma^2 used, signal units^2.
+        model: the background model ("tc" or "filtered").
     """
 
     threshold: float
@@ -166,6 +200,7 @@ class ScaleAverageSignificance:
     level: float
     alpha: float
     variance: float
+    model: str
 
 
 def scale_average_significance(
@@ -175,6 +210,7 @@ def scale_average_significance(
     level: float = 0.95,
     *,
     variance: float | None = None,
+    background: str = "tc",
 ) -> ScaleAverageSignificance:
     """Red-noise significance of the scale-averaged power over ``band`` (T&C sec. 5b).
 
@@ -191,10 +227,13 @@ def scale_average_significance(
         band: (p_min, p_max) Fourier-period band, s.
         level: confidence level in (0, 1).
         variance: sigma^2, signal units^2 (default: the series variance).
+        background: "tc" (T&C eq. 16 at the Fourier period) or "filtered"
+            (see ``BACKGROUND_MODELS``); it supplies the P_j of eq. 27.
     """
     alpha = _check_alpha(alpha)
     level = _check_level(level)
     sigma2 = result.variance if variance is None else float(variance)
+    factors = _background_factors(result, alpha, background)
     mask = band_mask(result, band)
     scales = result.scales[mask]
     n_a = int(mask.sum())
@@ -204,14 +243,13 @@ def scale_average_significance(
     dof_min = _dof_min(result)
     dof = dof_min * n_a * s_avg / s_mid * math.sqrt(1.0 + (n_a * dj / result.wavelet.dj0) ** 2)
     # T&C eq. 28
-    p_k = red_noise_spectrum(alpha, result.periods[mask], result.dt)
-    p_bar = s_avg * float(np.sum(p_k / scales))  # T&C eq. 27
+    p_bar = s_avg * float(np.sum(factors[mask] / scales))  # T&C eq. 27
     scale_factor = dj * result.dt / (result.wavelet.c_delta * s_avg)
-    background = sigma2 * scale_factor * p_bar
-    threshold = background * chi2.ppf(level, dof) / dof  # T&C eq. 26
+    mean = sigma2 * scale_factor * p_bar
+    threshold = mean * chi2.ppf(level, dof) / dof  # T&C eq. 26
     return ScaleAverageSignificance(
         threshold=float(threshold),
-        background=float(background),
+        background=float(mean),
         dof=float(dof),
         n_scales=n_a,
         s_avg=s_avg,
@@ -220,6 +258,7 @@ def scale_average_significance(
         level=level,
         alpha=alpha,
         variance=sigma2,
+        model=background,
     )
 
 
@@ -236,6 +275,7 @@ class TimeAverageSignificance:
         level: the confidence level.
         alpha: the AR(1) coefficient used.
         variance: sigma^2 used, signal units^2.
+        model: the background model ("tc" or "filtered").
     """
 
     threshold: FloatArray
@@ -245,6 +285,7 @@ class TimeAverageSignificance:
     level: float
     alpha: float
     variance: float
+    model: str
 
 
 def time_average_significance(
@@ -254,12 +295,13 @@ def time_average_significance(
     level: float = 0.95,
     *,
     variance: float | None = None,
+    background: str = "tc",
 ) -> TimeAverageSignificance:
     """Red-noise significance of power averaged over ``n_avg`` time samples (T&C sec. 5a).
 
     nu = nu_min sqrt(1 + (n_a dt / (gamma s))^2), at least nu_min (T&C eq. 23), with the
     time-decorrelation factor gamma from T&C Table 2. ``n_avg`` defaults to N (the
-    global wavelet spectrum, T&C eq. 22).
+    global wavelet spectrum, T&C eq. 22). ``background`` as in :func:`power_significance`.
     """
     alpha = _check_alpha(alpha)
     level = _check_level(level)
@@ -270,14 +312,15 @@ def time_average_significance(
     dof_min = _dof_min(result)
     dof = dof_min * np.sqrt(1.0 + (n_a * result.dt / (result.wavelet.gamma * result.scales)) ** 2)
     dof = np.maximum(dof, dof_min)  # T&C eq. 23
-    background = sigma2 * red_noise_spectrum(alpha, result.periods, result.dt)
-    threshold = background * chi2.ppf(level, dof) / dof
+    mean = sigma2 * _background_factors(result, alpha, background)
+    threshold = mean * chi2.ppf(level, dof) / dof  # T&C eq. 23 with eq. 18
     return TimeAverageSignificance(
         threshold=threshold,
-        background=background,
+        background=mean,
         dof=dof,
         n_avg=n_a,
         level=level,
         alpha=alpha,
         variance=sigma2,
+        model=background,
     )

@@ -17,6 +17,7 @@ Conventions:
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from functools import lru_cache
 from typing import Protocol, runtime_checkable
@@ -515,3 +516,21 @@ def band_in_coi(result: CWTResult, band: tuple[float, float]) -> BoolArray:
     """True where the band's largest period is inside the cone (edge-affected), shape (N,)."""
     mask = band_mask(result, band)
     return result.coi < result.periods[mask].max()
+
+
+def expected_power(result: CWTResult, spectrum: Callable[[FloatArray], FloatArray]) -> FloatArray:
+    """Expected |W|^2 / sigma^2 per scale for stationary noise of a given spectrum, (J+1,).
+
+    ``spectrum`` maps normalised frequency f (cycles per sample, in [-0.5, 0.5)) to the
+    noise's discrete power spectrum normalised to unit mean over f (1 for white noise;
+    T&C eq. 16 for AR(1)). The expectation is the spectrum weighted by each daughter
+    wavelet's energy spectrum on the padded FFT grid, (1/M) sum_k |psi_hat_j(w_k)|^2 P(f_k)
+    (T&C eqs. 4 and 6, away from the edges); unlike T&C's evaluation of P at the
+    Fourier period, it accounts for the wavelet's bandwidth and the Nyquist cut.
+    """
+    n_pad = _next_pow2(result.n)
+    J = result.scales.size - 1
+    bank = _filter_bank(n_pad, result.dt, float(result.scales[0]), result.dj, J, result.wavelet)
+    f = scipy.fft.fftfreq(n_pad)
+    energy = np.square(bank.real) + np.square(bank.imag)
+    return (energy @ np.asarray(spectrum(f), dtype=np.float64)) / n_pad
