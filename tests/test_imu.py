@@ -66,7 +66,7 @@ def _stream(model: ImuModel, accel, gyro, quats):
 def test_design_rate_gives_exact_50_ms_interval() -> None:
     params = ImuParams()
     assert params.dt_s == 0.05
-    assert params.input_rate_hz == 200.0
+    assert params.input_rate_hz == 20.0 * params.oversample
     accel, gyro, quats = _at_rest(200, params)
     batch = ImuModel(params, np.random.default_rng(1)).process(accel, gyro, quats)
     assert batch.t.shape == (200,)
@@ -199,7 +199,9 @@ def test_band_limit_passes_slow_and_attenuates_fast_motion() -> None:
     n = 400
     t_in = np.arange(n * params.oversample) / params.input_rate_hz
     quats = np.tile(LEVEL, (n, 1))
-    for freq_hz, low, high in ((0.5, 0.98, 1.001), (60.0, 0.0, 0.2)):
+    # Slow motion passes; motion near the input Nyquist rate (above the 20 Hz band) not.
+    fast_hz = 0.45 * params.input_rate_hz
+    for freq_hz, low, high in ((0.5, 0.98, 1.001), (fast_hz, 0.0, 0.2)):
         accel = np.zeros((t_in.size, 3))
         accel[:, 0] = np.sin(2.0 * np.pi * freq_hz * t_in)
         out = ImuModel(params, np.random.default_rng(0)).process(accel, accel, quats)
@@ -257,14 +259,15 @@ def test_quat_to_rpy_matches_scipy_vectorised(rng: np.random.Generator) -> None:
 def test_bad_inputs_raise_clear_errors(rng: np.random.Generator) -> None:
     params = ImuParams()
     model = ImuModel(params, rng)
-    with pytest.raises(ValueError, match=r"accelerometer input must have shape \(10, 3\)"):
-        model.push_block(np.zeros((9, 3)), np.zeros((10, 3)), LEVEL)
+    k = params.oversample
+    with pytest.raises(ValueError, match=rf"accelerometer input must have shape \({k}, 3\)"):
+        model.push_block(np.zeros((k - 1, 3)), np.zeros((k, 3)), LEVEL)
     with pytest.raises(ValueError, match="quat_world_sensor"):
-        model.push_block(np.zeros((10, 3)), np.zeros((10, 3)), LEVEL[:3])
-    with pytest.raises(ValueError, match=r"gyro input must have shape \(20, 3\)"):
-        model.process(np.zeros((20, 3)), np.zeros((10, 3)), np.tile(LEVEL, (2, 1)))
+        model.push_block(np.zeros((k, 3)), np.zeros((k, 3)), LEVEL[:3])
+    with pytest.raises(ValueError, match=rf"gyro input must have shape \({2 * k}, 3\)"):
+        model.process(np.zeros((2 * k, 3)), np.zeros((k, 3)), np.tile(LEVEL, (2, 1)))
     with pytest.raises(ValueError, match="bandwidth_hz"):
-        ImuParams(bandwidth_hz=150.0)
+        ImuParams(bandwidth_hz=0.6 * params.input_rate_hz)
     with pytest.raises(ValueError, match="oversample"):
         ImuParams(oversample=0)
     with pytest.raises(ValueError, match="accel_noise_density"):

@@ -1,0 +1,124 @@
+"""``paddysim sweep``: run a resumable sweep of trials, or summarise one.
+
+Examples::
+
+    paddysim sweep --out runs/paper                      # the paper's 28 trials
+    paddysim sweep --out runs/quick --heights 0,50 --trials 2 --duration 6
+    paddysim sweep --out runs/paper --scheduler tcp://head:8786   # on a Dask cluster
+    paddysim sweep --summary runs/paper                  # table + runs/paper/outcomes.png
+
+Exit codes: 0 all trials ok, 1 some trials failed (rerun the same command to retry
+them), 2 bad input (one line on stderr).
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+from pathlib import Path
+
+from paddysim import sweep
+from paddysim.errors import UsageError
+from paddysim.manifest import ManifestError, read_manifest
+from paddysim.report import format_table, outcome_table, plot_outcomes
+
+#: Name of the outcome figure written into the sweep directory.
+OUTCOMES_PNG = "outcomes.png"
+
+
+def _heights(text: str) -> list[float]:
+    """Parse ``0,30,40`` (mm); range checks happen in the sweep spec."""
+    try:
+        values = [float(part) for part in text.split(",") if part.strip()]
+    except ValueError:
+        values = []
+    if not values or not all(math.isfinite(v) for v in values):
+        raise argparse.ArgumentTypeError(f"expected comma-separated heights in mm, got {text!r}")
+    return values
+
+
+def add_parser(subparsers: argparse._SubParsersAction) -> None:
+    """Register ``paddysim sweep``."""
+    p = subparsers.add_parser(
+        "sweep",
+        help="run a resumable sweep of trials (locally or on Dask), or summarise one",
+        description="Run a resumable sweep of trials (locally or on Dask), or summarise one.",
+    )
+    mode = p.add_mutually_exclusive_group(required=True)
+    mode.add_argument("--out", metavar="DIR", type=Path, help="sweep directory (resumable)")
+    mode.add_argument(
+        "--summary",
+        metavar="DIR",
+        type=Path,
+        help="print the outcome table of DIR, write its figure",
+    )
+    p.add_argument("--preset", choices=sorted(sweep.PRESETS), help="trial set (default: paper)")
+    p.add_argument("--heights", type=_heights, help="ridge heights, mm, e.g. 0,30,40,50,55,60")
+    p.add_argument("--trials", type=int, help="trials per height (default: 5, or the preset's)")
+    p.add_argument("--seed", type=int, default=0, help="sweep seed (default 0)")
+    p.add_argument("--workers", type=int, help="local worker processes (default: CPU count)")
+    p.add_argument("--scheduler", metavar="ADDRESS", help="Dask scheduler, e.g. tcp://host:8786")
+    p.add_argument(
+        "--duration",
+        type=float,
+        default=sweep.DEFAULT_DURATION_S,
+        help=f"simulated seconds per trial (default {sweep.DEFAULT_DURATION_S:g})",
+    )
+    p.add_argument("--orientation", choices=sweep.ORIENTATIONS, default="across")
+    p.add_argument(
+        "--trial-fn",
+        metavar="MODULE:FUNCTION",
+        help="run this trial function instead of the simulator (it gets the TrialPlan)",
+    )
+    p.add_argument("--no-progress", action="store_true", help="no progress bar")
+    p.set_defaults(func=run)
+
+
+def _summarise(directory: Path) -> int:
+    manifest = directory / sweep.MANIFEST_FILE
+    try:
+        rows = read_manifest(manifest)
+    except FileNotFoundError:
+        raise UsageError(f"no sweep manifest at {manifest}") from None
+    except ManifestError as exc:
+        raise UsageError(str(exc)) from None
+    outcomes = outcome_table(rows)
+    print(format_table(outcomes))
+    try:
+        plot_outcomes(outcomes, directory / OUTCOMES_PNG)
+    except OSError as exc:
+        raise UsageError(f"cannot write {directory / OUTCOMES_PNG}: {exc}") from None
+    print(f"figure: {directory / OUTCOMES_PNG}")
+    return 0
+
+
+def run(args: argparse.Namespace) -> int:
+    """Run the sweep (``--out``) or summarise one (``--summary``)."""
+    if args.summary is not None:
+        return _summarise(args.summary)
+    spec = sweep.spec_from_options(
+        preset=args.preset,
+        heights_mm=args.heights,
+        trials=args.trials,
+        seed=args.seed,
+        orientation=args.orientation,
+        duration_s=args.duration,
+    )
+    trial_fn = None if args.trial_fn is None else sweep.resolve_callable(args.trial_fn)
+    result = sweep.run_sweep(
+        spec,
+        args.out,
+        workers=args.workers,
+        scheduler=args.scheduler,
+        trial_fn=trial_fn,
+        progress=not args.no_progress,
+    )
+    print(
+        f"{result.ran} run, {result.skipped} skipped, {result.failed} failed "
+        f"in {result.wall_s:.1f} s; manifest {result.out_dir / sweep.MANIFEST_FILE}"
+    )
+    status = _summarise(result.out_dir)
+    if result.failed:
+        print(f"{result.failed} trials failed: rerun the same command to retry them")
+        return 1
+    return status

@@ -1,0 +1,596 @@
+"""Run many trials (heights x repetitions) in parallel, resumably, locally or on Dask.
+
+Layout of a sweep directory ``DIR``:
+
+- ``DIR/sweep.json``: the sweep's parameters and its trial list (id, height, seed); a
+  resumed sweep must match it exactly (else :class:`SweepMismatch`).
+- ``DIR/manifest.csv``: one row per finished trial (see :mod:`paddysim.manifest`),
+  rewritten atomically after every finished trial, in plan order.
+- ``DIR/trials/<id>.mcap``: one file per trial, written by the trial function
+  (atomically: the runner writes a temporary ``*.part`` file and renames it).
+
+Resuming: a trial is skipped when its manifest row says ``ok`` and its file exists; any
+other trial (missing, failed, file gone) is run again.  Stale ``*.part`` files of an
+interrupted run are removed on start.  Killing a sweep loses only the trials in flight.
+
+Seeds: each trial's seed comes from ``numpy.random.SeedSequence(seed, spawn_key=(height
+in 0.1 mm, trial index))``, so it depends only on the sweep seed and the trial's
+identity, never on worker count or completion order.
+
+Trial functions: ``trial_fn(config, seed, path) -> TrialSummary`` (default: the
+simulator's :func:`paddysim.runner.simulate_to_file`), with ``config = config_fn(plan)``
+(default: a :class:`paddysim.runner.TrialConfig` built from the :class:`TrialPlan`).  Both
+must be importable module-level functions (they are pickled by reference to workers).
+Heights are in metres inside, mm in trial ids, the manifest and at the CLI.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import dataclasses
+import importlib
+import importlib.util
+import json
+import math
+import multiprocessing
+import os
+import sys
+import time
+from collections.abc import Callable, Iterator, Sequence
+from concurrent.futures import ProcessPoolExecutor, as_completed
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any, Protocol
+
+import numpy as np
+from tqdm import tqdm
+
+import paddysim
+from detector.fileio import atomic_path
+from paddysim.errors import UsageError
+from paddysim.manifest import ManifestError, ManifestRow, read_manifest, write_manifest
+from paddysim.results import TrialSummary
+
+#: Trials per ridge height, mm -> count (paper sec. 2.1: 3 trials at 0 mm, 5 at the others).
+PAPER_PRESET: dict[float, int] = {0.0: 3, 30.0: 5, 40.0: 5, 50.0: 5, 55.0: 5, 60.0: 5}
+#: Named presets of ``--preset``.
+PRESETS: dict[str, dict[float, int]] = {"paper": PAPER_PRESET}
+#: Allowed ridge heights, mm (the paper's mold is 100 mm wide; its heights reach 60 mm).
+MIN_HEIGHT_MM, MAX_HEIGHT_MM = 0.0, 100.0
+#: Heights are resolved to 0.1 mm in trial ids and seeds.
+HEIGHT_STEPS_PER_MM = 10
+#: Trials per height when heights are given without a count (paper: 5 per height).
+DEFAULT_TRIALS_PER_HEIGHT = 5
+#: Simulated duration of a trial, s (design notes: settle 2 s, motor 2-14 s, stop to 18 s).
+DEFAULT_DURATION_S = 18.0
+#: Ridge orientations (design notes sec. 1: 350 mm side across the path, or along it).
+ORIENTATIONS = ("across", "along")
+#: Version of the ``sweep.json`` layout.
+SWEEP_FORMAT = "paddysim-sweep/1"
+
+SWEEP_FILE = "sweep.json"
+MANIFEST_FILE = "manifest.csv"
+TRIALS_DIR = "trials"
+PART_SUFFIX = ".part"
+MM_PER_M = 1000.0
+
+
+class SweepMismatch(UsageError):
+    """The output directory holds a sweep made with different parameters."""
+
+
+class TrialFn(Protocol):
+    """A trial function: simulate ``config`` with ``seed``, write the MCAP to ``path``."""
+
+    def __call__(self, config: Any, seed: int, path: Path) -> TrialSummary: ...
+
+
+@dataclass(frozen=True, kw_only=True)
+class TrialPlan:
+    """One trial of a sweep.
+
+    Attributes:
+        trial_id: e.g. ``h050_t03`` (height in mm, 1-based trial index).
+        height_m: ridge height, m.
+        trial_index: 1-based repetition index at this height.
+        seed: the trial's seed (see :func:`trial_seed`).
+        orientation: ``"across"`` or ``"along"``.
+        duration_s: simulated duration, s.
+        file: the trial's MCAP, relative to the sweep directory (POSIX separators).
+    """
+
+    trial_id: str
+    height_m: float
+    trial_index: int
+    seed: int
+    orientation: str
+    duration_s: float
+    file: str
+
+    @property
+    def height_mm(self) -> float:
+        """Ridge height, mm."""
+        return self.height_m * MM_PER_M
+
+
+@dataclass(frozen=True, kw_only=True)
+class SweepSpec:
+    """What a sweep runs (everything that determines its results).
+
+    Attributes:
+        trials_per_height: ridge height in mm -> number of trials, in run order.
+        seed: the sweep's seed (non-negative).
+        orientation: ridge orientation, ``"across"`` or ``"along"``.
+        duration_s: simulated duration of each trial, s.
+        preset: the preset's name, or None when the heights were given.
+    """
+
+    trials_per_height: dict[float, int]
+    seed: int = 0
+    orientation: str = "across"
+    duration_s: float = DEFAULT_DURATION_S
+    preset: str | None = None
+
+    def __post_init__(self) -> None:
+        if not self.trials_per_height:
+            raise UsageError("no ridge heights given")
+        for height_mm, count in self.trials_per_height.items():
+            check_height_mm(height_mm)
+            if count < 1:
+                raise UsageError(f"trial count must be >= 1, got {count} for {height_mm:g} mm")
+        if self.seed < 0:
+            raise UsageError(f"seed must be >= 0, got {self.seed}")
+        if self.orientation not in ORIENTATIONS:
+            raise UsageError(
+                f"orientation must be one of {', '.join(ORIENTATIONS)}, got {self.orientation!r}"
+            )
+        if not (math.isfinite(self.duration_s) and self.duration_s > 0.0):
+            raise UsageError(f"duration must be > 0 s, got {self.duration_s}")
+
+    def plans(self) -> list[TrialPlan]:
+        """The sweep's trials, in run order (heights as given, then trial index)."""
+        out = []
+        for height_mm, count in self.trials_per_height.items():
+            for index in range(1, count + 1):
+                tid = trial_id(height_mm, index)
+                out.append(
+                    TrialPlan(
+                        trial_id=tid,
+                        height_m=height_mm / MM_PER_M,
+                        trial_index=index,
+                        seed=trial_seed(self.seed, height_mm, index),
+                        orientation=self.orientation,
+                        duration_s=self.duration_s,
+                        file=f"{TRIALS_DIR}/{tid}.mcap",
+                    )
+                )
+        return out
+
+
+@dataclass(frozen=True, kw_only=True)
+class TrialTask:
+    """What a worker needs to run one trial (picklable).
+
+    Attributes:
+        plan: the trial.
+        out_dir: the sweep directory, absolute (shared by all workers).
+        trial_fn: the trial function.
+        config_fn: builds the trial function's config from ``plan``.
+    """
+
+    plan: TrialPlan
+    out_dir: str
+    trial_fn: TrialFn
+    config_fn: Callable[[TrialPlan], Any]
+
+
+@dataclass(frozen=True, kw_only=True)
+class SweepResult:
+    """Outcome of :func:`run_sweep`.
+
+    Attributes:
+        out_dir: the sweep directory.
+        rows: the manifest's rows after the run, in plan order.
+        skipped: trials already finished before this run (not run again).
+        ran: trials run in this run.
+        failed: trials whose row says ``failed`` after this run.
+        wall_s: wall-clock time of this run, s.
+    """
+
+    out_dir: Path
+    rows: list[ManifestRow]
+    skipped: int
+    ran: int
+    failed: int
+    wall_s: float
+
+
+def check_height_mm(height_mm: float) -> float:
+    """Return ``height_mm`` (mm) if it is a valid ridge height, else raise UsageError."""
+    if not (math.isfinite(height_mm) and MIN_HEIGHT_MM <= height_mm <= MAX_HEIGHT_MM):
+        raise UsageError(
+            f"ridge height {height_mm:g} mm is outside {MIN_HEIGHT_MM:g}..{MAX_HEIGHT_MM:g} mm"
+        )
+    steps = height_mm * HEIGHT_STEPS_PER_MM
+    if abs(steps - round(steps)) > 1e-6:
+        raise UsageError(f"ridge height {height_mm:g} mm has more than one decimal (0.1 mm steps)")
+    return height_mm
+
+
+def _height_steps(height_mm: float) -> int:
+    return round(height_mm * HEIGHT_STEPS_PER_MM)
+
+
+def trial_id(height_mm: float, index: int) -> str:
+    """Trial id, e.g. ``h050_t03`` (``h052p5_t01`` for 52.5 mm); index is 1-based."""
+    whole, tenths = divmod(_height_steps(height_mm), HEIGHT_STEPS_PER_MM)
+    height = f"{whole:03d}" + (f"p{tenths}" if tenths else "")
+    return f"h{height}_t{index:02d}"
+
+
+def trial_seed(seed: int, height_mm: float, index: int) -> int:
+    """The seed of trial ``index`` (1-based) at ``height_mm`` in a sweep seeded ``seed``.
+
+    A 32-bit integer from ``SeedSequence(seed, spawn_key=(height in 0.1 mm, index))``:
+    stable across Python processes and versions (no ``hash()``).
+    """
+    sequence = np.random.SeedSequence(seed, spawn_key=(_height_steps(height_mm), index))
+    return int(sequence.generate_state(1, dtype=np.uint32)[0])
+
+
+def spec_from_options(
+    *,
+    preset: str | None,
+    heights_mm: Sequence[float] | None,
+    trials: int | None,
+    seed: int,
+    orientation: str,
+    duration_s: float,
+) -> SweepSpec:
+    """Build a SweepSpec from CLI-style options (heights in mm).
+
+    ``preset`` defaults to ``"paper"`` when no heights are given; ``trials`` overrides
+    every count of the preset, and defaults to 5 per height for given heights.
+    """
+    if trials is not None and trials < 1:
+        raise UsageError(f"--trials must be >= 1, got {trials}")
+    if heights_mm is not None:
+        if preset is not None:
+            raise UsageError("give either --preset or --heights, not both")
+        if len(set(heights_mm)) != len(heights_mm):
+            raise UsageError("--heights lists a height twice")
+        count = DEFAULT_TRIALS_PER_HEIGHT if trials is None else trials
+        per_height = {float(check_height_mm(h)): count for h in heights_mm}
+    else:
+        preset = "paper" if preset is None else preset
+        if preset not in PRESETS:
+            raise UsageError(f"unknown preset {preset!r} (known: {', '.join(PRESETS)})")
+        per_height = {h: (n if trials is None else trials) for h, n in PRESETS[preset].items()}
+    return SweepSpec(
+        trials_per_height=per_height,
+        seed=seed,
+        orientation=orientation,
+        duration_s=duration_s,
+        preset=preset,
+    )
+
+
+# -- default trial and config functions (the simulator, imported lazily) ----------------
+
+
+def simulate_trial(config: Any, seed: int, path: Path) -> TrialSummary:
+    """The default trial function: :func:`paddysim.runner.simulate_to_file`."""
+    from paddysim.runner import simulate_to_file
+
+    return simulate_to_file(config, seed, path)
+
+
+def runner_config(plan: TrialPlan) -> Any:
+    """The default config function: a :class:`paddysim.runner.TrialConfig` for ``plan``."""
+    from paddysim.runner import TrialConfig
+
+    return TrialConfig(
+        height_m=plan.height_m, orientation=plan.orientation, duration_s=plan.duration_s
+    )
+
+
+def plan_as_config(plan: TrialPlan) -> TrialPlan:
+    """Config function that passes the plan itself (for trial functions taking a plan)."""
+    return plan
+
+
+def callable_name(fn: Callable[..., Any]) -> str:
+    """``module:qualname`` of a module-level function (recorded in sweep.json)."""
+    return f"{fn.__module__}:{fn.__qualname__}"
+
+
+def resolve_callable(name: str) -> Callable[..., Any]:
+    """Import ``module:function``; UsageError when it does not exist."""
+    module_name, sep, attr = name.partition(":")
+    if not sep or not module_name or not attr:
+        raise UsageError(f"expected MODULE:FUNCTION, got {name!r}")
+    try:
+        obj: Any = importlib.import_module(module_name)
+        for part in attr.split("."):
+            obj = getattr(obj, part)
+    except (ImportError, AttributeError) as exc:
+        raise UsageError(f"cannot import {name}: {exc}") from None
+    if not callable(obj):
+        raise UsageError(f"{name} is not callable")
+    return obj
+
+
+# -- one trial (runs in a worker) ---------------------------------------------------------
+
+
+def _failed_summary(plan: TrialPlan, error: str) -> TrialSummary:
+    return TrialSummary(height_mm=plan.height_mm, seed=plan.seed, status="failed", error=error)
+
+
+def _failed_row(plan: TrialPlan, error: str) -> ManifestRow:
+    return ManifestRow(trial_id=plan.trial_id, summary=_failed_summary(plan, error))
+
+
+def _one_line(text: str) -> str:
+    return " ".join(text.split())
+
+
+def run_trial_task(task: TrialTask) -> ManifestRow:
+    """Run one trial; any exception of the trial function becomes a ``failed`` row.
+
+    The row's ``height_mm``, ``seed`` and ``file`` come from the plan (``file`` is empty
+    when no file was written), ``wall_s`` is the wall time of the whole task, s.
+    """
+    plan = task.plan
+    path = Path(task.out_dir) / plan.file
+    start = time.perf_counter()
+    try:
+        summary = task.trial_fn(task.config_fn(plan), plan.seed, path)
+        if not isinstance(summary, TrialSummary):
+            raise TypeError(f"trial function returned {type(summary).__name__}, not TrialSummary")
+    except Exception as exc:  # a crashing trial is a failed row, not a crashed sweep
+        summary = _failed_summary(plan, f"{type(exc).__name__}: {exc}")
+    wall_s = time.perf_counter() - start
+    summary = dataclasses.replace(
+        summary,
+        height_mm=plan.height_mm,
+        seed=plan.seed,
+        error=_one_line(summary.error),
+        file=plan.file if path.is_file() else "",
+        wall_s=wall_s,
+    )
+    if summary.status == "ok" and not summary.file:
+        summary = dataclasses.replace(summary, status="failed", error="no file was written")
+    return ManifestRow(trial_id=plan.trial_id, summary=summary)
+
+
+# -- the sweep directory ------------------------------------------------------------------
+
+
+def _sweep_record(spec: SweepSpec, plans: list[TrialPlan], trial_fn: Any, config_fn: Any) -> dict:
+    return {
+        "format": SWEEP_FORMAT,
+        "preset": spec.preset,
+        "seed": spec.seed,
+        "orientation": spec.orientation,
+        "duration_s": spec.duration_s,
+        "trial_fn": callable_name(trial_fn),
+        "config_fn": callable_name(config_fn),
+        "trials": [
+            {"id": p.trial_id, "height_mm": p.height_mm, "seed": p.seed, "file": p.file}
+            for p in plans
+        ],
+    }
+
+
+def _check_same_sweep(path: Path, record: dict) -> None:
+    try:
+        old = json.loads(path.read_text(encoding="utf-8"))
+    except (OSError, ValueError) as exc:
+        raise SweepMismatch(f"cannot read {path}: {exc}") from None
+    if not isinstance(old, dict):
+        raise SweepMismatch(f"{path} is not a sweep record")
+    old.pop("paddysim_version", None)
+    differing = sorted(k for k in set(record) | set(old) if record.get(k) != old.get(k))
+    if differing:
+        raise SweepMismatch(
+            f"{path.parent} holds a sweep made with different parameters "
+            f"({', '.join(differing)} differ); use a new --out directory"
+        )
+
+
+def _remove_stale_parts(*directories: Path) -> int:
+    removed = 0
+    for directory in directories:
+        with os.scandir(directory) as entries:
+            for entry in entries:
+                if entry.name.endswith(PART_SUFFIX) and entry.is_file():
+                    with contextlib.suppress(FileNotFoundError):
+                        os.unlink(entry.path)
+                        removed += 1
+    return removed
+
+
+def prepare_directory(out_dir: Path, record: dict) -> dict[str, ManifestRow]:
+    """Create or check the sweep directory; return the manifest's rows by trial id.
+
+    Raises UsageError (or SweepMismatch) when the directory cannot be written or holds a
+    different sweep.
+    """
+    sweep_file = out_dir / SWEEP_FILE
+    manifest_file = out_dir / MANIFEST_FILE
+    try:
+        (out_dir / TRIALS_DIR).mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        raise UsageError(f"cannot create output directory {out_dir}: {exc.strerror}") from None
+    if sweep_file.exists():
+        _check_same_sweep(sweep_file, record)
+    elif manifest_file.exists():
+        raise SweepMismatch(f"{out_dir} has a {MANIFEST_FILE} but no {SWEEP_FILE}; use a new --out")
+    try:
+        _remove_stale_parts(out_dir, out_dir / TRIALS_DIR)
+        with atomic_path(sweep_file) as tmp:
+            full = {**record, "paddysim_version": paddysim.__version__}
+            tmp.write_text(json.dumps(full, indent=2) + "\n", encoding="utf-8")
+    except OSError as exc:
+        raise UsageError(f"cannot write to output directory {out_dir}: {exc}") from None
+    if not manifest_file.exists():
+        return {}
+    try:
+        return {row.trial_id: row for row in read_manifest(manifest_file)}
+    except ManifestError as exc:
+        raise UsageError(str(exc)) from None
+
+
+def is_finished(row: ManifestRow | None, out_dir: Path) -> bool:
+    """A trial is finished when its row says ok and its file exists."""
+    return (
+        row is not None
+        and row.summary.status == "ok"
+        and bool(row.summary.file)
+        and (out_dir / row.summary.file).is_file()
+    )
+
+
+def format_row(row: ManifestRow) -> str:
+    """One human-readable line about a finished trial."""
+    s = row.summary
+    if s.status != "ok":
+        return f"{row.trial_id}  FAILED  {s.error}  ({s.wall_s:.1f} s)"
+    t_c = "none" if s.t_contact_s is None else f"{s.t_contact_s:.2f} s"
+    return (
+        f"{row.trial_id}  ok  contact {t_c}  stranded {'yes' if s.stranded else 'no'}  "
+        f"cleared {'yes' if s.cleared else 'no'}  ({s.wall_s:.1f} s)"
+    )
+
+
+# -- executors ----------------------------------------------------------------------------
+
+
+def _run_local(tasks: list[TrialTask], workers: int) -> Iterator[ManifestRow]:
+    """Run tasks in local processes (spawn); yield rows as trials finish."""
+    context = multiprocessing.get_context("spawn")
+    pool = ProcessPoolExecutor(max_workers=min(workers, len(tasks)), mp_context=context)
+    try:
+        futures = {pool.submit(run_trial_task, task): task for task in tasks}
+        for future in as_completed(futures):
+            task = futures[future]
+            try:
+                yield future.result()
+            except Exception as exc:  # e.g. BrokenProcessPool: a failed row, retried on resume
+                error = f"worker process failed: {type(exc).__name__}: {exc}"
+                yield ManifestRow(
+                    trial_id=task.plan.trial_id, summary=_failed_summary(task.plan, error)
+                )
+    finally:
+        pool.shutdown(wait=True, cancel_futures=True)
+
+
+def _run_dask(tasks: list[TrialTask], address: str) -> Iterator[ManifestRow]:
+    """Submit tasks to the Dask scheduler at ``address``; yield rows as trials finish."""
+    try:
+        from distributed import Client
+        from distributed import as_completed as dask_as_completed
+    except ImportError:
+        raise UsageError(
+            "--scheduler needs dask.distributed: pip install 'paddysim[cluster]'"
+        ) from None
+    try:
+        client = Client(address)
+    except (OSError, TimeoutError, ValueError) as exc:
+        raise UsageError(f"cannot connect to the Dask scheduler at {address}: {exc}") from None
+    with client:
+        futures = {}
+        for task in tasks:
+            future = client.submit(run_trial_task, task, pure=False)
+            futures[future.key] = (future, task)
+        for future in dask_as_completed([f for f, _ in futures.values()]):
+            task = futures[future.key][1]
+            try:
+                yield future.result()
+            except Exception as exc:  # e.g. KilledWorker: a failed row, retried on resume
+                error = f"dask task failed: {type(exc).__name__}: {exc}"
+                yield ManifestRow(
+                    trial_id=task.plan.trial_id, summary=_failed_summary(task.plan, error)
+                )
+
+
+def run_sweep(
+    spec: SweepSpec,
+    out_dir: str | os.PathLike[str],
+    *,
+    workers: int | None = None,
+    scheduler: str | None = None,
+    trial_fn: TrialFn | None = None,
+    config_fn: Callable[[TrialPlan], Any] | None = None,
+    progress: bool = True,
+) -> SweepResult:
+    """Run (or resume) the sweep ``spec`` into ``out_dir``.
+
+    Args:
+        spec: what to run.
+        out_dir: the sweep directory (created if missing).
+        workers: local worker processes (default ``os.cpu_count()``); ignored with
+            ``scheduler``.
+        scheduler: address of a Dask scheduler (``tcp://host:8786``); the workers must
+            see ``out_dir`` at the same absolute path (shared filesystem).
+        trial_fn: the trial function (default :func:`simulate_trial`).
+        config_fn: builds ``trial_fn``'s config from a plan (default
+            :func:`runner_config` for the default trial function, else
+            :func:`plan_as_config`).
+        progress: show a tqdm progress bar on stderr.
+
+    Raises:
+        UsageError: bad options, an unwritable directory, or a different sweep there.
+    """
+    started = time.perf_counter()
+    if trial_fn is None:
+        if importlib.util.find_spec("paddysim.runner") is None:
+            raise UsageError("the simulator (paddysim.runner) is not available in this install")
+        trial_fn = simulate_trial
+        config_fn = runner_config if config_fn is None else config_fn
+    config_fn = plan_as_config if config_fn is None else config_fn
+    workers = (os.cpu_count() or 1) if workers is None else workers
+    if workers < 1:
+        raise UsageError(f"--workers must be >= 1, got {workers}")
+    out = Path(out_dir).absolute()
+    plans = spec.plans()
+    rows = prepare_directory(out, _sweep_record(spec, plans, trial_fn, config_fn))
+    rows = {p.trial_id: rows[p.trial_id] for p in plans if p.trial_id in rows}
+    todo = [p for p in plans if not is_finished(rows.get(p.trial_id), out)]
+    skipped = len(plans) - len(todo)
+    manifest = out / MANIFEST_FILE
+
+    def write() -> None:
+        write_manifest(manifest, [rows[p.trial_id] for p in plans if p.trial_id in rows])
+
+    write()
+    if skipped:
+        tqdm.write(f"{skipped} of {len(plans)} trials already finished in {out}; skipping them")
+    tasks = [
+        TrialTask(plan=p, out_dir=str(out), trial_fn=trial_fn, config_fn=config_fn) for p in todo
+    ]
+    ran = 0
+    if tasks:
+        finished = _run_dask(tasks, scheduler) if scheduler else _run_local(tasks, workers)
+        with (
+            contextlib.closing(finished),
+            tqdm(
+                total=len(tasks), unit="trial", file=sys.stderr, disable=not progress, leave=False
+            ) as bar,
+        ):
+            for row in finished:
+                rows[row.trial_id] = row
+                write()
+                ran += 1
+                tqdm.write(format_row(row))
+                bar.update(1)
+    ordered = [rows[p.trial_id] for p in plans if p.trial_id in rows]
+    return SweepResult(
+        out_dir=out,
+        rows=ordered,
+        skipped=skipped,
+        ran=ran,
+        failed=sum(r.summary.status != "ok" for r in ordered),
+        wall_s=time.perf_counter() - started,
+    )
