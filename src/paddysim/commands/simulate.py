@@ -1,0 +1,114 @@
+"""``paddysim simulate``: run one trial and write it to an MCAP file.
+
+Heights are given in mm at the command line and converted to metres here.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+import tempfile
+from pathlib import Path
+
+from paddysim.errors import UsageError
+
+#: Largest ridge height accepted, mm (the robot is 340 mm tall; 100 mm is far past stranding).
+MAX_HEIGHT_MM = 100.0
+#: Longest trial accepted, s (a guard against typing ms for s).
+MAX_DURATION_S = 600.0
+
+
+def add_parser(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
+    """Register ``simulate``."""
+    p = sub.add_parser(
+        "simulate",
+        help="simulate one trial and write it to MCAP",
+        description="Simulate the float robot driving into a soft ridge; write one MCAP file.",
+    )
+    p.add_argument(
+        "--height", type=float, required=True, metavar="MM", help="ridge height, mm (0-100)"
+    )
+    p.add_argument("--seed", type=int, default=0, metavar="N", help="trial seed (default 0)")
+    p.add_argument("--out", type=Path, required=True, metavar="FILE.mcap", help="output file")
+    p.add_argument(
+        "--duration", type=float, default=18.0, metavar="S", help="trial length, s (default 18)"
+    )
+    p.add_argument(
+        "--orientation",
+        choices=("across", "along"),
+        default="across",
+        help="ridge orientation relative to the path (default across)",
+    )
+    p.add_argument("--json", action="store_true", help="print one JSON object instead of a summary")
+    p.set_defaults(func=run)
+
+
+def _check(args: argparse.Namespace) -> None:
+    if not (0.0 <= args.height <= MAX_HEIGHT_MM):
+        raise UsageError(
+            f"--height must be between 0 and {MAX_HEIGHT_MM:g} mm, got {args.height:g}"
+        )
+    if not (0.0 < args.duration <= MAX_DURATION_S):
+        raise UsageError(f"--duration must be in (0, {MAX_DURATION_S:g}] s, got {args.duration:g}")
+    if args.seed < 0:
+        raise UsageError(f"--seed must be >= 0, got {args.seed}")
+    out: Path = args.out
+    parent = out.parent if str(out.parent) else Path(".")
+    if out.is_dir():
+        raise UsageError(f"--out {out} is a directory; give a file name")
+    if not parent.is_dir():
+        raise UsageError(f"--out: directory {parent} does not exist")
+    try:  # a real probe: os.access says yes to root even on read-only mounts
+        with tempfile.TemporaryFile(dir=parent):
+            pass
+    except OSError as exc:
+        raise UsageError(f"--out: cannot write in {parent}: {exc.strerror}") from None
+
+
+def run(args: argparse.Namespace) -> int:
+    """Run the trial; print a summary (or JSON); return the exit code."""
+    _check(args)
+    from paddysim.params import TrialConfig
+    from paddysim.runner import simulate_to_file
+
+    motor_off = min(14.0, args.duration)
+    config = TrialConfig(
+        height_m=args.height * 1e-3,
+        orientation=args.orientation,
+        duration_s=args.duration,
+        motor_on_s=min(2.0, motor_off),
+        motor_off_s=motor_off,
+    )
+    try:
+        summary = simulate_to_file(config, args.seed, args.out)
+    except OSError as exc:
+        raise UsageError(f"--out {args.out}: cannot write: {exc.strerror or exc}") from None
+    record = summary.to_dict()
+    record["file"] = summary.file
+    if args.json:
+        print(json.dumps(record))
+    else:
+        if summary.status != "ok":
+            print(f"trial failed: {summary.error}")
+        else:
+            tc = (
+                "no contact"
+                if summary.t_contact_s is None
+                else f"contact at {summary.t_contact_s:.2f} s"
+            )
+            fate = (
+                "stranded"
+                if summary.stranded
+                else ("cleared" if summary.cleared else "neither stranded nor cleared")
+            )
+            print(
+                f"h = {summary.height_mm:g} mm, seed {summary.seed}: {tc}, {fate}; "
+                f"peak ridge force {summary.peak_ridge_force_n:.1f} N, "
+                f"ridge deformation {summary.ridge_deformation_mm:.1f} mm; "
+                f"{summary.duration_s:g} s simulated in {summary.wall_s:.2f} s -> {summary.file}"
+            )
+    if summary.status != "ok":
+        print(f"paddysim: trial failed: {summary.error}", file=sys.stderr)
+        return 1
+    return 0

@@ -1,0 +1,209 @@
+"""Typed parameters of a paddysim scene, one dataclass per concept, each field with its source.
+
+Units are SI (m, kg, s, N, rad) unless a field name says otherwise.  User-facing tools take
+ridge heights in mm and convert at the edge.
+
+Sources are tagged in the field comments:
+  [paper]  Kameyama & Iizuka, sec. 2.1 (the tank experiment);
+  [design] ../shared/design/model.md (the project's reconstruction of the experiment);
+  [sheet]  a datasheet or handbook value;
+  [est]    an engineering estimate for a quantity the paper does not give (reason in docs/model.md);
+  [cal]    calibrated in paddysim against the paper's observations (method in docs/calibration.md).
+"""
+
+from __future__ import annotations
+
+from dataclasses import asdict, dataclass, field
+from typing import Any, Literal
+
+Orientation = Literal["across", "along"]
+
+
+@dataclass(frozen=True, kw_only=True)
+class WaterParams:
+    """Water in the tank and its drag on submerged robot parts."""
+
+    depth: float = 0.050  # m, water above the bed surface [paper]
+    density: float = 997.0  # kg/m^3, fresh water at 25 C [sheet]
+    drag_coefficient: float = (
+        1.1  # -, flat-faced bluff box, Hoerner "Fluid-Dynamic Drag" ch. 3 [sheet]
+    )
+    linear_drag: float = (
+        2.0  # N s/m per m^2 of submerged face, laminar skin friction/wave damping [est]
+    )
+    floats_only: bool = False  # compute displacement of the floats only (ignore hull and wheels)
+
+
+@dataclass(frozen=True, kw_only=True)
+class BedParams:
+    """The glass-bead bed (mud substitute) under the water: a soft contact surface."""
+
+    friction: float = (
+        0.9  # -, wet glass beads against rubber-like lobes; lobes also interlock [cal]
+    )
+    # MuJoCo soft contact: time constant (s) and damping ratio; solimp sets the penetration
+    # at which the full stiffness is reached (wheels sink a few mm) [cal]
+    solref: tuple[float, float] = (0.03, 1.0)
+    solimp: tuple[float, float, float] = (0.6, 0.95, 0.008)
+
+
+@dataclass(frozen=True, kw_only=True)
+class MotorParams:
+    """DC gear motors driving the wheels (a velocity servo with a torque limit = stall torque)."""
+
+    no_load_speed: float = (
+        1.35  # rad/s at u_m = 1 (12.9 rpm; the paper's ~10 rpm is under load) [cal]
+    )
+    stall_torque: float = 2.0  # N m per wheel [est: small 12 V gear motor class]
+    armature: float = 0.005  # kg m^2, reflected rotor inertia through the gearbox [est]
+    gear_damping: float = 0.02  # N m s/rad, gearbox viscous loss [est]
+    # Static friction of the gearbox, N m at the wheel: a high-ratio gear motor is not
+    # back-drivable by the robot's weight on a lobe (up to ~0.35 N m) [est]
+    gear_friction: float = 0.35
+
+
+@dataclass(frozen=True, kw_only=True)
+class RobotParams:
+    """The float robot; geometry and masses are in models/robot.xml (sources there)."""
+
+    mass: float = 3.45  # kg, total [paper]; the MJCF part masses are scaled to this total
+    wheel_friction: float = 0.9  # -, lobe-bed tangential friction [cal]
+    motor: MotorParams = field(default_factory=MotorParams)
+    start_x: float = 0.40  # m, base_link x at start (tank start wall at x = 0) [design]
+
+
+@dataclass(frozen=True, kw_only=True)
+class RidgeParams:
+    """The soft obstacle: glass beads packed in a 100 x 350 mm mold, mold removed [paper].
+
+    Built as a grid of cells, each a body on a vertical (compaction) and a horizontal
+    (bulldozing) slide joint with an elastic-perfectly-plastic spring (MuJoCo 4
+    ``springyield``) and damping; the cells' yield force hardens with compaction
+    (Bekker-like).  See docs/model.md.
+    """
+
+    height: float = 0.0  # m, ridge height h [paper: 0, 30, 40, 50, 55, 60 mm]
+    orientation: Orientation = "across"  # "across": the 350 mm side spans the path [design]
+    length_along: float = 0.100  # m, mold side along the direction of travel (across) [paper]
+    length_across: float = 0.350  # m, mold side across the path (across) [paper]
+    run_up: float = 0.30  # m, from the front of the robot to the ridge's near face [design]
+    cell_size: float = 0.025  # m, cell pitch in both horizontal directions [design: 15-25 mm]
+    # Vertical (compaction) spring of each cell: force per cell = stiffness * elastic part,
+    # elastic part limited to +- yield_vertical (then it flows plastically).
+    stiffness_vertical: float = 1500.0  # N/m per cell [cal]
+    yield_vertical: float = 0.0006  # m, elastic range (yield force = k * yield) [cal]
+    damping_vertical: float = 6.0  # N s/m per cell, viscous flow of saturated beads [cal]
+    stiffness_horizontal: float = 1500.0  # N/m per cell [cal]
+    yield_horizontal: float = 0.0004  # m [cal]
+    damping_horizontal: float = 6.0  # N s/m per cell [cal]
+    # Hardening: yield force multiplied by (1 + hardening * plastic compaction / height)
+    # (Bekker-type pressure-sinkage growth, as in Chrono's SCM terrain) [cal]
+    hardening: float = 3.0
+    max_compaction: float = 0.8  # -, largest vertical plastic compaction as a fraction of h [est]
+    friction: float = 0.7  # -, robot parts sliding on the bead surface [est: glass beads]
+    # kg/m^3 of packed glass beads; cell mass = density x volume, its weight compensated
+    # (the column's strength carries it) [sheet: soda-lime glass 2500 kg/m^3 at ~60 % packing]
+    bulk_density: float = 1500.0
+    rigid: bool = False  # True: a rigid, fixed ridge of the same shape (comparison case)
+
+
+@dataclass(frozen=True, kw_only=True)
+class TankParams:
+    """The acrylic water tank."""
+
+    # m along travel; the paper's tank is 1.2 m, lengthened so a clearing robot can pass
+    # the ridge within the 12 s of motor-on time [design]
+    length: float = 2.0
+    width: float = 0.60  # m [paper]
+    wall_height: float = 0.15  # m of wall modelled above the bed (collision only) [est]
+
+
+@dataclass(frozen=True, kw_only=True)
+class SimParams:
+    """Numerical settings."""
+
+    # s, physics step: 2 ms keeps the stiffest mode (ridge cell on its spring, ~170 rad/s)
+    # at > 15 steps per period and gives a real-time factor above 10 [design notes, measured]
+    timestep: float = 0.002
+    # physics steps per hydrodynamics/sensor update (10 ms, 100 Hz: 75x the pitch frequency);
+    # the IMU model's oversample must equal 0.05 s / (timestep * substeps) = 5 [est]
+    substeps: int = 5
+
+
+@dataclass(frozen=True, kw_only=True)
+class Randomization:
+    """Per-seed randomisation (all draws from the trial's numpy Generator)."""
+
+    ridge_strength: float = 0.20  # +- relative, uniform, on ridge yield and damping [design]
+    lateral_offset: float = 0.010  # m, std of the initial lateral position [est]
+    heading: float = 0.02  # rad, std of the initial heading [est]
+    wheel_phase: bool = True  # random common initial wheel angle in [0, 2 pi / 8) [design]
+    # std of the left-right lobe phase offset, rad: both wheels are assembled with aligned
+    # lobes; a half-lobe offset would cancel the pitching fundamental the paper sees [est]
+    wheel_phase_offset: float = 0.02
+    enabled: bool = True
+
+
+@dataclass(frozen=True, kw_only=True)
+class SceneParams:
+    """Everything that defines the physical scene."""
+
+    robot: RobotParams = field(default_factory=RobotParams)
+    water: WaterParams = field(default_factory=WaterParams)
+    bed: BedParams = field(default_factory=BedParams)
+    ridge: RidgeParams = field(default_factory=RidgeParams)
+    tank: TankParams = field(default_factory=TankParams)
+    sim: SimParams = field(default_factory=SimParams)
+
+    def to_dict(self) -> dict[str, Any]:
+        """Nested plain dict (for metadata records)."""
+        return asdict(self)
+
+
+def _default_imu() -> Any:
+    from paddysim.imu import ImuParams
+
+    return ImuParams()
+
+
+@dataclass(frozen=True, kw_only=True)
+class TrialConfig:
+    """One trial: the scene, the obstacle, the motor profile, the IMU and the randomisation.
+
+    The ridge height and orientation given here override ``scene.ridge``'s.
+    """
+
+    height_m: float = 0.0  # m, ridge height [paper: 0-60 mm]
+    orientation: Orientation = "across"  # [design]
+    duration_s: float = 18.0  # s [design: settle 0-2 s, drive 2-14 s, stop to 18 s]
+    motor_on_s: float = 2.0  # s [design]
+    motor_off_s: float = 14.0  # s [design]
+    motor_command: float = 1.0  # u_m while on, fraction of the no-load speed [paper: u_m = 1]
+    scene: SceneParams = field(default_factory=SceneParams)
+    imu: Any = field(default_factory=_default_imu)  # paddysim.imu.ImuParams
+    randomization: Randomization = field(default_factory=Randomization)
+
+    def __post_init__(self) -> None:
+        if not (0.0 <= self.height_m <= 0.10):
+            raise ValueError(f"ridge height must be in 0..100 mm, got {self.height_m * 1e3:g} mm")
+        if self.orientation not in ("across", "along"):
+            raise ValueError(f"orientation must be 'across' or 'along', got {self.orientation!r}")
+        if not self.duration_s > 0.0:
+            raise ValueError(f"duration must be > 0 s, got {self.duration_s:g}")
+        if not (0.0 <= self.motor_on_s <= self.motor_off_s):
+            raise ValueError("motor times must satisfy 0 <= motor_on <= motor_off")
+
+    def scene_params(self) -> SceneParams:
+        """The scene with this trial's ridge height and orientation."""
+        from dataclasses import replace
+
+        ridge = replace(self.scene.ridge, height=self.height_m, orientation=self.orientation)
+        return replace(self.scene, ridge=ridge)
+
+    def motor_at(self, t: float) -> float:
+        """u_m at time t (s): ``motor_command`` while on, else 0."""
+        return self.motor_command if self.motor_on_s <= t < self.motor_off_s else 0.0
+
+    def to_dict(self) -> dict[str, Any]:
+        """Nested plain dict of every parameter (for metadata records)."""
+        return asdict(self)

@@ -1,0 +1,338 @@
+"""The steppable simulator: reset with a scene and a seed, step with wheel commands at 20 Hz.
+
+One :meth:`Simulator.step` advances one IMU period (``1 / imu.rate_hz`` s).  Inside it,
+every ``substeps`` physics steps (a *block*, 5 ms by default) the hydrodynamic forces are
+recomputed and applied, the ridge's hardening is updated, and the noiseless IMU inputs and
+the ground truth are read from MuJoCo's sensors in bulk (contact sums are done by MuJoCo's
+``contact`` sensors, not by a Python loop).  The accelerometer input of a block is the
+block-mean specific force (the velocity change of the sensor site over the block, a
+boxcar anti-alias filter before the IMU model's own band-limit); the gyro input is the
+instantaneous rate.
+
+The trial runner (:mod:`paddysim.runner`), the Gymnasium environment and an online
+detector all drive this object.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import mujoco
+import numpy as np
+from numpy.typing import NDArray
+
+from detector.trace import ImuTrace
+from paddysim.errors import SimulationDiverged
+from paddysim.hydrodynamics import Hydrodynamics
+from paddysim.imu import ImuModel, ImuParams, ImuSample
+from paddysim.params import Randomization, SceneParams
+from paddysim.results import GroundTruthSeries
+from paddysim.ridge import RidgeState
+from paddysim.scene import Scene, build_scene
+
+FloatArray = NDArray[np.float64]
+
+#: Ground-truth columns recorded every block (names -> width), in order.
+_GT_SENSORS = (
+    ("base_pos", 3),
+    ("base_quat", 4),
+    ("base_linvel", 3),
+    ("base_angvel", 3),
+    ("ridge_net", 7),
+    ("wheel_left_load", 4),
+    ("wheel_right_load", 4),
+    ("bed_net", 4),
+)
+_RIDGE_SLOTS = "ridge_slots"
+
+
+@dataclass(frozen=True, kw_only=True)
+class SimState:
+    """A light snapshot for controllers and environments (world frame, SI)."""
+
+    t: float  # s
+    pos: FloatArray  # base_link position, m
+    quat: FloatArray  # base_link orientation (w, x, y, z)
+    linvel: FloatArray  # m/s, world
+    ridge_normal: float  # N, robot-ridge normal force (sum over contacts)
+    wheel_speed: FloatArray  # rad/s, left and right
+
+
+class Simulator:
+    """MuJoCo simulation of the float robot in the tank, with buoyancy, drag, ridge and IMU.
+
+    Args:
+        scene: scene parameters (robot, water, bed, ridge, tank, numerics).
+        imu: IMU model parameters.
+        randomization: what each seed randomises.
+    """
+
+    def __init__(
+        self,
+        scene: SceneParams,
+        *,
+        imu: ImuParams | None = None,
+        randomization: Randomization | None = None,
+    ) -> None:
+        self.params = scene
+        self.imu_params = imu if imu is not None else ImuParams()
+        self.randomization = randomization if randomization is not None else Randomization()
+        self.scene: Scene = build_scene(scene)
+        m = self.scene.model
+        self.model = m
+        self.data = mujoco.MjData(m)
+        self.hydro = Hydrodynamics(
+            m,
+            self.scene.displacing_geoms,
+            self.scene.displacing_half_size,
+            scene.water,
+            gravity=float(-m.opt.gravity[2]),
+        )
+        self.ridge = RidgeState(m, scene.ridge)
+        self._nominal_damping = m.dof_damping.copy()
+        period = 1.0 / self.imu_params.rate_hz
+        block = scene.sim.timestep * scene.sim.substeps
+        self.blocks_per_sample = round(period / block)
+        if abs(self.blocks_per_sample * block - period) > 1e-9 or self.blocks_per_sample < 1:
+            raise ValueError(
+                f"IMU period {period} s is not a whole number of {block} s blocks "
+                "(timestep x substeps)"
+            )
+        if self.imu_params.oversample != self.blocks_per_sample:
+            raise ValueError(
+                f"ImuParams.oversample ({self.imu_params.oversample}) must equal the blocks "
+                f"per IMU sample ({self.blocks_per_sample})"
+            )
+        self._sensor_index(m)
+        self._gravity = m.opt.gravity.copy()
+        self._reset_done = False
+
+    # -- set-up --------------------------------------------------------------------
+
+    def _sensor_index(self, m: mujoco.MjModel) -> None:
+        def span(name: str) -> NDArray[np.int_]:
+            s = m.sensor(name)
+            return np.arange(s.adr[0], s.adr[0] + s.dim[0])
+
+        self._gt_idx = np.concatenate([span(n) for n, _ in _GT_SENSORS])
+        self._gt_cols: dict[str, slice] = {}
+        c = 0
+        for n, w in _GT_SENSORS:
+            self._gt_cols[n] = slice(c, c + w)
+            c += w
+        slots = span(_RIDGE_SLOTS).reshape(-1, 4)  # found, fx (normal), fy, fz
+        self._slot_normal_idx = slots[:, 1]
+        self._imu_idx = np.concatenate([span("imu_linvel"), span("imu_gyro"), span("imu_quat")])
+        self.gt_width = c + 1 + 3 + 3 + 2  # + ridge normal sum, buoyancy, drag, ctrl
+        # One bulk read per block: IMU inputs, ground-truth sensors, ridge contact normals.
+        self._raw_idx = np.concatenate([self._imu_idx, self._gt_idx, self._slot_normal_idx])
+
+    # -- public API ----------------------------------------------------------------
+
+    def reset(self, seed: int) -> ImuSample:
+        """Reset to the start pose with this seed's randomisation; return the first sample.
+
+        Every random draw of the trial comes from ``numpy.random.default_rng`` streams
+        spawned from ``seed`` (scene randomisation and IMU noise are independent streams).
+        """
+        m, d = self.model, self.data
+        seq = np.random.SeedSequence(seed)
+        rng_scene, rng_imu = (np.random.default_rng(s) for s in seq.spawn(2))
+        mujoco.mj_resetData(m, d)
+        r = self.randomization
+        if r.enabled:
+            self.ridge_scale = 1.0 + rng_scene.uniform(-r.ridge_strength, r.ridge_strength)
+            damp_scale = 1.0 + rng_scene.uniform(-r.ridge_strength, r.ridge_strength)
+            y0 = rng_scene.normal(0.0, r.lateral_offset)
+            yaw = rng_scene.normal(0.0, r.heading)
+            common = rng_scene.uniform(0.0, 2 * np.pi / 8) if r.wheel_phase else 0.0
+            offset = rng_scene.normal(0.0, r.wheel_phase_offset) if r.wheel_phase else 0.0
+            phases = np.array([common + offset / 2, common - offset / 2])
+        else:
+            self.ridge_scale, damp_scale, y0, yaw, phases = 1.0, 1.0, 0.0, 0.0, np.zeros(2)
+        m.dof_damping[:] = self._nominal_damping
+        ridge_dofs = self._ridge_dofs()
+        m.dof_damping[ridge_dofs] = self._nominal_damping[ridge_dofs] * damp_scale
+        self.ridge.update_hardening(m, d, self.ridge_scale)
+        d.qpos[1] = y0
+        d.qpos[3:7] = [np.cos(yaw / 2), 0.0, 0.0, np.sin(yaw / 2)]
+        for k, j in enumerate(self.scene.wheel_joints):
+            d.qpos[m.jnt_qposadr[j]] = phases[k]
+        mujoco.mj_forward(m, d)
+        self.imu = ImuModel(self.imu_params, rng_imu)
+        self._imu_rows: list[tuple[FloatArray, FloatArray, FloatArray]] = []
+        self._motor_rows: list[float] = []
+        self._gt_blocks: list[FloatArray] = []
+        self._prev_site_vel = d.sensordata[self._imu_idx[:3]].copy()
+        self._warn0 = self._warning_count()
+        self._reset_done = True
+        self.seed = seed
+        self.sample_index = 0
+        return self._advance(np.zeros(2))
+
+    def step(self, u_left: float, u_right: float) -> ImuSample:
+        """Advance one IMU period with wheel commands u in [-1, 1] (fraction of no-load speed).
+
+        Raises:
+            SimulationDiverged: the state became non-finite or MuJoCo flagged bad accelerations.
+        """
+        if not self._reset_done:
+            raise RuntimeError("call reset(seed) before step()")
+        u = np.clip(np.array([u_left, u_right], dtype=np.float64), -1.0, 1.0)
+        if not np.all(np.isfinite(u)):
+            raise ValueError(f"wheel commands must be finite, got {u_left}, {u_right}")
+        return self._advance(u)
+
+    @property
+    def time(self) -> float:
+        """Simulation time, s."""
+        return float(self.data.time)
+
+    def state(self) -> SimState:
+        """A snapshot of the robot's state and the current ridge contact force."""
+        d = self.data
+        sd = d.sensordata
+        m = self.model
+        return SimState(
+            t=float(d.time),
+            pos=sd[self._gt_idx[self._gt_cols["base_pos"]]].copy(),
+            quat=sd[self._gt_idx[self._gt_cols["base_quat"]]].copy(),
+            linvel=sd[self._gt_idx[self._gt_cols["base_linvel"]]].copy(),
+            ridge_normal=float(np.abs(sd[self._slot_normal_idx]).sum()),
+            wheel_speed=d.qvel[m.jnt_dofadr[self.scene.wheel_joints]].copy(),
+        )
+
+    def imu_trace(self) -> ImuTrace:
+        """All IMU samples so far as an :class:`ImuTrace` (t[0] = 0 at the reset sample)."""
+        n = len(self._imu_rows)
+        dt = 1.0 / self.imu_params.rate_hz
+        acc = np.array([r[0] for r in self._imu_rows]).reshape(n, 3)
+        gyr = np.array([r[1] for r in self._imu_rows]).reshape(n, 3)
+        ang = np.array([r[2] for r in self._imu_rows]).reshape(n, 3)
+        return ImuTrace(
+            t=np.arange(n) * dt,
+            accel=acc,
+            gyro=gyr,
+            angles=ang,
+            motor=np.array(self._motor_rows, dtype=np.float64),
+            source="paddysim",
+            meta={"seed": self.seed},
+        )
+
+    def ground_truth(self, *, decimate: int = 1) -> GroundTruthSeries:
+        """Ground truth recorded every block (200 Hz by default), optionally decimated."""
+        g = (
+            np.concatenate(self._gt_blocks, axis=0)
+            if self._gt_blocks
+            else np.zeros((0, self.gt_width))
+        )
+        g = g[decimate - 1 :: decimate] if decimate > 1 else g
+        c = self._gt_cols
+        block = self.params.sim.timestep * self.params.sim.substeps
+        n_total = sum(b.shape[0] for b in self._gt_blocks)
+        t_all = (np.arange(n_total) + 1) * block - block * self.blocks_per_sample
+        t = t_all[decimate - 1 :: decimate] if decimate > 1 else t_all
+        base = c["bed_net"].stop
+        wheel = np.stack(
+            [np.abs(g[:, c["wheel_left_load"]][:, 3]), np.abs(g[:, c["wheel_right_load"]][:, 3])],
+            axis=1,
+        )
+        ridge = g[:, c["ridge_net"]]
+        return GroundTruthSeries(
+            t=t,
+            pos=g[:, c["base_pos"]],
+            quat=g[:, c["base_quat"]],
+            linvel=g[:, c["base_linvel"]],
+            angvel=g[:, c["base_angvel"]],
+            ridge_force=-ridge[:, 1:4],
+            ridge_normal=g[:, base],
+            buoyancy=g[:, base + 1 : base + 4],
+            drag=g[:, base + 4 : base + 7],
+            wheel_load=wheel,
+            motor=g[:, base + 7 : base + 9].mean(axis=1),
+        )
+
+    def ridge_deformation(self) -> tuple[FloatArray, FloatArray]:
+        """Permanent vertical and horizontal displacement of each ridge cell, m."""
+        return self.ridge.plastic_displacement(self.data)
+
+    # -- internals -----------------------------------------------------------------
+
+    def _ridge_dofs(self) -> NDArray[np.int_]:
+        m = self.model
+        j = np.concatenate([self.ridge.z_joints, self.ridge.x_joints]).astype(int)
+        return m.jnt_dofadr[j].astype(int)
+
+    def _warning_count(self) -> int:
+        return int(sum(w.number for w in self.data.warning))
+
+    def _advance(self, u: FloatArray) -> ImuSample:
+        """Run one IMU period: per block hydro + mj_step + one bulk sensor read."""
+        m, d = self.model, self.data
+        nb = self.blocks_per_sample
+        nstep = self.params.sim.substeps
+        block = m.opt.timestep * nstep
+        d.ctrl[self.scene.wheel_actuators] = u * self.params.robot.motor.no_load_speed
+        raw = np.empty((nb, self._raw_idx.size))
+        hydro = np.empty((nb, 6))
+        first = self.sample_index == 0
+        for b in range(nb):
+            hf = self.hydro.apply(d)
+            if first:  # the reset sample: the state at t = 0, no time advance
+                mujoco.mj_forward(m, d)
+            else:
+                mujoco.mj_step(m, d, nstep)
+                self.ridge.update_hardening(m, d, self.ridge_scale)
+            raw[b] = d.sensordata[self._raw_idx]
+            hydro[b, :3] = hf.buoyancy
+            hydro[b, 3:] = hf.drag
+        if self._warning_count() > self._warn0 or not np.all(np.isfinite(d.qacc)):
+            raise SimulationDiverged(self._divergence_reason())
+        # Vectorised post-processing of the nb blocks.
+        n_imu = self._imu_idx.size
+        vel = raw[:, :3]
+        prev = np.vstack([self._prev_site_vel[None, :], vel[:-1]])
+        a_world = (vel - prev) / block if not first else np.zeros((nb, 3))
+        self._prev_site_vel = vel[-1].copy()
+        quat = raw[:, 6:10]
+        rot = _quat_to_mat(quat)  # (nb, 3, 3) world <- sensor
+        acc = np.einsum("nji,nj->ni", rot, a_world - self._gravity)
+        gyr = raw[:, 3:6]
+        gt = np.empty((nb, self.gt_width))
+        w = self.gt_width
+        gt[:, : w - 9] = raw[:, n_imu : n_imu + self._gt_idx.size]
+        gt[:, w - 9] = np.abs(raw[:, n_imu + self._gt_idx.size :]).sum(axis=1)
+        gt[:, w - 8 : w - 2] = hydro
+        gt[:, w - 2 :] = u
+        sample = self.imu.push_block(acc, gyr, quat[-1])
+        self._imu_rows.append((sample.accel, sample.gyro, sample.angles))
+        self._motor_rows.append(float(np.mean(u)))
+        self._gt_blocks.append(gt)
+        self.sample_index += 1
+        return sample
+
+    def _divergence_reason(self) -> str:
+        names = [n for n in mujoco.mjtWarning.__members__ if n != "mjNWARNING"]
+        hits = [
+            f"{names[i] if i < len(names) else i} x{w.number}"
+            for i, w in enumerate(self.data.warning)
+            if w.number
+        ]
+        where = f"at t = {self.data.time:.3f} s"
+        return f"simulation diverged {where}: " + (", ".join(hits) if hits else "non-finite state")
+
+
+def _quat_to_mat(q: FloatArray) -> FloatArray:
+    """Rotation matrices (n, 3, 3) of unit quaternions (n, 4) (w, x, y, z)."""
+    w, x, y, z = q[:, 0], q[:, 1], q[:, 2], q[:, 3]
+    r = np.empty((q.shape[0], 3, 3))
+    r[:, 0, 0] = 1 - 2 * (y * y + z * z)
+    r[:, 0, 1] = 2 * (x * y - w * z)
+    r[:, 0, 2] = 2 * (x * z + w * y)
+    r[:, 1, 0] = 2 * (x * y + w * z)
+    r[:, 1, 1] = 1 - 2 * (x * x + z * z)
+    r[:, 1, 2] = 2 * (y * z - w * x)
+    r[:, 2, 0] = 2 * (x * z - w * y)
+    r[:, 2, 1] = 2 * (y * z + w * x)
+    r[:, 2, 2] = 1 - 2 * (x * x + y * y)
+    return r
