@@ -301,8 +301,8 @@ class WitFrameParser:
         partial = self._partial.frames
         v = (values[0], values[1], values[2], values[3])
         if frame_type == TYPE_ACCEL:
-            out = self._end_cycle()
-            partial[TYPE_ACCEL] = v
+            out = self._end_cycle()  # an accel frame starts a new cycle
+            self._partial.frames[TYPE_ACCEL] = v
             return out
         if frame_type == TYPE_GYRO:
             if TYPE_ACCEL in partial and TYPE_GYRO not in partial:
