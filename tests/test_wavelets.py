@@ -301,6 +301,7 @@ def test_short_input_is_refused_with_advice() -> None:
     ("signal", "dt", "message"),
     [
         (np.zeros((20, 20)), DT, "must be 1-D"),
+        (np.zeros(400, dtype=complex), DT, "must be real-valued"),
         (np.zeros(400), 0.0, "dt must be a positive"),
         (np.zeros(400), -0.05, "dt must be a positive"),
         (np.zeros(400), float("nan"), "dt must be a positive"),

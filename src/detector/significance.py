@@ -1,10 +1,11 @@
 """Red-noise (AR(1)) significance of wavelet power (Torrence & Compo 1998, sec. 4-5).
 
 The background is a lag-1 autoregressive process x_n = alpha x_{n-1} + z_n with the
-series' variance sigma^2; its normalised discrete Fourier spectrum (T&C eq. 16) times
-sigma^2 is the expected wavelet power at the scale of the same Fourier period, and the
-power at one (scale, time) is distributed as that mean times chi^2_nu / nu (T&C eq. 18),
-nu = 2 for complex wavelets (Paul, Morlet) and 1 for real ones (Mexican hat).
+series' variance sigma^2. Its normalised discrete Fourier spectrum (T&C eq. 16) times
+sigma^2 gives the expected wavelet power at each scale (evaluated at the scale's Fourier
+period as in T&C, or weighted by the daughter's energy spectrum: ``background``), and
+the power at one (scale, time) is distributed as that mean times chi^2_nu / nu (T&C
+eq. 18), nu = 2 for complex wavelets (Paul, Morlet) and 1 for real ones (Mexican hat).
 
 Units: periods and dt in s; power in signal units^2.
 """

@@ -385,6 +385,8 @@ def cone_of_influence(n: int, dt: float, wavelet: MotherWavelet) -> FloatArray:
 
 
 def _validate_signal(signal: ArrayLike) -> FloatArray:
+    if np.iscomplexobj(signal):
+        raise ValueError("cwt: signal must be real-valued, got a complex array")
     x = np.asarray(signal, dtype=np.float64)
     if x.ndim != 1:
         raise ValueError(f"cwt: signal must be 1-D, got shape {x.shape}")
