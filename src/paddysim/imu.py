@@ -72,8 +72,8 @@ class ImuParams:
 
     # Output sample rate, Hz (paper sec. 2.2: dt = 0.05 s).
     rate_hz: float = 20.0
-    # Noiseless input samples per output sample (simulator: 10 ms blocks, 100 Hz input).
-    oversample: int = 5
+    # Noiseless input samples per output sample (simulator design: 200 Hz input).
+    oversample: int = 10
     # Accelerometer white-noise density, m/s^2/sqrt(Hz) (MPU-9250 datasheet PS-MPU-9250A-01,
     # "noise power spectral density" 300 ug/sqrt(Hz)).
     accel_noise_density: float = 300e-6 * STANDARD_GRAVITY_MPS2
@@ -241,14 +241,15 @@ def quat_to_rpy(q: ArrayLike) -> FloatArray:
     q = np.asarray(q, dtype=np.float64)
     if q.shape[-1:] != (4,):
         raise ValueError(f"quaternions must have shape (..., 4), got {q.shape}")
-    w, x, y, z = np.moveaxis(q, -1, 0)
+    w, x, y, z = q[..., 0], q[..., 1], q[..., 2], q[..., 3]
     ww, xx, yy, zz = w * w, x * x, y * y, z * z
+    rpy = np.empty((*q.shape[:-1], 3))
     # Rotation-matrix entries of q / |q| (arctan2 is scale-free; only pitch needs |q|^2).
-    roll = np.arctan2(2.0 * (w * x + y * z), ww - xx - yy + zz)
+    rpy[..., 0] = np.arctan2(2.0 * (w * x + y * z), ww - xx - yy + zz)
     sin_pitch = 2.0 * (w * y - z * x) / (ww + xx + yy + zz)
-    pitch = np.arcsin(np.minimum(np.maximum(sin_pitch, -1.0), 1.0))
-    yaw = np.arctan2(2.0 * (w * z + x * y), ww + xx - yy - zz)
-    return np.stack((roll, pitch, yaw), axis=-1)
+    rpy[..., 1] = np.arcsin(np.minimum(np.maximum(sin_pitch, -1.0), 1.0))
+    rpy[..., 2] = np.arctan2(2.0 * (w * z + x * y), ww + xx - yy - zz)
+    return rpy
 
 
 def noise_bandwidth_hz(b: FloatArray, a: FloatArray, fs_hz: float) -> float:
@@ -423,12 +424,15 @@ class ImuModel:
         p = self.params
         n = y.shape[0]
         scaled = self._rng.standard_normal((n, 2 * _N_CHANNELS)) * self._draw_std
-        # Bias random walk: b_i = b_{i-1} + sigma_rw sqrt(dt) w_i; cumsum adds sequentially,
+        # Bias random walk: b_i = b_{i-1} + sigma_rw sqrt(dt) w_i; the running sum adds in order,
         # so one sample at a time and many at once give bit-identical sums.
-        walk = np.cumsum(np.concatenate((self._walk[None, :], scaled[:, _N_CHANNELS:])), axis=0)
+        walk = np.add.accumulate(
+            np.concatenate((self._walk[None, :], scaled[:, _N_CHANNELS:])), axis=0
+        )
         self._walk = walk[-1]
-        truth = np.concatenate((y, quat_to_rpy(quat)), axis=1)  # (n, 9)
-        meas = truth + walk[1:] + scaled[:, :_N_CHANNELS]
+        meas = walk[1:] + scaled[:, :_N_CHANNELS]  # (n, 9) errors, then add the truth
+        meas[:, :6] += y
+        meas[:, 6:] += quat_to_rpy(quat)
         meas[:, _ROLL :: _YAW - _ROLL] = _wrap_pi(meas[:, _ROLL :: _YAW - _ROLL])  # roll, yaw
         meas[:, _PITCH] = np.minimum(np.maximum(meas[:, _PITCH], -0.5 * np.pi), 0.5 * np.pi)
         if p.quantise:  # saturating 16-bit registers
