@@ -294,6 +294,18 @@ def test_dask_local_cluster_equals_local_run(tmp_path: Path) -> None:
         )
 
 
+def test_unreachable_scheduler_is_a_usage_error_and_writes_nothing(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    pytest.importorskip("distributed")
+    monkeypatch.setattr(sweep, "SCHEDULER_CONNECT_TIMEOUT_S", 0.5)
+    with pytest.raises(
+        UsageError, match=r"cannot connect to the Dask scheduler at tcp://127\.0\.0\.1:1"
+    ):
+        run_sweep(SMALL, tmp_path / "s", scheduler="tcp://127.0.0.1:1", trial_fn=fake_trial)
+    assert not (tmp_path / "s").exists()
+
+
 # -- report -------------------------------------------------------------------------------
 
 

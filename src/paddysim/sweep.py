@@ -68,6 +68,9 @@ ORIENTATIONS = ("across", "along")
 #: Version of the ``sweep.json`` layout.
 SWEEP_FORMAT = "paddysim-sweep/1"
 
+#: How long to wait for a Dask scheduler to answer, s.
+SCHEDULER_CONNECT_TIMEOUT_S = 30.0
+
 SWEEP_FILE = "sweep.json"
 MANIFEST_FILE = "manifest.csv"
 TRIALS_DIR = "trials"
@@ -486,33 +489,41 @@ def _run_local(tasks: list[TrialTask], workers: int) -> Iterator[ManifestRow]:
         pool.shutdown(wait=True, cancel_futures=True)
 
 
-def _run_dask(tasks: list[TrialTask], address: str) -> Iterator[ManifestRow]:
-    """Submit tasks to the Dask scheduler at ``address``; yield rows as trials finish."""
+def connect_scheduler(address: str) -> Any:
+    """A ``dask.distributed.Client`` for the scheduler at ``address`` (imported lazily).
+
+    Raises UsageError when dask.distributed is missing or the scheduler cannot be reached
+    within ``SCHEDULER_CONNECT_TIMEOUT_S``.
+    """
     try:
         from distributed import Client
-        from distributed import as_completed as dask_as_completed
     except ImportError:
         raise UsageError(
             "--scheduler needs dask.distributed: pip install 'paddysim[cluster]'"
         ) from None
     try:
-        client = Client(address)
+        return Client(address, timeout=SCHEDULER_CONNECT_TIMEOUT_S)
     except (OSError, TimeoutError, ValueError) as exc:
         raise UsageError(f"cannot connect to the Dask scheduler at {address}: {exc}") from None
-    with client:
-        futures = {}
-        for task in tasks:
-            future = client.submit(run_trial_task, task, pure=False)
-            futures[future.key] = (future, task)
+
+
+def _run_dask(tasks: list[TrialTask], client: Any) -> Iterator[ManifestRow]:
+    """Submit tasks through a Dask ``client``; yield rows as trials finish."""
+    from distributed import as_completed as dask_as_completed
+
+    futures = {}
+    for task in tasks:
+        future = client.submit(run_trial_task, task, pure=False)
+        futures[future.key] = (future, task)
+    try:
         for future in dask_as_completed([f for f, _ in futures.values()]):
             task = futures[future.key][1]
             try:
                 yield future.result()
             except Exception as exc:  # e.g. KilledWorker: a failed row, retried on resume
-                error = f"dask task failed: {type(exc).__name__}: {exc}"
-                yield ManifestRow(
-                    trial_id=task.plan.trial_id, summary=_failed_summary(task.plan, error)
-                )
+                yield _failed_row(task.plan, f"dask task failed: {type(exc).__name__}: {exc}")
+    finally:
+        client.cancel([f for f, _ in futures.values()])
 
 
 def run_sweep(
@@ -555,6 +566,24 @@ def run_sweep(
         raise UsageError(f"--workers must be >= 1, got {workers}")
     out = Path(out_dir).absolute()
     plans = spec.plans()
+    with contextlib.ExitStack() as stack:
+        # Connect first: an unreachable scheduler leaves nothing behind in out_dir.
+        client = stack.enter_context(connect_scheduler(scheduler)) if scheduler else None
+        result = _run_plans(spec, plans, out, trial_fn, config_fn, workers, client, progress)
+    return dataclasses.replace(result, wall_s=time.perf_counter() - started)
+
+
+def _run_plans(
+    spec: SweepSpec,
+    plans: list[TrialPlan],
+    out: Path,
+    trial_fn: TrialFn,
+    config_fn: Callable[[TrialPlan], Any],
+    workers: int,
+    client: Any,
+    progress: bool,
+) -> SweepResult:
+    """The body of :func:`run_sweep` (``client``: a Dask client, or None for local)."""
     rows = prepare_directory(out, _sweep_record(spec, plans, trial_fn, config_fn))
     rows = {p.trial_id: rows[p.trial_id] for p in plans if p.trial_id in rows}
     todo = [p for p in plans if not is_finished(rows.get(p.trial_id), out)]
@@ -572,7 +601,7 @@ def run_sweep(
     ]
     ran = 0
     if tasks:
-        finished = _run_dask(tasks, scheduler) if scheduler else _run_local(tasks, workers)
+        finished = _run_local(tasks, workers) if client is None else _run_dask(tasks, client)
         with (
             contextlib.closing(finished),
             tqdm(
@@ -592,5 +621,5 @@ def run_sweep(
         skipped=skipped,
         ran=ran,
         failed=sum(r.summary.status != "ok" for r in ordered),
-        wall_s=time.perf_counter() - started,
+        wall_s=0.0,  # set by run_sweep
     )
