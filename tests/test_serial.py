@@ -1,0 +1,166 @@
+"""Live serial input: the sample stream, and ``paddysim detect --serial`` over a pty."""
+
+from __future__ import annotations
+
+import os
+import signal
+import subprocess
+import sys
+import threading
+import time
+import tty
+
+import numpy as np
+import pytest
+
+from _synthetic import collision_trace
+from detector.io.checks import parse_mount
+from detector.io.serial_stream import SampleStream
+from detector.io.witmotion import encode_sample
+
+RATE_HZ = 20.0  # the paper's IMU rate
+REPLAY_S = 13.0  # s of capture replayed: the seed-1 collision is decided at ~8 s and ~12 s
+
+
+def _capture(seed: int = 1, duration_s: float = REPLAY_S) -> list[bytes]:
+    trace = collision_trace(np.random.default_rng(seed), t_c=8.0).trace
+    n = round(duration_s * RATE_HZ)
+    return [encode_sample(trace.accel[k], trace.gyro[k], trace.angles[k]) for k in range(n)]
+
+
+# --- SampleStream without a port ---------------------------------------------------------------
+
+
+def test_stream_stamps_at_the_rate_and_applies_the_mount(rng):
+    frames = b"".join(
+        encode_sample(np.array([1.0, 2.0, 9.8]), np.array([0.1, 0.2, 0.3])) for _ in range(5)
+    )
+    chunks = [frames[i : i + 7] for i in range(0, len(frames), 7)] + [None]
+    it = iter(chunks)
+    clock = iter(np.arange(100) * 0.013)
+    stream = SampleStream(
+        lambda: next(it), rate_hz=20.0, mount=parse_mount("x=-y,y=x,z=z"), clock=lambda: next(clock)
+    )
+    got = list(stream)
+    assert len(got) == 5
+    np.testing.assert_allclose([s.t for s in got], np.arange(5) * 0.05)
+    assert got[0].accel[0] == pytest.approx(-2.0, abs=5e-3)
+    assert got[0].accel[1] == pytest.approx(1.0, abs=5e-3)
+    assert got[-1].arrival_s > 0
+    assert stream.stats.samples == 5
+
+
+def test_stream_arrival_stamps_and_end_on_oserror():
+    frames = encode_sample(np.zeros(3), np.zeros(3))
+    calls = iter([frames, frames, b""])
+
+    def read():
+        try:
+            return next(calls)
+        except StopIteration:
+            raise OSError(5, "Input/output error") from None
+
+    clock = iter([10.0, 10.07, 10.5])
+    got = list(SampleStream(read, stamp="arrival", clock=lambda: next(clock)))
+    # the second sample is emitted when the stream ends (no angle frames: flush)
+    assert [s.t for s in got] == pytest.approx([0.0, 0.07])
+
+
+# --- end to end over a pseudo-terminal ----------------------------------------------------------
+
+
+def _start(slave_name: str, *extra: str) -> subprocess.Popen:
+    argv = [sys.executable, "-m", "paddysim", "detect", "--serial", slave_name, "--baud", "115200"]
+    return subprocess.Popen(
+        [*argv, *extra], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, bufsize=1
+    )
+
+
+def _cleanup(proc: subprocess.Popen) -> None:
+    if proc.poll() is None:
+        proc.kill()
+        proc.wait(timeout=5)
+    proc.stderr_text = proc.stderr.read()
+    proc.stderr.close()
+
+
+def _read_lines(proc: subprocess.Popen, t0: float, lines: list) -> threading.Thread:
+    def pump() -> None:
+        with proc.stdout:
+            for line in proc.stdout:
+                lines.append((time.monotonic() - t0, line.rstrip("\n")))
+
+    thread = threading.Thread(target=pump, daemon=True)
+    thread.start()
+    return thread
+
+
+def _wait_for(proc: subprocess.Popen, lines: list, text: str, timeout_s: float) -> None:
+    deadline = time.monotonic() + timeout_s
+    while time.monotonic() < deadline:
+        if any(text in line for _t, line in lines):
+            return
+        if proc.poll() is not None:
+            raise AssertionError(f"command ended early ({proc.returncode}): {proc.stderr.read()}")
+        time.sleep(0.02)
+    raise AssertionError(f"no {text!r} in output within {timeout_s} s: {lines}")
+
+
+def test_detect_serial_end_to_end_over_a_pty():
+    master, slave = os.openpty()
+    tty.setraw(slave)
+    frames = _capture()
+    t0 = time.monotonic()
+    proc = _start(os.ttyname(slave), "--motor-on", "2", "--motor-off", "14")
+    lines: list[tuple[float, str]] = []
+    pump = _read_lines(proc, t0, lines)
+    try:
+        _wait_for(proc, lines, "listening", timeout_s=30.0)
+        start = time.monotonic()
+        for k, frame in enumerate(frames):  # replay at 20 Hz
+            os.write(master, frame)
+            time.sleep(max(0.0, start + (k + 1) / RATE_HZ - time.monotonic()))
+        replay_end = time.monotonic() - t0
+        time.sleep(0.3)
+    finally:
+        os.close(master)  # hang-up: the command must end cleanly
+        try:
+            code = proc.wait(timeout=15)
+        finally:
+            _cleanup(proc)
+            os.close(slave)
+    pump.join(timeout=5)
+    assert code == 0, proc.stderr_text
+    detections = [(t, line) for t, line in lines if "collision at" in line]
+    assert detections, lines
+    # printed as decided: the first one well before the replay ended
+    assert detections[0][0] < replay_end - 1.0, (detections, replay_end)
+    assert "decided at" in detections[0][1]
+    ends = [line for _t, line in lines if line.startswith("end of stream after")]
+    n = int(ends[0].split()[4])
+    assert len(frames) - 1 <= n <= len(frames)
+    assert lines[-1][1].startswith("verdict: collision detected at")
+
+
+def test_detect_serial_ctrl_c_ends_cleanly():
+    master, slave = os.openpty()
+    tty.setraw(slave)
+    proc = _start(os.ttyname(slave))
+    lines: list[tuple[float, str]] = []
+    pump = _read_lines(proc, time.monotonic(), lines)
+    try:
+        _wait_for(proc, lines, "listening", timeout_s=30.0)
+        os.write(master, b"".join(_capture(duration_s=1.0)))
+        time.sleep(1.0)
+        proc.send_signal(signal.SIGINT)
+        code = proc.wait(timeout=15)
+    finally:
+        _cleanup(proc)
+        os.close(master)
+        os.close(slave)
+    pump.join(timeout=5)
+    assert code == 0, proc.stderr_text
+    assert "Traceback" not in proc.stderr_text
+    text = [line for _t, line in lines]
+    assert "end of stream after 20 samples" in text  # all 1 s of samples were read
+    assert text[-1] == "verdict: no collision detected"
