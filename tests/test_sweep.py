@@ -306,6 +306,52 @@ def test_unreachable_scheduler_is_a_usage_error_and_writes_nothing(
     assert not (tmp_path / "s").exists()
 
 
+# -- with the real simulator (short trials that reach the ridge) ---------------------------
+
+#: 7 s trials: motor on at 2 s, contact with a 50 mm ridge at about 5.5 s.
+REAL = SweepSpec(trials_per_height={0.0: 1, 50.0: 2}, seed=11, duration_s=7.0)
+
+
+@pytest.fixture
+def simulator() -> None:
+    pytest.importorskip("paddysim.runner")
+
+
+@pytest.mark.usefixtures("simulator")
+def test_real_simulator_identical_with_one_and_two_workers(tmp_path: Path) -> None:
+    one = run_sweep(REAL, tmp_path / "one", workers=1, progress=False)
+    two = run_sweep(REAL, tmp_path / "two", workers=2, progress=False)
+    assert one.failed == 0, [r.summary.error for r in one.rows]
+    assert _without_wall(one.rows) == _without_wall(two.rows)
+    contact = {r.trial_id: r.summary.t_contact_s for r in one.rows}
+    assert contact["h000_t01"] is None and contact["h050_t01"] is not None
+    for plan in REAL.plans():
+        payloads = _imu_payloads(tmp_path / "one" / plan.file)
+        assert len(payloads) == 7.0 * FAKE_RATE_HZ
+        assert payloads == _imu_payloads(tmp_path / "two" / plan.file)
+    # Different trials differ (seeds reach the simulator).
+    a, b = (_imu_payloads(tmp_path / "one" / f"trials/h050_t0{i}.mcap") for i in (1, 2))
+    assert a != b
+
+
+@pytest.mark.usefixtures("simulator")
+def test_real_simulator_on_dask_equals_local(tmp_path: Path) -> None:
+    distributed = pytest.importorskip("distributed")
+    local = run_sweep(REAL, tmp_path / "local", workers=2, progress=False)
+    with distributed.LocalCluster(
+        n_workers=2, processes=True, threads_per_worker=1, dashboard_address=None
+    ) as cluster:
+        dask = run_sweep(
+            REAL, tmp_path / "dask", scheduler=cluster.scheduler_address, progress=False
+        )
+    assert dask.failed == 0
+    assert _without_wall(dask.rows) == _without_wall(local.rows)
+    for plan in REAL.plans():
+        assert _imu_payloads(tmp_path / "dask" / plan.file) == _imu_payloads(
+            tmp_path / "local" / plan.file
+        )
+
+
 # -- report -------------------------------------------------------------------------------
 
 
@@ -416,6 +462,6 @@ def test_default_trial_function_needs_the_simulator(tmp_path: Path) -> None:
     import importlib.util
 
     if importlib.util.find_spec("paddysim.runner") is not None:
-        pytest.skip("paddysim.runner is installed: covered by the real-simulator tests")
+        pytest.skip("paddysim.runner is installed: the test_real_simulator_* tests use it")
     with pytest.raises(UsageError, match=r"paddysim\.runner"):
         run_sweep(SMALL, tmp_path / "s", workers=1, progress=False)
