@@ -50,25 +50,25 @@
       <!-- electronics and battery box; top at 340 mm above the bed (paper: height 340 mm) -->
       <geom name="hull" class="robot" type="box" size="0.06 0.05 0.075" pos="0 0 0.18"
             mass="0.95" rgba="0.2 0.4 0.7 1"/>
-      <!-- floats: pontoons 85 (X) x 240 (Y) x 60 (Z) mm with round ends (radius 30 mm), bottom
-           20 mm above the bed (paper sec. 2.1 clearance): a 25 mm box core and two half
+      <!-- floats: pontoons 85 (X) x 240 (Y) x 70 (Z) mm with round ends (radius 35 mm), bottom
+           20 mm above the bed (paper sec. 2.1 clearance): a 15 mm box core and two half
            cylinders.  Collision uses these; buoyancy uses the `displacement` box of equal
-           volume (stadium cross-section 4327 mm^2 = 72.1 x 60 mm). -->
-      <geom name="float_front_core" class="float" size="0.0125 0.12 0.03" pos="0.14 0 -0.035" mass="0.025"/>
-      <geom name="float_front_bow" class="float" type="cylinder" size="0.03 0.12" pos="0.1525 0 -0.035"
-            euler="1.5707963 0 0" mass="0.0125"/>
-      <geom name="float_front_stern" class="float" type="cylinder" size="0.03 0.12" pos="0.1275 0 -0.035"
-            euler="1.5707963 0 0" mass="0.0125"/>
-      <geom name="float_rear_core" class="float" size="0.0125 0.12 0.03" pos="-0.14 0 -0.035" mass="0.025"/>
-      <geom name="float_rear_bow" class="float" type="cylinder" size="0.03 0.12" pos="-0.1275 0 -0.035"
-            euler="1.5707963 0 0" mass="0.0125"/>
-      <geom name="float_rear_stern" class="float" type="cylinder" size="0.03 0.12" pos="-0.1525 0 -0.035"
-            euler="1.5707963 0 0" mass="0.0125"/>
-      <geom name="float_front" class="displacement" size="0.03606 0.12 0.03" pos="0.14 0 -0.035"/>
-      <geom name="float_rear" class="displacement" size="0.03606 0.12 0.03" pos="-0.14 0 -0.035"/>
+           volume (stadium cross-section 15 x 70 + pi 35^2 = 4898 mm^2 = 69.97 x 70 mm). -->
+      <geom name="float_front_core" class="float" size="0.0075 0.12 0.035" pos="0.14 0 -0.03" mass="0.02"/>
+      <geom name="float_front_bow" class="float" type="cylinder" size="0.035 0.12" pos="0.1475 0 -0.03"
+            euler="1.5707963 0 0" mass="0.015"/>
+      <geom name="float_front_stern" class="float" type="cylinder" size="0.035 0.12" pos="0.1325 0 -0.03"
+            euler="1.5707963 0 0" mass="0.015"/>
+      <geom name="float_rear_core" class="float" size="0.0075 0.12 0.035" pos="-0.14 0 -0.03" mass="0.02"/>
+      <geom name="float_rear_bow" class="float" type="cylinder" size="0.035 0.12" pos="-0.1325 0 -0.03"
+            euler="1.5707963 0 0" mass="0.015"/>
+      <geom name="float_rear_stern" class="float" type="cylinder" size="0.035 0.12" pos="-0.1475 0 -0.03"
+            euler="1.5707963 0 0" mass="0.015"/>
+      <geom name="float_front" class="displacement" size="0.034985 0.12 0.035" pos="0.14 0 -0.03"/>
+      <geom name="float_rear" class="displacement" size="0.034985 0.12 0.035" pos="-0.14 0 -0.03"/>
       <!-- struts between floats and deck (visual) -->
-      <geom class="visual" type="box" size="0.01 0.11 0.0525" pos="0.14 0 0.0475" rgba="0.7 0.7 0.7 1"/>
-      <geom class="visual" type="box" size="0.01 0.11 0.0525" pos="-0.14 0 0.0475" rgba="0.7 0.7 0.7 1"/>
+      <geom class="visual" type="box" size="0.01 0.11 0.025" pos="0.14 0 0.075" rgba="0.7 0.7 0.7 1"/>
+      <geom class="visual" type="box" size="0.01 0.11 0.025" pos="-0.14 0 0.075" rgba="0.7 0.7 0.7 1"/>
       <!-- IMU (WitMotion HWT905) on the deck, axes aligned with base_link (paper Fig. 3) -->
       <site name="imu_site" pos="0 0 0.11" size="0.01" rgba="1 0 0 1"/>
 

@@ -67,7 +67,11 @@ class RobotParams:
     """The float robot; geometry and masses are in models/robot.xml (sources there)."""
 
     mass: float = 3.45  # kg, total [paper]; the MJCF part masses are scaled to this total
-    wheel_friction: float = 0.9  # -, lobe-bed tangential friction [cal]
+    wheel_friction: float = 0.9  # -, lobe-bed tangential friction (lobes interlock with beads) [cal]
+    # -, floats and hull (smooth polymer) sliding on wet glass beads [est: wet polymer-glass
+    # friction 0.2-0.4]; MuJoCo takes the larger of two geoms' friction, so the ridge cells'
+    # own friction must not exceed this for it to act
+    hull_friction: float = 0.3
     motor: MotorParams = field(default_factory=MotorParams)
     start_x: float = 0.40  # m, base_link x at start (tank start wall at x = 0) [design]
 
@@ -100,7 +104,9 @@ class RidgeParams:
     # (Bekker-type pressure-sinkage growth, as in Chrono's SCM terrain) [cal]
     hardening: float = 3.0
     max_compaction: float = 0.8  # -, largest vertical plastic compaction as a fraction of h [est]
-    friction: float = 0.7  # -, robot parts sliding on the bead surface [est: glass beads]
+    # -, the cells' own friction; the effective value of a contact is the larger of the two
+    # geoms' (robot lobes 0.9, floats 0.3) [est]
+    friction: float = 0.3
     # kg/m^3 of packed glass beads; cell mass = density x volume, its weight compensated
     # (the column's strength carries it) [sheet: soda-lime glass 2500 kg/m^3 at ~60 % packing]
     bulk_density: float = 1500.0

@@ -92,7 +92,8 @@ def build_scene(params: SceneParams) -> Scene:
         if _is_robot_geom(spec, g):
             g.mass = g.mass * scale
             if g.contype:
-                g.friction = [robot.wheel_friction, 0.005, 0.0001]
+                mu = robot.wheel_friction if g.name.startswith("wheel_") else robot.hull_friction
+                g.friction = [mu, 0.005, 0.0001]
     motor = robot.motor
     for side in ("left", "right"):
         act = spec.actuator(f"wheel_{side}_motor")

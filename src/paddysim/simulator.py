@@ -220,18 +220,16 @@ class Simulator:
         )
 
     def ground_truth(self, *, decimate: int = 1) -> GroundTruthSeries:
-        """Ground truth recorded every block (200 Hz by default), optionally decimated."""
-        g = (
-            np.concatenate(self._gt_blocks, axis=0)
-            if self._gt_blocks
-            else np.zeros((0, self.gt_width))
-        )
-        g = g[decimate - 1 :: decimate] if decimate > 1 else g
+        """Ground truth recorded every block (100 Hz by default), optionally decimated.
+
+        Row 0 is the state at t = 0 (the reset sample); row k is at k blocks.
+        """
+        if self._gt_blocks:
+            g = np.concatenate(self._gt_blocks, axis=0)[::decimate]
+        else:
+            g = np.zeros((0, self.gt_width + 1))
         c = self._gt_cols
-        block = self.params.sim.timestep * self.params.sim.substeps
-        n_total = sum(b.shape[0] for b in self._gt_blocks)
-        t_all = (np.arange(n_total) + 1) * block - block * self.blocks_per_sample
-        t = t_all[decimate - 1 :: decimate] if decimate > 1 else t_all
+        t = g[:, self.gt_width].copy()
         base = c["bed_net"].stop
         wheel = np.stack(
             [np.abs(g[:, c["wheel_left_load"]][:, 3]), np.abs(g[:, c["wheel_right_load"]][:, 3])],
@@ -275,6 +273,7 @@ class Simulator:
         d.ctrl[self.scene.wheel_actuators] = u * self.params.robot.motor.no_load_speed
         raw = np.empty((nb, self._raw_idx.size))
         hydro = np.empty((nb, 6))
+        times = np.empty(nb)
         first = self.sample_index == 0
         for b in range(nb):
             hf = self.hydro.apply(d)
@@ -286,6 +285,12 @@ class Simulator:
             raw[b] = d.sensordata[self._raw_idx]
             hydro[b, :3] = hf.buoyancy
             hydro[b, 3:] = hf.drag
+            times[b] = d.time
+            if first:  # one reading stands for the whole (zero-length) first block
+                raw[1:] = raw[0]
+                hydro[1:] = hydro[0]
+                times[1:] = times[0]
+                break
         if self._warning_count() > self._warn0 or not np.all(np.isfinite(d.qacc)):
             raise SimulationDiverged(self._divergence_reason())
         # Vectorised post-processing of the nb blocks.
@@ -298,12 +303,14 @@ class Simulator:
         rot = _quat_to_mat(quat)  # (nb, 3, 3) world <- sensor
         acc = np.einsum("nji,nj->ni", rot, a_world - self._gravity)
         gyr = raw[:, 3:6]
-        gt = np.empty((nb, self.gt_width))
+        rows = 1 if first else nb
+        gt = np.empty((rows, self.gt_width + 1))
         w = self.gt_width
-        gt[:, : w - 9] = raw[:, n_imu : n_imu + self._gt_idx.size]
-        gt[:, w - 9] = np.abs(raw[:, n_imu + self._gt_idx.size :]).sum(axis=1)
-        gt[:, w - 8 : w - 2] = hydro
-        gt[:, w - 2 :] = u
+        gt[:, : w - 9] = raw[:rows, n_imu : n_imu + self._gt_idx.size]
+        gt[:, w - 9] = np.abs(raw[:rows, n_imu + self._gt_idx.size :]).sum(axis=1)
+        gt[:, w - 8 : w - 2] = hydro[:rows]
+        gt[:, w - 2 : w] = u
+        gt[:, w] = times[:rows]
         sample = self.imu.push_block(acc, gyr, quat[-1])
         self._imu_rows.append((sample.accel, sample.gyro, sample.angles))
         self._motor_rows.append(float(np.mean(u)))
