@@ -1,0 +1,90 @@
+"""Benchmark the simulator: wall time, real-time factor and per-step cost split.
+
+Runs an 18 s trial (motor 2-14 s) without a ridge and one with a 50 mm ridge and prints
+wall time, real-time factor, and microseconds per physics step for ``mj_step`` and for our
+own per-step work (buoyancy + drag, ridge hardening, IMU model, sensor reads, ground truth,
+logging), measured by wrapping those calls with ``time.perf_counter``.
+
+Targets (issue 2, for the 50 mm trial on the 2-core machine): real-time factor >= 10 and our
+own per-step work <= 50 % of ``mj_step``'s time.  The wrappers add about 1 us per call.
+
+    python experiments/bench_sim.py [--repeat 3]
+"""
+
+from __future__ import annotations
+
+import argparse
+import time
+from collections import defaultdict
+
+import mujoco
+
+import paddysim.simulator as simmod
+from paddysim.params import TrialConfig
+from paddysim.simulator import Simulator
+
+
+def _timed(fn, bucket: dict[str, float], key: str):
+    def wrapper(*args, **kwargs):
+        t0 = time.perf_counter()
+        try:
+            return fn(*args, **kwargs)
+        finally:
+            bucket[key] += time.perf_counter() - t0
+
+    return wrapper
+
+
+def bench(height_m: float, seed: int = 1) -> dict[str, float]:
+    """Run one trial and return timings (s) and the physics step count."""
+    cfg = TrialConfig(height_m=height_m)
+    sim = Simulator(cfg.scene_params(), imu=cfg.imu, randomization=cfg.randomization)
+    t = defaultdict(float)
+    real_step = mujoco.mj_step
+    simmod.mujoco.mj_step = _timed(real_step, t, "mj_step")  # type: ignore[attr-defined]
+    sim.hydro.apply = _timed(sim.hydro.apply, t, "hydro")  # type: ignore[method-assign]
+    sim.ridge.update_hardening = _timed(sim.ridge.update_hardening, t, "ridge")  # type: ignore[method-assign]
+    try:
+        t0 = time.perf_counter()
+        sim.reset(seed)
+        sim.imu.push_block = _timed(sim.imu.push_block, t, "imu")  # type: ignore[method-assign]
+        dt = 1.0 / cfg.imu.rate_hz
+        n = round(cfg.duration_s / dt)
+        for k in range(1, n):
+            u = cfg.motor_at(k * dt)
+            sim.step(u, u)
+        sim.ground_truth()
+        sim.imu_trace()
+        t["total"] = time.perf_counter() - t0
+    finally:
+        simmod.mujoco.mj_step = real_step  # type: ignore[attr-defined]
+    t["steps"] = (n - 1) * cfg.scene.sim.substeps * sim.blocks_per_sample
+    t["duration"] = cfg.duration_s
+    t["nv"] = sim.model.nv
+    return t
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--repeat", type=int, default=3, help="runs per case (best is reported)")
+    args = parser.parse_args()
+    print(
+        f"{'case':>10} {'nv':>4} {'wall s':>7} {'RTF':>6} {'mj_step us':>10} {'ours us':>8} "
+        f"{'ours/mj':>7} | {'hydro':>6} {'ridge':>6} {'imu':>6} {'rest':>6}  (us/step)"
+    )
+    for name, h in (("flat", 0.0), ("ridge50", 0.05)):
+        best = min((bench(h) for _ in range(args.repeat)), key=lambda r: r["total"])
+        n = best["steps"]
+        mj = best["mj_step"] / n * 1e6
+        ours = (best["total"] - best["mj_step"]) / n * 1e6
+        parts = {k: best[k] / n * 1e6 for k in ("hydro", "ridge", "imu")}
+        rest = ours - sum(parts.values())
+        print(
+            f"{name:>10} {best['nv']:>4.0f} {best['total']:>7.2f} {best['duration'] / best['total']:>6.1f} "
+            f"{mj:>10.1f} {ours:>8.1f} {ours / mj:>7.2f} | {parts['hydro']:>6.1f} {parts['ridge']:>6.1f} "
+            f"{parts['imu']:>6.1f} {rest:>6.1f}"
+        )
+
+
+if __name__ == "__main__":
+    main()

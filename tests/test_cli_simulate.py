@@ -1,0 +1,98 @@
+"""`paddysim simulate`: JSON output, the MCAP it writes, and one-line errors for bad input."""
+
+from __future__ import annotations
+
+import json
+
+import pytest
+from mcap.reader import make_reader
+
+from paddysim.cli import main
+
+KEYS = {"height_mm", "seed", "t_contact_s", "stranded", "cleared", "duration_s", "wall_s", "file"}
+
+
+def test_simulate_json_and_file(tmp_path, capsys) -> None:
+    out = tmp_path / "trial.mcap"
+    rc = main(
+        [
+            "simulate",
+            "--height",
+            "40",
+            "--seed",
+            "2",
+            "--duration",
+            "7",
+            "--out",
+            str(out),
+            "--json",
+        ]
+    )
+    assert rc == 0
+    lines = capsys.readouterr().out.strip().splitlines()
+    assert len(lines) == 1
+    record = json.loads(lines[0])
+    assert KEYS <= record.keys()
+    assert record["height_mm"] == 40.0 and record["seed"] == 2
+    assert record["t_contact_s"] is not None and 2.0 < record["t_contact_s"] < 7.0
+    assert record["file"] == str(out) and out.stat().st_size > 0
+    with out.open("rb") as f:
+        topics = {ch.topic for ch in make_reader(f).get_summary().channels.values()}
+    assert {"/imu", "/motor/command", "/ground_truth/odom", "/ground_truth/ridge_wrench"} <= topics
+    assert [p.name for p in tmp_path.iterdir()] == ["trial.mcap"]
+
+
+def test_simulate_human_summary(tmp_path, capsys) -> None:
+    out = tmp_path / "flat.mcap"
+    assert main(["simulate", "--height", "0", "--duration", "3", "--out", str(out)]) == 0
+    text = capsys.readouterr().out
+    assert "no contact" in text and str(out) in text
+
+
+@pytest.mark.parametrize(
+    ("argv", "message"),
+    [
+        (["--height", "-5"], "--height must be between 0 and 100 mm"),
+        (["--height", "500"], "--height must be between 0 and 100 mm"),
+        (["--height", "30", "--duration", "0"], "--duration"),
+        (["--height", "30", "--orientation", "diagonal"], "invalid choice"),
+        (["--height", "abc"], "invalid float value"),
+    ],
+)
+def test_bad_values_exit_2_with_one_line(tmp_path, capsys, argv, message) -> None:
+    out = tmp_path / "x.mcap"
+    assert main(["simulate", *argv, "--out", str(out)]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and message in err[0] and "Traceback" not in err[0]
+    assert list(tmp_path.iterdir()) == []
+
+
+def test_missing_required_option_exits_2(capsys) -> None:
+    assert main(["simulate", "--height", "30"]) == 2
+    assert "--out" in capsys.readouterr().err
+
+
+@pytest.mark.parametrize("where", ["missing_dir", "is_file", "proc"])
+def test_unwritable_output_exit_2_no_partial_file(tmp_path, capsys, where) -> None:
+    blocker = tmp_path / "file"
+    blocker.write_text("keep me")
+    target = {
+        "missing_dir": tmp_path / "nope" / "x.mcap",
+        "is_file": blocker / "x.mcap",
+        "proc": "/proc/paddysim-test.mcap",
+    }[where]
+    rc = main(["simulate", "--height", "30", "--duration", "2", "--out", str(target)])
+    assert rc == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and err[0].startswith("paddysim: error: --out")
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["file"]
+    assert blocker.read_text() == "keep me"
+
+
+def test_existing_output_is_replaced_atomically(tmp_path) -> None:
+    out = tmp_path / "t.mcap"
+    out.write_bytes(b"old")
+    assert main(["simulate", "--height", "0", "--duration", "2", "--out", str(out)]) == 0
+    assert out.read_bytes()[:8] != b"old" and sorted(p.name for p in tmp_path.iterdir()) == [
+        "t.mcap"
+    ]
