@@ -140,19 +140,7 @@ def trace(rng) -> ImuTrace:
 @pytest.fixture
 def all_formats(tmp_path, trace) -> dict[str, ImuTrace]:
     """The synthetic trace written in every format and read back."""
-    on_off = {"motor_on_s": MOTOR_ON, "motor_off_s": MOTOR_OFF}
-    write_mcap(tmp_path / "t.mcap", trace)
-    write_csv(tmp_path / "g.csv", trace, accel_unit="g")
-    write_csv(tmp_path / "si.csv", trace, accel_unit="m/s^2")
-    write_witmotion_txt(tmp_path / "w.txt", trace)
-    write_witmotion_bin(tmp_path / "w.bin", trace)
-    return {
-        "mcap": read_mcap(tmp_path / "t.mcap"),
-        "csv-g": read_csv(tmp_path / "g.csv"),
-        "csv-si": read_csv(tmp_path / "si.csv"),
-        "witmotion-txt": read_witmotion_txt(tmp_path / "w.txt", **on_off),
-        "witmotion-bin": read_witmotion_bin(tmp_path / "w.bin", **on_off),
-    }
+    return read_all_formats(tmp_path, trace)
 
 
 LSB_ACCEL = DEFAULT_SCALES.accel_lsb
@@ -162,8 +150,7 @@ LSB_GYRO = DEFAULT_SCALES.gyro_lsb
 def test_every_format_reads_back_the_same_trace(all_formats, trace):
     for name, got in all_formats.items():
         assert got.n == trace.n, name
-        # text clocks are ms; the chip time is an epoch float (0.2 us resolution)
-        np.testing.assert_allclose(got.t, trace.t, rtol=0, atol=1e-6, err_msg=name)
+        np.testing.assert_allclose(got.t, trace.t, rtol=0, atol=1e-9, err_msg=name)
         np.testing.assert_allclose(got.accel, trace.accel, rtol=1e-12, atol=1e-12, err_msg=name)
         np.testing.assert_allclose(got.gyro, trace.gyro, rtol=1e-12, atol=1e-13, err_msg=name)
         np.testing.assert_array_equal(got.motor, trace.motor, err_msg=name)
@@ -191,15 +178,58 @@ def test_formats_are_detected_from_content(tmp_path, trace):
 _HAS_PIPELINE = importlib.util.find_spec("detector.pipeline") is not None
 
 
+def quantised_collision_trace(seed: int = 1) -> ImuTrace:
+    """The detector tests' collision scenario (tests/_synthetic.py), on register counts."""
+    from _synthetic import collision_trace
+
+    tr = collision_trace(np.random.default_rng(seed), t_c=8.0).trace
+    s = DEFAULT_SCALES
+    return ImuTrace(
+        t=tr.t,
+        accel=quantise(tr.accel, s.accel_lsb),
+        gyro=quantise(tr.gyro, s.gyro_lsb),
+        angles=quantise(tr.angles, s.angle_lsb),
+        motor=tr.motor,
+        source="collision",
+    )
+
+
+def read_all_formats(directory: Path, trace: ImuTrace) -> dict[str, ImuTrace]:
+    """Write ``trace`` in every format under ``directory`` and read each back."""
+    on_samples = np.flatnonzero(trace.motor > 0)
+    on = float(trace.t[on_samples[0]])
+    off = float(trace.t[on_samples[-1]]) + 0.5 * DT  # on <= t < off: the same samples
+    on_off = {"motor_on_s": on, "motor_off_s": off}
+    write_mcap(directory / "t.mcap", trace)
+    write_csv(directory / "g.csv", trace, accel_unit="g")
+    write_csv(directory / "si.csv", trace, accel_unit="m/s^2")
+    write_witmotion_txt(directory / "w.txt", trace)
+    write_witmotion_bin(directory / "w.bin", trace)
+    return {
+        "mcap": read_mcap(directory / "t.mcap"),
+        "csv-g": read_csv(directory / "g.csv"),
+        "csv-si": read_csv(directory / "si.csv"),
+        "witmotion-txt": read_witmotion_txt(directory / "w.txt", **on_off),
+        "witmotion-bin": read_witmotion_bin(directory / "w.bin", **on_off),
+    }
+
+
 @pytest.mark.skipif(not _HAS_PIPELINE, reason="detector.pipeline not built yet")
-def test_every_format_gives_the_same_detector_result(all_formats):
+@pytest.mark.parametrize("method", ["paper", "beta-threshold", "accel-threshold", "cusum"])
+def test_every_format_gives_the_same_detector_result(tmp_path, method):
     from detector import pipeline
 
+    trace = quantised_collision_trace()
+    traces = read_all_formats(tmp_path, trace)
+    for name, tr in traces.items():
+        np.testing.assert_array_equal(tr.motor, trace.motor, err_msg=name)
     results = {
-        name: pipeline.detect(tr, method="paper", wavelet="paul", mode="offline")
-        for name, tr in all_formats.items()
+        name: pipeline.detect(tr, method=method, wavelet="paul", mode="offline")
+        for name, tr in traces.items()
     }
     ref = results["mcap"]
+    if method == "paper":
+        assert ref.detections, "the collision scenario should give a detection"
     for name, res in results.items():
         assert len(res.detections) == len(ref.detections), name
         for d, r in zip(res.detections, ref.detections, strict=True):
@@ -209,6 +239,24 @@ def test_every_format_gives_the_same_detector_result(all_formats):
             np.testing.assert_allclose(
                 res.series[key], ref.series[key], rtol=1e-6, atol=1e-9, err_msg=f"{name} {key}"
             )
+
+
+_HAS_PAPER_DETECTOR = importlib.util.find_spec("detector.detect") is not None
+
+
+@pytest.mark.skipif(not _HAS_PAPER_DETECTOR, reason="detector.detect not built yet")
+def test_every_format_gives_the_same_paper_detector_result(tmp_path):
+    from detector.detect import PaperDetector
+
+    traces = read_all_formats(tmp_path, quantised_collision_trace())
+    results = {name: PaperDetector().detect(tr) for name, tr in traces.items()}
+    ref = results["mcap"]
+    assert ref.detections, "the collision scenario should give a detection"
+    for name, res in results.items():
+        assert len(res.detections) == len(ref.detections), name
+        for d, r in zip(res.detections, ref.detections, strict=True):
+            assert d.t_collision_s == pytest.approx(r.t_collision_s, abs=1e-9), name
+            assert d.strength == pytest.approx(r.strength, rel=1e-9), name
 
 
 # --- CSV headers and units -------------------------------------------------------------------

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import json
 import os
 import signal
 import subprocess
@@ -80,14 +81,14 @@ def _cleanup(proc: subprocess.Popen) -> None:
     if proc.poll() is None:
         proc.kill()
         proc.wait(timeout=5)
-    proc.stderr_text = proc.stderr.read()
-    proc.stderr.close()
 
 
-def _read_lines(proc: subprocess.Popen, t0: float, lines: list) -> threading.Thread:
+def _read_lines(stream, t0: float, lines: list) -> threading.Thread:
+    """Collect (arrival time - t0, line) from a pipe in a background thread."""
+
     def pump() -> None:
-        with proc.stdout:
-            for line in proc.stdout:
+        with stream:
+            for line in stream:
                 lines.append((time.monotonic() - t0, line.rstrip("\n")))
 
     thread = threading.Thread(target=pump, daemon=True)
@@ -101,7 +102,7 @@ def _wait_for(proc: subprocess.Popen, lines: list, text: str, timeout_s: float) 
         if any(text in line for _t, line in lines):
             return
         if proc.poll() is not None:
-            raise AssertionError(f"command ended early ({proc.returncode}): {proc.stderr.read()}")
+            raise AssertionError(f"command ended early ({proc.returncode})")
         time.sleep(0.02)
     raise AssertionError(f"no {text!r} in output within {timeout_s} s: {lines}")
 
@@ -113,7 +114,8 @@ def test_detect_serial_end_to_end_over_a_pty():
     t0 = time.monotonic()
     proc = _start(os.ttyname(slave), "--motor-on", "2", "--motor-off", "14")
     lines: list[tuple[float, str]] = []
-    pump = _read_lines(proc, t0, lines)
+    errors: list[tuple[float, str]] = []
+    pumps = [_read_lines(proc.stdout, t0, lines), _read_lines(proc.stderr, t0, errors)]
     try:
         _wait_for(proc, lines, "listening", timeout_s=30.0)
         start = time.monotonic()
@@ -129,8 +131,10 @@ def test_detect_serial_end_to_end_over_a_pty():
         finally:
             _cleanup(proc)
             os.close(slave)
-    pump.join(timeout=5)
-    assert code == 0, proc.stderr_text
+    for pump in pumps:
+        pump.join(timeout=5)
+    assert code == 0, errors
+    assert errors == [], errors
     detections = [(t, line) for t, line in lines if "collision at" in line]
     assert detections, lines
     # printed as decided: the first one well before the replay ended
@@ -142,14 +146,17 @@ def test_detect_serial_end_to_end_over_a_pty():
     assert lines[-1][1].startswith("verdict: collision detected at")
 
 
-def test_detect_serial_ctrl_c_ends_cleanly():
+@pytest.mark.parametrize("json_mode", [False, True])
+def test_detect_serial_ctrl_c_ends_cleanly(json_mode):
     master, slave = os.openpty()
     tty.setraw(slave)
-    proc = _start(os.ttyname(slave))
+    proc = _start(os.ttyname(slave), *(["--json"] if json_mode else []))
+    t0 = time.monotonic()
     lines: list[tuple[float, str]] = []
-    pump = _read_lines(proc, time.monotonic(), lines)
+    errors: list[tuple[float, str]] = []
+    pumps = [_read_lines(proc.stdout, t0, lines), _read_lines(proc.stderr, t0, errors)]
     try:
-        _wait_for(proc, lines, "listening", timeout_s=30.0)
+        _wait_for(proc, errors if json_mode else lines, "listening", timeout_s=30.0)
         os.write(master, b"".join(_capture(duration_s=1.0)))
         time.sleep(1.0)
         proc.send_signal(signal.SIGINT)
@@ -158,9 +165,17 @@ def test_detect_serial_ctrl_c_ends_cleanly():
         _cleanup(proc)
         os.close(master)
         os.close(slave)
-    pump.join(timeout=5)
-    assert code == 0, proc.stderr_text
-    assert "Traceback" not in proc.stderr_text
+    for pump in pumps:
+        pump.join(timeout=5)
+    assert code == 0, errors
+    assert not any("Traceback" in line for _t, line in errors)
     text = [line for _t, line in lines]
-    assert "end of stream after 20 samples" in text  # all 1 s of samples were read
-    assert text[-1] == "verdict: no collision detected"
+    if json_mode:
+        docs = [json.loads(line) for line in text]  # JSON Lines only
+        end = docs[-1]
+        assert end["event"] == "end" and end["mode"] == "online"
+        assert {"file", "method", "wavelet", "t0_stamp_s", "detections", "warnings"} <= set(end)
+        assert any("motor assumed on" in w for w in end["warnings"])
+    else:
+        assert "end of stream after 20 samples" in text  # all 1 s of samples were read
+        assert text[-1] == "verdict: no collision detected"

@@ -426,23 +426,28 @@ _CLOCK_FORMATS = (
     "%Y/%m/%d %H:%M:%S.%f",
     "%Y/%m/%d %H:%M:%S",
 )
-_SECONDS_PER_DAY = 86400.0
+_US_PER_S = 1_000_000
+_US_PER_DAY = 86400 * _US_PER_S
 
 
-def parse_clock(text: str) -> float:
-    """Seconds from ``2024-5-10 12:30:01.250`` (UTC epoch) or ``12:30:01.250`` (of day)."""
+def clock_microseconds(text: str) -> int:
+    """Microseconds from ``2024-5-10 12:30:01.250`` (UTC epoch) or ``12:30:01.250`` (of day).
+
+    Integers, so that differences of epoch times keep microsecond precision.
+    """
     s = text.strip()
     for fmt in _CLOCK_FORMATS:
         try:
             stamp = datetime.strptime(s, fmt)
         except ValueError:
             continue
-        return calendar.timegm(stamp.timetuple()) + stamp.microsecond * 1e-6
-    match = re.fullmatch(r"(\d{1,2}):(\d{1,2}):(\d{1,2}(?:\.\d*)?)", s)
+        return calendar.timegm(stamp.timetuple()) * _US_PER_S + stamp.microsecond
+    match = re.fullmatch(r"(\d{1,2}):(\d{1,2}):(\d{1,2})(?:\.(\d{1,6}))?", s)
     if match is None:
         raise ValueError(f"not a clock time: {text!r}")
-    h, m, sec = match.groups()
-    return int(h) * 3600.0 + int(m) * 60.0 + float(sec)
+    h, m, sec, frac = match.groups()
+    whole = (int(h) * 3600 + int(m) * 60 + int(sec)) * _US_PER_S
+    return whole + int((frac or "0").ljust(6, "0"))
 
 
 def _clock_key(cell: str) -> str:
@@ -543,12 +548,12 @@ def read_witmotion_txt(
     decimal_comma = delimiter != ","
     used = set(columns.index.values())
     data = np.full((len(rows), len(header)), np.nan)
-    t = np.empty(len(rows))
+    t_us = np.zeros(len(rows), dtype=np.int64)
     for r, (line_no, cells) in enumerate(rows):
         for c, cell in enumerate(cells):
             if c == clock:
                 try:
-                    t[r] = parse_clock(cell)
+                    t_us[r] = clock_microseconds(cell)
                 except ValueError:
                     raise ReadError(
                         f"{p.name}: line {line_no}: bad time {cell!r} in column {header[c]!r}"
@@ -564,15 +569,19 @@ def read_witmotion_txt(
                 ) from None
     if clock is None:
         t = columns.column(data, "time")
+        t0_stamp_s = float(t[0])
     else:
-        wraps = np.concatenate([[0.0], np.cumsum(np.diff(t) < -0.5 * _SECONDS_PER_DAY)])
-        t = t + wraps * _SECONDS_PER_DAY
+        # a clock-only time wraps at midnight: unwrap (a jump back by more than 12 h)
+        wraps = np.concatenate([[0], np.cumsum(np.diff(t_us) < -_US_PER_DAY // 2)])
+        t_us = t_us + wraps * _US_PER_DAY
+        t = (t_us - t_us[0]) / _US_PER_S
+        t0_stamp_s = int(t_us[0]) / _US_PER_S
     warnings: list[str] = []
     raw = raw_from_table(data, t, columns, p.name, warnings)
     return finalize(
         raw,
         source=p.name,
-        t0_stamp_s=float(t[0]),
+        t0_stamp_s=t0_stamp_s,
         dt=dt,
         mount=mount,
         motor_on_s=motor_on_s,

@@ -271,10 +271,8 @@ def _run_serial(args: argparse.Namespace, options: ReadOptions, mcap_out: Path |
     motor: list[float] = []
     on = -math.inf if options.motor_on_s is None else options.motor_on_s
     off = math.inf if options.motor_off_s is None else options.motor_off_s
-    if not args.json:
-        print(
-            f"{args.serial}: listening at {args.baud} baud, {rate:g} Hz (Ctrl-C ends)", flush=True
-        )
+    banner = f"{args.serial}: listening at {args.baud} baud, {rate:g} Hz (Ctrl-C ends)"
+    print(banner, file=sys.stderr if args.json else sys.stdout, flush=True)
     try:
         for sample in stream:
             u_m = 1.0 if on <= sample.t < off else 0.0
