@@ -1,0 +1,151 @@
+"""Tests of the paper's decision rule (detector.detect), offline and online.
+
+Scenario (tests/_synthetic.py): motor on 2-14 s of an 18 s trace at 20 Hz, lobe
+pitching at 1.33 Hz, a soft collision (true beta steps to 5 1/s) at t_c. The
+thresholds were tuned on seeds 100-109; these tests use held-out seeds 0-9.
+"""
+
+from __future__ import annotations
+
+from dataclasses import replace
+
+import numpy as np
+import pytest
+
+from _synthetic import collision_trace
+from detector.detect import (
+    DecisionParams,
+    Detector,
+    OnlineDetecting,
+    PaperDetector,
+    motor_edges,
+    run_online,
+)
+from detector.trace import ImuTrace
+
+SEEDS = range(10)
+CONTACTS = (6.5, 8.0, 9.5)  # s
+BETA_STEP = 5.0  # 1/s
+TOL_S = 0.25  # s, the issue's timing tolerance
+
+
+def _trace(seed: int, t_c: float | None) -> ImuTrace:
+    return collision_trace(np.random.default_rng(seed), t_c=t_c, beta_step=BETA_STEP).trace
+
+
+def _truncate(trace: ImuTrace, n: int) -> ImuTrace:
+    return replace(
+        trace,
+        t=trace.t[:n],
+        accel=trace.accel[:n],
+        gyro=trace.gyro[:n],
+        angles=None if trace.angles is None else trace.angles[:n],
+        motor=None if trace.motor is None else trace.motor[:n],
+    )
+
+
+def test_paper_detector_satisfies_protocols() -> None:
+    det = PaperDetector()
+    assert isinstance(det, Detector)
+    assert isinstance(det.online(0.05), OnlineDetecting)
+
+
+def test_offline_paul_finds_collisions_within_tolerance() -> None:
+    # Paul (the paper's choice) with the gyro-fused filter, 30 held-out collisions.
+    # Measured (docs/detector.md): 24 found, all within 0.1 s, and one trace with an
+    # extra detection 3.6 s early. Required: >= 75 % found within 0.25 s, and at most
+    # one detection in all 30 traces that is not within 0.25 s of the contact.
+    det = PaperDetector(wavelet="paul", use_gyro=True)
+    found = wrong = 0
+    for t_c in CONTACTS:
+        for seed in SEEDS:
+            dets = det.detect(_trace(seed, t_c)).detections
+            good = [d for d in dets if abs(d.t_collision_s - t_c) <= TOL_S]
+            found += bool(good)
+            wrong += len(dets) - len(good)
+    assert found >= 0.75 * len(CONTACTS) * len(SEEDS)
+    assert wrong <= 1
+
+
+@pytest.mark.parametrize("wavelet", ["paul", "morlet"])
+def test_no_detection_without_collision(wavelet: str) -> None:
+    # (The Mexican hat's oscillating power gives false peaks: 3 of 10 held-out
+    # no-collision traces; it is not held to this test, see docs/detector.md.)
+    det = PaperDetector(wavelet=wavelet, use_gyro=True)
+    for seed in SEEDS:
+        assert det.detect(_trace(seed, None)).detections == ()
+
+
+@pytest.mark.parametrize("wavelet", ["morlet", "mexhat"])
+def test_other_mothers_time_their_detections(wavelet: str) -> None:
+    # Morlet and Mexican hat find fewer collisions with this rule (the paper, too,
+    # preferred Paul); what they do detect must be timed within 0.25 s.
+    det = PaperDetector(wavelet=wavelet, use_gyro=True)
+    found = 0
+    t_c = 8.0
+    for seed in SEEDS:
+        for d in det.detect(_trace(seed, t_c)).detections:
+            if abs(d.t_collision_s - t_c) < 1.5:  # this detection is the collision
+                assert abs(d.t_collision_s - t_c) <= TOL_S
+                found += 1
+    assert found >= 3
+
+
+def test_online_decides_after_contact_within_documented_delay() -> None:
+    decision = DecisionParams.for_wavelet("paul")
+    det = PaperDetector(wavelet="paul", use_gyro=True, decision=decision)
+    max_delay = decision.online_delay_s + 1.5  # s, documented bound (peak lag <= 1.5 s)
+    found = 0
+    for t_c in CONTACTS:
+        for seed in range(6):
+            trace = _trace(seed, t_c)
+            dets = run_online(det.online(trace.dt), trace)
+            for d in dets:
+                if abs(d.t_collision_s - t_c) <= TOL_S:
+                    assert t_c <= d.t_decision_s <= t_c + max_delay, (seed, t_c, d)
+                    assert d.t_decision_s >= d.t_collision_s
+                    found += 1
+    assert found >= 12  # of 18 (measured 13)
+
+
+def test_online_never_uses_future_samples() -> None:
+    det = PaperDetector(wavelet="paul", use_gyro=True)
+    trace = _trace(3, 8.0)
+    full = run_online(det.online(trace.dt), trace)
+    assert full, "the scenario should produce a detection"
+    cut_times = [full[0].t_decision_s - trace.dt, full[0].t_decision_s, 9.0, 15.0]
+    for t_cut in cut_times:
+        n = int(np.searchsorted(trace.t, t_cut, side="right"))
+        truncated = run_online(det.online(trace.dt), _truncate(trace, n))
+        expected = tuple(d for d in full if d.t_decision_s <= trace.t[n - 1])
+        assert truncated == expected, t_cut
+
+
+def test_offline_decision_time_is_end_of_trace() -> None:
+    trace = _trace(3, 8.0)
+    result = PaperDetector(use_gyro=True).detect(trace)
+    assert result.detections
+    assert all(d.t_decision_s == trace.t[-1] for d in result.detections)
+    for key in ("t", "a_x_hat", "beta_hat", "accel_band_power", "beta_band_power"):
+        assert result.series[key].shape == (trace.n,)
+
+
+def test_motor_edges() -> None:
+    t = 0.05 * np.arange(10)
+    u = np.array([0, 0, 1, 1, 1, 0, 0, 1, 1, 1], dtype=float)
+    np.testing.assert_allclose(motor_edges(t, u), [0.10, 0.25, 0.35])
+
+
+def test_missing_motor_command_is_rejected() -> None:
+    trace = replace(_trace(0, 8.0), motor=None)
+    with pytest.raises(ValueError, match="motor"):
+        PaperDetector().detect(trace)
+
+
+def test_decision_params_validation() -> None:
+    with pytest.raises(ValueError, match="online_delay_s"):
+        DecisionParams(online_delay_s=0.5)
+    with pytest.raises(ValueError, match="guard_s"):
+        DecisionParams(guard_s=-1.0)
+    with pytest.raises(ValueError, match="unknown wavelet"):
+        DecisionParams.for_wavelet("haar")
