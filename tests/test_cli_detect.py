@@ -72,6 +72,7 @@ def fake_pipeline(monkeypatch):
         )
 
     def plot(result, trace, out_path, *, t_contact_s=None):
+        calls.append({"plot": out_path, "t_contact_s": t_contact_s})
         with open(out_path, "wb") as f:
             f.write(b"\x89PNG\r\n\x1a\n fake")
         if getattr(module, "fail_plot", False):
@@ -156,6 +157,20 @@ def test_write_mcap_holds_input_estimates_and_detections(mcap_file, tmp_path, fa
     assert meta["detector.run"]["method"] == "paper"
     # the input re-encoded is the input
     np.testing.assert_array_equal(read_mcap(out).accel, read_mcap(mcap_file).accel)
+
+
+def test_trial_file_ground_truth_reaches_the_plot_and_the_output(
+    tmp_path, rng, fake_pipeline, capsys
+):
+    from paddysim.recording import write_trial_mcap
+    from test_recording import synthetic_trial
+
+    path = tmp_path / "trial.mcap"
+    write_trial_mcap(path, synthetic_trial(rng))  # t_contact_s = 5.25 s
+    assert main(["detect", str(path), "--plot", str(tmp_path / "f.png")]) == 0
+    out = capsys.readouterr().out
+    assert out.splitlines()[-1] == "ground truth (paddysim.trial): contact at 5.25 s"
+    assert fake_pipeline.calls[-1]["t_contact_s"] == 5.25
 
 
 def test_plot_is_written_atomically(mcap_file, tmp_path, fake_pipeline, capsys):

@@ -179,3 +179,14 @@ def test_detect_serial_ctrl_c_ends_cleanly(json_mode):
     else:
         assert "end of stream after 20 samples" in text  # all 1 s of samples were read
         assert text[-1] == "verdict: no collision detected"
+
+
+def test_missing_pyserial_is_a_one_line_usage_error(monkeypatch, capsys):
+    from paddysim.cli import main
+
+    monkeypatch.setitem(sys.modules, "serial", None)  # import serial -> ImportError
+    assert main(["detect", "--serial", "/dev/ttyUSB0"]) == 2
+    err = capsys.readouterr().err
+    assert (
+        err == "paddysim: error: live serial input needs pyserial: pip install 'paddysim[serial]'\n"
+    )

@@ -52,6 +52,9 @@ class CheckLimits:
 
 DEFAULT_LIMITS = CheckLimits()
 
+#: Relative slack for float comparisons (end of a time grid, full-scale level).
+_FLOAT_SLACK = 1e-9
+
 
 @dataclass(frozen=True, kw_only=True)
 class MotorInference:
@@ -308,7 +311,7 @@ def resample_uniform(raw: RawSamples, *, dt: float | None, limits: CheckLimits) 
     else:
         irregular = np.ones_like(d, dtype=bool)
     t_new = np.arange(0.0, duration + 0.5 * target, target)
-    t_new = t_new[t_new <= duration + 1e-9 * target]
+    t_new = t_new[t_new <= duration + _FLOAT_SLACK * target]  # no extrapolation
 
     def interp(arr: FloatArray | None, unwrap: bool = False) -> FloatArray | None:
         if arr is None:
@@ -329,11 +332,17 @@ def resample_uniform(raw: RawSamples, *, dt: float | None, limits: CheckLimits) 
         angles=interp(raw.angles, unwrap=True),
         motor=None if raw.motor is None else _hold(t, raw.motor, t_new),
     )
-    warning = (
-        f"resampled {n} samples to {t_new.shape[0]} at dt = {target * 1e3:.3f} ms: "
-        f"{int(irregular.sum())} intervals off by more than "
-        f"{limits.jitter_tolerance * 100:g} % (max jitter {jitter.max() * 1e3:.3f} ms)"
-    )
+    if dt is not None and not math.isclose(dt, median, rel_tol=limits.jitter_tolerance):
+        warning = (
+            f"resampled {n} samples (median interval {median * 1e3:.3f} ms) to "
+            f"{t_new.shape[0]} at the requested dt = {target * 1e3:.3f} ms"
+        )
+    else:
+        warning = (
+            f"resampled {n} samples to {t_new.shape[0]} at dt = {target * 1e3:.3f} ms: "
+            f"{int(irregular.sum())} intervals off by more than "
+            f"{limits.jitter_tolerance * 100:g} % (max jitter {jitter.max() * 1e3:.3f} ms)"
+        )
     return Resampled(raw=resampled, dt=target, warnings=(warning,))
 
 
@@ -348,7 +357,8 @@ def clipping_warnings(raw: RawSamples, limits: CheckLimits) -> list[str]:
         ("accel", raw.accel, limits.accel_full_scale),
         ("gyro", raw.gyro, limits.gyro_full_scale),
     ):
-        clipped = np.any(np.abs(arr) >= limits.clip_fraction * full * (1 - 1e-9), axis=1)
+        level = limits.clip_fraction * full * (1.0 - _FLOAT_SLACK)
+        clipped = np.any(np.abs(arr) >= level, axis=1)
         if clipped.any():
             i = _first_bad(clipped)
             out.append(

@@ -215,7 +215,7 @@ def read_mcap(
         motor_off_s=motor_off_s,
         limits=limits,
         warnings=warnings,
-        meta={"topic": imu_topic, "frame_id": frame_id, "format": "mcap"},
+        meta={"topic": imu_topic, "frame_id": frame_id, "format": "mcap", "path": str(p)},
     )
 
 

@@ -28,6 +28,7 @@ import numpy as np
 
 from detector.fileio import atomic_path
 from detector.io import FORMATS, ReadError, ReadOptions, parse_mount, read_trace
+from detector.io.mcap_reader import TRIAL_METADATA
 from detector.trace import ImuTrace
 from paddysim.errors import UsageError
 
@@ -172,21 +173,36 @@ def run(args: argparse.Namespace) -> int:
         from detector.io.mcap_writer import write_detection_mcap
 
         write_detection_mcap(mcap_out, trace, result, source=str(args.file))
+    t_contact_s = _true_contact(trace)
     if plot_out is not None:
-        _plot(pipeline, result, trace, plot_out)
+        _plot(pipeline, result, trace, plot_out, t_contact_s)
     detections = [detection_dict(d) for d in result.detections]
     if args.json:
         print(json.dumps(_summary(args, float(trace.t0_stamp_s), detections, warnings)))
     else:
         _print_human(args, trace, detections, warnings)
+        if t_contact_s is not None:
+            print(f"ground truth ({TRIAL_METADATA}): contact at {t_contact_s:.2f} s")
     return 0
 
 
-def _plot(pipeline: Any, result: Any, trace: ImuTrace, out: Path) -> None:
+def _true_contact(trace: ImuTrace) -> float | None:
+    """The simulated contact time (s) when the input is a paddysim trial MCAP, else None."""
+    if trace.meta.get("format") != "mcap":
+        return None
+    from detector.io.mcap_reader import read_trial_metadata
+
+    value = read_trial_metadata(trace.meta["path"]).get("t_contact_s")
+    return float(value) if isinstance(value, float) else None
+
+
+def _plot(
+    pipeline: Any, result: Any, trace: ImuTrace, out: Path, t_contact_s: float | None
+) -> None:
     """Plot through a staging file with the real suffix, renamed into place atomically."""
     with atomic_path(out) as tmp, tempfile.TemporaryDirectory(dir=out.parent) as stage:
         staged = Path(stage) / out.name
-        pipeline.plot(result, trace, staged)
+        pipeline.plot(result, trace, staged, t_contact_s=t_contact_s)
         os.replace(staged, tmp)
 
 
