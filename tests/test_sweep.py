@@ -7,6 +7,7 @@ They are module-level so that worker processes (spawn, Dask) import them by name
 
 from __future__ import annotations
 
+import importlib.util
 import json
 import os
 import signal
@@ -30,10 +31,16 @@ from paddysim.results import TrialSummary
 from paddysim.sweep import SweepSpec, TrialPlan, run_sweep
 
 TESTS_DIR = Path(__file__).resolve().parent
+#: With the simulator installed, determinism and Dask are tested on it (the
+#: test_real_simulator_* tests) instead of on the fake trial function.
+HAVE_SIMULATOR = importlib.util.find_spec("paddysim.runner") is not None
+needs_no_simulator = pytest.mark.skipif(
+    HAVE_SIMULATOR, reason="the simulator is installed: test_real_simulator_* cover this"
+)
 #: Messages per simulated second in the fake files (the IMU rate).
 FAKE_RATE_HZ = 20
 #: Per-trial delay of the slow fake, s (long enough to kill a sweep between trials).
-SLOW_DELAY_S = 1.5
+SLOW_DELAY_S = 1.0
 #: Stranding threshold of the fake outcome model, mm.
 FAKE_STRANDING_MM = 45.0
 
@@ -160,6 +167,7 @@ def test_small_sweep_in_parallel_writes_complete_manifest(tmp_path: Path) -> Non
     assert not _part_files(tmp_path / "s")
 
 
+@needs_no_simulator
 def test_one_and_two_workers_give_identical_results(tmp_path: Path) -> None:
     one = run_sweep(SMALL, tmp_path / "one", workers=1, trial_fn=fake_trial, progress=False)
     two = run_sweep(SMALL, tmp_path / "two", workers=2, trial_fn=fake_trial, progress=False)
@@ -274,6 +282,7 @@ def test_killed_sweep_resumes_without_redoing_finished_trials(tmp_path: Path) ->
     assert not _part_files(out)
 
 
+@needs_no_simulator
 def test_dask_local_cluster_equals_local_run(tmp_path: Path) -> None:
     distributed = pytest.importorskip("distributed")
     local = run_sweep(SMALL, tmp_path / "local", workers=2, trial_fn=fake_trial, progress=False)
@@ -458,10 +467,7 @@ def test_cli_refuses_to_resume_a_different_sweep(
     assert (tmp_path / "s" / "manifest.csv").read_bytes() == before
 
 
+@pytest.mark.skipif(HAVE_SIMULATOR, reason="the simulator is installed")
 def test_default_trial_function_needs_the_simulator(tmp_path: Path) -> None:
-    import importlib.util
-
-    if importlib.util.find_spec("paddysim.runner") is not None:
-        pytest.skip("paddysim.runner is installed: the test_real_simulator_* tests use it")
     with pytest.raises(UsageError, match=r"paddysim\.runner"):
         run_sweep(SMALL, tmp_path / "s", workers=1, progress=False)
