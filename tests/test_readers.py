@@ -544,3 +544,12 @@ def test_witmotion_bad_clock(tmp_path):
     path.write_text("\n".join(lines))
     with pytest.raises(ReadError, match=r"line 3: bad time '12:00:0x.050' in column 'Chiptime'"):
         read_witmotion_txt(path)
+
+
+def test_given_motor_times_override_a_recorded_command_with_a_warning(tmp_path, trace):
+    write_csv(tmp_path / "m.csv", trace)  # u_m column: on 2..14 s
+    got = read_csv(tmp_path / "m.csv", motor_on_s=3.0, motor_off_s=10.0)
+    np.testing.assert_array_equal(got.motor, ((got.t >= 3.0) & (got.t < 10.0)).astype(float))
+    assert "the given motor on/off times override the recorded command" in got.meta["warnings"]
+    same = read_csv(tmp_path / "m.csv", motor_on_s=MOTOR_ON, motor_off_s=MOTOR_OFF)
+    assert same.meta["warnings"] == []

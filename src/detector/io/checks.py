@@ -407,6 +407,8 @@ def finalize(
     motor_inferred = False
     if motor_on_s is not None or motor_off_s is not None:
         motor = motor_from_times(r.t, motor_on_s, motor_off_s)
+        if r.motor is not None and not np.array_equal(motor, r.motor):
+            out_warnings.append("the given motor on/off times override the recorded command")
     elif r.motor is not None:
         motor = r.motor
     else:
