@@ -553,3 +553,27 @@ def test_given_motor_times_override_a_recorded_command_with_a_warning(tmp_path, 
     assert "the given motor on/off times override the recorded command" in got.meta["warnings"]
     same = read_csv(tmp_path / "m.csv", motor_on_s=MOTOR_ON, motor_off_s=MOTOR_OFF)
     assert same.meta["warnings"] == []
+
+
+def test_witmotion_newer_recorder_layout(tmp_path):
+    # WitMotion's newer PC software: descriptive names, a PC time and a chip time
+    head = [
+        "Time", "Device name", "Chip Time()", "Acceleration X(g)", "Acceleration Y(g)",
+        "Acceleration Z(g)", "Angular velocity X(°/s)", "Angular velocity Y(°/s)",
+        "Angular velocity Z(°/s)", "Angle X(°)", "Angle Y(°)", "Angle Z(°)",
+        "Temperature(°C)", "Battery level(%)",
+    ]  # fmt: skip
+    lines = ["\t".join(head)]
+    for k in range(400):
+        pc = f"2024-5-10 12:31:{k * 50 // 1000 + 10:02d}.{(k * 50 + 7) % 1000:03d}"  # PC clock
+        chip = f"2024-5-10 12:30:{k * 50 // 1000 + 1:02d}.{k * 50 % 1000:03d}"
+        values = ["0", "0", "1", "90", "0", "0", "1", "2", "3", "24.5", "90"]
+        lines.append("\t".join([pc, "WT5500(e6:01)", chip, *values]))
+    path = tmp_path / "new.txt"
+    path.write_text("\n".join(lines) + "\n", encoding="utf-8")
+    assert detect_format(path) == "witmotion-txt"
+    got = read_witmotion_txt(path, motor_on_s=1.0)
+    np.testing.assert_allclose(np.diff(got.t), DT, atol=1e-9)  # the chip clock was used
+    assert got.t0_stamp_s == pytest.approx(1715344201.0)  # 12:30:01, the chip clock
+    np.testing.assert_allclose(got.gyro[0], [math.pi / 2, 0, 0])
+    np.testing.assert_allclose(got.angles[0], np.radians([1, 2, 3]), atol=1e-12)
