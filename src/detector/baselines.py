@@ -1,0 +1,289 @@
+"""Baseline collision detectors, with the same interface as the paper's detector.
+
+* :class:`AccelThresholdDetector` - the conventional approach: a threshold on the
+  deceleration seen in the raw X' specific force (a short moving average removes
+  the 1.33 Hz lobe oscillation; a running baseline removes the gravity offset).
+* :class:`BetaThresholdDetector` - the authors' previous study: a threshold on the
+  EKF's estimated collision-force magnitude beta.
+* :class:`CusumDetector` - a one-sided CUSUM (Page 1954) on the EKF's normalised
+  X' innovations (a collision makes the robot decelerate more than the drive model
+  predicts: negative innovations until beta has adapted).
+
+All three are causal: offline detection feeds the trace through the online detector,
+so a detection's decision time is the sample at which the alarm was raised. All
+decide only while the motor is on and at least ``guard_s`` after motor start.
+"""
+
+from __future__ import annotations
+
+import math
+from collections import deque
+from dataclasses import dataclass
+
+import numpy as np
+
+from detector.detect import (
+    Detection,
+    DetectionResult,
+    OnlineDetecting,
+    band_powers,
+    run_filter,
+    run_online,
+    standard_series,
+)
+from detector.ekf import EkfConfig, EkfState, initial_state, step
+from detector.model import IBETA, FloatArray, ModelParams, measurements_from_arrays
+from detector.trace import ImuTrace
+
+
+@dataclass(frozen=True, kw_only=True)
+class AccelThresholdParams:
+    """Raw X' acceleration threshold (tuned on synthetic seeds 100-109)."""
+
+    threshold_mps2: float = 0.13  # m/s^2, deceleration below the baseline; tuned
+    smooth_s: float = 0.75  # s, trailing moving average: one lobe period (paper 2.2)
+    baseline_s: float = 2.0  # s, trailing baseline window, ending smooth_s before now
+    guard_s: float = 2.5  # s, no alarm this soon after motor start; tuned
+    refractory_s: float = 3.0  # s, no second alarm within this time
+
+
+@dataclass(frozen=True, kw_only=True)
+class BetaThresholdParams:
+    """Threshold on the EKF's beta (tuned on synthetic seeds 100-109)."""
+
+    threshold_per_s: float = 5.5  # 1/s, smoothed beta above this raises an alarm; tuned
+    smooth_s: float = 0.75  # s, trailing moving average: one lobe period (paper 2.2)
+    guard_s: float = 2.5  # s, no alarm this soon after motor start; tuned
+    refractory_s: float = 3.0  # s, no second alarm within this time
+
+
+@dataclass(frozen=True, kw_only=True)
+class CusumParams:
+    """One-sided CUSUM on the normalised X' innovation (tuned on seeds 100-109)."""
+
+    drift: float = 0.5  # 1 (innovation std), allowance k of the CUSUM; Page (1954)
+    threshold: float = 9.0  # 1 (innovation std), decision interval h; tuned
+    guard_s: float = 2.5  # s, no alarm this soon after motor start; tuned
+    refractory_s: float = 3.0  # s, no second alarm within this time
+
+
+class _MotorClock:
+    """Tracks motor-on time: whether an alarm is allowed at the current sample."""
+
+    def __init__(self, guard_s: float, refractory_s: float) -> None:
+        self.guard_s = guard_s
+        self.refractory_s = refractory_s
+        self._t_start: float | None = None
+        self._t_last_alarm = -math.inf
+
+    def allowed(self, t: float, u_m: float) -> bool:
+        if u_m <= 0.5:
+            self._t_start = None
+            return False
+        if self._t_start is None:
+            self._t_start = t
+        return (t - self._t_start >= self.guard_s) and (t - self._t_last_alarm >= self.refractory_s)
+
+    def alarm(self, t: float) -> None:
+        self._t_last_alarm = t
+
+
+class _EkfFeed:
+    """The EKF run sample by sample (shared by the EKF-based baselines)."""
+
+    def __init__(self, dt: float, model: ModelParams, use_gyro: bool) -> None:
+        self.use_gyro = use_gyro
+        self.state: EkfState = initial_state(EkfConfig(params=model, dt=dt, use_gyro=use_gyro))
+
+    def push(self, accel: FloatArray, gyro: FloatArray, u_m: float) -> EkfState:
+        y = measurements_from_arrays(
+            np.asarray(accel, dtype=float)[None, :],
+            np.asarray(gyro, dtype=float)[None, :],
+            use_gyro=self.use_gyro,
+        )[0]
+        self.state = step(self.state, y, float(u_m))
+        return self.state
+
+
+class OnlineAccelThreshold:
+    """Causal raw-acceleration threshold; see :class:`AccelThresholdParams`."""
+
+    def __init__(self, dt: float, params: AccelThresholdParams) -> None:
+        self.params = params
+        self._clock = _MotorClock(params.guard_s, params.refractory_s)
+        self._n_smooth = max(1, round(params.smooth_s / dt))
+        self._n_base = max(1, round(params.baseline_s / dt))
+        self._n_keep = self._n_smooth + self._n_base
+        self._x: deque[float] = deque(maxlen=self._n_keep)
+
+    def push(self, t: float, accel: FloatArray, gyro: FloatArray, u_m: float) -> list[Detection]:
+        """Add one sample (t s; accel m/s^2 and gyro rad/s in the sensor frame, (3,))."""
+        self._x.append(float(accel[0]))
+        allowed = self._clock.allowed(t, u_m)
+        if len(self._x) < self._n_keep or not allowed:
+            return []
+        x = np.array(self._x)
+        recent = float(np.mean(x[-self._n_smooth :]))
+        baseline = float(np.mean(x[: self._n_base]))
+        drop = baseline - recent
+        if drop < self.params.threshold_mps2:
+            return []
+        self._clock.alarm(t)
+        return [
+            Detection(t_collision_s=t - 0.5 * self.params.smooth_s, t_decision_s=t, strength=drop)
+        ]
+
+
+class OnlineBetaThreshold:
+    """Causal threshold on the EKF's beta; see :class:`BetaThresholdParams`.
+
+    After an alarm it re-arms only once the smoothed beta has fallen below half the
+    threshold (or the motor stopped); the collision-time estimate is the last time
+    the smoothed beta was below half the threshold.
+    """
+
+    def __init__(
+        self, dt: float, params: BetaThresholdParams, model: ModelParams, use_gyro: bool
+    ) -> None:
+        self.params = params
+        self._feed = _EkfFeed(dt, model, use_gyro)
+        self._clock = _MotorClock(params.guard_s, params.refractory_s)
+        self._beta: deque[float] = deque(maxlen=max(1, round(params.smooth_s / dt)))
+        self._t_below = 0.0  # last time the smoothed beta was below half the threshold
+        self._armed = True  # re-armed once beta falls below half the threshold (hysteresis)
+
+    def push(self, t: float, accel: FloatArray, gyro: FloatArray, u_m: float) -> list[Detection]:
+        """Add one sample (t s; accel m/s^2 and gyro rad/s in the sensor frame, (3,))."""
+        state = self._feed.push(accel, gyro, u_m)
+        self._beta.append(float(state.x[IBETA]))
+        beta = float(np.mean(self._beta))
+        allowed = self._clock.allowed(t, u_m)
+        if beta < 0.5 * self.params.threshold_per_s or u_m <= 0.5:
+            self._t_below = t
+            self._armed = True
+        if not (allowed and self._armed) or beta < self.params.threshold_per_s:
+            return []
+        self._clock.alarm(t)
+        self._armed = False
+        return [Detection(t_collision_s=self._t_below, t_decision_s=t, strength=beta)]
+
+
+class OnlineCusum:
+    """Causal one-sided CUSUM on the normalised X' innovation; see :class:`CusumParams`."""
+
+    def __init__(self, dt: float, params: CusumParams, model: ModelParams, use_gyro: bool) -> None:
+        self.params = params
+        self._feed = _EkfFeed(dt, model, use_gyro)
+        self._clock = _MotorClock(params.guard_s, params.refractory_s)
+        self._g = 0.0
+        self._t_zero = 0.0  # last time the statistic was zero: the change-time estimate
+
+    def push(self, t: float, accel: FloatArray, gyro: FloatArray, u_m: float) -> list[Detection]:
+        """Add one sample (t s; accel m/s^2 and gyro rad/s in the sensor frame, (3,))."""
+        state = self._feed.push(accel, gyro, u_m)
+        assert state.innovation is not None and state.S is not None
+        e = float(state.innovation[0]) / math.sqrt(float(state.S[0, 0]))  # whitened X'
+        if not self._clock.allowed(t, u_m):
+            self._g, self._t_zero = 0.0, t
+            return []
+        self._g = max(0.0, self._g - e - self.params.drift)  # Page's CUSUM, negative shift
+        if self._g == 0.0:
+            self._t_zero = t
+        if self._g < self.params.threshold:
+            return []
+        self._clock.alarm(t)
+        det = Detection(t_collision_s=self._t_zero, t_decision_s=t, strength=self._g)
+        self._g, self._t_zero = 0.0, t
+        return [det]
+
+
+class _BaselineBase:
+    """Offline = the online detector run over the whole trace, plus standard series."""
+
+    name = ""
+
+    def __init__(self, *, model: ModelParams | None, wavelet: str, use_gyro: bool) -> None:
+        self.model = model if model is not None else ModelParams()
+        self.wavelet = wavelet
+        self.use_gyro = use_gyro
+
+    def online(self, dt: float) -> OnlineDetecting:
+        """A fresh causal detector (each subclass returns its own)."""
+        raise NotImplementedError
+
+    def detect(self, trace: ImuTrace) -> DetectionResult:
+        """Offline detection (decision times are the alarm times: the rule is causal)."""
+        est = run_filter(trace, self.model, use_gyro=self.use_gyro)
+        dets = run_online(self.online(trace.dt), trace)
+        powers = band_powers(est.a_x, est.beta, trace.dt, wavelet=self.wavelet)
+        return DetectionResult(
+            method=self.name,
+            wavelet=self.wavelet,
+            mode="offline",
+            detections=dets,
+            estimates=est,
+            series=standard_series(trace, est, powers),
+        )
+
+
+class AccelThresholdDetector(_BaselineBase):
+    """Conventional raw X' acceleration threshold."""
+
+    name = "accel-threshold"
+
+    def __init__(
+        self,
+        *,
+        params: AccelThresholdParams | None = None,
+        model: ModelParams | None = None,
+        wavelet: str = "paul",
+        use_gyro: bool = False,
+    ) -> None:
+        super().__init__(model=model, wavelet=wavelet, use_gyro=use_gyro)
+        self.params = params if params is not None else AccelThresholdParams()
+
+    def online(self, dt: float) -> OnlineAccelThreshold:
+        """A fresh causal detector."""
+        return OnlineAccelThreshold(dt, self.params)
+
+
+class BetaThresholdDetector(_BaselineBase):
+    """Threshold on the EKF's beta (the authors' previous study)."""
+
+    name = "beta-threshold"
+
+    def __init__(
+        self,
+        *,
+        params: BetaThresholdParams | None = None,
+        model: ModelParams | None = None,
+        wavelet: str = "paul",
+        use_gyro: bool = False,
+    ) -> None:
+        super().__init__(model=model, wavelet=wavelet, use_gyro=use_gyro)
+        self.params = params if params is not None else BetaThresholdParams()
+
+    def online(self, dt: float) -> OnlineBetaThreshold:
+        """A fresh causal detector."""
+        return OnlineBetaThreshold(dt, self.params, self.model, self.use_gyro)
+
+
+class CusumDetector(_BaselineBase):
+    """CUSUM on the EKF's normalised X' innovations."""
+
+    name = "cusum"
+
+    def __init__(
+        self,
+        *,
+        params: CusumParams | None = None,
+        model: ModelParams | None = None,
+        wavelet: str = "paul",
+        use_gyro: bool = False,
+    ) -> None:
+        super().__init__(model=model, wavelet=wavelet, use_gyro=use_gyro)
+        self.params = params if params is not None else CusumParams()
+
+    def online(self, dt: float) -> OnlineCusum:
+        """A fresh causal detector."""
+        return OnlineCusum(dt, self.params, self.model, self.use_gyro)
