@@ -64,6 +64,9 @@ def run_trial(config: TrialConfig, seed: int) -> TrialResult:
         "cells": sim.scene.n_cells,
     }
     params["ridge_scale"] = sim.ridge_scale
+    noise = sim.imu.expected_noise_std()  # declared per-sample std (for the Imu covariances)
+    params["imu"]["accel_noise_std"] = noise.accel
+    params["imu"]["gyro_noise_std"] = noise.gyro
     return TrialResult(
         imu=sim.imu_trace(),
         ground_truth=sim.ground_truth(decimate=GT_FILE_DECIMATE),
