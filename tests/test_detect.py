@@ -149,3 +149,66 @@ def test_decision_params_validation() -> None:
         DecisionParams(guard_s=-1.0)
     with pytest.raises(ValueError, match="unknown wavelet"):
         DecisionParams.for_wavelet("haar")
+
+
+# --- detector.pipeline --------------------------------------------------------------
+
+
+@pytest.mark.parametrize("method", ["paper", "beta-threshold", "accel-threshold", "cusum"])
+@pytest.mark.parametrize("mode", ["offline", "online"])
+def test_pipeline_runs_every_method_and_mode(method: str, mode: str) -> None:
+    from detector.pipeline import detect
+
+    trace = collision_trace(np.random.default_rng(3), t_c=8.0, beta_step=10.0).trace  # clear
+    result = detect(trace, method=method, mode=mode, use_gyro=True)
+    assert result.method == method and result.mode == mode
+    assert result.estimates is not None and result.estimates.x.shape == (trace.n, 6)
+    for key in ("t", "a_x_hat", "beta_hat", "accel_band_power", "beta_band_power"):
+        assert result.series[key].shape == (trace.n,)
+    assert any(abs(d.t_collision_s - 8.0) <= 1.0 for d in result.detections)
+
+
+def test_pipeline_online_paper_matches_online_detector() -> None:
+    from detector.pipeline import detect
+
+    trace = _trace(3, 8.0)
+    result = detect(trace, mode="online", use_gyro=True)
+    det = PaperDetector(use_gyro=True)
+    assert result.detections == run_online(det.online(trace.dt), trace)
+
+
+def test_pipeline_rejects_bad_input() -> None:
+    from detector.pipeline import detect
+
+    trace = _trace(0, 8.0)
+    with pytest.raises(ValueError, match="motor"):
+        detect(replace(trace, motor=None))
+    with pytest.raises(ValueError, match="unknown method"):
+        detect(trace, method="magic")
+    with pytest.raises(ValueError, match="unknown mode"):
+        detect(trace, mode="later")
+    with pytest.raises(ValueError, match="unknown wavelet"):
+        detect(trace, wavelet="haar")
+    t = trace.t.copy()
+    t[100:] += 0.02
+    with pytest.raises(ValueError, match="uniformly sampled"):
+        detect(replace(trace, t=t))
+    with pytest.raises(ValueError, match="too short"):
+        detect(_truncate(trace, 60))
+
+
+def test_pipeline_warns_about_inferred_motor_and_rate() -> None:
+    from detector.pipeline import detect
+
+    trace = replace(_trace(0, 8.0), motor_inferred=True)
+    result = detect(trace)
+    assert any("inferred" in w for w in result.warnings)
+
+
+def test_pipeline_plot_writes_png(tmp_path) -> None:
+    from detector.pipeline import detect, plot
+
+    trace = _trace(3, 8.0)
+    result = detect(trace, use_gyro=True)
+    out = plot(result, trace, tmp_path / "fig7.png", t_contact_s=8.0)
+    assert out.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"

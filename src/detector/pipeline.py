@@ -1,0 +1,166 @@
+"""Entry point of the detector for the CLI and the scoring: trace in, detections out.
+
+    result = detect(trace, method="paper", wavelet="paul", mode="offline")
+    plot(result, trace, "fig7.png", t_contact_s=5.2)
+
+Methods: "paper" (EKF + wavelet band powers + the paper's Table 3 rule),
+"beta-threshold", "accel-threshold" and "cusum" (see :mod:`detector.baselines`).
+Modes: "offline" (whole trace) and "online" (the causal detector fed sample by
+sample). The series in the result (estimates and band powers) are always computed
+over the whole trace, for plots and scoring; online detections never use them.
+"""
+
+from __future__ import annotations
+
+import os
+from pathlib import Path
+
+import numpy as np
+
+from detector.baselines import AccelThresholdDetector, BetaThresholdDetector, CusumDetector
+from detector.detect import (
+    DecisionParams,
+    DetectionResult,
+    Detector,
+    PaperDetector,
+    motor_edges,
+    run_online,
+)
+from detector.model import ModelParams
+from detector.trace import ImuTrace
+from detector.wavelets import WAVELET_NAMES, get_wavelet
+
+METHODS = ("paper", "beta-threshold", "accel-threshold", "cusum")
+MODES = ("offline", "online")
+PAPER_DT_S = 0.05  # s, the paper's sample interval (thresholds were tuned at 20 Hz)
+_UNIFORM_RTOL = 0.01  # 1, largest relative deviation of a sample interval from dt
+
+
+def make_detector(
+    method: str,
+    *,
+    wavelet: str = "paul",
+    model: ModelParams | None = None,
+    decision: DecisionParams | None = None,
+    use_gyro: bool = False,
+) -> Detector:
+    """The detector called ``method`` (one of :data:`METHODS`)."""
+    if method == "paper":
+        return PaperDetector(model=model, decision=decision, wavelet=wavelet, use_gyro=use_gyro)
+    if method == "beta-threshold":
+        return BetaThresholdDetector(model=model, wavelet=wavelet, use_gyro=use_gyro)
+    if method == "accel-threshold":
+        return AccelThresholdDetector(model=model, wavelet=wavelet, use_gyro=use_gyro)
+    if method == "cusum":
+        return CusumDetector(model=model, wavelet=wavelet, use_gyro=use_gyro)
+    raise ValueError(f"unknown method {method!r}; choose one of {', '.join(METHODS)}")
+
+
+def _check_trace(trace: ImuTrace) -> list[str]:
+    """Raise ValueError for unusable traces; return warnings for questionable ones."""
+    if trace.motor is None:
+        raise ValueError(
+            "the trace has no motor command u_m: give the motor start/stop times "
+            "(e.g. --motor-on/--motor-off) so the detector knows the motor edges"
+        )
+    if trace.n < 2:
+        raise ValueError(f"the trace has {trace.n} sample(s); the detector needs a series")
+    steps = np.diff(trace.t)
+    dt = trace.dt
+    if not (dt > 0.0) or np.max(np.abs(steps - dt)) > _UNIFORM_RTOL * dt:
+        raise ValueError(
+            f"the trace is not uniformly sampled (intervals {steps.min():.4g}-"
+            f"{steps.max():.4g} s); resample it to a uniform grid first"
+        )
+    warnings: list[str] = []
+    if abs(dt - PAPER_DT_S) > _UNIFORM_RTOL * PAPER_DT_S:
+        warnings.append(
+            f"sample interval {dt:g} s differs from the paper's {PAPER_DT_S} s: "
+            "the decision thresholds were tuned at 20 Hz"
+        )
+    if trace.motor_inferred:
+        warnings.append("the motor command was inferred, not recorded: edges may be off")
+    if not np.any(trace.motor > 0.5):
+        warnings.append("the motor is never on: no collision can be decided")
+    edges = motor_edges(trace.t, trace.motor)
+    if edges.size == 0 and np.all(trace.motor > 0.5):
+        warnings.append("the motor is on for the whole trace: its start is not in the data")
+    return warnings
+
+
+def detect(
+    trace: ImuTrace,
+    *,
+    method: str = "paper",
+    wavelet: str = "paul",
+    mode: str = "offline",
+    model: ModelParams | None = None,
+    decision: DecisionParams | None = None,
+    use_gyro: bool = False,
+) -> DetectionResult:
+    """Detect collisions in ``trace``.
+
+    Args:
+        trace: uniformly sampled IMU trace with its motor command u_m (sensor-frame
+            specific force in m/s^2, angular rate in rad/s).
+        method: one of :data:`METHODS`.
+        wavelet: "paul", "morlet" or "mexhat" (the paper's rule and the band powers).
+        mode: "offline" or "online".
+        model: robot model (default ``ModelParams()``: placeholders, re-identify them
+            with :func:`detector.identify.identify`).
+        decision: thresholds of the paper's rule (default: tuned per mother wavelet).
+        use_gyro: add the gyro's pitch rate to the EKF's measurements.
+
+    Raises:
+        ValueError: unknown method, mode or wavelet; no motor command; a trace that is
+            not uniformly sampled, too short for the 8 s band, or not finite.
+    """
+    if mode not in MODES:
+        raise ValueError(f"unknown mode {mode!r}; choose one of {', '.join(MODES)}")
+    if wavelet not in WAVELET_NAMES:
+        get_wavelet(wavelet)  # raises the one-line error
+    det = make_detector(method, wavelet=wavelet, model=model, decision=decision, use_gyro=use_gyro)
+    warnings = _check_trace(trace)
+    offline = det.detect(trace)
+    if mode == "offline":
+        detections = offline.detections
+    else:
+        detections = run_online(det.online(trace.dt), trace)
+    return DetectionResult(
+        method=method,
+        wavelet=wavelet,
+        mode=mode,
+        detections=detections,
+        estimates=offline.estimates,
+        series=offline.series,
+        warnings=tuple(warnings) + offline.warnings,
+    )
+
+
+def plot(
+    result: DetectionResult,
+    trace: ImuTrace,
+    out_path: str | os.PathLike[str],
+    *,
+    t_contact_s: float | None = None,
+) -> Path:
+    """Draw the paper's Fig. 7 layout for ``result`` (PNG, written atomically)."""
+    from detector.figures import plot_collision_analysis  # matplotlib only when plotting
+
+    s = result.series
+    edges = motor_edges(s["t"], s["motor"]) if "motor" in s else np.array([])
+    on = [e for e in edges if s["motor"][np.searchsorted(s["t"], e)] > 0.5]
+    off = [e for e in edges if s["motor"][np.searchsorted(s["t"], e)] <= 0.5]
+    return plot_collision_analysis(
+        s["t"],
+        a_x_meas=s.get("a_x_meas", np.asarray(trace.accel[:, 0], dtype=float)),
+        a_x_hat=s["a_x_hat"],
+        beta_hat=s["beta_hat"],
+        wavelet=result.wavelet,
+        out_path=out_path,
+        motor_on_s=on[0] if on else None,
+        motor_off_s=off[-1] if off else None,
+        detections_s=[d.t_collision_s for d in result.detections],
+        t_contact_s=t_contact_s,
+        title=f"{trace.source or 'trace'}: {result.method} ({result.mode})",
+    )
