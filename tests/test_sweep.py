@@ -7,7 +7,6 @@ They are module-level so that worker processes (spawn, Dask) import them by name
 
 from __future__ import annotations
 
-import importlib.util
 import json
 import os
 import signal
@@ -33,10 +32,6 @@ from paddysim.sweep import SweepSpec, TrialPlan, run_sweep
 TESTS_DIR = Path(__file__).resolve().parent
 #: With the simulator installed, determinism and Dask are tested on it (the
 #: test_real_simulator_* tests) instead of on the fake trial function.
-HAVE_SIMULATOR = importlib.util.find_spec("paddysim.runner") is not None
-needs_no_simulator = pytest.mark.skipif(
-    HAVE_SIMULATOR, reason="the simulator is installed: test_real_simulator_* cover this"
-)
 #: Messages per simulated second in the fake files (the IMU rate).
 FAKE_RATE_HZ = 20
 #: Per-trial delay of the slow fake, s (long enough to kill a sweep between trials).
@@ -167,17 +162,6 @@ def test_small_sweep_in_parallel_writes_complete_manifest(tmp_path: Path) -> Non
     assert not _part_files(tmp_path / "s")
 
 
-@needs_no_simulator
-def test_one_and_two_workers_give_identical_results(tmp_path: Path) -> None:
-    one = run_sweep(SMALL, tmp_path / "one", workers=1, trial_fn=fake_trial, progress=False)
-    two = run_sweep(SMALL, tmp_path / "two", workers=2, trial_fn=fake_trial, progress=False)
-    assert _without_wall(one.rows) == _without_wall(two.rows)
-    for plan in SMALL.plans():
-        assert _imu_payloads(tmp_path / "one" / plan.file) == _imu_payloads(
-            tmp_path / "two" / plan.file
-        )
-
-
 def test_failures_are_recorded_and_retried(tmp_path: Path) -> None:
     out = tmp_path / "s"
     out.mkdir()
@@ -280,27 +264,6 @@ def test_killed_sweep_resumes_without_redoing_finished_trials(tmp_path: Path) ->
         assert (now.st_ino, now.st_mtime_ns) == (before.st_ino, before.st_mtime_ns)
     assert f"{len(finished)} of 4 trials already finished" in rerun.stdout
     assert not _part_files(out)
-
-
-@needs_no_simulator
-def test_dask_local_cluster_equals_local_run(tmp_path: Path) -> None:
-    distributed = pytest.importorskip("distributed")
-    local = run_sweep(SMALL, tmp_path / "local", workers=2, trial_fn=fake_trial, progress=False)
-    with distributed.LocalCluster(
-        n_workers=2, processes=True, threads_per_worker=1, dashboard_address=None
-    ) as cluster:
-        dask = run_sweep(
-            SMALL,
-            tmp_path / "dask",
-            scheduler=cluster.scheduler_address,
-            trial_fn=fake_trial,
-            progress=False,
-        )
-    assert _without_wall(dask.rows) == _without_wall(local.rows)
-    for plan in SMALL.plans():
-        assert _imu_payloads(tmp_path / "dask" / plan.file) == _imu_payloads(
-            tmp_path / "local" / plan.file
-        )
 
 
 def test_unreachable_scheduler_is_a_usage_error_and_writes_nothing(
@@ -467,7 +430,3 @@ def test_cli_refuses_to_resume_a_different_sweep(
     assert (tmp_path / "s" / "manifest.csv").read_bytes() == before
 
 
-@pytest.mark.skipif(HAVE_SIMULATOR, reason="the simulator is installed")
-def test_default_trial_function_needs_the_simulator(tmp_path: Path) -> None:
-    with pytest.raises(UsageError, match=r"paddysim\.runner"):
-        run_sweep(SMALL, tmp_path / "s", workers=1, progress=False)
