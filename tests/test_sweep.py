@@ -30,8 +30,6 @@ from paddysim.results import TrialSummary
 from paddysim.sweep import SweepSpec, TrialPlan, run_sweep
 
 TESTS_DIR = Path(__file__).resolve().parent
-#: With the simulator installed, determinism and Dask are tested on it (the
-#: test_real_simulator_* tests) instead of on the fake trial function.
 #: Messages per simulated second in the fake files (the IMU rate).
 FAKE_RATE_HZ = 20
 #: Per-trial delay of the slow fake, s (long enough to kill a sweep between trials).
