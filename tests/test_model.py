@@ -116,3 +116,34 @@ def test_measurements_pick_x_z_and_pitch_rate_columns() -> None:
 def test_params_reject_nonpositive_values(field: str) -> None:
     with pytest.raises(ValueError, match=field):
         ModelParams(**{field: 0.0})
+
+
+def test_local_observability_misses_the_speed_beta_direction() -> None:
+    # At any state the drive model sees only (c + beta) v: the direction
+    # (dv, dbeta) = (v, -(c + beta)) leaves da_x/dt unchanged and stays constant,
+    # so the local observability matrix has rank 5 (docs/detector.md).
+    from detector.model import observability
+
+    p = ModelParams()
+    x = np.zeros((40, 6))
+    x[:, IV] = 0.08
+    x[:, IBETA] = 0.5
+    rep = observability(x, 0.05, p)
+    assert np.all(rep.rank == 5)
+    # the Gramian's weakest direction is mostly beta (scaled by sqrt(p0_diag))
+    assert np.all(np.abs(rep.weakest[:, 0, IBETA]) > 0.9)
+
+
+def test_gyro_adds_information_on_the_weakest_direction() -> None:
+    from detector.model import observability
+
+    p = ModelParams()
+    t = 0.05 * np.arange(80)
+    x = np.zeros((80, 6))
+    x[:, IV] = 0.05 + 0.05 * np.sin(t)  # a speed that changes: beta becomes observable
+    x[:, IAX] = 0.05 * np.cos(t)
+    x[:, ITHETA] = 0.01 * np.sin(8.0 * t)
+    acc = observability(x, 0.05, p, stride=20)
+    gyr = observability(x, 0.05, p, use_gyro=True, stride=20)
+    assert np.all(acc.gramian_eigs[:, 0] > 0.0)
+    assert np.all(gyr.gramian_eigs[:, 0] > acc.gramian_eigs[:, 0])

@@ -233,3 +233,93 @@ def measurements_from_arrays(
             raise ValueError("use_angle=True needs fused angles, but the trace has none")
         cols.append(np.asarray(angles, dtype=float)[:, 1])
     return np.column_stack(cols)
+
+
+@dataclass(frozen=True, kw_only=True)
+class ObservabilityReport:
+    """Local observability along a trajectory (states scaled by sqrt(p0_diag),
+    measurement rows by 1/noise std, so the numbers are dimensionless).
+
+    Attributes:
+        t: times of the evaluated samples, s, shape (K,).
+        rank: numerical rank of the local observability matrix
+            O = [H; H F; ...; H F^5] at each sample, shape (K,).
+        cond: its condition number (largest / smallest singular value), shape (K,).
+        gramian_cond: condition number of the discrete observability Gramian
+            W = sum_i Phi_i^T H_i^T R^-1 H_i Phi_i over ``window_s`` from each
+            evaluated sample, shape (K,) (inf when singular).
+        gramian_eigs: eigenvalues of W in ascending order, shape (K, 6): the
+            information (in units of the prior variance) on each principal direction.
+        weakest: the scaled state directions W observes least at each sample (unit
+            eigenvectors of the two smallest eigenvalues), shape (K, 2, 6).
+    """
+
+    t: FloatArray
+    rank: NDArray[np.int64]
+    cond: FloatArray
+    gramian_cond: FloatArray
+    gramian_eigs: FloatArray
+    weakest: FloatArray
+
+
+def observability(
+    x: FloatArray,
+    dt: float,
+    params: ModelParams,
+    *,
+    use_gyro: bool = False,
+    use_angle: bool = False,
+    window_s: float = 2.0,
+    stride: int = 5,
+) -> ObservabilityReport:
+    """Local observability matrix and windowed Gramian along an (estimated) trajectory.
+
+    Args:
+        x: states along the trajectory, shape (N, 6) (e.g. ``Estimates.x``).
+        dt: sample interval, s.
+        params: the model.
+        use_gyro, use_angle: which optional measurement rows to include.
+        window_s: Gramian window, s.
+        stride: evaluate every ``stride``-th sample.
+    """
+    import scipy.linalg  # local: only this analysis needs the matrix exponential
+
+    x = np.asarray(x, dtype=float)
+    n = x.shape[0]
+    kw = {"use_gyro": use_gyro, "use_angle": use_angle}
+    s = np.sqrt(np.array(params.p0_diag))  # state scaling (prior std)
+    r_inv = 1.0 / np.sqrt(np.diag(measurement_noise(params, **kw)))
+    w = max(1, round(window_s / dt))
+    Hs = [r_inv[:, None] * observe_jacobian(x[k], params, **kw) * s[None, :] for k in range(n)]
+    # scaled transition over one sample: S^-1 expm(F dt) S
+    Phis = [
+        scipy.linalg.expm(dynamics_jacobian(x[k], params) * dt) * s[None, :] / s[:, None]
+        for k in range(n)
+    ]
+    idx = np.arange(0, n, stride)
+    rank = np.empty(idx.size, dtype=np.int64)
+    cond = np.empty(idx.size)
+    gcond = np.empty(idx.size)
+    eigs = np.empty((idx.size, N_STATE))
+    weakest = np.empty((idx.size, 2, N_STATE))
+    for j, k in enumerate(idx):
+        F = dynamics_jacobian(x[k], params) * s[None, :] / s[:, None]
+        blocks = [Hs[k]]
+        for _ in range(N_STATE - 1):
+            blocks.append(blocks[-1] @ F)
+        sv = np.linalg.svd(np.vstack(blocks), compute_uv=False)
+        rank[j] = int(np.sum(sv > sv[0] * 1e-9))
+        cond[j] = sv[0] / sv[-1] if sv[-1] > 0.0 else math.inf
+        W = np.zeros((N_STATE, N_STATE))
+        Phi = np.eye(N_STATE)
+        for i in range(k, min(n, k + w)):
+            HP = Hs[i] @ Phi
+            W += HP.T @ HP
+            Phi = Phis[i] @ Phi
+        ev, vec = np.linalg.eigh(W)
+        gcond[j] = ev[-1] / ev[0] if ev[0] > 0.0 else math.inf
+        eigs[j] = ev
+        weakest[j] = vec[:, :2].T
+    return ObservabilityReport(
+        t=dt * idx, rank=rank, cond=cond, gramian_cond=gcond, gramian_eigs=eigs, weakest=weakest
+    )
