@@ -1,12 +1,11 @@
 """``paddysim detect``: output formats, exit codes, no partial outputs.
 
 The CLI's plumbing is tested against a stand-in ``detector.pipeline`` (fast and exact);
-the end-to-end tests use the real pipeline when it is installed.
+the end-to-end tests use the real one.
 """
 
 from __future__ import annotations
 
-import importlib.util
 import json
 import sys
 import types
@@ -251,10 +250,7 @@ def test_serial_port_that_does_not_exist(tmp_path, capsys):
 
 # --- the real pipeline ------------------------------------------------------------------------
 
-_HAS_PIPELINE = importlib.util.find_spec("detector.pipeline") is not None
 
-
-@pytest.mark.skipif(not _HAS_PIPELINE, reason="detector.pipeline not built yet")
 @pytest.mark.parametrize("method", ["paper", "beta-threshold", "accel-threshold", "cusum"])
 def test_real_pipeline_end_to_end(tmp_path, rng, capsys, method):
     path = tmp_path / "run.csv"

@@ -6,7 +6,6 @@ and a writer per format) are imported by test_cli_detect.py and test_serial.py.
 
 from __future__ import annotations
 
-import importlib.util
 import math
 from dataclasses import dataclass
 from pathlib import Path
@@ -175,9 +174,6 @@ def test_formats_are_detected_from_content(tmp_path, trace):
     assert read_trace(tmp_path / "d.capture", "auto", opts).meta["format"] == "witmotion-bin"
 
 
-_HAS_PIPELINE = importlib.util.find_spec("detector.pipeline") is not None
-
-
 def quantised_collision_trace(seed: int = 1) -> ImuTrace:
     """The detector tests' collision scenario (tests/_synthetic.py), on register counts."""
     from _synthetic import collision_trace
@@ -214,7 +210,6 @@ def read_all_formats(directory: Path, trace: ImuTrace) -> dict[str, ImuTrace]:
     }
 
 
-@pytest.mark.skipif(not _HAS_PIPELINE, reason="detector.pipeline not built yet")
 @pytest.mark.parametrize("method", ["paper", "beta-threshold", "accel-threshold", "cusum"])
 def test_every_format_gives_the_same_detector_result(tmp_path, method):
     from detector import pipeline
@@ -241,10 +236,6 @@ def test_every_format_gives_the_same_detector_result(tmp_path, method):
             )
 
 
-_HAS_PAPER_DETECTOR = importlib.util.find_spec("detector.detect") is not None
-
-
-@pytest.mark.skipif(not _HAS_PAPER_DETECTOR, reason="detector.detect not built yet")
 def test_every_format_gives_the_same_paper_detector_result(tmp_path):
     from detector.detect import PaperDetector
 

@@ -146,11 +146,11 @@ def test_detect_serial_end_to_end_over_a_pty():
     assert lines[-1][1].startswith("verdict: collision detected at")
 
 
-@pytest.mark.parametrize("json_mode", [False, True])
-def test_detect_serial_ctrl_c_ends_cleanly(json_mode):
+@pytest.mark.parametrize(("json_mode", "method"), [(False, "paper"), (True, "cusum")])
+def test_detect_serial_ctrl_c_ends_cleanly(json_mode, method):
     master, slave = os.openpty()
     tty.setraw(slave)
-    proc = _start(os.ttyname(slave), *(["--json"] if json_mode else []))
+    proc = _start(os.ttyname(slave), "--method", method, *(["--json"] if json_mode else []))
     t0 = time.monotonic()
     lines: list[tuple[float, str]] = []
     errors: list[tuple[float, str]] = []
@@ -174,6 +174,7 @@ def test_detect_serial_ctrl_c_ends_cleanly(json_mode):
         docs = [json.loads(line) for line in text]  # JSON Lines only
         end = docs[-1]
         assert end["event"] == "end" and end["mode"] == "online"
+        assert end["method"] == "cusum"
         assert {"file", "method", "wavelet", "t0_stamp_s", "detections", "warnings"} <= set(end)
         assert any("motor assumed on" in w for w in end["warnings"])
     else:

@@ -165,9 +165,12 @@ def run(args: argparse.Namespace) -> int:
 
     from detector import pipeline
 
-    result = pipeline.detect(
-        trace, method=args.method, wavelet=args.wavelet, mode=args.mode, use_gyro=args.use_gyro
-    )
+    try:
+        result = pipeline.detect(
+            trace, method=args.method, wavelet=args.wavelet, mode=args.mode, use_gyro=args.use_gyro
+        )
+    except ValueError as exc:  # the pipeline's contract: ValueError = unusable input
+        raise UsageError(f"detector: {exc}") from None
     warnings = [*trace.meta.get("warnings", []), *result.warnings]
     if mcap_out is not None:
         from detector.io.mcap_writer import write_detection_mcap
@@ -254,11 +257,10 @@ def _print_human(
 
 def _online_detector(args: argparse.Namespace, rate_hz: float) -> Any:
     """A causal detector for samples 1 / rate_hz apart (``Detector.online(dt)``)."""
-    if args.method != "paper":
-        raise UsageError(f"--serial supports --method paper only, not {args.method}")
-    from detector.detect import PaperDetector
+    from detector import pipeline
 
-    return PaperDetector(wavelet=args.wavelet, use_gyro=args.use_gyro).online(1.0 / rate_hz)
+    detector = pipeline.make_detector(args.method, wavelet=args.wavelet, use_gyro=args.use_gyro)
+    return detector.online(1.0 / rate_hz)
 
 
 def _run_serial(args: argparse.Namespace, options: ReadOptions, mcap_out: Path | None) -> int:
