@@ -168,7 +168,8 @@ def test_trial_file_ground_truth_reaches_the_plot_and_the_output(
     write_trial_mcap(path, synthetic_trial(rng))  # t_contact_s = 5.25 s
     assert main(["detect", str(path), "--plot", str(tmp_path / "f.png")]) == 0
     out = capsys.readouterr().out
-    assert out.splitlines()[-1] == "ground truth (paddysim.trial): contact at 5.25 s"
+    assert out.splitlines()[-2] == "ground truth (paddysim.trial): contact at 5.25 s"
+    assert out.splitlines()[-1].startswith("verdict: ")
     assert fake_pipeline.calls[-1]["t_contact_s"] == 5.25
 
 

@@ -183,9 +183,7 @@ def run(args: argparse.Namespace) -> int:
     if args.json:
         print(json.dumps(_summary(args, float(trace.t0_stamp_s), detections, warnings)))
     else:
-        _print_human(args, trace, detections, warnings)
-        if t_contact_s is not None:
-            print(f"ground truth ({TRIAL_METADATA}): contact at {t_contact_s:.2f} s")
+        _print_human(args, trace, detections, warnings, t_contact_s)
     return 0
 
 
@@ -241,7 +239,11 @@ def _verdict(detections: list[dict[str, float | None]]) -> str:
 
 
 def _print_human(
-    args: argparse.Namespace, trace: ImuTrace, detections: list, warnings: list
+    args: argparse.Namespace,
+    trace: ImuTrace,
+    detections: list,
+    warnings: list,
+    t_contact_s: float | None,
 ) -> None:
     for w in warnings:
         print(f"paddysim: warning: {w}", file=sys.stderr)
@@ -252,6 +254,8 @@ def _print_human(
     )
     for det in detections:
         print(f"  {_describe(det, args.mode == 'online')}")
+    if t_contact_s is not None:
+        print(f"ground truth ({TRIAL_METADATA}): contact at {t_contact_s:.2f} s")
     print(_verdict(detections))
 
 
