@@ -1,0 +1,246 @@
+"""The RidgeCrossing Gymnasium environment: API, determinism, rewards, episode ends, bounds."""
+
+from __future__ import annotations
+
+import gymnasium as gym
+import numpy as np
+import pytest
+from gymnasium.utils.env_checker import check_env
+
+from paddysim.envs import RIDGE_CROSSING_ID, RidgeCrossingEnv
+from paddysim.envs.ridge_crossing import (
+    BAND_DB_RANGE,
+    N_OBS_DETECTOR,
+    N_OBS_IMU,
+    OBS_ACCEL,
+    OBS_COMMAND,
+    OBS_DETECTOR,
+)
+from paddysim.errors import SimulationDiverged
+from paddysim.imu import ImuParams
+
+FORWARD = np.ones(2)
+STOP = np.zeros(2)
+TERMS = ("reward_progress", "reward_goal", "reward_ctrl", "reward_strand", "reward_abort")
+
+
+def _run(env: gym.Env, policy, seed: int, max_steps: int = 10_000, options=None):
+    """Roll out ``policy(obs) -> action``; return observations, rewards, infos, last flags."""
+    obs, info = env.reset(seed=seed, options=options)
+    observations, rewards, infos = [obs], [], [info]
+    for _ in range(max_steps):
+        obs, r, terminated, truncated, info = env.step(policy(obs))
+        observations.append(obs)
+        rewards.append(r)
+        infos.append(info)
+        if terminated or truncated:
+            break
+    return np.array(observations), np.array(rewards), infos, (terminated, truncated)
+
+
+@pytest.mark.parametrize("detector_features", [False, True])
+def test_check_env(detector_features: bool) -> None:
+    env = gym.make(RIDGE_CROSSING_ID, detector_features=detector_features, settle_s=0.5)
+    check_env(env.unwrapped)  # warnings are errors (pyproject), so check_env's warnings fail
+    assert env.observation_space.shape == (N_OBS_IMU + N_OBS_DETECTOR * detector_features,)
+
+
+def test_make_with_module_prefix() -> None:
+    env = gym.make("paddysim.envs:paddysim/RidgeCrossing-v0", ridge_height_m=0.0)
+    assert isinstance(env.unwrapped, RidgeCrossingEnv)
+    assert env.unwrapped.params.ridge_height_m == 0.0
+
+
+def test_same_seed_same_episode_different_seed_differs() -> None:
+    """Two envs, same seed and actions: identical observations, rewards and infos."""
+    actions = np.random.default_rng(7).uniform(-0.2, 1.0, size=(30, 2))
+
+    def rollout(seed: int):
+        env = RidgeCrossingEnv(settle_s=0.5, detector_features=True)
+        obs, info = env.reset(seed=seed)
+        out = [obs]
+        rewards = []
+        for a in actions:
+            obs, r, term, trunc, info = env.step(a)
+            out.append(obs)
+            rewards.append(r)
+            assert not (term or trunc)
+        return np.array(out), np.array(rewards), info
+
+    o1, r1, i1 = rollout(11)
+    o2, r2, i2 = rollout(11)
+    o3, r3, i3 = rollout(12)
+    np.testing.assert_array_equal(o1, o2)
+    np.testing.assert_array_equal(r1, r2)
+    assert i1["ridge_height"] == i2["ridge_height"] and i1["sim_seed"] == i2["sim_seed"]
+    assert i1["ridge_height"] != i3["ridge_height"] and i1["sim_seed"] != i3["sim_seed"]
+    assert not np.array_equal(o1, o3)
+    assert not np.array_equal(r1, r3)
+
+
+def test_ridge_height_drawn_in_range_and_options_override() -> None:
+    env = RidgeCrossingEnv(ridge_height_range_m=(0.02, 0.03), settle_s=0.0)
+    heights = [env.reset(seed=s)[1]["ridge_height"] for s in range(6)]
+    assert all(0.02 <= h <= 0.03 for h in heights)
+    assert len(set(heights)) == len(heights)
+    _, info = env.reset(seed=0, options={"ridge_height_m": 0.045})
+    assert info["ridge_height"] == 0.045
+    fixed = RidgeCrossingEnv(ridge_height_m=0.01, settle_s=0.0)
+    assert {fixed.reset(seed=s)[1]["ridge_height"] for s in range(3)} == {0.01}
+
+
+def test_reward_terms_add_up_and_info_has_no_observation_of_ground_truth() -> None:
+    env = RidgeCrossingEnv(ridge_height_m=0.0, settle_s=0.5, ctrl_cost_weight=0.3)
+    rng = np.random.default_rng(3)
+    _, rewards, infos, _ = _run(env, lambda obs: rng.uniform(-1.0, 1.0, 2), seed=5, max_steps=40)
+    for r, info in zip(rewards, infos[1:], strict=True):
+        assert r == pytest.approx(sum(info[k] for k in TERMS), abs=1e-12)
+    # the progress term is the weight times the world-X travel of each step
+    x = np.array([i["x_position"] for i in infos])
+    progress = np.array([i["reward_progress"] for i in infos[1:]])
+    np.testing.assert_allclose(progress, 100.0 * np.diff(x), atol=1e-12)
+    ctrl = np.array([i["reward_ctrl"] for i in infos[1:]])
+    assert np.all(ctrl < 0.0)
+
+
+def test_full_forward_low_ridge_reaches_goal() -> None:
+    env = RidgeCrossingEnv(ridge_height_m=0.03)
+    obs, rewards, infos, (terminated, truncated) = _run(env, lambda o: FORWARD, seed=1)
+    last = infos[-1]
+    assert terminated and not truncated
+    assert last["reached_goal"] and last["end_reason"] == "goal"
+    assert not last["stranded"]
+    assert last["t_contact"] is not None  # it did touch the ridge on the way
+    assert last["x_position"] - 0.1825 > last["goal_x"]
+    assert last["reward_goal"] == 50.0
+    # it got there by pushing through: goal bonus plus about 0.8 m of progress
+    assert rewards.sum() > 100.0
+    np.testing.assert_array_equal(obs[1:, OBS_COMMAND], np.ones((len(obs) - 1, 2)))
+
+
+def test_full_forward_70mm_ridge_strands() -> None:
+    env = RidgeCrossingEnv(ridge_height_m=0.070)
+    _, rewards, infos, (terminated, truncated) = _run(env, lambda o: FORWARD, seed=1)
+    last = infos[-1]
+    assert terminated and not truncated
+    assert last["stranded"] and last["end_reason"] == "stranded"
+    assert not last["reached_goal"]
+    assert last["reward_strand"] == -100.0
+    assert last["ridge_normal_force"] > 0.05
+    # stranding needs the whole 2 s window after contact
+    assert last["t"] >= last["t_contact"] + 2.0 - 1e-9
+    x = np.array([i["x_position"] for i in infos])
+    assert x[-1] - x[-41] < 0.010
+    assert rewards.sum() < 0.0
+
+
+def test_stop_is_a_safe_abort() -> None:
+    env = RidgeCrossingEnv(ridge_height_m=0.07, settle_s=0.5, abort_window_s=0.5)
+    _, rewards, infos, (terminated, truncated) = _run(env, lambda o: STOP, seed=2)
+    last = infos[-1]
+    assert terminated and not truncated
+    assert last["aborted"] and last["end_reason"] == "aborted"
+    assert len(rewards) == 10  # 0.5 s of stopping
+    assert last["reward_abort"] == -20.0
+    assert rewards.sum() == pytest.approx(-20.0, abs=1.0)  # no progress, no control cost
+
+
+def test_time_limit_truncates_with_abort_cost() -> None:
+    env = RidgeCrossingEnv(ridge_height_m=0.05, settle_s=0.0, time_limit_s=1.0)
+    _, rewards, infos, (terminated, truncated) = _run(env, lambda o: FORWARD, seed=3)
+    assert truncated and not terminated
+    assert len(rewards) == 20
+    last = infos[-1]
+    assert last["timed_out"] and last["end_reason"] == "time_limit"
+    assert last["reward_abort"] == -20.0 and last["reward_strand"] == 0.0
+
+
+def test_divergence_terminates(monkeypatch: pytest.MonkeyPatch) -> None:
+    env = RidgeCrossingEnv(ridge_height_m=0.0, settle_s=0.0)
+    env.reset(seed=0)
+    obs1, *_ = env.step(FORWARD)
+
+    def boom(u_left: float, u_right: float):
+        raise SimulationDiverged("simulation diverged at t = 0.1 s: test")
+
+    monkeypatch.setattr(env._sim, "step", boom)
+    obs2, r, terminated, truncated, info = env.step(FORWARD)
+    assert terminated and not truncated
+    assert info["diverged"] and info["end_reason"] == "diverged"
+    assert "diverged" in info["error"]
+    np.testing.assert_array_equal(obs2, obs1)
+    assert r == pytest.approx(-0.02)
+    with pytest.raises(RuntimeError, match="reset"):
+        env.step(FORWARD)
+
+
+def test_observations_inside_the_space() -> None:
+    env = RidgeCrossingEnv(ridge_height_m=0.05, settle_s=0.0, detector_features=True)
+    rng = np.random.default_rng(0)
+    obs, *_ = _run(env, lambda o: rng.uniform(-1.0, 1.0, 2), seed=4, max_steps=120)
+    assert all(o in env.observation_space for o in obs)
+    # before the window covers the 2-8 s band, the band powers sit at the floor
+    np.testing.assert_array_equal(obs[0, OBS_DETECTOR][2:4], [BAND_DB_RANGE[0]] * 2)
+    assert np.all(obs[-1, OBS_DETECTOR][2:4] > BAND_DB_RANGE[0])
+    assert set(np.unique(obs[:, OBS_DETECTOR][:, 4])) <= {0.0, 1.0}
+
+
+def test_saturated_imu_stays_inside_the_bounds() -> None:
+    """Bounds follow the IMU's full scale; at rest Z' reads +g, beyond a 5 m/s^2 range."""
+    imu = ImuParams(accel_full_scale=5.0)
+    env = RidgeCrossingEnv(ridge_height_m=0.0, settle_s=0.0, imu=imu)
+    assert env.observation_space.high[OBS_ACCEL].tolist() == [5.0] * 3
+    obs, *_ = _run(env, lambda o: FORWARD, seed=0, max_steps=10)
+    # the top 16-bit register value is one LSB below full scale
+    np.testing.assert_array_equal(obs[:, 2], 5.0 - imu.accel_lsb)
+    assert all(o in env.observation_space for o in obs)
+
+
+def test_detector_flag_latches() -> None:
+    env = RidgeCrossingEnv(ridge_height_m=0.05, detector_features=True)
+    obs, _, infos, _ = _run(env, lambda o: FORWARD, seed=1)
+    flag = obs[:, OBS_DETECTOR][:, 4]
+    assert np.all(np.diff(flag) >= 0.0)  # once 1, stays 1
+    for o, info in zip(obs, infos, strict=True):
+        assert (o[OBS_DETECTOR][4] == 1.0) == info["collision_detected"]
+    last = infos[-1]
+    if last["collision_detected"]:
+        assert last["t_detection"] > last["t_collision_estimate"]
+
+
+@pytest.mark.parametrize(
+    ("kwargs", "message"),
+    [
+        ({"ridge_height_m": 0.2}, "ridge_height_m"),
+        ({"ridge_height_m": -0.01}, "ridge_height_m"),
+        ({"ridge_height_range_m": (0.05, 0.01)}, "ridge_height_range_m"),
+        ({"ridge_height_range_m": (0.0, 0.5)}, "ridge_height_range_m"),
+        ({"orientation": "diagonal"}, "orientation"),
+        ({"time_limit_s": 0.0}, "time_limit_s"),
+        ({"time_limit_s": 0.01}, "time_limit_s"),
+        ({"settle_s": -1.0}, "settle_s"),
+        ({"strand_penalty": -5.0}, "strand_penalty"),
+        ({"ctrl_cost_weight": float("nan")}, "ctrl_cost_weight"),
+        ({"strand_min_command": 0.0}, "strand_min_command"),
+        ({"stop_command": 0.9}, "stop_command"),
+        ({"abort_window_s": 0.0}, "abort_window_s"),
+        ({"detector_wavelet": "haar"}, "unknown wavelet"),
+        ({"render_mode": "rgb_array"}, "render_mode"),
+    ],
+)
+def test_bad_arguments(kwargs: dict, message: str) -> None:
+    with pytest.raises(ValueError, match=message):
+        RidgeCrossingEnv(**kwargs)
+
+
+def test_bad_action_and_option() -> None:
+    env = RidgeCrossingEnv(ridge_height_m=0.0, settle_s=0.0)
+    with pytest.raises(RuntimeError, match="reset"):
+        env.step(FORWARD)
+    env.reset(seed=0)
+    with pytest.raises(ValueError, match="action"):
+        env.step(np.array([1.0, np.nan]))
+    with pytest.raises(ValueError, match="action"):
+        env.step(np.ones(3))
+    with pytest.raises(ValueError, match="ridge_height_m"):
+        env.reset(seed=0, options={"ridge_height_m": 0.5})
