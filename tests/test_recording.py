@@ -57,7 +57,13 @@ def synthetic_trial(rng: np.random.Generator, *, with_angles: bool = True) -> Tr
         motor=((tg >= 2.01) & (tg < 14.01)).astype(float),
     )
     summary = TrialSummary(height_mm=40.0, seed=7, t_contact_s=5.25, stranded=True)
-    imu_params = {"accel_noise_density": 0.003, "bandwidth_hz": 20.0, "gyro_noise_std": 0.001}
+    imu_params = {
+        "accel_noise_density": 0.003,
+        "bandwidth_hz": 20.0,
+        "gyro_noise_std": 0.001,
+        "roll_pitch_noise_std": 0.002,
+        "yaw_offset_std": 0.02,
+    }
     params = {"height_mm": 40.0, "imu": imu_params, "array": [1, 2]}
     return TrialResult(imu=imu, ground_truth=gt, summary=summary, parameters=params)
 
@@ -171,7 +177,8 @@ def test_imu_covariance_from_noise_parameters(trial_file, trial):
     assert msg.linear_acceleration_covariance[8] == pytest.approx(var)
     assert msg.linear_acceleration_covariance[1] == 0.0
     assert msg.angular_velocity_covariance[4] == pytest.approx(0.001**2)
-    assert list(msg.orientation_covariance) == [0.0] * 9  # angles present, accuracy unknown
+    rp, yaw = 0.002**2, 0.02**2
+    assert list(msg.orientation_covariance) == pytest.approx([rp, 0, 0, 0, rp, 0, 0, 0, yaw])
 
 
 def test_ground_truth_round_trips(trial_file, trial):

@@ -22,6 +22,7 @@ from __future__ import annotations
 
 import json
 import os
+from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
@@ -31,40 +32,112 @@ from scipy.spatial.transform import Rotation
 
 from detector.fileio import atomic_path
 from detector.io import ros2_msgs
+from detector.io.ros2_msgs import FLOAT64, STRING
 from detector.trace import ImuTrace
 
 #: Name of the metadata record describing the run.
 RUN_METADATA = "detector.run"
+#: Frame id of the IMU messages (REP-105 style name).
 IMU_FRAME = "imu_link"
+_NS_PER_S = 1_000_000_000
 
 
-def _ns(t_s: float) -> int:
-    return max(0, round(t_s * 1e9))
+def stamp_ns(t_s: float) -> int:
+    """A time in s as integer ns (MCAP log time), rounded; negative times clamp to 0."""
+    return max(0, round(t_s * _NS_PER_S))
 
 
-def _stamp(t_s: float) -> dict[str, int]:
-    ns = _ns(t_s)
-    return {"sec": ns // 1_000_000_000, "nanosec": ns % 1_000_000_000}
+def ros_time(t_s: float) -> dict[str, int]:
+    """A ``builtin_interfaces/Time`` (sec, nanosec) for a time in s."""
+    ns = stamp_ns(t_s)
+    return {"sec": ns // _NS_PER_S, "nanosec": ns % _NS_PER_S}
 
 
-def _imu_message(trace: ImuTrace, k: int, quats: np.ndarray | None) -> dict[str, Any]:
-    a, w = trace.accel[k], trace.gyro[k]
-    if quats is None:
-        orientation = {"x": 0.0, "y": 0.0, "z": 0.0, "w": 1.0}
-        cov0 = -1.0  # sensor_msgs/Imu: orientation not produced
+@dataclass(frozen=True)
+class Ros2Record:
+    """One message to write: log time (ns), topic, full type name, message (a dict)."""
+
+    ns: int
+    topic: str
+    schema: str
+    message: dict[str, Any]
+
+
+@dataclass(frozen=True, kw_only=True)
+class ImuCovariances:
+    """Row-major 3x3 covariances of the Imu message (sensor_msgs/Imu conventions:
+    all zeros = unknown; orientation[0] = -1 = orientation not produced)."""
+
+    orientation: tuple[float, ...] = (0.0,) * 9  # rad^2
+    angular_velocity: tuple[float, ...] = (0.0,) * 9  # (rad/s)^2
+    linear_acceleration: tuple[float, ...] = (0.0,) * 9  # (m/s^2)^2
+
+
+_NOT_PRODUCED = (-1.0,) + (0.0,) * 8
+
+
+def imu_records(
+    trace: ImuTrace, *, covariances: ImuCovariances | None = None, topic: str = "/imu"
+) -> list[Ros2Record]:
+    """``sensor_msgs/msg/Imu`` messages of ``trace``, stamped ``t0_stamp_s + t``.
+
+    Orientation: the quaternion (x, y, z, w) of the ZYX roll/pitch/yaw angles; without
+    angles the identity with ``orientation_covariance[0] = -1`` (not produced).
+    """
+    cov = covariances or ImuCovariances()
+    if trace.angles is None:
+        quats = np.tile([0.0, 0.0, 0.0, 1.0], (trace.n, 1))
+        orientation_cov = list(_NOT_PRODUCED)
     else:
-        q = quats[k]
-        orientation = {"x": q[0], "y": q[1], "z": q[2], "w": q[3]}
-        cov0 = 0.0
-    return {
-        "header": {"stamp": _stamp(trace.t0_stamp_s + float(trace.t[k])), "frame_id": IMU_FRAME},
-        "orientation": orientation,
-        "orientation_covariance": [cov0] + [0.0] * 8,
-        "angular_velocity": {"x": w[0], "y": w[1], "z": w[2]},
-        "angular_velocity_covariance": [0.0] * 9,
-        "linear_acceleration": {"x": a[0], "y": a[1], "z": a[2]},
-        "linear_acceleration_covariance": [0.0] * 9,
-    }
+        quats = Rotation.from_euler("ZYX", trace.angles[:, ::-1]).as_quat()
+        orientation_cov = list(cov.orientation)
+    out = []
+    for k in range(trace.n):
+        t = trace.t0_stamp_s + float(trace.t[k])
+        a, w, q = trace.accel[k], trace.gyro[k], quats[k]
+        msg = {
+            "header": {"stamp": ros_time(t), "frame_id": IMU_FRAME},
+            "orientation": {"x": q[0], "y": q[1], "z": q[2], "w": q[3]},
+            "orientation_covariance": orientation_cov,
+            "angular_velocity": {"x": w[0], "y": w[1], "z": w[2]},
+            "angular_velocity_covariance": list(cov.angular_velocity),
+            "linear_acceleration": {"x": a[0], "y": a[1], "z": a[2]},
+            "linear_acceleration_covariance": list(cov.linear_acceleration),
+        }
+        out.append(Ros2Record(ns=stamp_ns(t), topic=topic, schema=ros2_msgs.IMU, message=msg))
+    return out
+
+
+def write_ros2_mcap(
+    out_path: str | os.PathLike[str],
+    records: list[Ros2Record],
+    *,
+    metadata: dict[str, dict[str, str]] | None = None,
+) -> None:
+    """Write ``records`` as a ROS 2 MCAP file (atomically), in log-time order.
+
+    Schemas come from :data:`detector.io.ros2_msgs.DEFINITIONS`; messages are CDR
+    (``mcap_ros2`` writer, profile ros2, zstd chunks); sequence numbers count per topic.
+    ``metadata`` maps record names to string key/values.  Channels carry no
+    ``offered_qos_profiles``: rosbag2's MCAP plugin treats it as optional and plays
+    with its default QoS.
+    """
+    ordered = sorted(records, key=lambda r: r.ns)  # stable: ties keep their order
+    with atomic_path(out_path) as tmp, open(tmp, "wb") as f:
+        writer = Writer(f, compression=CompressionType.ZSTD)
+        schemas: dict[str, Any] = {}
+        sequence: dict[str, int] = {}
+        for r in ordered:
+            if r.schema not in schemas:
+                schemas[r.schema] = writer.register_msgdef(
+                    r.schema, ros2_msgs.DEFINITIONS[r.schema]
+                )
+            seq = sequence.get(r.topic, 0)
+            sequence[r.topic] = seq + 1
+            writer.write_message(r.topic, schemas[r.schema], r.message, log_time=r.ns, sequence=seq)
+        for name, data in (metadata or {}).items():
+            writer.add_metadata(name, data)
+        writer.finish()
 
 
 def _detection_dict(det: Any, result: Any) -> dict[str, Any]:
@@ -98,37 +171,37 @@ def write_detection_mcap(
     ``t_collision_s``, ``t_decision_s``, ``strength``; s from the first sample),
     ``series`` (dict of arrays with a time key ``"t"``, s) and ``warnings``.
     """
-    quats = None
-    if trace.angles is not None:
-        quats = Rotation.from_euler("ZYX", trace.angles[:, ::-1]).as_quat()
     series = dict(getattr(result, "series", {}) or {})
     t_series = np.asarray(series.pop("t", trace.t), dtype=float)
     t_end = float(trace.t[-1]) if trace.n else 0.0
     base = trace.t0_stamp_s
-    records: list[tuple[int, str, str, dict[str, Any]]] = []
-    for k in range(trace.n):
-        ns = _ns(base + float(trace.t[k]))
-        records.append((ns, "/imu", ros2_msgs.IMU, _imu_message(trace, k, quats)))
-        if trace.motor is not None:
-            records.append(
-                (ns, "/motor/command", ros2_msgs.FLOAT64, {"data": float(trace.motor[k])})
-            )
+    records = imu_records(trace)
+    if trace.motor is not None:
+        for k in range(trace.n):
+            msg = {"data": float(trace.motor[k])}
+            ns = stamp_ns(base + float(trace.t[k]))
+            records.append(Ros2Record(ns=ns, topic="/motor/command", schema=FLOAT64, message=msg))
     for name, values in sorted(series.items()):
         arr = np.asarray(values, dtype=float)
         if arr.ndim != 1 or arr.shape != t_series.shape:
             continue  # only per-sample scalar series become topics
         topic = f"/detector/{name}"
         for t, v in zip(t_series, arr, strict=True):
-            records.append((_ns(base + float(t)), topic, ros2_msgs.FLOAT64, {"data": float(v)}))
+            ns = stamp_ns(base + float(t))
+            records.append(
+                Ros2Record(ns=ns, topic=topic, schema=FLOAT64, message={"data": float(v)})
+            )
     for det in result.detections:
         d = _detection_dict(det, result)
         t_dec = d["t_decision_s"] if d["t_decision_s"] is not None else t_end
-        ns = _ns(base + t_dec)
-        records.append((ns, "/detector/detections", ros2_msgs.STRING, {"data": json.dumps(d)}))
+        ns = stamp_ns(base + t_dec)
+        msg = {"data": json.dumps(d)}
+        records.append(Ros2Record(ns=ns, topic="/detector/detections", schema=STRING, message=msg))
         if d["t_collision_s"] is not None:
             msg = {"data": d["t_collision_s"]}
-            records.append((ns, "/detector/collision_time", ros2_msgs.FLOAT64, msg))
-    records.sort(key=lambda r: r[0])
+            records.append(
+                Ros2Record(ns=ns, topic="/detector/collision_time", schema=FLOAT64, message=msg)
+            )
     metadata = {
         "method": str(result.method),
         "wavelet": str(result.wavelet),
@@ -137,16 +210,4 @@ def write_detection_mcap(
         "t0_stamp_s": repr(float(trace.t0_stamp_s)),
         "warnings": json.dumps(list(getattr(result, "warnings", ()))),
     }
-    with atomic_path(out_path) as tmp, open(tmp, "wb") as f:
-        writer = Writer(f, compression=CompressionType.ZSTD)
-        schemas = {
-            name: writer.register_msgdef(name, ros2_msgs.DEFINITIONS[name])
-            for name in (ros2_msgs.IMU, ros2_msgs.FLOAT64, ros2_msgs.STRING)
-        }
-        sequence: dict[str, int] = {}
-        for ns, topic, schema, msg in records:
-            seq = sequence.get(topic, 0)
-            sequence[topic] = seq + 1
-            writer.write_message(topic, schemas[schema], msg, log_time=ns, sequence=seq)
-        writer.add_metadata(RUN_METADATA, metadata)
-        writer.finish()
+    write_ros2_mcap(out_path, records, metadata={RUN_METADATA: metadata})
