@@ -568,3 +568,23 @@ def test_witmotion_newer_recorder_layout(tmp_path):
     assert got.t0_stamp_s == pytest.approx(1715344201.0)  # 12:30:01, the chip clock
     np.testing.assert_allclose(got.gyro[0], [math.pi / 2, 0, 0])
     np.testing.assert_allclose(got.angles[0], np.radians([1, 2, 3]), atol=1e-12)
+
+
+def test_motor_inferred_from_the_vibration_level(tmp_path, trace):
+    write_csv(tmp_path / "nomotor.csv", trace, motor=False)
+    got = read_csv(tmp_path / "nomotor.csv")
+    assert got.motor_inferred
+    # the star-wheel pitching is on from 2 s to 14 s: found to the sample
+    np.testing.assert_array_equal(got.motor, trace.motor)
+    assert "motor command inferred from the vibration level: on 2.00 s, off 14.00 s" in (
+        " ".join(got.meta["warnings"])
+    )
+
+
+def test_motor_inference_without_contrast_assumes_on_throughout(rng):
+    from detector.io.checks import infer_motor
+
+    t = np.arange(400) * DT
+    est = infer_motor(t, rng.normal(size=(400, 3)), rng.normal(size=(400, 3)))
+    np.testing.assert_array_equal(est.motor, np.ones(400))
+    assert "no clear motor start/stop" in est.warning

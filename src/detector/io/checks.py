@@ -52,16 +52,22 @@ class CheckLimits:
 
 DEFAULT_LIMITS = CheckLimits()
 
+#: Most points the motor-interval fit works on (longer traces are block-averaged).
+_MAX_FIT_POINTS = 1000
+#: Smallest positive spread used before a log (an axis that never moves).
+_TINY = 1e-300
+
 #: Relative slack for float comparisons (end of a time grid, full-scale level).
 _FLOAT_SLACK = 1e-9
 
 
 @dataclass(frozen=True, kw_only=True)
 class MotorInference:
-    """Parameters of the motor-on/off inference from vibration onset."""
+    """Parameters of the motor-on/off inference from the vibration level."""
 
     window_s: float = 1.0  # s; moving window of the vibration level (about 1 pitching cycle)
-    min_contrast: float = 4.0  # ratio of driving to resting vibration level to trust it
+    min_contrast: float = 4.0  # driving/resting median level ratio needed to trust a split
+    floor_fraction: float = 1e-3  # of an axis' largest moving std: floor before the log
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -170,34 +176,99 @@ class MotorEstimate:
     warning: str
 
 
+def rolling_std(x: FloatArray, width: int) -> FloatArray:
+    """Centred moving standard deviation over ``width`` samples, (N,) like ``x``.
+
+    No padding: the windows shrink at the ends (so a constant offset such as gravity
+    does not create edge artefacts).
+    """
+    n = x.shape[0]
+    centred = x - np.median(x)  # keeps the running sums well conditioned
+    c1 = np.concatenate([[0.0], np.cumsum(centred)])
+    c2 = np.concatenate([[0.0], np.cumsum(centred**2)])
+    k = np.arange(n)
+    lo = np.maximum(0, k - width // 2)
+    hi = np.minimum(n, k + width // 2 + 1)
+    count = hi - lo
+    mean = (c1[hi] - c1[lo]) / count
+    return np.sqrt(np.maximum((c2[hi] - c2[lo]) / count - mean**2, 0.0))
+
+
+@dataclass(frozen=True, kw_only=True)
+class StepFit:
+    """The best single on-interval of a level signal.
+
+    Attributes:
+        first: index of the first "on" sample.
+        stop: index one past the last "on" sample.
+        step: mean level inside minus mean level outside (log units).
+    """
+
+    first: int
+    stop: int
+    step: float
+
+
+def fit_on_interval(y: FloatArray, *, min_len: int) -> StepFit:
+    """Least-squares fit of a two-level signal, high on [first, stop), low elsewhere.
+
+    Exhaustive over all intervals of at least ``min_len`` samples that leave at least
+    one sample outside, with running sums (O(N^2) memory: the callers pass at most a
+    few thousand samples).
+    """
+    n = y.shape[0]
+    c1 = np.concatenate([[0.0], np.cumsum(y)])
+    c2_total = float(np.sum(y**2))
+    a = np.arange(n + 1)[:, None]
+    b = np.arange(n + 1)[None, :]
+    count_in = (b - a).astype(float)
+    count_out = n - count_in
+    valid = (count_in >= min_len) & (count_out >= 1)
+    sum_in = c1[b] - c1[a]
+    sum_out = c1[-1] - sum_in
+    with np.errstate(divide="ignore", invalid="ignore"):
+        sse = c2_total - sum_in**2 / count_in - sum_out**2 / count_out
+        step = sum_in / count_in - sum_out / count_out
+    sse = np.where(valid & (step > 0), sse, np.inf)
+    i, j = np.unravel_index(int(np.argmin(sse)), sse.shape)
+    if not np.isfinite(sse[i, j]):
+        return StepFit(first=0, stop=n, step=0.0)
+    return StepFit(first=int(i), stop=int(j), step=float(step[i, j]))
+
+
 def infer_motor(
     t: FloatArray,
     accel: FloatArray,
     gyro: FloatArray,
     params: MotorInference | None = None,
 ) -> MotorEstimate:
-    """Infer u_m from the vibration level (accel m/s^2, gyro rad/s, t s).
+    """Infer u_m from the vibration level (t s, accel m/s^2, gyro rad/s, robot axes).
 
-    The level is the moving standard deviation (``params.window_s``) of the accel and
-    gyro magnitudes, each normalised by its median, summed.  Driving (star-wheel
-    pitching at about 1.3 Hz) raises it well above the resting sensor noise.  The motor
-    is taken as on from the first to the last sample above the geometric mean of the
-    10th and 90th percentiles.  Without enough contrast the motor is assumed on
-    throughout.  This is a heuristic: record ``/motor/command`` or give the times.
+    Level: the sum over the six accel and gyro axes of the log of their moving standard
+    deviation (``params.window_s``, floored at ``params.floor_fraction`` of its
+    maximum); an axis that does not respond to driving adds no step.  Driving
+    (star-wheel pitching at about 1.3 Hz) raises the level over one interval: the
+    best-fitting single interval of a two-level signal (least squares) is taken as
+    motor on, shrunk by half a window at each inner edge (the log of a moving spread
+    rises as soon as the window touches driving samples).  When the step is below
+    ``log(params.min_contrast)`` the motor is assumed on throughout.  A heuristic,
+    flagged by the caller: record ``/motor/command`` or give the times.
     """
     params = params or MotorInference()
     n = t.shape[0]
     dt = float(np.median(np.diff(t))) if n > 1 else 1.0
     width = max(3, round(params.window_s / dt))
-    kernel = np.ones(width) / width
     level = np.zeros(n)
-    for signal in (np.linalg.norm(accel, axis=1), np.linalg.norm(gyro, axis=1)):
-        mean = np.convolve(signal, kernel, mode="same")
-        var = np.maximum(np.convolve(signal**2, kernel, mode="same") - mean**2, 0.0)
-        std = np.sqrt(var)
-        level += std / max(float(np.median(std)), 1e-12)
-    p10, p90 = np.percentile(level, [10.0, 90.0])
-    if p90 < params.min_contrast * max(p10, 1e-12):
+    for column in (*accel.T, *gyro.T):
+        std = rolling_std(np.asarray(column, dtype=float), width)
+        # floor: a quantised axis at rest has zero spread; cap its log contrast
+        floor = max(params.floor_fraction * float(std.max()), _TINY)
+        level += np.log(np.maximum(std, floor))
+    block = max(1, math.ceil(n / _MAX_FIT_POINTS))  # fit on block means of long traces
+    m = n // block
+    coarse = level[: m * block].reshape(m, block).mean(axis=1) if m >= 2 else level
+    fit = fit_on_interval(coarse, min_len=max(1, width // block))
+    if fit.step < math.log(params.min_contrast):
         return MotorEstimate(
             motor=np.ones(n),
             warning=(
@@ -205,15 +276,17 @@ def infer_motor(
                 "assumed on throughout (give --motor-on/--motor-off)"
             ),
         )
-    above = np.flatnonzero(level > math.sqrt(p10 * p90))
-    first, last = int(above[0]), int(above[-1])
+    half = width // 2
+    first = 0 if fit.first == 0 else min(fit.first * block + half, n - 1)
+    stop = n if fit.stop == m else max(fit.stop * block - half, first + 1)
     motor = np.zeros(n)
-    motor[first : last + 1] = 1.0
+    motor[first:stop] = 1.0
+    off = "the end" if stop >= n else f"{t[stop]:.2f} s"
     return MotorEstimate(
         motor=motor,
         warning=(
-            f"motor command inferred from vibration onset: on {t[first]:.2f} s, "
-            f"off {t[last]:.2f} s (give --motor-on/--motor-off to override)"
+            f"motor command inferred from the vibration level: on {t[first]:.2f} s, "
+            f"off {off} (give --motor-on/--motor-off to override)"
         ),
     )
 
