@@ -164,6 +164,7 @@ def collision_trace(
     pitch_amplitude: float = 0.01,
     surge_amplitude: float = 0.05,
     drive_noise_scale: float = 0.1,
+    pitch_noise_scale: float = 1.0,
     n_sub: int = 10,
 ) -> SyntheticTrace:
     """The paper's scenario: drive, lobe pitching, and a soft collision at ``t_c``.
@@ -186,10 +187,14 @@ def collision_trace(
         pitch_amplitude: pitch amplitude at full speed, rad.
         surge_amplitude: lobe surge acceleration amplitude at full speed, m/s^2.
         drive_noise_scale: truth q_a / model q_a, 1.
+        pitch_noise_scale: truth q_theta / model q_theta, 1 (the random, not lobe-forced,
+            part of the pitching).
         n_sub: integration substeps per sample.
     """
     p = params if params is not None else ModelParams()
-    truth = replace(p, q_beta=0.0, q_a=p.q_a * drive_noise_scale)
+    truth = replace(
+        p, q_beta=0.0, q_a=p.q_a * drive_noise_scale, q_theta=p.q_theta * pitch_noise_scale
+    )
     n = round(duration / dt)
     u = motor_profile(n, dt, motor_on)
     h = dt / n_sub

@@ -121,6 +121,8 @@ def detect(
         get_wavelet(wavelet)  # raises the one-line error
     det = make_detector(method, wavelet=wavelet, model=model, decision=decision, use_gyro=use_gyro)
     warnings = _check_trace(trace)
+    if decision is not None and method != "paper":
+        warnings.append(f"decision parameters apply to the paper's rule only, not to {method}")
     offline = det.detect(trace)
     if mode == "offline":
         detections = offline.detections
