@@ -229,7 +229,15 @@ def motor_edges(t: FloatArray, u: FloatArray) -> FloatArray:
 
 
 @dataclass(frozen=True, kw_only=True)
-class _Candidate:
+class Candidate:
+    """A confirmed peak of the accel band power (before timing refinement).
+
+    Attributes:
+        t_peak: time of the 2-8 s band peak, s.
+        height_db: peak height, dB re var(a_x).
+        drop_db: mean beta band power before minus after the peak, dB.
+    """
+
     t_peak: float  # s
     height_db: float  # dB
     drop_db: float  # dB
@@ -250,7 +258,7 @@ def apply_rule(
     *,
     t_last_peak: float | None = None,
     t_first_peak: float | None = None,
-) -> list[_Candidate]:
+) -> list[Candidate]:
     """Confirmed peaks of the accel band power (the paper's Table 3 rule).
 
     Args:
@@ -267,7 +275,7 @@ def apply_rule(
     on = np.asarray(u) > 0.5
     peaks, _ = find_peaks(powers.accel_db, height=d.accel_peak_db)
     min_len = max(1, round(d.min_window_s / dt))
-    out: list[_Candidate] = []
+    out: list[Candidate] = []
     for i in peaks:
         tp = float(t[i])
         if t_last_peak is not None and tp > t_last_peak:
@@ -277,12 +285,8 @@ def apply_rule(
         if not on[i] or (edges.size and np.min(np.abs(edges - tp)) < d.guard_s):
             continue
         # before/after windows, clipped to the motor-on run that holds the peak
-        run_start = (
-            float(t[0])
-            if not edges.size or edges[edges <= tp].size == 0
-            else float(edges[edges <= tp].max())
-        )
-        later = edges[edges > tp]
+        earlier, later = edges[edges <= tp], edges[edges > tp]
+        run_start = float(earlier.max()) if earlier.size else float(t[0])
         run_end = float(later.min()) if later.size else float(t[-1]) + dt
         a0 = max(tp - d.beta_gap_s - d.beta_window_s, run_start)
         b1 = min(tp + d.beta_gap_s + d.beta_window_s, run_end)
@@ -292,9 +296,9 @@ def apply_rule(
             continue
         drop = before - after
         if drop >= d.beta_drop_db:
-            out.append(_Candidate(t_peak=tp, height_db=float(powers.accel_db[i]), drop_db=drop))
+            out.append(Candidate(t_peak=tp, height_db=float(powers.accel_db[i]), drop_db=drop))
     # merge candidates closer than min_separation_s: keep the highest peak
-    merged: list[_Candidate] = []
+    merged: list[Candidate] = []
     for c in sorted(out, key=lambda c: -c.height_db):
         if all(abs(c.t_peak - m.t_peak) >= d.min_separation_s for m in merged):
             merged.append(c)
