@@ -103,8 +103,9 @@ def negative_log_likelihood(
     p = _frozen_beta(params)
     total, nis_sum, count = 0.0, 0.0, 0
     for tr in traces:
+        if tr.motor is None:
+            raise ValueError(f"trace {tr.source or '?'} has no motor command u_m")
         y = measurements_from_arrays(tr.accel, tr.gyro, use_gyro=use_gyro)
-        assert tr.motor is not None
         est = estimate(y, tr.motor, tr.dt, p, use_gyro=use_gyro)
         k0 = min(tr.n, max(0, round(skip_s / tr.dt)))
         sign, logdet = np.linalg.slogdet(est.S[k0:])
