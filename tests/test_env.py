@@ -18,6 +18,7 @@ from paddysim.envs.ridge_crossing import (
 )
 from paddysim.errors import SimulationDiverged
 from paddysim.imu import ImuParams
+from paddysim.params import SceneParams, TankParams
 
 FORWARD = np.ones(2)
 STOP = np.zeros(2)
@@ -153,6 +154,63 @@ def test_time_limit_truncates_with_abort_cost() -> None:
     last = infos[-1]
     assert last["timed_out"] and last["end_reason"] == "time_limit"
     assert last["reward_abort"] == -20.0 and last["reward_strand"] == 0.0
+
+
+def test_leaving_the_tank_side_ends_the_episode() -> None:
+    """The simulated tank has no side walls: a robot steering off the bed is stopped."""
+    env = RidgeCrossingEnv(ridge_height_m=0.0, settle_s=0.0)
+    _, _, infos, (terminated, truncated) = _run(env, lambda o: np.array([0.3, 1.0]), seed=0)
+    last = infos[-1]
+    assert terminated and not truncated
+    assert last["left_tank"] and last["end_reason"] == "left_tank"
+    assert abs(last["y_position"]) + 0.12 > 0.30
+    assert all(abs(i["y_position"]) + 0.12 <= 0.30 for i in infos[:-1])
+    assert last["reward_abort"] == -20.0
+
+
+def _yaw(quat: np.ndarray) -> float:
+    """Heading (rad) of a unit quaternion (w, x, y, z) of a nearly level body."""
+    return float(2.0 * np.arctan2(quat[3], quat[0]))
+
+
+def test_steering_around_an_along_ridge_in_a_wide_tank() -> None:
+    """A (privileged, ground-truth) lateral controller passes a 70 mm "along" ridge."""
+    scene = SceneParams(tank=TankParams(width=1.0))
+    env = RidgeCrossingEnv(ridge_height_m=0.07, orientation="along", scene=scene)
+    state = {"info": None}
+
+    def policy(obs: np.ndarray) -> np.ndarray:
+        info = state["info"]
+        yaw_target = np.clip(3.0 * (0.25 - info["y_position"]), -0.6, 0.6)  # rad, to y = 0.25 m
+        turn = np.clip(2.0 * (yaw_target - _yaw(info["quaternion"])), -0.8, 0.8)
+        return np.clip(np.array([1.0 - turn, 1.0 + turn]), -1.0, 1.0)
+
+    obs, state["info"] = env.reset(seed=0)
+    total = 0.0
+    while True:
+        obs, r, terminated, truncated, state["info"] = env.step(policy(obs))
+        total += r
+        if terminated or truncated:
+            break
+    last = state["info"]
+    assert last["end_reason"] == "goal"
+    assert last["t_contact"] is None  # it went around, never touching the ridge
+    assert total > 100.0
+
+
+def test_time_limit_on_the_ridge_counts_as_stranded() -> None:
+    """Stopping while touching the ridge is no safe abort: left there, the robot strands."""
+    env = RidgeCrossingEnv(ridge_height_m=0.07, time_limit_s=8.0)
+    _, info = env.reset(seed=1)
+    while True:  # push 1 s into the ridge (it rides up onto it), then stop there
+        pushed = info["t_contact"] is not None and info["t"] >= info["t_contact"] + 1.0
+        _, _, terminated, truncated, info = env.step(STOP if pushed else FORWARD)
+        if terminated or truncated:
+            break
+    assert truncated and not terminated
+    assert info["stranded"] and not info["timed_out"] and info["end_reason"] == "stranded"
+    assert info["ridge_normal_force"] > 0.05
+    assert info["reward_strand"] == -100.0 and info["reward_abort"] == 0.0
 
 
 def test_divergence_terminates(monkeypatch: pytest.MonkeyPatch) -> None:

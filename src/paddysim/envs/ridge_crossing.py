@@ -64,6 +64,9 @@ class RidgeCrossingParams:
     # robot settles in the water and the detector's EKF converges [design: trials settle 2 s]
     settle_s: float = 2.0
     goal_offset_m: float = 0.05  # m, goal line beyond the ridge's far face [task]
+    # m, half the robot's 240 mm lateral size (the floats): the simulated tank has no side
+    # walls, so the episode ends when the robot's side passes the tank's side [paper]
+    robot_half_width_m: float = 0.12
     progress_reward_weight: float = 100.0  # 1/m, reward per metre of forward (world X) travel
     ctrl_cost_weight: float = 0.01  # per step per unit command^2 summed over both wheels [task]
     goal_reward: float = 50.0  # once, when the robot's rear passes the goal line [task]
@@ -97,6 +100,7 @@ class RidgeCrossingParams:
         for name in (
             "settle_s",
             "goal_offset_m",
+            "robot_half_width_m",
             "progress_reward_weight",
             "ctrl_cost_weight",
             "goal_reward",
@@ -127,12 +131,13 @@ class _Flags:
     reached_goal: bool = False
     stranded: bool = False
     aborted: bool = False
+    left_tank: bool = False
     timed_out: bool = False
     diverged: bool = False
 
     @property
     def end_reason(self) -> str:
-        """One word for info: goal, stranded, aborted, time_limit, diverged, or ''."""
+        """One word for info: goal, stranded, aborted, left_tank, time_limit, diverged, ''."""
         if self.diverged:
             return "diverged"
         if self.reached_goal:
@@ -141,6 +146,8 @@ class _Flags:
             return "stranded"
         if self.aborted:
             return "aborted"
+        if self.left_tank:
+            return "left_tank"
         if self.timed_out:
             return "time_limit"
         return ""
@@ -160,8 +167,12 @@ class RidgeCrossingEnv(gym.Env[FloatArray, FloatArray]):
     through, or, on a ridge too high to climb, back off and stop safely: stranding on the
     ridge costs far more than a safe abort.  With ``orientation="across"`` (default) the
     ridge spans the robot's path, so avoiding means stopping; with ``"along"`` the 350 mm
-    side lies along the path (between the wheels at the start) and the robot can steer
-    around it within the 600 mm wide tank.
+    side lies along the path, centred between the wheels, and the robot may steer around
+    it.  In the paper's 600 mm wide tank that leaves 250 mm beside the ridge for the
+    240 mm wide robot (10 mm to spare); a wider tank (``scene=SceneParams(tank=
+    TankParams(width=1.0))``) makes steering around a practical third strategy.  The
+    simulated tank has no side walls: the episode ends when the robot's side passes the
+    tank's side.
 
     The physics (MuJoCo, buoyancy, drag, elastic-plastic ridge cells, IMU model) is
     :class:`paddysim.simulator.Simulator`; one step is one IMU period, ``dt = 0.05 s``.
@@ -212,7 +223,8 @@ class RidgeCrossingEnv(gym.Env[FloatArray, FloatArray]):
     always inside the cone of influence.  -60 dB until the window is long enough for the
     2-8 s band (about 6 s of samples, so available after the default 2 s settle plus about
     4 s).  The flag turns 1 when the rule has accepted a collision (typically 3.5-4.5 s
-    after contact, ``online_delay_s`` + the peak lag) and stays 1.  The rule treats every
+    after contact: ``online_delay_s`` = 3 s plus the 0.5-1.5 s lag of the 2-8 s peak) and
+    stays 1.  The rule treats every
     change of u_m as a motor edge, so a policy whose commands vary all the time suppresses
     its detections.  Full-scale bounds come from the ``imu`` argument (defaults shown).
 
@@ -228,8 +240,8 @@ class RidgeCrossingEnv(gym.Env[FloatArray, FloatArray]):
     - *goal_reward*: ``goal_reward`` once, on reaching the goal line.
     - *strand_cost*: ``strand_penalty`` once, on stranding (terminal) or when the time
       limit finds the robot still touching the ridge.
-    - *abort_cost*: ``abort_penalty`` once, on a safe stop or when the time limit finds
-      the robot clear of the ridge short of the goal.
+    - *abort_cost*: ``abort_penalty`` once, on a safe stop, on leaving the tank's side,
+      or when the time limit finds the robot clear of the ridge short of the goal.
 
     Defaults make both strategies meaningful: crossing earns about
     ``100 * 0.8 + 50 = 130``; stranding about ``100 * 0.3 - 100 = -70``; driving to the
@@ -257,7 +269,10 @@ class RidgeCrossingEnv(gym.Env[FloatArray, FloatArray]):
        is touching the ridge now (normal force above 0.05 N) (``info["stranded"]``).
     3. *aborted*: both commands within ``stop_command`` of zero for ``abort_window_s`` while
        clear of the ridge (``info["aborted"]``): the safe stop.  Doing nothing aborts.
-    4. *diverged*: the simulation failed (:class:`paddysim.errors.SimulationDiverged`);
+    4. *left_tank*: the robot's side (base link y +- ``robot_half_width_m``) passes the
+       tank's side, y = +-width/2 (``info["left_tank"]``; the real tank's wall would stop
+       it, the simulated one has none).
+    5. *diverged*: the simulation failed (:class:`paddysim.errors.SimulationDiverged`);
        ``info["diverged"]`` and ``info["error"]``; the observation repeats the last one
        and the reward is the control cost only.
 
@@ -279,6 +294,7 @@ class RidgeCrossingEnv(gym.Env[FloatArray, FloatArray]):
     | time_limit_s           | 20.0         | s of control before truncation                    |
     | settle_s               | 2.0          | s of zero commands before the first observation   |
     | goal_offset_m          | 0.05         | goal line beyond the ridge's far face, m          |
+    | robot_half_width_m     | 0.12         | half the robot's width (tank-side check), m       |
     | progress_reward_weight | 100.0        | reward per metre of forward travel                |
     | ctrl_cost_weight       | 0.01         | per step per unit command^2                       |
     | goal_reward            | 50.0         | reward on reaching the goal                       |
@@ -314,6 +330,7 @@ class RidgeCrossingEnv(gym.Env[FloatArray, FloatArray]):
         time_limit_s: float = _DEFAULTS.time_limit_s,
         settle_s: float = _DEFAULTS.settle_s,
         goal_offset_m: float = _DEFAULTS.goal_offset_m,
+        robot_half_width_m: float = _DEFAULTS.robot_half_width_m,
         progress_reward_weight: float = _DEFAULTS.progress_reward_weight,
         ctrl_cost_weight: float = _DEFAULTS.ctrl_cost_weight,
         goal_reward: float = _DEFAULTS.goal_reward,
@@ -341,6 +358,7 @@ class RidgeCrossingEnv(gym.Env[FloatArray, FloatArray]):
             time_limit_s=time_limit_s,
             settle_s=settle_s,
             goal_offset_m=goal_offset_m,
+            robot_half_width_m=robot_half_width_m,
             progress_reward_weight=progress_reward_weight,
             ctrl_cost_weight=ctrl_cost_weight,
             goal_reward=goal_reward,
@@ -419,7 +437,7 @@ class RidgeCrossingEnv(gym.Env[FloatArray, FloatArray]):
         return self.params.strand_penalty if stranded else 0.0
 
     def abort_cost(self, aborted: bool) -> float:
-        """Cost of ending short of the goal but clear of the ridge (safe stop, time-out)."""
+        """Cost of ending short of the goal clear of the ridge (stop, tank side, time-out)."""
         return self.params.abort_penalty if aborted else 0.0
 
     # -- Gymnasium API -------------------------------------------------------------
@@ -502,19 +520,27 @@ class RidgeCrossingEnv(gym.Env[FloatArray, FloatArray]):
         reached = x - p.outcome.robot_rear_offset > self._goal_x
         stranded = not reached and self._stranded_now(touching)
         aborted = not (reached or stranded) and self._stopped_steps >= self._abort_steps
-        terminated = reached or stranded or aborted
+        half_tank = self.scene_params.tank.width / 2
+        left_tank = not (reached or stranded or aborted) and (
+            abs(float(state.pos[1])) + p.robot_half_width_m > half_tank
+        )
+        terminated = reached or stranded or aborted or left_tank
         truncated = not terminated and self._steps >= self._max_steps
         timed_out = truncated and not touching
         stranded = stranded or (truncated and touching)
         flags = _Flags(
-            reached_goal=reached, stranded=stranded, aborted=aborted, timed_out=timed_out
+            reached_goal=reached,
+            stranded=stranded,
+            aborted=aborted,
+            left_tank=left_tank,
+            timed_out=timed_out,
         )
         terms = {
             "reward_progress": self.progress_reward(dx),
             "reward_goal": self.goal_reward(reached),
             "reward_ctrl": -self.control_cost(u),
             "reward_strand": -self.strand_cost(stranded),
-            "reward_abort": -self.abort_cost(aborted or timed_out),
+            "reward_abort": -self.abort_cost(aborted or left_tank or timed_out),
         }
         reward = float(sum(terms.values()))
         self._last_obs = self._observation(sample, u)
@@ -621,6 +647,7 @@ class RidgeCrossingEnv(gym.Env[FloatArray, FloatArray]):
             "reached_goal": flags.reached_goal,
             "stranded": flags.stranded,
             "aborted": flags.aborted,
+            "left_tank": flags.left_tank,
             "timed_out": flags.timed_out,
             "diverged": flags.diverged,
             "end_reason": flags.end_reason,
