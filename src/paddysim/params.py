@@ -67,11 +67,13 @@ class RobotParams:
     """The float robot; geometry and masses are in models/robot.xml (sources there)."""
 
     mass: float = 3.45  # kg, total [paper]; the MJCF part masses are scaled to this total
-    wheel_friction: float = 0.9  # -, lobe-bed tangential friction (lobes interlock with beads) [cal]
-    # -, floats and hull (smooth polymer) sliding on wet glass beads [est: wet polymer-glass
-    # friction 0.2-0.4]; MuJoCo takes the larger of two geoms' friction, so the ridge cells'
-    # own friction must not exceed this for it to act
-    hull_friction: float = 0.3
+    # -, lobe-bed tangential friction (lobes interlock with beads) [cal]
+    wheel_friction: float = 0.9
+    # -, floats and hull (smooth polymer) sliding on wet, loose glass beads: wet polymer-glass
+    # sliding friction is 0.2-0.4, and loose beads under the float roll, lowering it [cal:
+    # 0.2, docs/calibration.md]; MuJoCo takes the larger of two geoms' friction, so the ridge
+    # cells' own friction must not exceed this for it to act
+    hull_friction: float = 0.2
     motor: MotorParams = field(default_factory=MotorParams)
     start_x: float = 0.40  # m, base_link x at start (tank start wall at x = 0) [design]
 
@@ -103,10 +105,14 @@ class RidgeParams:
     # Hardening: yield force multiplied by (1 + hardening * plastic compaction / height)
     # (Bekker-type pressure-sinkage growth, as in Chrono's SCM terrain) [cal]
     hardening: float = 3.0
+    # Hardening of the horizontal (bulldozing) yield force with plastic push, same form.
+    # 0: a bulldozed column flows at a constant force (no Bekker hardening in shear); the
+    # resistance still grows as more cells are engaged ahead of the float [cal]
+    hardening_horizontal: float = 0.0
     max_compaction: float = 0.8  # -, largest vertical plastic compaction as a fraction of h [est]
     # -, the cells' own friction; the effective value of a contact is the larger of the two
-    # geoms' (robot lobes 0.9, floats 0.3) [est]
-    friction: float = 0.3
+    # geoms' (robot lobes 0.9, floats 0.2), so this must not exceed the floats' [cal]
+    friction: float = 0.2
     # kg/m^3 of packed glass beads; cell mass = density x volume, its weight compensated
     # (the column's strength carries it) [sheet: soda-lime glass 2500 kg/m^3 at ~60 % packing]
     bulk_density: float = 1500.0

@@ -179,11 +179,16 @@ class RidgeState:
         return dz, dx
 
     def update_hardening(self, model: mujoco.MjModel, data: mujoco.MjData, scale: float) -> None:
-        """Set each cell's elastic range to yield0 * scale * (1 + hardening * |plastic| / h)."""
+        """Set each cell's elastic range to yield0 * scale * (1 + c * |plastic| / h).
+
+        c is ``hardening`` for the vertical (compaction) joints and
+        ``hardening_horizontal`` for the horizontal (bulldozing) joints.
+        """
         if not self.deformable:
             return
         h = self.params.height
         dz, dx = self.plastic_displacement(data)
-        k = self.params.hardening / h
-        model.jnt_springyield[self.z_joints] = self.z_yield0 * scale * (1.0 + k * np.abs(dz))
-        model.jnt_springyield[self.x_joints] = self.x_yield0 * scale * (1.0 + k * np.abs(dx))
+        k_z = self.params.hardening / h
+        k_x = self.params.hardening_horizontal / h
+        model.jnt_springyield[self.z_joints] = self.z_yield0 * scale * (1.0 + k_z * np.abs(dz))
+        model.jnt_springyield[self.x_joints] = self.x_yield0 * scale * (1.0 + k_x * np.abs(dx))
