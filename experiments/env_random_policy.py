@@ -6,8 +6,9 @@ Policies (actions are the two wheel commands in [-1, 1]):
 * ``forward``: full forward always (push through);
 * ``detector``: full forward until the online detector's collision flag (observation
   index 14) turns 1, then back off at full reverse for ``--back-off`` s and stop;
-* ``oracle``: like ``detector`` but backs off at the ground-truth contact time from
-  ``info`` (privileged: a reference for how good avoiding can be, not a real policy).
+* ``avoid``: like ``detector`` but backs off at the first ground-truth ridge contact from
+  ``info`` (privileged, whatever the height: the return of always avoiding, a
+  reference rather than a real policy).
 
 Prints, per policy and ridge height, the mean return and how the episodes ended.
 With ``--sb3-steps N`` it also trains a stable-baselines3 PPO agent for N steps and
@@ -80,7 +81,7 @@ def main(argv: list[str] | None = None) -> int:
         "random": lambda obs, info: env.action_space.sample(),
         "forward": lambda obs, info: FORWARD,
         "detector": back_off_policy(lambda obs, info: obs[FLAG] == 1.0, args.back_off),
-        "oracle": back_off_policy(lambda obs, info: info["t_contact"] is not None, args.back_off),
+        "avoid": back_off_policy(lambda obs, info: info["t_contact"] is not None, args.back_off),
     }
     if args.sb3_steps > 0:
         try:
