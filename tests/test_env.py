@@ -50,6 +50,11 @@ def test_make_with_module_prefix() -> None:
     env = gym.make("paddysim.envs:paddysim/RidgeCrossing-v0", ridge_height_m=0.0)
     assert isinstance(env.unwrapped, RidgeCrossingEnv)
     assert env.unwrapped.params.ridge_height_m == 0.0
+    # through make's wrappers (passive checker, order enforcing): warnings are errors
+    obs, _ = env.reset(seed=0)
+    obs, reward, terminated, truncated, _ = env.step(env.action_space.sample())
+    assert obs in env.observation_space and isinstance(reward, float)
+    assert not (terminated or truncated)
 
 
 def test_same_seed_same_episode_different_seed_differs() -> None:
@@ -302,3 +307,5 @@ def test_bad_action_and_option() -> None:
         env.step(np.ones(3))
     with pytest.raises(ValueError, match="ridge_height_m"):
         env.reset(seed=0, options={"ridge_height_m": 0.5})
+    with pytest.raises(ValueError, match="unknown reset option"):
+        env.reset(seed=0, options={"height": 0.02})

@@ -224,9 +224,9 @@ class RidgeCrossingEnv(gym.Env[FloatArray, FloatArray]):
     2-8 s band (about 6 s of samples, so available after the default 2 s settle plus about
     4 s).  The flag turns 1 when the rule has accepted a collision (typically 3.5-4.5 s
     after contact: ``online_delay_s`` = 3 s plus the 0.5-1.5 s lag of the 2-8 s peak) and
-    stays 1.  The rule treats every
-    change of u_m as a motor edge, so a policy whose commands vary all the time suppresses
-    its detections.  Full-scale bounds come from the ``imu`` argument (defaults shown).
+    stays 1; full forward strands 2.2-2.6 s after contact.  The rule treats every change
+    of u_m as a motor edge, so a policy whose commands vary all the time suppresses its
+    detections.  Full-scale bounds come from the ``imu`` argument (defaults shown).
 
     ## Rewards
 
@@ -243,9 +243,9 @@ class RidgeCrossingEnv(gym.Env[FloatArray, FloatArray]):
     - *abort_cost*: ``abort_penalty`` once, on a safe stop, on leaving the tank's side,
       or when the time limit finds the robot clear of the ridge short of the goal.
 
-    Defaults make both strategies meaningful: crossing earns about
-    ``100 * 0.8 + 50 = 130``; stranding about ``100 * 0.3 - 100 = -70``; driving to the
-    ridge, backing off and stopping about ``0 - 20``.
+    Defaults make both strategies meaningful (measured, docs/env.md): crossing earns
+    about ``100 * 0.8 m + 50 = 128``; stranding about ``100 * 0.3 m - 100 = -70``;
+    driving to the ridge, backing off and stopping about ``100 * 0.1 m - 20 = -10``.
 
     ## Starting State
 
@@ -557,6 +557,9 @@ class RidgeCrossingEnv(gym.Env[FloatArray, FloatArray]):
     def _episode_height(self, options: dict[str, Any] | None) -> float:
         """This episode's ridge height, m: options > fixed argument > draw from the range."""
         p = self.params
+        unknown = sorted(set(options or {}) - {"ridge_height_m"})
+        if unknown:
+            raise ValueError(f"unknown reset option(s) {unknown}; the only one is 'ridge_height_m'")
         if options and "ridge_height_m" in options:
             h = float(options["ridge_height_m"])
             if not (0.0 <= h <= MAX_RIDGE_HEIGHT_M):
