@@ -35,6 +35,8 @@
           rgba="1 1 1 1"/>
     <geom name="wall_start" class="tank" type="box" pos="-0.005 0 0.075" size="0.005 0.3 0.075"/>
     <geom name="wall_end" class="tank" type="box" pos="2.005 0 0.075" size="0.005 0.3 0.075"/>
+    <geom name="wall_left" class="tank" type="box" pos="1 0.305 0.075" size="1 0.005 0.075"/>
+    <geom name="wall_right" class="tank" type="box" pos="1 -0.305 0.075" size="1 0.005 0.075"/>
     <geom name="water_surface" type="box" pos="1 0 0.05" size="1 0.3 0.0001" contype="0"
           conaffinity="0" group="1" rgba="0.2 0.45 0.85 0.25"/>
     <body name="ridge_link" pos="0.9 0 0"/>

@@ -81,6 +81,10 @@ def build_scene(params: SceneParams) -> Scene:
         wall = spec.geom(name)
         wall.pos = [x, 0.0, tank.wall_height / 2]
         wall.size = [0.005, tank.width / 2, tank.wall_height / 2]
+    for name, side in (("wall_left", 1.0), ("wall_right", -1.0)):
+        wall = spec.geom(name)
+        wall.pos = [tank.length / 2, side * (tank.width / 2 + 0.005), tank.wall_height / 2]
+        wall.size = [tank.length / 2, 0.005, tank.wall_height / 2]
 
     # Robot: total mass, motors, wheel friction.
     robot = params.robot
