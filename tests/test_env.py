@@ -162,14 +162,14 @@ def test_time_limit_truncates_with_abort_cost() -> None:
 
 
 def test_leaving_the_tank_side_ends_the_episode() -> None:
-    """The simulated tank has no side walls: a robot steering off the bed is stopped."""
+    """A robot steering into the tank's side wall ends the episode (left_tank)."""
     env = RidgeCrossingEnv(ridge_height_m=0.0, settle_s=0.0)
     _, _, infos, (terminated, truncated) = _run(env, lambda o: np.array([0.3, 1.0]), seed=0)
     last = infos[-1]
     assert terminated and not truncated
     assert last["left_tank"] and last["end_reason"] == "left_tank"
-    assert abs(last["y_position"]) + 0.12 > 0.30
-    assert all(abs(i["y_position"]) + 0.12 <= 0.30 for i in infos[:-1])
+    assert abs(last["y_position"]) + 0.12 <= 0.30  # stopped by the wall, not through it
+    assert len(infos) < 300  # well before the 20 s time limit
     assert last["reward_abort"] == -20.0
 
 

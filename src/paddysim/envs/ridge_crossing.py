@@ -24,6 +24,7 @@ from paddysim.errors import SimulationDiverged
 from paddysim.imu import ImuParams, ImuSample
 from paddysim.outcome import OutcomeParams
 from paddysim.params import Orientation, Randomization, SceneParams
+from paddysim.scene import ROBOT_FRONT_OFFSET
 from paddysim.simulator import SimState, Simulator
 
 FloatArray = NDArray[np.float64]
@@ -46,6 +47,11 @@ BETA_LIMIT = 1.0e3  # 1/s, |beta_hat| beyond this is clipped (EKF values are O(1
 BAND_DB_RANGE = (-60.0, 40.0)  # dB re the series variance; low end also = "not yet available"
 
 
+#: m, distance to the side wall at which the robot counts as touching it (its float
+#: corners reach the wall first when it is yawed).
+WALL_CONTACT_MARGIN_M = 0.005
+
+
 @dataclass(frozen=True, kw_only=True)
 class RidgeCrossingParams:
     """Task parameters of :class:`RidgeCrossingEnv` (its constructor keywords).
@@ -64,8 +70,8 @@ class RidgeCrossingParams:
     # robot settles in the water and the detector's EKF converges [design: trials settle 2 s]
     settle_s: float = 2.0
     goal_offset_m: float = 0.05  # m, goal line beyond the ridge's far face [task]
-    # m, half the robot's 240 mm lateral size (the floats): the simulated tank has no side
-    # walls, so the episode ends when the robot's side passes the tank's side [paper]
+    # m, half the robot's 240 mm lateral size (the floats): the episode ends when the
+    # robot's side reaches the tank's side wall (it scrapes along it from then on) [paper]
     robot_half_width_m: float = 0.12
     progress_reward_weight: float = 100.0  # 1/m, reward per metre of forward (world X) travel
     ctrl_cost_weight: float = 0.01  # per step per unit command^2 summed over both wheels [task]
@@ -171,8 +177,7 @@ class RidgeCrossingEnv(gym.Env[FloatArray, FloatArray]):
     it.  In the paper's 600 mm wide tank that leaves 250 mm beside the ridge for the
     240 mm wide robot (10 mm to spare); a wider tank (``scene=SceneParams(tank=
     TankParams(width=1.0))``) makes steering around a practical third strategy.  The
-    simulated tank has no side walls: the episode ends when the robot's side passes the
-    tank's side.
+    episode ends when the robot's side reaches the tank's side wall.
 
     The physics (MuJoCo, buoyancy, drag, elastic-plastic ridge cells, IMU model) is
     :class:`paddysim.simulator.Simulator`; one step is one IMU period, ``dt = 0.05 s``.
@@ -269,9 +274,10 @@ class RidgeCrossingEnv(gym.Env[FloatArray, FloatArray]):
        is touching the ridge now (normal force above 0.05 N) (``info["stranded"]``).
     3. *aborted*: both commands within ``stop_command`` of zero for ``abort_window_s`` while
        clear of the ridge (``info["aborted"]``): the safe stop.  Doing nothing aborts.
-    4. *left_tank*: the robot's side (base link y +- ``robot_half_width_m``) passes the
-       tank's side, y = +-width/2 (``info["left_tank"]``; the real tank's wall would stop
-       it, the simulated one has none).
+    4. *left_tank*: the robot's footprint (``robot_half_width_m`` x the half length, turned by
+       its heading) comes within
+       5 mm of the tank's side wall, y = +-width/2 (``info["left_tank"]``): it is scraping
+       along the wall.
     5. *diverged*: the simulation failed (:class:`paddysim.errors.SimulationDiverged`);
        ``info["diverged"]`` and ``info["error"]``; the observation repeats the last one
        and the reward is the control cost only.
@@ -522,7 +528,8 @@ class RidgeCrossingEnv(gym.Env[FloatArray, FloatArray]):
         aborted = not (reached or stranded) and self._stopped_steps >= self._abort_steps
         half_tank = self.scene_params.tank.width / 2
         left_tank = not (reached or stranded or aborted) and (
-            abs(float(state.pos[1])) + p.robot_half_width_m > half_tank
+            abs(float(state.pos[1])) + _lateral_half_extent(state.quat, p.robot_half_width_m)
+            > half_tank - WALL_CONTACT_MARGIN_M
         )
         terminated = reached or stranded or aborted or left_tank
         truncated = not terminated and self._steps >= self._max_steps
@@ -681,3 +688,9 @@ class RidgeCrossingEnv(gym.Env[FloatArray, FloatArray]):
         info["error"] = error
         self._sim = None  # the physics state is unusable: reset() is required
         return self._last_obs.copy(), float(sum(terms.values())), True, False, info
+
+
+def _lateral_half_extent(quat: np.ndarray, half_width: float) -> float:
+    """Half of the robot's footprint across the tank (m) at its heading (nearly level body)."""
+    yaw = 2.0 * np.arctan2(quat[3], quat[0])
+    return float(abs(np.cos(yaw)) * half_width + abs(np.sin(yaw)) * ROBOT_FRONT_OFFSET)
