@@ -162,3 +162,15 @@ def test_bad_input_is_rejected() -> None:
         estimate(y, u, DT, params)
     with pytest.raises(ValueError, match="dt"):
         EkfConfig(params=params, dt=0.0)
+
+
+def test_stiff_drive_gets_more_rk4_substeps() -> None:
+    # 1/tau = 50 1/s at 20 Hz: one RK4 step would have |lambda| h = 2.5 (near RK4's
+    # stability limit 2.8); the automatic choice keeps |lambda| h <= 0.5.
+    stiff = ModelParams(tau=0.02)
+    assert EkfConfig(params=ModelParams(), dt=DT).steps == 1
+    assert EkfConfig(params=stiff, dt=DT).steps == 5
+    sim = collision_trace(np.random.default_rng(4), params=stiff)
+    tr = sim.trace
+    est = estimate(measurements_from_arrays(tr.accel, tr.gyro), tr.motor, tr.dt, stiff)
+    assert np.all(np.isfinite(est.x)) and np.all(np.isfinite(est.nis))

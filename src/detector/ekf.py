@@ -38,6 +38,10 @@ from detector.model import (
     process_noise,
 )
 
+#: Largest |lambda| h per RK4 step chosen automatically (1): RK4's local error is then
+#: ~(0.5)^5 / 120 = 3e-4 relative, and far from its stability limit (2.8).
+RK4_MAX_RATE_STEP = 0.5
+
 
 @dataclass(frozen=True, kw_only=True)
 class EkfConfig:
@@ -48,14 +52,17 @@ class EkfConfig:
         dt: sample interval, s.
         use_gyro: add the gyro pitch rate (sensor Y') as a measurement row.
         use_angle: add the sensor's fused pitch angle as a measurement row.
-        n_substeps: RK4 steps per sample interval, 1.
+        n_substeps: RK4 steps per sample interval, 1; None chooses the smallest number
+            with h * rate <= RK4_MAX_RATE_STEP, where rate is the fastest linear rate of
+            the model at beta = 0 (1/tau, alpha_z, omega_p, sqrt(c / tau)).
     """
 
     params: ModelParams
     dt: float  # s, sample interval (the trace's dt)
     use_gyro: bool = False  # 1, gyro pitch-rate row y3
     use_angle: bool = False  # 1, fused pitch-angle row y4
-    n_substeps: int = 1  # 1, RK4 steps per sample; 1 is enough for |F| dt < 0.5
+    n_substeps: int | None = None  # 1, RK4 steps per sample; None: automatic (1 at defaults)
+    steps: int = field(init=False)  # 1, RK4 steps per sample actually used
     Qc: FloatArray = field(init=False, repr=False)  # continuous process noise, (6, 6)
     R: FloatArray = field(init=False, repr=False)  # measurement covariance, (m, m)
     F0: FloatArray = field(init=False, repr=False)  # Jacobian at v = 0, beta = 0, (6, 6)
@@ -65,8 +72,15 @@ class EkfConfig:
     def __post_init__(self) -> None:
         if not (math.isfinite(self.dt) and self.dt > 0.0):
             raise ValueError(f"EKF sample interval dt must be finite and > 0 s, got {self.dt}")
-        if self.n_substeps < 1:
+        if self.n_substeps is None:
+            p = self.params
+            rate = max(1.0 / p.tau, p.alpha_z, p.omega_p, math.sqrt(p.c / p.tau))  # 1/s
+            steps = max(1, math.ceil(self.dt * rate / RK4_MAX_RATE_STEP))
+        else:
+            steps = self.n_substeps
+        if steps < 1:
             raise ValueError(f"n_substeps must be >= 1, got {self.n_substeps}")
+        object.__setattr__(self, "steps", steps)
         kw = {"use_gyro": self.use_gyro, "use_angle": self.use_angle}
         object.__setattr__(self, "Qc", process_noise(self.params))
         object.__setattr__(self, "R", measurement_noise(self.params, **kw))
@@ -166,7 +180,7 @@ def _propagate(
     """
     p = config.params
     Qc = config.Qc
-    h = config.dt / config.n_substeps
+    h = config.dt / config.steps
     hh = 0.5 * h
     inv_tau = 1.0 / p.tau
     v, a_x, a_z, th, om, beta = x.tolist()
@@ -177,7 +191,7 @@ def _propagate(
     zw = 2.0 * p.zeta_p * p.omega_p
     F = config.F0.copy()
     F[IAX, IV] = -k
-    for _ in range(config.n_substeps):
+    for _ in range(config.steps):
         # stage 1 (mean rates: dv = a_x, da_x = (b u - (c+beta) v - a_x)/tau, ...)
         d1 = (a_x, bu - k * v - a_x * inv_tau, -al * a_z, om, -w2 * th - zw * om)
         F[IAX, IBETA] = -v * inv_tau
@@ -322,7 +336,7 @@ def estimate(
     *,
     use_gyro: bool = False,
     use_angle: bool = False,
-    n_substeps: int = 1,
+    n_substeps: int | None = None,
     t0: float = 0.0,
 ) -> Estimates:
     """Run the filter over a whole recording.
@@ -333,7 +347,7 @@ def estimate(
         dt: sample interval, s.
         params: the robot model.
         use_gyro, use_angle: which optional measurement rows ``y`` holds.
-        n_substeps: RK4 steps per sample interval.
+        n_substeps: RK4 steps per sample interval (None: automatic, see EkfConfig).
         t0: time of the first sample, s.
     """
     config = EkfConfig(

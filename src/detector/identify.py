@@ -9,7 +9,8 @@ negative log-likelihood
 
 minimised over the selected parameters with ``scipy.optimize.minimize`` (L-BFGS-B,
 finite-difference gradient) in log space, so every parameter stays positive and
-the steps are relative. The first ``skip_s`` seconds of each trace are left out of
+the steps are relative. Parameter sets whose filter diverges (non-finite
+innovations) get an infinite cost. The first ``skip_s`` seconds of each trace are left out of
 V (the filter's initial transient). Noise intensities may be fitted as well: they
 set the likelihood's scale, so they are identifiable too.
 
@@ -164,9 +165,10 @@ def identify(
         nonlocal evaluations
         evaluations += 1
         try:
-            value, _, n = negative_log_likelihood(
-                with_values(log_values), seq, use_gyro=use_gyro, skip_s=skip_s
-            )
+            with np.errstate(over="ignore", invalid="ignore", divide="ignore"):
+                value, _, n = negative_log_likelihood(
+                    with_values(log_values), seq, use_gyro=use_gyro, skip_s=skip_s
+                )
         except (ValueError, np.linalg.LinAlgError):
             return 1e300
         return value / max(n, 1) if math.isfinite(value) else 1e300
