@@ -1,0 +1,152 @@
+"""Scoring detectors against ground truth: matching rules, aggregates and `paddysim score`."""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pytest
+
+from _synthetic import collision_trace
+from detector.detect import Detection
+from paddysim.cli import main
+from paddysim.recording import write_trial_mcap
+from paddysim.results import GroundTruthSeries, TrialResult, TrialSummary
+from paddysim.scoring import ScoringParams, aggregate, match_detections, score_trial
+
+P = ScoringParams(early_tolerance_s=1.0, late_tolerance_s=3.0)
+
+
+def _d(tc: float, td: float | None = None) -> Detection:
+    return Detection(
+        t_collision_s=tc, t_decision_s=td if td is not None else tc + 1.0, strength=1.0
+    )
+
+
+def test_closest_detection_in_the_window_is_the_hit() -> None:
+    hit, false = match_detections([_d(2.0), _d(8.4), _d(9.5)], 8.0, P)
+    assert hit is not None and hit.t_collision_s == 8.4 and false == 2
+
+
+def test_detections_outside_the_window_are_false_alarms() -> None:
+    hit, false = match_detections([_d(6.9), _d(11.1)], 8.0, P)
+    assert hit is None and false == 2
+    hit, false = match_detections([_d(7.0), _d(11.0)], 8.0, P)  # both edges count
+    assert hit is not None and hit.t_collision_s == 7.0 and false == 1
+
+
+def test_no_contact_means_every_detection_is_false() -> None:
+    assert match_detections([_d(5.0)], None, P) == (None, 1)
+    assert match_detections([], None, P) == (None, 0)
+
+
+def test_aggregate_rates_errors_and_latency() -> None:
+    scores = [
+        score_trial("a", 30, 5.0, [_d(5.5, 6.0)], P),  # hit, err +0.5, latency 1.0
+        score_trial("b", 30, 5.0, [_d(4.5, 7.0), _d(12.0)], P),  # hit, err -0.5, lat 2.0, 1 FA
+        score_trial("c", 50, 5.0, [], P),  # miss
+        score_trial("d", 0, None, [_d(3.0)], P),  # false alarm, no contact
+    ]
+    agg = aggregate("paper", "paul", "online", scores)
+    assert agg.trials == 4 and agg.contact_trials == 3
+    assert agg.detection_rate == pytest.approx(2 / 3)
+    assert agg.false_alarm_trials == 2
+    assert agg.false_alarms_per_trial == pytest.approx(0.5)
+    assert agg.timing_error_median_s == pytest.approx(0.0)
+    assert agg.timing_error_mean_abs_s == pytest.approx(0.5)
+    assert agg.latency_median_s == pytest.approx(1.5)
+
+
+def _trial_file(path, rng, t_c: float | None, height_mm: float) -> None:
+    """A synthetic trace with known contact time, written as a paddysim trial MCAP."""
+    syn = collision_trace(rng, t_c=t_c, beta_step=5.0)  # the detector tests' clear collision
+    imu = syn.trace
+    m = 10
+    t = np.linspace(0.0, imu.t[-1], m)
+    z3, z1 = np.zeros((m, 3)), np.zeros(m)
+    quat = np.tile([1.0, 0.0, 0.0, 0.0], (m, 1))
+    gt = GroundTruthSeries(
+        t=t,
+        pos=z3,
+        quat=quat,
+        linvel=z3,
+        angvel=z3,
+        ridge_force=z3,
+        ridge_normal=z1,
+        buoyancy=z3,
+        drag=z3,
+        wheel_load=np.zeros((m, 2)),
+        motor=z1,
+    )
+    summary = TrialSummary(height_mm=height_mm, seed=0, t_contact_s=t_c, file=str(path))
+    write_trial_mcap(path, TrialResult(imu=imu, ground_truth=gt, summary=summary))
+
+
+@pytest.fixture(scope="module")
+def trial_files(tmp_path_factory):
+    rng = np.random.default_rng(42)
+    d = tmp_path_factory.mktemp("score")
+    files = []
+    for k, (t_c, h) in enumerate([(8.0, 50.0), (7.0, 40.0), (None, 0.0)]):
+        path = d / f"trial{k}.mcap"
+        _trial_file(path, rng, t_c, h)
+        files.append(path)
+    return files
+
+
+def test_score_cli_json_and_outputs(trial_files, tmp_path, capsys) -> None:
+    plot, table = tmp_path / "s.png", tmp_path / "s.csv"
+    rc = main(
+        [
+            "score",
+            *map(str, trial_files),
+            "--method",
+            "paper,cusum",
+            "--json",
+            "--plot",
+            str(plot),
+            "--csv",
+            str(table),
+        ]
+    )
+    out = json.loads(capsys.readouterr().out)
+    assert rc == 0 and out["trials"] == 3 and out["failures"] == []
+    by = {m["method"]: m for m in out["methods"]}
+    assert set(by) == {"paper", "cusum"}
+    paper = by["paper"]
+    assert paper["contact_trials"] == 2
+    # The paper's detector finds these clear synthetic collisions (its own tests: 0.25 s).
+    assert paper["detection_rate"] == 1.0
+    assert abs(paper["timing_error_median_s"]) < 0.25
+    assert plot.stat().st_size > 0
+    rows = table.read_text().splitlines()
+    assert rows[0].startswith("method,trial,") and len(rows) == 1 + 2 * 3
+
+
+def test_score_thresholds_fail_the_run(trial_files, capsys) -> None:
+    rc = main(["score", *map(str, trial_files), "--method", "paper", "--max-latency", "0.0"])
+    out = capsys.readouterr().out
+    assert rc == 1 and "FAIL: paper: median latency" in out
+
+
+@pytest.mark.parametrize(
+    ("argv", "message"),
+    [
+        (["nonexistent.mcap"], "no such file"),
+        (["{file}", "--method", "magic"], "--method: unknown magic"),
+        (["{file}", "--plot", "/nonexistent/dir/x.png"], "--plot: directory"),
+        (["{dir}"], "no manifest.csv"),
+    ],
+)
+def test_score_bad_input(trial_files, tmp_path, capsys, argv, message) -> None:
+    argv = [a.format(file=trial_files[0], dir=tmp_path) for a in argv]
+    assert main(["score", *argv]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and message in err[0]
+
+
+def test_score_refuses_files_without_ground_truth(tmp_path, capsys) -> None:
+    path = tmp_path / "plain.mcap"
+    path.write_bytes(b"not an mcap")
+    assert main(["score", str(path)]) == 2
+    assert capsys.readouterr().err.count("\n") == 1
