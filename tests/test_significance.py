@@ -35,7 +35,7 @@ MOTHER_IDS = [m.name for m in MOTHERS]
 # the lowest and the Nyquist frequency) yet inside the range where T&C's point
 # evaluation of eq. 16 at the wavelet's Fourier period is accurate for all three
 # mothers (at alpha = 0.8 the broad Paul and Mexican-hat wavelets see up to 10 %
-# exceedances in the 0-1 s band; see docs/detector_wavelets.md).
+# exceedances in the 0-1 s band; see docs/detector.md, "Wavelets").
 ALPHA = 0.5
 N_SAMPLES = 4096
 N_SERIES = 8
@@ -239,7 +239,7 @@ def test_filtered_background_holds_for_strongly_red_noise(
     """alpha = 0.9 (the regime of 20 Hz estimates): the "filtered" model keeps 3-8 %.
 
     Local values and both of the paper's band averages (2-10 %, as above). T&C's point
-    evaluation ("tc") gives 6-13 % here for the broad wavelets (docs/detector_wavelets.md).
+    evaluation ("tc") gives 6-13 % here for the broad wavelets (docs/detector.md, "Wavelets").
     """
     alpha = 0.9
     local = [0, 0]

@@ -33,7 +33,7 @@ _DOF_REAL = 1.0
 #: spectrum (:func:`detector.wavelets.expected_power`), exact for stationary AR(1)
 #: noise away from the edges. They agree for slowly varying spectra; for strongly red
 #: noise (alpha >= 0.8) "tc" underestimates the background of the broad Paul and
-#: Mexican-hat wavelets (see docs/detector_wavelets.md).
+#: Mexican-hat wavelets (see docs/detector.md, "Wavelets").
 BACKGROUND_MODELS: tuple[str, ...] = ("tc", "filtered")
 
 
