@@ -116,11 +116,16 @@ class CurveRow:
         return self.stranded / self.trials
 
 
-def _one(job: tuple[float, int, float]) -> tuple[float, bool, bool, float, float, float]:
+def _one(
+    job: tuple[float, int, float, str | None],
+) -> tuple[float, bool, bool, float, float, float]:
+    from paddysim import scene as scene_module
     from paddysim.params import TrialConfig
     from paddysim.runner import run_trial
 
-    height_mm, seed, duration = job
+    height_mm, seed, duration, models = job
+    if models:  # a variant scene.xml/robot.xml (calibration experiments only)
+        scene_module.SCENE_XML = Path(models) / "scene.xml"
     r = run_trial(TrialConfig(height_m=height_mm / 1e3, duration_s=duration), seed)
     s = r.summary
     vis = collision_visibility(r.imu, s.t_contact_s)
@@ -141,12 +146,15 @@ def stranding_curve(
     seed: int = 0,
     duration_s: float = 18.0,
     workers: int = 2,
+    models: str | None = None,
 ) -> list[CurveRow]:
     """Run ``trials`` default-parameter trials per height (mm) and tabulate the outcomes."""
     from paddysim.sweep import trial_seed
 
     jobs = [
-        (h, trial_seed(seed, h, i), duration_s) for h in heights_mm for i in range(1, trials + 1)
+        (h, trial_seed(seed, h, i), duration_s, models)
+        for h in heights_mm
+        for i in range(1, trials + 1)
     ]
     with ProcessPoolExecutor(workers) as ex:
         res = list(ex.map(_one, jobs))
@@ -212,15 +220,16 @@ def write_png(rows: list[CurveRow], path: Path) -> None:
 
     fig, ax = plt.subplots(figsize=(6, 4))
     h = [r.height_mm for r in rows]
-    ax.plot(h, [r.fraction for r in rows], "o-", label=f"paddysim ({rows[0].trials} seeds)")
+    label = f"paddysim stranded ({rows[0].trials} seeds)"
+    ax.plot(h, [r.fraction for r in rows], "o-", label=label)
     ax.plot(h, [r.cleared / r.trials for r in rows], "s--", alpha=0.6, label="paddysim cleared")
     ph = list(PAPER_OUTCOMES)
-    ax.plot(ph, [s / n for n, s in PAPER_OUTCOMES.values()], "k^", ms=9, label="paper")
+    ax.plot(ph, [s / n for n, s in PAPER_OUTCOMES.values()], "k^", ms=9, label="paper stranded")
     ax.set_xlabel("ridge height (mm)")
     ax.set_ylabel("fraction of trials")
     ax.set_ylim(-0.05, 1.05)
     ax.grid(alpha=0.3)
-    ax.legend(loc="center right")
+    ax.legend(loc="center left")
     fig.tight_layout()
     with atomic_path(path) as tmp:
         fig.savefig(tmp, format="png", dpi=120)
@@ -237,13 +246,19 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--duration", type=float, default=18.0, help="s per trial")
     parser.add_argument("--workers", type=int, default=2)
     parser.add_argument("--out", default="experiments/results/stranding_curve")
+    parser.add_argument("--models", help="directory holding a variant scene.xml/robot.xml")
     args = parser.parse_args(argv)
     if args.step <= 0 or args.trials < 1 or not 0 < args.max <= 100:
         print("error: need step > 0, trials >= 1 and 0 < max <= 100 mm", file=sys.stderr)
         return 2
     heights = [float(h) for h in np.arange(0.0, args.max + 1e-9, args.step)]
     rows = stranding_curve(
-        heights, args.trials, seed=args.seed, duration_s=args.duration, workers=args.workers
+        heights,
+        args.trials,
+        seed=args.seed,
+        duration_s=args.duration,
+        workers=args.workers,
+        models=args.models,
     )
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)

@@ -24,8 +24,10 @@
         <geom type="box" contype="0" conaffinity="0" group="4" density="0" mass="0" rgba="0 0.5 1 0.3"/>
       </default>
       <default class="float">
-        <!-- closed-cell foam float: mass set explicitly, volume gives buoyancy in paddysim -->
-        <geom type="box" rgba="0.95 0.55 0.1 1" group="3"/>
+        <!-- closed-cell foam float: mass set explicitly, volume gives buoyancy in paddysim.
+             priority 1: float contacts use the float's own friction (RobotParams.hull_friction)
+             instead of MuJoCo's max of the two geoms' (the bed's 0.9 is the lobes' value). -->
+        <geom type="box" rgba="0.95 0.55 0.1 1" group="3" priority="1"/>
       </default>
       <default class="wheel_lobe">
         <!-- star-wheel protrusion; 8 per wheel (paper sec. 2.1) -->
@@ -37,6 +39,14 @@
       </default>
     </default>
   </default>
+
+  <asset>
+    <!-- float bows: the lower-front quadrant of a 50 mm radius (centre 70 mm above the bed, tangent
+         to the float bottom 20 mm above the bed) up to the float nose, then a vertical face to
+         the float top (90 mm); extruded across the 240 mm float width.  See docs/calibration.md. -->
+    <mesh name="float_front_bow_mesh" vertex="0.18250 -0.12 -0.01500  0.18207 -0.12 -0.02153  0.18080 -0.12 -0.02794  0.17869 -0.12 -0.03413  0.17580 -0.12 -0.04000  0.17217 -0.12 -0.04544  0.16786 -0.12 -0.05036  0.16294 -0.12 -0.05467  0.15750 -0.12 -0.05830  0.15163 -0.12 -0.06119  0.14544 -0.12 -0.06330  0.13903 -0.12 -0.06457  0.13250 -0.12 -0.06500  0.18250 -0.12 0.00500  0.13250 -0.12 0.00500  0.18250 0.12 -0.01500  0.18207 0.12 -0.02153  0.18080 0.12 -0.02794  0.17869 0.12 -0.03413  0.17580 0.12 -0.04000  0.17217 0.12 -0.04544  0.16786 0.12 -0.05036  0.16294 0.12 -0.05467  0.15750 0.12 -0.05830  0.15163 0.12 -0.06119  0.14544 0.12 -0.06330  0.13903 0.12 -0.06457  0.13250 0.12 -0.06500  0.18250 0.12 0.00500  0.13250 0.12 0.00500"/>
+    <mesh name="float_rear_bow_mesh" vertex="-0.09750 -0.12 -0.01500  -0.09793 -0.12 -0.02153  -0.09920 -0.12 -0.02794  -0.10131 -0.12 -0.03413  -0.10420 -0.12 -0.04000  -0.10783 -0.12 -0.04544  -0.11214 -0.12 -0.05036  -0.11706 -0.12 -0.05467  -0.12250 -0.12 -0.05830  -0.12837 -0.12 -0.06119  -0.13456 -0.12 -0.06330  -0.14097 -0.12 -0.06457  -0.14750 -0.12 -0.06500  -0.09750 -0.12 0.00500  -0.14750 -0.12 0.00500  -0.09750 0.12 -0.01500  -0.09793 0.12 -0.02153  -0.09920 0.12 -0.02794  -0.10131 0.12 -0.03413  -0.10420 0.12 -0.04000  -0.10783 0.12 -0.04544  -0.11214 0.12 -0.05036  -0.11706 0.12 -0.05467  -0.12250 0.12 -0.05830  -0.12837 0.12 -0.06119  -0.13456 0.12 -0.06330  -0.14097 0.12 -0.06457  -0.14750 0.12 -0.06500  -0.09750 0.12 0.00500  -0.14750 0.12 0.00500"/>
+  </asset>
 
   <worldbody>
     <body name="base_link" pos="0 0 0.085">
@@ -50,22 +60,22 @@
       <!-- electronics and battery box; top at 340 mm above the bed (paper: height 340 mm) -->
       <geom name="hull" class="robot" type="box" size="0.06 0.05 0.075" pos="0 0 0.18"
             mass="0.95" rgba="0.2 0.4 0.7 1"/>
-      <!-- floats: pontoons 85 (X) x 240 (Y) x 70 (Z) mm with round ends (radius 35 mm), bottom
-           20 mm above the bed (paper sec. 2.1 clearance): a 15 mm box core and two half
-           cylinders.  Collision uses these; buoyancy uses the `displacement` box of equal
-           volume (stadium cross-section 15 x 70 + pi 35^2 = 4898 mm^2 = 69.97 x 70 mm). -->
-      <geom name="float_front_core" class="float" size="0.0075 0.12 0.035" pos="0.14 0 -0.03" mass="0.02"/>
-      <geom name="float_front_bow" class="float" type="cylinder" size="0.035 0.12" pos="0.1475 0 -0.03"
-            euler="1.5707963 0 0" mass="0.015"/>
+      <!-- floats: pontoons 85 (X) x 240 (Y) x 70 (Z) mm, bottom 20 mm above the bed (paper sec. 2.1
+           clearance).  Forward end (bow, facing the direction of travel on both floats): the
+           quarter round of radius 50 mm in `float_*_bow_mesh`; aft end: a half cylinder of radius
+           35 mm (stern); a thin full-height core joins them.  Collision uses these; buoyancy uses
+           the `displacement` box of equal volume (cross-section: 50 x 70 - (50^2 - pi 50^2 / 4)
+           + pi 35^2 / 2 = 4888 mm^2 = 69.83 x 70 mm). -->
+      <geom name="float_front_core" class="float" size="0.0075 0.12 0.035" pos="0.1325 0 -0.03" mass="0.02"/>
+      <geom name="float_front_bow" class="float" type="mesh" mesh="float_front_bow_mesh" mass="0.015"/>
       <geom name="float_front_stern" class="float" type="cylinder" size="0.035 0.12" pos="0.1325 0 -0.03"
             euler="1.5707963 0 0" mass="0.015"/>
-      <geom name="float_rear_core" class="float" size="0.0075 0.12 0.035" pos="-0.14 0 -0.03" mass="0.02"/>
-      <geom name="float_rear_bow" class="float" type="cylinder" size="0.035 0.12" pos="-0.1325 0 -0.03"
-            euler="1.5707963 0 0" mass="0.015"/>
+      <geom name="float_rear_core" class="float" size="0.0075 0.12 0.035" pos="-0.1475 0 -0.03" mass="0.02"/>
+      <geom name="float_rear_bow" class="float" type="mesh" mesh="float_rear_bow_mesh" mass="0.015"/>
       <geom name="float_rear_stern" class="float" type="cylinder" size="0.035 0.12" pos="-0.1475 0 -0.03"
             euler="1.5707963 0 0" mass="0.015"/>
-      <geom name="float_front" class="displacement" size="0.034985 0.12 0.035" pos="0.14 0 -0.03"/>
-      <geom name="float_rear" class="displacement" size="0.034985 0.12 0.035" pos="-0.14 0 -0.03"/>
+      <geom name="float_front" class="displacement" size="0.034914 0.12 0.035" pos="0.14 0 -0.03"/>
+      <geom name="float_rear" class="displacement" size="0.034914 0.12 0.035" pos="-0.14 0 -0.03"/>
       <!-- struts between floats and deck (visual) -->
       <geom class="visual" type="box" size="0.01 0.11 0.025" pos="0.14 0 0.075" rgba="0.7 0.7 0.7 1"/>
       <geom class="visual" type="box" size="0.01 0.11 0.025" pos="-0.14 0 0.075" rgba="0.7 0.7 0.7 1"/>

@@ -70,10 +70,11 @@ class RobotParams:
     # -, lobe-bed tangential friction (lobes interlock with beads) [cal]
     wheel_friction: float = 0.9
     # -, floats and hull (smooth polymer) sliding on wet, loose glass beads: wet polymer-glass
-    # sliding friction is 0.2-0.4, and loose beads under the float roll, lowering it [cal:
-    # 0.2, docs/calibration.md]; MuJoCo takes the larger of two geoms' friction, so the ridge
-    # cells' own friction must not exceed this for it to act
-    hull_friction: float = 0.2
+    # sliding friction is 0.2-0.4, loose beads under the float roll [cal: 0.25 within that
+    # range, docs/calibration.md].  The floats have contact priority (models/robot.xml), so
+    # their float-bed and float-ridge contacts use this value; for the hull, deck and motor
+    # box MuJoCo takes the larger of the two geoms' friction
+    hull_friction: float = 0.25
     motor: MotorParams = field(default_factory=MotorParams)
     start_x: float = 0.40  # m, base_link x at start (tank start wall at x = 0) [design]
 
@@ -97,7 +98,9 @@ class RidgeParams:
     # Vertical (compaction) spring of each cell: force per cell = stiffness * elastic part,
     # elastic part limited to +- yield_vertical (then it flows plastically).
     stiffness_vertical: float = 1500.0  # N/m per cell [cal]
-    yield_vertical: float = 0.0006  # m, elastic range (yield force = k * yield) [cal]
+    # m, elastic range (yield force = k * yield): 0.68 N per 25 mm cell = 1.1 kPa, hardening
+    # to 3.7 kPa; surface bearing capacity of loose submerged beads 1.3-4.4 kPa [cal]
+    yield_vertical: float = 0.00045
     damping_vertical: float = 6.0  # N s/m per cell, viscous flow of saturated beads [cal]
     stiffness_horizontal: float = 1500.0  # N/m per cell [cal]
     yield_horizontal: float = 0.0004  # m [cal]
@@ -111,7 +114,8 @@ class RidgeParams:
     hardening_horizontal: float = 0.0
     max_compaction: float = 0.8  # -, largest vertical plastic compaction as a fraction of h [est]
     # -, the cells' own friction; the effective value of a contact is the larger of the two
-    # geoms' (robot lobes 0.9, floats 0.2), so this must not exceed the floats' [cal]
+    # geoms' (robot lobes 0.9; hull, deck, motor box 0.25) except for the floats, whose
+    # contact priority makes their own value act; kept <= the hull's so that it acts [cal]
     friction: float = 0.2
     # kg/m^3 of packed glass beads; cell mass = density x volume, its weight compensated
     # (the column's strength carries it) [sheet: soda-lime glass 2500 kg/m^3 at ~60 % packing]
