@@ -56,7 +56,9 @@ def fake_pipeline(monkeypatch):
     calls: list[dict] = []
     module = types.ModuleType("detector.pipeline")
 
-    def detect(trace, *, method, wavelet, mode, model=None, decision=None, use_gyro=False):
+    def detect(
+        trace, *, method, wavelet, mode, model=None, decision=None, use_gyro=None, profile=None
+    ):
         calls.append({"trace": trace, "method": method, "wavelet": wavelet, "mode": mode})
         t_dec = 10.0 if mode == "online" else float(trace.t[-1])
         det = FakeDetection(t_collision_s=7.0, t_decision_s=t_dec, strength=-2.5)

@@ -27,6 +27,7 @@ from detector.detect import (
     run_online,
 )
 from detector.model import ModelParams
+from detector.profiles import Profile
 from detector.trace import ImuTrace
 from detector.wavelets import WAVELET_NAMES, get_wavelet
 
@@ -42,17 +43,33 @@ def make_detector(
     wavelet: str = "paul",
     model: ModelParams | None = None,
     decision: DecisionParams | None = None,
-    use_gyro: bool = False,
+    use_gyro: bool | None = None,
+    profile: Profile | None = None,
 ) -> Detector:
-    """The detector called ``method`` (one of :data:`METHODS`)."""
+    """The detector called ``method`` (one of :data:`METHODS`).
+
+    ``profile`` (:mod:`detector.profiles`) supplies every parameter not given explicitly:
+    the model, the rule for ``wavelet``, ``use_gyro`` and the baselines' thresholds.
+    Without a profile the code defaults apply (the "synthetic" profile).
+    """
+    if profile is not None:
+        model = model if model is not None else profile.model
+        decision = decision if decision is not None else profile.decision_for(wavelet)
+        use_gyro = profile.use_gyro if use_gyro is None else use_gyro
+    gyro = bool(use_gyro)
     if method == "paper":
-        return PaperDetector(model=model, decision=decision, wavelet=wavelet, use_gyro=use_gyro)
+        return PaperDetector(model=model, decision=decision, wavelet=wavelet, use_gyro=gyro)
+    kw = {"model": model, "wavelet": wavelet, "use_gyro": gyro}
     if method == "beta-threshold":
-        return BetaThresholdDetector(model=model, wavelet=wavelet, use_gyro=use_gyro)
+        return BetaThresholdDetector(
+            **kw, params=profile.beta_threshold if profile is not None else None
+        )
     if method == "accel-threshold":
-        return AccelThresholdDetector(model=model, wavelet=wavelet, use_gyro=use_gyro)
+        return AccelThresholdDetector(
+            **kw, params=profile.accel_threshold if profile is not None else None
+        )
     if method == "cusum":
-        return CusumDetector(model=model, wavelet=wavelet, use_gyro=use_gyro)
+        return CusumDetector(**kw, params=profile.cusum if profile is not None else None)
     raise ValueError(f"unknown method {method!r}; choose one of {', '.join(METHODS)}")
 
 
@@ -96,7 +113,8 @@ def detect(
     mode: str = "offline",
     model: ModelParams | None = None,
     decision: DecisionParams | None = None,
-    use_gyro: bool = False,
+    use_gyro: bool | None = None,
+    profile: Profile | None = None,
 ) -> DetectionResult:
     """Detect collisions in ``trace``.
 
@@ -109,7 +127,9 @@ def detect(
         model: robot model (default ``ModelParams()``: placeholders, re-identify them
             with :func:`detector.identify.identify`).
         decision: thresholds of the paper's rule (default: tuned per mother wavelet).
-        use_gyro: add the gyro's pitch rate to the EKF's measurements.
+        use_gyro: add the gyro's pitch rate to the EKF's measurements (None: the
+            profile's choice, False without a profile).
+        profile: a parameter set of :mod:`detector.profiles` for everything not given.
 
     Raises:
         ValueError: unknown method, mode or wavelet; no motor command; a trace that is
@@ -119,7 +139,9 @@ def detect(
         raise ValueError(f"unknown mode {mode!r}; choose one of {', '.join(MODES)}")
     if wavelet not in WAVELET_NAMES:
         get_wavelet(wavelet)  # raises the one-line error
-    det = make_detector(method, wavelet=wavelet, model=model, decision=decision, use_gyro=use_gyro)
+    det = make_detector(
+        method, wavelet=wavelet, model=model, decision=decision, use_gyro=use_gyro, profile=profile
+    )
     warnings = _check_trace(trace)
     if decision is not None and method != "paper":
         warnings.append(f"decision parameters apply to the paper's rule only, not to {method}")

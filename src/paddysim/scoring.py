@@ -27,6 +27,7 @@ from detector.detect import Detection
 from detector.io import ReadOptions, read_trace
 from detector.io.mcap_reader import read_trial_metadata
 from detector.pipeline import detect
+from detector.profiles import Profile
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -169,6 +170,7 @@ def score_files(
     wavelet: str = "paul",
     mode: str = "offline",
     params: ScoringParams | None = None,
+    profile: Profile | None = None,
     progress: bool = False,
 ) -> tuple[list[MethodScore], dict[str, list[TrialScore]], list[str]]:
     """Run each method on each trial; return the aggregates, the per-trial scores and
@@ -189,7 +191,7 @@ def score_files(
             skipped.append(f"{tf.trial}: {exc}")
             continue
         for method in methods:
-            result = detect(trace, method=method, wavelet=wavelet, mode=mode)
+            result = detect(trace, method=method, wavelet=wavelet, mode=mode, profile=profile)
             per_method[method].append(
                 score_trial(tf.trial, tf.height_mm, tf.t_contact_s, result.detections, p)
             )

@@ -62,7 +62,19 @@ def add_parser(subparsers: Any) -> None:
     p.add_argument("--method", choices=METHODS, default="paper")
     p.add_argument("--wavelet", choices=WAVELETS, default="paul")
     p.add_argument("--mode", choices=MODES, default="offline")
-    p.add_argument("--use-gyro", action="store_true", help="add the gyro's pitch rate to the EKF")
+    p.add_argument(
+        "--profile",
+        default="paddysim",
+        metavar="NAME|FILE.json",
+        help="detector parameters: 'paddysim' (identified and tuned on simulated trials, "
+        "default), 'synthetic' (tuned on the filter's own model) or a profile JSON file",
+    )
+    p.add_argument(
+        "--use-gyro",
+        action=argparse.BooleanOptionalAction,
+        default=None,
+        help="add the gyro's pitch rate to the EKF (default: the profile's choice)",
+    )
     p.add_argument("--json", action="store_true", help="print one JSON object")
     p.add_argument("--plot", metavar="OUT.png", help="write the analysis figure")
     p.add_argument("--write-mcap", metavar="OUT.mcap", help="write input, estimates, detections")
@@ -152,6 +164,7 @@ def run(args: argparse.Namespace) -> int:
     plot_out = _check_output(args.plot, ".png", "--plot")
     mcap_out = _check_output(args.write_mcap, ".mcap", "--write-mcap")
     options = _options(args)
+    args.loaded_profile = _profile(args)  # fail early on a bad --profile
     if args.serial is not None:
         if plot_out is not None:
             raise UsageError("--plot is not available with --serial")
@@ -167,7 +180,12 @@ def run(args: argparse.Namespace) -> int:
 
     try:
         result = pipeline.detect(
-            trace, method=args.method, wavelet=args.wavelet, mode=args.mode, use_gyro=args.use_gyro
+            trace,
+            method=args.method,
+            wavelet=args.wavelet,
+            mode=args.mode,
+            use_gyro=args.use_gyro,
+            profile=args.loaded_profile,
         )
     except ValueError as exc:  # the pipeline's contract: ValueError = unusable input
         raise UsageError(f"detector: {exc}") from None
@@ -263,8 +281,20 @@ def _online_detector(args: argparse.Namespace, rate_hz: float) -> Any:
     """A causal detector for samples 1 / rate_hz apart (``Detector.online(dt)``)."""
     from detector import pipeline
 
-    detector = pipeline.make_detector(args.method, wavelet=args.wavelet, use_gyro=args.use_gyro)
+    detector = pipeline.make_detector(
+        args.method, wavelet=args.wavelet, use_gyro=args.use_gyro, profile=args.loaded_profile
+    )
     return detector.online(1.0 / rate_hz)
+
+
+def _profile(args: argparse.Namespace) -> Any:
+    """The detector profile named by ``--profile`` (UsageError when unknown or bad)."""
+    from detector.profiles import load_profile
+
+    try:
+        return load_profile(args.profile)
+    except ValueError as exc:
+        raise UsageError(f"--profile: {exc}") from None
 
 
 def _run_serial(args: argparse.Namespace, options: ReadOptions, mcap_out: Path | None) -> int:

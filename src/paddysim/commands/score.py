@@ -40,6 +40,8 @@ def add_parser(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-ar
     )
     p.add_argument("--wavelet", choices=("paul", "morlet", "mexhat"), default="paul")
     p.add_argument("--mode", choices=("offline", "online"), default="offline")
+    p.add_argument("--profile", default="paddysim", metavar="NAME|FILE.json",
+                   help="detector parameters (default paddysim; see paddysim detect --help)")
     p.add_argument(
         "--early",
         type=float,
@@ -141,6 +143,12 @@ def run(args: argparse.Namespace) -> int:
         out = getattr(args, opt)
         if out is not None and not (out.parent if str(out.parent) else Path(".")).is_dir():
             raise UsageError(f"--{opt}: directory {out.parent} does not exist")
+    from detector.profiles import load_profile
+
+    try:
+        profile = load_profile(args.profile)
+    except ValueError as exc:
+        raise UsageError(f"--profile: {exc}") from None
     files = _trial_files(args.inputs)
     params = ScoringParams(early_tolerance_s=args.early, late_tolerance_s=args.late)
     scores, per_trial, skipped = score_files(
@@ -149,6 +157,7 @@ def run(args: argparse.Namespace) -> int:
         wavelet=args.wavelet,
         mode=args.mode,
         params=params,
+        profile=profile,
         progress=not args.json and sys.stderr.isatty(),
     )
     for line in skipped:

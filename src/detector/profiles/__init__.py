@@ -1,0 +1,129 @@
+"""Named parameter sets of the detector (model, decision rule, baselines) with their provenance.
+
+The paper's Table 2 (the estimator's parameters) was lost, so every parameter set is
+identified or tuned on data and carries a record of how:
+
+* ``"synthetic"``: the code defaults, tuned on ``tests/_synthetic.py`` traces (the
+  filter's own model): docs/detector.md.
+* ``"paddysim"``: identified and tuned on simulated trials (``experiments/tune_detector.py``:
+  the drive and pitch model identified on no-obstacle trials, the rule's thresholds tuned on
+  training seeds and scored on held-out seeds).  The default of ``paddysim detect`` and
+  ``paddysim score``.
+
+A profile is a JSON file (``profiles/<name>.json`` in this package, or any path); the
+fields not in the file keep their code defaults.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+from dataclasses import asdict, dataclass, field, fields, replace
+from pathlib import Path
+from typing import Any
+
+from detector.baselines import AccelThresholdParams, BetaThresholdParams, CusumParams
+from detector.detect import DecisionParams
+from detector.fileio import atomic_path
+from detector.model import ModelParams
+
+PROFILE_DIR = Path(__file__).resolve().parent
+BUILTIN = ("synthetic", "paddysim")
+
+
+@dataclass(frozen=True, kw_only=True)
+class Profile:
+    """Everything a detector needs besides the trace.
+
+    Attributes:
+        name: profile name.
+        model: the estimator's robot model.
+        decision: the paper's rule per mother wavelet ("paul", "morlet", "mexhat").
+        use_gyro: add the gyro's pitch rate to the EKF's measurements.
+        accel_threshold, beta_threshold, cusum: the baselines' parameters.
+        provenance: how the values were obtained (free-form, JSON).
+    """
+
+    name: str
+    model: ModelParams = field(default_factory=ModelParams)
+    decision: dict[str, DecisionParams] = field(
+        default_factory=lambda: {w: DecisionParams.for_wavelet(w) for w in ("paul", "morlet", "mexhat")}
+    )
+    use_gyro: bool = False
+    accel_threshold: AccelThresholdParams = field(default_factory=AccelThresholdParams)
+    beta_threshold: BetaThresholdParams = field(default_factory=BetaThresholdParams)
+    cusum: CusumParams = field(default_factory=CusumParams)
+    provenance: dict[str, Any] = field(default_factory=dict)
+
+    def decision_for(self, wavelet: str) -> DecisionParams:
+        """The rule's parameters for ``wavelet`` (the wavelet defaults when not tuned)."""
+        return self.decision.get(wavelet, DecisionParams.for_wavelet(wavelet))
+
+
+def profile_from_dict(data: dict[str, Any]) -> Profile:
+    """A Profile from its JSON form (fields not given keep their defaults)."""
+    base = Profile(name=str(data.get("name", "custom")))
+    decision = dict(base.decision)
+    for wavelet, values in data.get("decision", {}).items():
+        decision[wavelet] = _merge(DecisionParams.for_wavelet(wavelet), values, f"decision.{wavelet}")
+    return replace(
+        base,
+        model=_merge(ModelParams(), data.get("model", {}), "model"),
+        decision=decision,
+        use_gyro=bool(data.get("use_gyro", base.use_gyro)),
+        accel_threshold=_merge(AccelThresholdParams(), data.get("accel_threshold", {}), "accel_threshold"),
+        beta_threshold=_merge(BetaThresholdParams(), data.get("beta_threshold", {}), "beta_threshold"),
+        cusum=_merge(CusumParams(), data.get("cusum", {}), "cusum"),
+        provenance=dict(data.get("provenance", {})),
+    )
+
+
+def _merge(default: Any, values: dict[str, Any], where: str) -> Any:
+    names = {f.name for f in fields(default)}
+    unknown = sorted(set(values) - names)
+    if unknown:
+        raise ValueError(f"profile {where}: unknown field(s) {', '.join(unknown)}")
+    return replace(default, **{k: tuple(v) if isinstance(v, list) else v for k, v in values.items()})
+
+
+def profile_to_dict(profile: Profile) -> dict[str, Any]:
+    """The JSON form of a profile."""
+    return {
+        "name": profile.name,
+        "model": asdict(profile.model),
+        "decision": {w: asdict(d) for w, d in profile.decision.items()},
+        "use_gyro": profile.use_gyro,
+        "accel_threshold": asdict(profile.accel_threshold),
+        "beta_threshold": asdict(profile.beta_threshold),
+        "cusum": asdict(profile.cusum),
+        "provenance": profile.provenance,
+    }
+
+
+def load_profile(name_or_path: str | os.PathLike[str]) -> Profile:
+    """A built-in profile by name ("synthetic", "paddysim") or a profile JSON file.
+
+    Raises:
+        ValueError: unknown name, unreadable file, bad JSON or unknown fields (one line).
+    """
+    text = str(name_or_path)
+    if text == "synthetic":
+        return Profile(name="synthetic", provenance={"source": "code defaults, docs/detector.md"})
+    path = PROFILE_DIR / f"{text}.json" if text in BUILTIN else Path(text)
+    if not path.is_file():
+        raise ValueError(
+            f"unknown profile {text!r}: not one of {', '.join(BUILTIN)} and no such file"
+        )
+    try:
+        data = json.loads(path.read_text())
+    except (OSError, json.JSONDecodeError) as exc:
+        raise ValueError(f"profile {path}: cannot read: {exc}") from None
+    if not isinstance(data, dict):
+        raise ValueError(f"profile {path}: expected a JSON object")
+    return profile_from_dict(data)
+
+
+def save_profile(profile: Profile, path: str | os.PathLike[str]) -> None:
+    """Write a profile as JSON (atomically)."""
+    with atomic_path(path) as tmp:
+        tmp.write_text(json.dumps(profile_to_dict(profile), indent=2, sort_keys=True) + "\n")
