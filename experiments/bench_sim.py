@@ -80,9 +80,10 @@ def main() -> None:
         parts = {k: best[k] / n * 1e6 for k in ("hydro", "ridge", "imu")}
         rest = ours - sum(parts.values())
         print(
-            f"{name:>10} {best['nv']:>4.0f} {best['total']:>7.2f} {best['duration'] / best['total']:>6.1f} "
-            f"{mj:>10.1f} {ours:>8.1f} {ours / mj:>7.2f} | {parts['hydro']:>6.1f} {parts['ridge']:>6.1f} "
-            f"{parts['imu']:>6.1f} {rest:>6.1f}"
+            f"{name:>10} {best['nv']:>4.0f} {best['total']:>7.2f} "
+            f"{best['duration'] / best['total']:>6.1f} {mj:>10.1f} {ours:>8.1f} "
+            f"{ours / mj:>7.2f} | "
+            f"{parts['hydro']:>6.1f} {parts['ridge']:>6.1f} {parts['imu']:>6.1f} {rest:>6.1f}"
         )
 
 

@@ -108,9 +108,11 @@ def main() -> None:
     first = identify(traces, use_gyro=True, fit=noise)  # noise intensities at the defaults
     fit = identify(traces, use_gyro=True, initial=first.params, fit=DEFAULT_FIT + noise)
     model = fit.params
-    print(f"identified on {len(ident)} no-obstacle trials: "
-          + ", ".join(f"{k}={getattr(model, k):.4g}" for k in fit.fitted)
-          + f" (NIS mean {fit.nis_mean:.2f}, success {fit.success})")
+    print(
+        f"identified on {len(ident)} no-obstacle trials: "
+        + ", ".join(f"{k}={getattr(model, k):.4g}" for k in fit.fitted)
+        + f" (NIS mean {fit.nis_mean:.2f}, success {fit.success})"
+    )
 
     train = simulate([(h, s) for h in TRAIN_HEIGHTS_MM for s in TRAIN_SEEDS], args.workers)
     base = Profile(name="paddysim", model=model, use_gyro=True)
@@ -118,21 +120,30 @@ def main() -> None:
     # The filter's process noise: the identified q_a lets a_x follow every lobe impact and
     # leaves beta uninformative, so q_a (scaled down) and q_beta are tuned for detection.
     best_q, best_score = None, -np.inf
-    for qa_scale, q_beta in itertools.product((1.0, 1e-2, 1e-4), (1.0, 10.0, 100.0)):
-        trial_model = replace(model, q_a=model.q_a * qa_scale, q_beta=q_beta)
+    grid = itertools.product((1.0, 1e-2, 1e-4), (1.0, 10.0, 100.0), (1.0, 0.25))
+    for qa_scale, q_beta, r_scale in grid:
+        trial_model = replace(
+            model, q_a=model.q_a * qa_scale, q_beta=q_beta, r_accel=model.r_accel * r_scale
+        )
         prof = replace(base, model=trial_model)
         agg, _ = evaluate(train, prof, "paper", "paul")
-        print(f"  q_a x {qa_scale:g}, q_beta={q_beta:g}: paul default rule -> {objective(agg):+.2f} "
-              f"(rate {agg.detection_rate}, FA {agg.false_alarm_trials})")
+        print(
+            f"  q_a x {qa_scale:g}, q_beta={q_beta:g}, r_accel x {r_scale:g}: paul default rule "
+            f"-> {objective(agg):+.2f} (rate {agg.detection_rate}, FA {agg.false_alarm_trials})"
+        )
         if objective(agg) > best_score:
-            best_q, best_score = (qa_scale, q_beta), objective(agg)
+            best_q, best_score = (qa_scale, q_beta, r_scale), objective(agg)
     decisions: dict[str, DecisionParams] = {}
-    model = replace(model, q_a=model.q_a * best_q[0], q_beta=best_q[1])
+    model = replace(
+        model, q_a=model.q_a * best_q[0], q_beta=best_q[1], r_accel=model.r_accel * best_q[2]
+    )
     profile = replace(base, model=model)
     for wavelet in WAVELETS:
         best, best_obj = profile.decision_for(wavelet), -np.inf
-        for peak_db, drop_db in itertools.product((-18.0, -12.0, -6.0), (2.0, 4.0, 6.0)):
-            d = replace(DecisionParams.for_wavelet(wavelet), accel_peak_db=peak_db, beta_drop_db=drop_db)
+        for peak_db, drop_db in itertools.product((-24.0, -18.0, -12.0, -6.0), (2.0, 4.0, 6.0)):
+            d = replace(
+                DecisionParams.for_wavelet(wavelet), accel_peak_db=peak_db, beta_drop_db=drop_db
+            )
             prof = replace(profile, decision={**profile.decision, wavelet: d})
             agg, scores = evaluate(train, prof, "paper", wavelet)
             prof = recentre_lag(prof, wavelet, scores)
@@ -140,16 +151,26 @@ def main() -> None:
             if objective(agg) > best_obj:
                 best, best_obj = prof.decision_for(wavelet), objective(agg)
         decisions[wavelet] = best
-        print(f"  {wavelet}: peak {best.accel_peak_db:g} dB, drop {best.beta_drop_db:g} dB, "
-              f"lag {best.decel_lag_s:.2f} s -> {best_obj:+.2f}")
+        print(
+            f"  {wavelet}: peak {best.accel_peak_db:g} dB, drop {best.beta_drop_db:g} dB, "
+            f"lag {best.decel_lag_s:.2f} s -> {best_obj:+.2f}"
+        )
     profile = replace(profile, decision=decisions)
 
     # Baselines: one threshold each.
     grids = {
-        "accel-threshold": ("accel_threshold", AccelThresholdParams(), "threshold_mps2",
-                            (0.1, 0.2, 0.3, 0.5, 0.8, 1.2)),
-        "beta-threshold": ("beta_threshold", BetaThresholdParams(), "threshold_per_s",
-                           (1.0, 2.0, 5.0, 10.0, 20.0, 40.0)),
+        "accel-threshold": (
+            "accel_threshold",
+            AccelThresholdParams(),
+            "threshold_mps2",
+            (0.1, 0.2, 0.3, 0.5, 0.8, 1.2),
+        ),
+        "beta-threshold": (
+            "beta_threshold",
+            BetaThresholdParams(),
+            "threshold_per_s",
+            (1.0, 2.0, 5.0, 10.0, 20.0, 40.0),
+        ),
         "cusum": ("cusum", CusumParams(), "threshold", (5.0, 9.0, 15.0, 25.0, 40.0, 60.0)),
     }
     for method, (attr, default, name, values) in grids.items():
@@ -164,27 +185,46 @@ def main() -> None:
 
     held = simulate([(h, s) for h in HELDOUT_HEIGHTS_MM for s in HELDOUT_SEEDS], args.workers)
     results = {}
-    print(f"held-out: {len(held)} trials, heights {HELDOUT_HEIGHTS_MM} mm x {len(HELDOUT_SEEDS)} seeds")
-    print(f"{'method':>16} {'wavelet':>7} {'mode':>7} {'rate':>5} {'FA':>3} {'med err':>8} {'|err|':>6} {'latency':>8}")
+    print(
+        f"held-out: {len(held)} trials, heights {HELDOUT_HEIGHTS_MM} mm, "
+        f"{len(HELDOUT_SEEDS)} seeds each"
+    )
+    print(
+        f"{'method':>16} {'wavelet':>7} {'mode':>7} {'rate':>5} {'FA':>3} {'med err':>8} "
+        f"{'|err|':>6} {'latency':>8}"
+    )
     for method in ("paper", "beta-threshold", "accel-threshold", "cusum"):
         for wavelet in WAVELETS if method == "paper" else ("paul",):
             for mode in ("offline", "online"):
                 agg, _ = evaluate(held, profile, method, wavelet, mode)
                 results[f"{method}/{wavelet}/{mode}"] = agg.to_dict()
                 f = lambda x: "-" if x is None else f"{x:.2f}"  # noqa: E731
-                print(f"{method:>16} {wavelet:>7} {mode:>7} {f(agg.detection_rate):>5} "
-                      f"{agg.false_alarm_trials:>3} {f(agg.timing_error_median_s):>8} "
-                      f"{f(agg.timing_error_mean_abs_s):>6} {f(agg.latency_median_s):>8}")
-    profile = replace(profile, provenance={
-        "method": "experiments/tune_detector.py",
-        "paddysim_version": __version__,
-        "identification": {"seeds": list(IDENT_SEEDS), "height_mm": 0, "fitted": list(fit.fitted),
-                           "nis_mean": fit.nis_mean, "use_gyro": True},
-        "training": {"heights_mm": list(TRAIN_HEIGHTS_MM), "seeds": list(TRAIN_SEEDS)},
-        "held_out": {"heights_mm": list(HELDOUT_HEIGHTS_MM), "seeds": list(HELDOUT_SEEDS),
-                     "scores": results},
-        "objective": "detection rate - false-alarm-trial rate - 0.5 * mean |timing error| (s)",
-    })
+                print(
+                    f"{method:>16} {wavelet:>7} {mode:>7} {f(agg.detection_rate):>5} "
+                    f"{agg.false_alarm_trials:>3} {f(agg.timing_error_median_s):>8} "
+                    f"{f(agg.timing_error_mean_abs_s):>6} {f(agg.latency_median_s):>8}"
+                )
+    profile = replace(
+        profile,
+        provenance={
+            "method": "experiments/tune_detector.py",
+            "paddysim_version": __version__,
+            "identification": {
+                "seeds": list(IDENT_SEEDS),
+                "height_mm": 0,
+                "fitted": list(fit.fitted),
+                "nis_mean": fit.nis_mean,
+                "use_gyro": True,
+            },
+            "training": {"heights_mm": list(TRAIN_HEIGHTS_MM), "seeds": list(TRAIN_SEEDS)},
+            "held_out": {
+                "heights_mm": list(HELDOUT_HEIGHTS_MM),
+                "seeds": list(HELDOUT_SEEDS),
+                "scores": results,
+            },
+            "objective": "detection rate - false-alarm-trial rate - 0.5 * mean |timing error| (s)",
+        },
+    )
     save_profile(profile, args.out)
     print(f"wrote {args.out} ({time.perf_counter() - t0:.0f} s)")
     assert profile_to_dict(profile)["name"] == "paddysim"

@@ -7,8 +7,8 @@ from dataclasses import replace
 
 import numpy as np
 import pytest
-from _synthetic import collision_trace
 
+from _synthetic import collision_trace
 from detector.pipeline import detect
 from detector.profiles import (
     Profile,

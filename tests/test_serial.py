@@ -72,8 +72,18 @@ def test_stream_arrival_stamps_and_end_on_oserror():
 
 def _start(slave_name: str, *extra: str) -> subprocess.Popen:
     # The capture comes from the filter's own model (tests/_synthetic.py): its profile.
-    argv = [sys.executable, "-m", "paddysim", "detect", "--serial", slave_name, "--baud", "115200",
-            "--profile", "synthetic"]
+    argv = [
+        sys.executable,
+        "-m",
+        "paddysim",
+        "detect",
+        "--serial",
+        slave_name,
+        "--baud",
+        "115200",
+        "--profile",
+        "synthetic",
+    ]
     return subprocess.Popen(
         [*argv, *extra], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, bufsize=1
     )

@@ -426,5 +426,3 @@ def test_cli_refuses_to_resume_a_different_sweep(
     err = capsys.readouterr().err
     assert len(err.strip().splitlines()) == 1 and "different parameters (seed" in err
     assert (tmp_path / "s" / "manifest.csv").read_bytes() == before
-
-

@@ -47,7 +47,9 @@ class Profile:
     name: str
     model: ModelParams = field(default_factory=ModelParams)
     decision: dict[str, DecisionParams] = field(
-        default_factory=lambda: {w: DecisionParams.for_wavelet(w) for w in ("paul", "morlet", "mexhat")}
+        default_factory=lambda: {
+            w: DecisionParams.for_wavelet(w) for w in ("paul", "morlet", "mexhat")
+        }
     )
     use_gyro: bool = False
     accel_threshold: AccelThresholdParams = field(default_factory=AccelThresholdParams)
@@ -65,14 +67,20 @@ def profile_from_dict(data: dict[str, Any]) -> Profile:
     base = Profile(name=str(data.get("name", "custom")))
     decision = dict(base.decision)
     for wavelet, values in data.get("decision", {}).items():
-        decision[wavelet] = _merge(DecisionParams.for_wavelet(wavelet), values, f"decision.{wavelet}")
+        decision[wavelet] = _merge(
+            DecisionParams.for_wavelet(wavelet), values, f"decision.{wavelet}"
+        )
     return replace(
         base,
         model=_merge(ModelParams(), data.get("model", {}), "model"),
         decision=decision,
         use_gyro=bool(data.get("use_gyro", base.use_gyro)),
-        accel_threshold=_merge(AccelThresholdParams(), data.get("accel_threshold", {}), "accel_threshold"),
-        beta_threshold=_merge(BetaThresholdParams(), data.get("beta_threshold", {}), "beta_threshold"),
+        accel_threshold=_merge(
+            AccelThresholdParams(), data.get("accel_threshold", {}), "accel_threshold"
+        ),
+        beta_threshold=_merge(
+            BetaThresholdParams(), data.get("beta_threshold", {}), "beta_threshold"
+        ),
         cusum=_merge(CusumParams(), data.get("cusum", {}), "cusum"),
         provenance=dict(data.get("provenance", {})),
     )
@@ -83,7 +91,9 @@ def _merge(default: Any, values: dict[str, Any], where: str) -> Any:
     unknown = sorted(set(values) - names)
     if unknown:
         raise ValueError(f"profile {where}: unknown field(s) {', '.join(unknown)}")
-    return replace(default, **{k: tuple(v) if isinstance(v, list) else v for k, v in values.items()})
+    return replace(
+        default, **{k: tuple(v) if isinstance(v, list) else v for k, v in values.items()}
+    )
 
 
 def profile_to_dict(profile: Profile) -> dict[str, Any]:

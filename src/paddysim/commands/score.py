@@ -40,8 +40,12 @@ def add_parser(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-ar
     )
     p.add_argument("--wavelet", choices=("paul", "morlet", "mexhat"), default="paul")
     p.add_argument("--mode", choices=("offline", "online"), default="offline")
-    p.add_argument("--profile", default="paddysim", metavar="NAME|FILE.json",
-                   help="detector parameters (default paddysim; see paddysim detect --help)")
+    p.add_argument(
+        "--profile",
+        default="paddysim",
+        metavar="NAME|FILE.json",
+        help="detector parameters (default paddysim; see paddysim detect --help)",
+    )
     p.add_argument(
         "--early",
         type=float,
@@ -79,7 +83,8 @@ def _methods(text: str) -> list[str]:
     bad = [m for m in out if m not in METHODS]
     if bad or not out:
         raise UsageError(
-            f"--method: unknown {', '.join(bad) or 'empty list'}; choose from {', '.join(METHODS)} or all"
+            f"--method: unknown {', '.join(bad) or 'empty list'}; "
+            f"choose from {', '.join(METHODS)} or all"
         )
     return out
 
@@ -217,7 +222,8 @@ def _thresholds(args: argparse.Namespace, scores) -> list[str]:
             s.latency_median_s is None or s.latency_median_s > args.max_latency
         ):
             out.append(
-                f"{s.method}: median latency {_fmt(s.latency_median_s, ' s')} > {args.max_latency} s"
+                f"{s.method}: median latency {_fmt(s.latency_median_s, ' s')} "
+                f"> {args.max_latency} s"
             )
         if args.max_false_alarm_rate is not None and s.trials:
             rate = s.false_alarm_trials / s.trials
