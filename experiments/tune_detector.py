@@ -36,8 +36,10 @@ from detector.identify import DEFAULT_FIT, identify
 from detector.pipeline import detect
 from detector.profiles import Profile, profile_to_dict, save_profile
 from paddysim import __version__
+from paddysim import ridge as ridge_module
 from paddysim.params import TrialConfig
 from paddysim.runner import run_trial
+from paddysim.scene import MODELS_DIR
 from paddysim.scoring import ScoringParams, aggregate, score_trial
 
 IDENT_SEEDS = range(900_000, 900_004)  # no-obstacle trials for identification
@@ -55,7 +57,12 @@ def _simulate(job: tuple[float, int]):
     """One trial (cached on disk, keyed by the full trial configuration and the seed)."""
     h_mm, seed = job
     config = TrialConfig(height_m=h_mm * 1e-3)
-    key = hashlib.sha256(json.dumps([config.to_dict(), seed], sort_keys=True).encode()).hexdigest()
+    models = sorted(MODELS_DIR.glob("*.xml"))  # the MJCF is part of the trial's definition
+    key = hashlib.sha256(
+        json.dumps([config.to_dict(), seed], sort_keys=True).encode()
+        + b"".join(p.read_bytes() for p in models)
+        + Path(ridge_module.__file__).read_bytes()
+    ).hexdigest()
     path = CACHE / f"{key[:24]}.pkl"
     if path.is_file():
         return pickle.loads(path.read_bytes())

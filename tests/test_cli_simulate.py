@@ -96,3 +96,34 @@ def test_existing_output_is_replaced_atomically(tmp_path) -> None:
     assert out.read_bytes()[:8] != b"old" and sorted(p.name for p in tmp_path.iterdir()) == [
         "t.mcap"
     ]
+
+
+def _imu_payloads(path) -> list[bytes]:
+    with path.open("rb") as f:
+        return [m.data for _s, _c, m in make_reader(f).iter_messages(topics=["/imu"])]
+
+
+def test_same_seed_gives_identical_imu_payloads(tmp_path) -> None:
+    runs = {}
+    for name, seed in (("a", 4), ("b", 4), ("c", 5)):
+        out = tmp_path / f"{name}.mcap"
+        assert (
+            main(
+                [
+                    "simulate",
+                    "--height",
+                    "40",
+                    "--seed",
+                    str(seed),
+                    "--duration",
+                    "3",
+                    "--out",
+                    str(out),
+                ]
+            )
+            == 0
+        )
+        runs[name] = _imu_payloads(out)
+    assert len(runs["a"]) == 60
+    assert runs["a"] == runs["b"]
+    assert runs["a"] != runs["c"]
