@@ -98,16 +98,17 @@ class RidgeParams:
     # Vertical (compaction) spring of each cell: force per cell = stiffness * elastic part,
     # elastic part limited to +- yield_vertical (then it flows plastically).
     stiffness_vertical: float = 1500.0  # N/m per cell [cal]
-    # m, elastic range (yield force = k * yield): 0.68 N per 25 mm cell = 1.1 kPa, hardening
-    # to 3.7 kPa; surface bearing capacity of loose submerged beads 1.3-4.4 kPa [cal]
-    yield_vertical: float = 0.00045
+    # m, elastic range (yield force = k * yield): 0.6 N per 25 mm cell = 0.96 kPa (a loose,
+    # freshly demolded top), hardening to 3.6 kPa; surface bearing capacity of loose
+    # submerged beads 1.3-4.4 kPa [cal]
+    yield_vertical: float = 0.0004
     damping_vertical: float = 6.0  # N s/m per cell, viscous flow of saturated beads [cal]
     stiffness_horizontal: float = 1500.0  # N/m per cell [cal]
     yield_horizontal: float = 0.0004  # m [cal]
     damping_horizontal: float = 6.0  # N s/m per cell [cal]
     # Hardening: yield force multiplied by (1 + hardening * plastic compaction / height)
     # (Bekker-type pressure-sinkage growth, as in Chrono's SCM terrain) [cal]
-    hardening: float = 3.0
+    hardening: float = 3.5
     # Hardening of the horizontal (bulldozing) yield force with plastic push, same form.
     # 0: a bulldozed column flows at a constant force (no Bekker hardening in shear); the
     # resistance still grows as more cells are engaged ahead of the float [cal]
