@@ -102,6 +102,8 @@ def test_score_cli_json_and_outputs(trial_files, tmp_path, capsys) -> None:
             *map(str, trial_files),
             "--method",
             "paper,cusum",
+            "--profile",  # the traces come from the filter's own model
+            "synthetic",
             "--json",
             "--plot",
             str(plot),
@@ -124,7 +126,18 @@ def test_score_cli_json_and_outputs(trial_files, tmp_path, capsys) -> None:
 
 
 def test_score_thresholds_fail_the_run(trial_files, capsys) -> None:
-    rc = main(["score", *map(str, trial_files), "--method", "paper", "--max-latency", "0.0"])
+    rc = main(
+        [
+            "score",
+            *map(str, trial_files),
+            "--method",
+            "paper",
+            "--max-latency",
+            "0.0",
+            "--profile",
+            "synthetic",
+        ]
+    )
     out = capsys.readouterr().out
     assert rc == 1 and "FAIL: paper: median latency" in out
 
