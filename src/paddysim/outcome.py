@@ -5,7 +5,9 @@ Definitions (../shared/design/model.md sec. 2):
   exceeds ``contact_threshold`` (0.05 N);
 * stranded: forward progress of base_link under ``strand_progress`` (10 mm) over the last
   ``strand_window`` (2 s) of motor-on time, after a ridge contact (without a contact a
-  stall is not a stranding on the ridge);
+  stall is not a stranding on the ridge).  Progress is the difference of the mean x over
+  the last and the first ``progress_average`` (0.5 s) of the window, so a stuck robot
+  rocking on its lobes (+-8 mm at 1.3 Hz) does not read as moving;
 * cleared: the robot's rear has passed the ridge's far face by the end of the trial.
 """
 
@@ -27,6 +29,9 @@ class OutcomeParams:
     strand_progress: float = 0.010  # m
     strand_window: float = 2.0  # s
     robot_rear_offset: float = 0.1825  # m, base_link origin to the rear float's stern
+    # s, the window's ends are averaged over this long: more than one lobe period (0.75 s
+    # at 1.33 Hz would cancel the rocking exactly; 0.5 s keeps the window's ends apart) [est]
+    progress_average: float = 0.5
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -55,9 +60,13 @@ def trial_outcome(
     x = gt.pos[:, 0]
     end_drive = min(motor_off, float(t[-1]))
     start_window = max(motor_on, end_drive - p.strand_window)
-    i0, i1 = np.searchsorted(t, [start_window, end_drive])
-    i1 = min(i1, t.size - 1)
-    progress = float(x[i1] - x[i0]) if i1 > i0 else 0.0
+    avg = min(p.progress_average, 0.5 * (end_drive - start_window))
+    first = (t >= start_window) & (t < start_window + avg)
+    last = (t > end_drive - avg) & (t <= end_drive)
+    if first.any() and last.any():
+        progress = float(x[last].mean() - x[first].mean())
+    else:
+        progress = 0.0
     stranded = bool(t_contact is not None and progress < p.strand_progress)
     cleared = bool(ridge.height > 0 and x[-1] - p.robot_rear_offset > ridge.x_far)
     drive_end = t_contact if t_contact is not None else end_drive
