@@ -229,7 +229,7 @@ class Simulator:
         else:
             g = np.zeros((0, self.gt_width + 1))
         c = self._gt_cols
-        t = g[:, self.gt_width].copy()
+        t = np.round(g[:, self.gt_width], 9)  # MuJoCo sums timesteps: drop the float dust
         base = c["bed_net"].stop
         wheel = np.stack(
             [np.abs(g[:, c["wheel_left_load"]][:, 3]), np.abs(g[:, c["wheel_right_load"]][:, 3])],
