@@ -147,7 +147,10 @@ def test_score_thresholds_fail_the_run(trial_files, capsys) -> None:
     [
         (["nonexistent.mcap"], "no such file"),
         (["{file}", "--method", "magic"], "--method: unknown magic"),
-        (["{file}", "--plot", "/nonexistent/dir/x.png"], "--plot: directory"),
+        (
+            ["{file}", "--plot", "/nonexistent/dir/x.png"],
+            "--plot /nonexistent/dir/x.png: directory",
+        ),
         (["{dir}"], "no manifest.csv"),
     ],
 )

@@ -30,6 +30,7 @@ from detector.fileio import atomic_path
 from detector.io import FORMATS, ReadError, ReadOptions, parse_mount, read_trace
 from detector.io.mcap_reader import TRIAL_METADATA
 from detector.trace import ImuTrace
+from paddysim.commands._output import check_output
 from paddysim.errors import UsageError
 
 METHODS = ("paper", "beta-threshold", "accel-threshold", "cusum")
@@ -119,17 +120,7 @@ def detection_dict(det: Any) -> dict[str, float | None]:
 
 
 def _check_output(path: str | None, suffix: str, option: str) -> Path | None:
-    if path is None:
-        return None
-    out = Path(path)
-    if out.suffix.lower() != suffix:
-        raise UsageError(f"{option} {path}: the file name must end in {suffix}")
-    parent = out.parent if str(out.parent) else Path(".")
-    if not parent.is_dir():
-        raise UsageError(f"{option} {path}: directory {parent} does not exist")
-    if not os.access(parent, os.W_OK):
-        raise UsageError(f"{option} {path}: directory {parent} is not writable")
-    return out
+    return None if path is None else check_output(path, option, suffix)
 
 
 def _options(args: argparse.Namespace) -> ReadOptions:

@@ -12,6 +12,7 @@ import json
 import sys
 from pathlib import Path
 
+from paddysim.commands._output import check_output
 from paddysim.errors import UsageError
 
 METHODS = ("paper", "beta-threshold", "accel-threshold", "cusum")
@@ -144,10 +145,9 @@ def run(args: argparse.Namespace) -> int:
     methods = _methods(args.method)
     if args.early < 0 or args.late < 0:
         raise UsageError("--early and --late must be >= 0 s")
-    for opt in ("plot", "csv"):
-        out = getattr(args, opt)
-        if out is not None and not (out.parent if str(out.parent) else Path(".")).is_dir():
-            raise UsageError(f"--{opt}: directory {out.parent} does not exist")
+    for opt, suffix in (("plot", ".png"), ("csv", ".csv")):
+        if getattr(args, opt) is not None:
+            check_output(getattr(args, opt), f"--{opt}", suffix)
     from detector.profiles import load_profile
 
     try:

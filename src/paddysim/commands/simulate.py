@@ -8,9 +8,9 @@ from __future__ import annotations
 import argparse
 import json
 import sys
-import tempfile
 from pathlib import Path
 
+from paddysim.commands._output import check_output
 from paddysim.errors import UsageError
 
 #: Largest ridge height accepted, mm (the robot is 340 mm tall; 100 mm is far past stranding).
@@ -53,17 +53,7 @@ def _check(args: argparse.Namespace) -> None:
         raise UsageError(f"--duration must be in (0, {MAX_DURATION_S:g}] s, got {args.duration:g}")
     if args.seed < 0:
         raise UsageError(f"--seed must be >= 0, got {args.seed}")
-    out: Path = args.out
-    parent = out.parent if str(out.parent) else Path(".")
-    if out.is_dir():
-        raise UsageError(f"--out {out} is a directory; give a file name")
-    if not parent.is_dir():
-        raise UsageError(f"--out: directory {parent} does not exist")
-    try:  # a real probe: os.access says yes to root even on read-only mounts
-        with tempfile.TemporaryFile(dir=parent):
-            pass
-    except OSError as exc:
-        raise UsageError(f"--out: cannot write in {parent}: {exc.strerror}") from None
+    check_output(args.out, "--out")
 
 
 def run(args: argparse.Namespace) -> int:
