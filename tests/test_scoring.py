@@ -7,14 +7,12 @@ import json
 import numpy as np
 import pytest
 
-from _synthetic import collision_trace
+from _trial_files import write_synthetic_trial
 from detector.detect import Detection
 from paddysim.cli import main
-from paddysim.recording import write_trial_mcap
-from paddysim.results import GroundTruthSeries, TrialResult, TrialSummary
 from paddysim.scoring import ScoringParams, aggregate, match_detections, score_trial
 
-P = ScoringParams(early_tolerance_s=1.0, late_tolerance_s=3.0)
+P = ScoringParams(early_tolerance_s=1.0, late_tolerance_s=3.0)  # the old, wider window
 
 
 def _d(tc: float, td: float | None = None) -> Detection:
@@ -57,31 +55,6 @@ def test_aggregate_rates_errors_and_latency() -> None:
     assert agg.latency_median_s == pytest.approx(1.5)
 
 
-def _trial_file(path, rng, t_c: float | None, height_mm: float) -> None:
-    """A synthetic trace with known contact time, written as a paddysim trial MCAP."""
-    syn = collision_trace(rng, t_c=t_c, beta_step=5.0)  # the detector tests' clear collision
-    imu = syn.trace
-    m = 10
-    t = np.linspace(0.0, imu.t[-1], m)
-    z3, z1 = np.zeros((m, 3)), np.zeros(m)
-    quat = np.tile([1.0, 0.0, 0.0, 0.0], (m, 1))
-    gt = GroundTruthSeries(
-        t=t,
-        pos=z3,
-        quat=quat,
-        linvel=z3,
-        angvel=z3,
-        ridge_force=z3,
-        ridge_normal=z1,
-        buoyancy=z3,
-        drag=z3,
-        wheel_load=np.zeros((m, 2)),
-        motor=z1,
-    )
-    summary = TrialSummary(height_mm=height_mm, seed=0, t_contact_s=t_c, file=str(path))
-    write_trial_mcap(path, TrialResult(imu=imu, ground_truth=gt, summary=summary))
-
-
 @pytest.fixture(scope="module")
 def trial_files(tmp_path_factory):
     rng = np.random.default_rng(42)
@@ -89,7 +62,7 @@ def trial_files(tmp_path_factory):
     files = []
     for k, (t_c, h) in enumerate([(8.0, 50.0), (7.0, 40.0), (None, 0.0)]):
         path = d / f"trial{k}.mcap"
-        _trial_file(path, rng, t_c, h)
+        write_synthetic_trial(path, rng, t_c, h)
         files.append(path)
     return files
 
@@ -139,7 +112,8 @@ def test_score_thresholds_fail_the_run(trial_files, capsys) -> None:
         ]
     )
     out = capsys.readouterr().out
-    assert rc == 1 and "FAIL: paper: median latency" in out
+    assert rc == 1 and "FAIL: paper: latency_median_s = " in out
+    assert "limit max_latency_median_s (must be <= 0)" in out
 
 
 @pytest.mark.parametrize(

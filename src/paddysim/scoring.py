@@ -1,4 +1,4 @@
-"""Score collision detectors against the simulator's ground truth.
+"""Score collision detectors against the simulator's ground truth, and judge the scores.
 
 For each trial the detector runs on the recorded IMU trace (read back from the MCAP file,
 exactly as a real recording would be) and its detections are matched to the true contact
@@ -10,14 +10,24 @@ time t_c (from the trial's ``paddysim.trial`` metadata record):
 * timing error = estimated collision time - t_c; latency = decision time - t_c (online mode:
   when the detector said so; offline: when the rule had the data it needed).
 
-Times in s from the first IMU sample.  Results are plain dataclasses; ``paddysim score``
-prints them, writes JSON/CSV and a figure, and can fail a CI job on thresholds.
+Aggregates (:class:`MethodScore`, overall and per height): detection rate (hits / trials
+with contact), false alarms per trial and per minute of motor-on time, median and p95 of
+the absolute timing error, median, p95 and maximum latency of the hits.  Percentiles are
+numpy's default (linear interpolation between order statistics); a metric without data
+is None.
+
+Judging (:class:`Limits`, :func:`check_limits`, :func:`check_budget`): the pass/fail rule
+of ``paddysim score`` (its threshold flags and ``--budget FILE.toml``): every limit that
+does not hold, or cannot be measured (no data), is a :class:`Miss`.
+
+Times in s from the first IMU sample.
 """
 
 from __future__ import annotations
 
-from collections.abc import Iterable, Sequence
-from dataclasses import asdict, dataclass
+import math
+from collections.abc import Callable, Iterable, Mapping, Sequence
+from dataclasses import asdict, dataclass, field, fields
 from pathlib import Path
 from typing import Any
 
@@ -25,18 +35,36 @@ import numpy as np
 
 from detector.detect import Detection
 from detector.io import ReadOptions, read_trace
-from detector.io.mcap_reader import read_trial_metadata
+from detector.io.mcap_reader import read_ground_truth, read_trial_metadata
 from detector.pipeline import detect
 from detector.profiles import Profile
+from paddysim.estimation import ForceQuality, force_quality, robot_mass_kg
+from paddysim.plugin import PluginError, run_plugin
+
+SECONDS_PER_MINUTE = 60.0
+#: Percentile of the "p95" metrics, %.
+P95 = 95.0
+#: Motor command above which the motor counts as on (u_m is 0 or 1).
+MOTOR_ON_LEVEL = 0.5
 
 
 @dataclass(frozen=True, kw_only=True)
 class ScoringParams:
-    """Matching tolerances around the true contact time, s [design: the paper reads t_c
-    from band-power peaks that are smeared over about a second]."""
+    """Matching tolerances around the true contact time, s.
 
-    early_tolerance_s: float = 1.0  # s, a collision estimate this much before t_c still hits
-    late_tolerance_s: float = 3.0  # s, ... and this much after
+    [design, issue 8]: an estimate more than 0.25 s before contact is not a detection of
+    it, and a robot that reverses within 1.0 s of contact escapes (docs/env.md), so a
+    collision estimated more than 1.0 s late is of no use.
+    """
+
+    early_tolerance_s: float = 0.25  # s, a collision estimate this much before t_c still hits
+    late_tolerance_s: float = 1.0  # s, ... and this much after
+
+    def __post_init__(self) -> None:
+        for f in fields(self):
+            v = getattr(self, f.name)
+            if not (isinstance(v, (int, float)) and math.isfinite(v) and v >= 0.0):
+                raise ValueError(f"{f.name} must be a time >= 0 s, got {v!r}")
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -52,28 +80,73 @@ class TrialScore:
     timing_error_s: float | None
     latency_s: float | None
     false_alarms: int
+    motor_on_s: float | None = None  # s of motor-on time in the trial (None: unknown)
+
+
+#: The metrics of a :class:`MethodScore` that limits refer to (None where undefined).
+METRICS = (
+    "n_trials",
+    "contact_trials",
+    "detection_rate",
+    "false_alarms",
+    "false_alarm_trials",
+    "false_alarms_per_trial",
+    "false_alarms_per_min",
+    "motor_on_min",
+    "abs_error_median_s",
+    "abs_error_p95_s",
+    "timing_error_median_s",
+    "timing_error_mean_abs_s",
+    "latency_median_s",
+    "latency_p90_s",
+    "latency_p95_s",
+    "latency_max_s",
+)
 
 
 @dataclass(frozen=True, kw_only=True)
 class MethodScore:
-    """Aggregate over trials for one (method, wavelet, mode)."""
+    """Aggregate over trials for one (method, wavelet, mode); ``heights`` holds the same
+    aggregate per ridge height (mm), without further nesting."""
 
     method: str
     wavelet: str
     mode: str
-    trials: int
+    n_trials: int
     contact_trials: int
     detection_rate: float | None  # hits / trials with contact
+    false_alarms: int  # detections that match no contact
     false_alarm_trials: int  # trials with at least one false alarm
-    false_alarms_per_trial: float
-    timing_error_median_s: float | None
+    false_alarms_per_trial: float | None
+    false_alarms_per_min: float | None  # per minute of motor-on time
+    motor_on_min: float | None  # min, total motor-on time of the scored trials
+    abs_error_median_s: float | None
+    abs_error_p95_s: float | None
+    timing_error_median_s: float | None  # signed
     timing_error_mean_abs_s: float | None
     latency_median_s: float | None
     latency_p90_s: float | None
+    latency_p95_s: float | None
+    latency_max_s: float | None
+    heights: dict[float, MethodScore] = field(default_factory=dict)
+
+    @property
+    def trials(self) -> int:
+        """Scored trials (same as ``n_trials``)."""
+        return self.n_trials
+
+    def metric(self, name: str) -> float | None:
+        """The value of metric ``name`` (one of :data:`METRICS`)."""
+        value = getattr(self, name)
+        return None if value is None else float(value)
 
     def to_dict(self) -> dict[str, Any]:
-        """JSON-ready dict."""
-        return asdict(self)
+        """JSON-ready dict; ``heights`` keyed by the height in mm as text ("50")."""
+        out = {f.name: getattr(self, f.name) for f in fields(self) if f.name != "heights"}
+        out["heights"] = {
+            f"{h:g}": {m: getattr(s, m) for m in METRICS} for h, s in sorted(self.heights.items())
+        }
+        return out
 
 
 def match_detections(
@@ -96,8 +169,10 @@ def score_trial(
     t_contact: float | None,
     detections: Sequence[Detection],
     params: ScoringParams,
+    *,
+    motor_on_s: float | None = None,
 ) -> TrialScore:
-    """Score one detector's detections on one trial."""
+    """Score one detector's detections on one trial (``motor_on_s``: motor-on time, s)."""
     hit, false = match_detections(detections, t_contact, params)
     return TrialScore(
         trial=trial,
@@ -109,33 +184,232 @@ def score_trial(
         timing_error_s=None if hit is None else hit.t_collision_s - t_contact,  # type: ignore[operator]
         latency_s=None if hit is None else hit.t_decision_s - t_contact,  # type: ignore[operator]
         false_alarms=false,
+        motor_on_s=motor_on_s,
     )
 
 
-def _median(x: list[float]) -> float | None:
-    return float(np.median(x)) if x else None
+def _stat(x: list[float], fn: Callable[[np.ndarray], Any]) -> float | None:
+    return float(fn(np.asarray(x, dtype=float))) if x else None
 
 
-def aggregate(method: str, wavelet: str, mode: str, scores: Sequence[TrialScore]) -> MethodScore:
-    """Summary statistics of one detector's trial scores."""
+def _aggregate_one(method: str, wavelet: str, mode: str, scores: Sequence[TrialScore]):
     contact = [s for s in scores if s.t_contact_s is not None]
     hits = [s for s in contact if s.hit]
     errors = [s.timing_error_s for s in hits if s.timing_error_s is not None]
+    abs_errors = [abs(e) for e in errors]
     latencies = [s.latency_s for s in hits if s.latency_s is not None]
+    false = sum(s.false_alarms for s in scores)
+    motor = [s.motor_on_s for s in scores]
+    motor_min = (
+        None if not scores or any(m is None for m in motor) else sum(motor) / SECONDS_PER_MINUTE  # type: ignore[arg-type]
+    )
     return MethodScore(
         method=method,
         wavelet=wavelet,
         mode=mode,
-        trials=len(scores),
+        n_trials=len(scores),
         contact_trials=len(contact),
         detection_rate=len(hits) / len(contact) if contact else None,
+        false_alarms=false,
         false_alarm_trials=sum(1 for s in scores if s.false_alarms > 0),
-        false_alarms_per_trial=float(np.mean([s.false_alarms for s in scores])) if scores else 0.0,
-        timing_error_median_s=_median(errors),
-        timing_error_mean_abs_s=float(np.mean(np.abs(errors))) if errors else None,
-        latency_median_s=_median(latencies),
-        latency_p90_s=float(np.percentile(latencies, 90)) if latencies else None,
+        false_alarms_per_trial=false / len(scores) if scores else None,
+        false_alarms_per_min=false / motor_min if motor_min else None,
+        motor_on_min=motor_min,
+        abs_error_median_s=_stat(abs_errors, np.median),
+        abs_error_p95_s=_stat(abs_errors, lambda a: np.percentile(a, P95)),
+        timing_error_median_s=_stat(errors, np.median),
+        timing_error_mean_abs_s=_stat(abs_errors, np.mean),
+        latency_median_s=_stat(latencies, np.median),
+        latency_p90_s=_stat(latencies, lambda a: np.percentile(a, 90.0)),
+        latency_p95_s=_stat(latencies, lambda a: np.percentile(a, P95)),
+        latency_max_s=_stat(latencies, np.max),
     )
+
+
+def aggregate(method: str, wavelet: str, mode: str, scores: Sequence[TrialScore]) -> MethodScore:
+    """Summary statistics of one detector's trial scores, overall and per height."""
+    by_height: dict[float, list[TrialScore]] = {}
+    for s in scores:
+        by_height.setdefault(float(s.height_mm), []).append(s)
+    overall = _aggregate_one(method, wavelet, mode, scores)
+    per_height = {h: _aggregate_one(method, wavelet, mode, v) for h, v in sorted(by_height.items())}
+    return MethodScore(**{**asdict_shallow(overall), "heights": per_height})
+
+
+def asdict_shallow(obj: Any) -> dict[str, Any]:
+    """A dataclass's fields as a dict, values not converted (unlike ``dataclasses.asdict``)."""
+    return {f.name: getattr(obj, f.name) for f in fields(obj)}
+
+
+# -- limits: the pass/fail rule ---------------------------------------------------------
+
+
+#: Limit name -> (metric of MethodScore, "min" or "max", kind of value for range checks).
+LIMIT_METRICS: dict[str, tuple[str, str, str]] = {
+    "min_detection_rate": ("detection_rate", "min", "fraction"),
+    "max_false_alarms_per_trial": ("false_alarms_per_trial", "max", "count"),
+    "max_false_alarms_per_min": ("false_alarms_per_min", "max", "count"),
+    "max_abs_error_median_s": ("abs_error_median_s", "max", "time"),
+    "max_abs_error_p95_s": ("abs_error_p95_s", "max", "time"),
+    "max_latency_median_s": ("latency_median_s", "max", "time"),
+    "max_latency_p95_s": ("latency_p95_s", "max", "time"),
+    "max_latency_max_s": ("latency_max_s", "max", "time"),
+    # CLI only (--max-false-alarm-rate): fraction of trials with a false alarm
+    "max_false_alarm_trial_fraction": ("false_alarm_trial_fraction", "max", "fraction"),
+}
+#: The limits a budget file may set (the CLI-only ones excluded).
+BUDGET_LIMITS = tuple(k for k in LIMIT_METRICS if k != "max_false_alarm_trial_fraction")
+
+
+def check_limit_value(name: str, value: Any, label: str | None = None) -> float:
+    """``value`` as a float if it is a possible value of limit ``name``, else ValueError.
+
+    Fractions must lie in [0, 1]; counts, rates and times must be >= 0; all finite.
+    ``label`` names the limit in the message (default ``name``).
+    """
+    kind = LIMIT_METRICS[name][2]
+    name = label or name
+    if isinstance(value, bool) or not isinstance(value, (int, float)):
+        raise ValueError(f"{name} must be a number, got {type(value).__name__} {value!r}")
+    v = float(value)
+    if not math.isfinite(v):
+        raise ValueError(f"{name} must be finite, got {value!r}")
+    if kind == "fraction" and not 0.0 <= v <= 1.0:
+        raise ValueError(f"{name} is a fraction in [0, 1], got {value!r}")
+    if v < 0.0:
+        unit = " s" if kind == "time" else ""
+        raise ValueError(f"{name} must be >= 0{unit}, got {value!r}")
+    return v
+
+
+@dataclass(frozen=True, kw_only=True)
+class Limits:
+    """Limits on one method's scores (None: not checked); see :data:`LIMIT_METRICS`."""
+
+    min_detection_rate: float | None = None  # 1, in [0, 1]
+    max_false_alarms_per_trial: float | None = None
+    max_false_alarms_per_min: float | None = None  # per minute of motor-on time
+    max_abs_error_median_s: float | None = None  # s
+    max_abs_error_p95_s: float | None = None  # s
+    max_latency_median_s: float | None = None  # s
+    max_latency_p95_s: float | None = None  # s
+    max_latency_max_s: float | None = None  # s
+    max_false_alarm_trial_fraction: float | None = None  # 1, in [0, 1]
+
+    def __post_init__(self) -> None:
+        for f in fields(self):
+            v = getattr(self, f.name)
+            if v is not None:
+                check_limit_value(f.name, v)
+
+    def items(self) -> list[tuple[str, float]]:
+        """The set limits as (name, value), in declaration order."""
+        return [
+            (f.name, getattr(self, f.name))
+            for f in fields(self)
+            if getattr(self, f.name) is not None
+        ]
+
+
+@dataclass(frozen=True, kw_only=True)
+class Miss:
+    """A limit that does not hold (``measured`` None: the metric has no data)."""
+
+    method: str
+    limit: str
+    measured: float | None
+    threshold: float
+    height_mm: float | None = None
+
+    @property
+    def metric(self) -> str:
+        """The metric the limit bounds."""
+        return LIMIT_METRICS[self.limit][0]
+
+    def line(self) -> str:
+        """One line: method (and height), metric, measured value, limit."""
+        where = self.method if self.height_mm is None else f"{self.method} at {self.height_mm:g} mm"
+        measured = "no data" if self.measured is None else f"{self.measured:.3g}"
+        op = ">=" if LIMIT_METRICS[self.limit][1] == "min" else "<="
+        return (
+            f"{where}: {self.metric} = {measured}, limit {self.limit} "
+            f"(must be {op} {self.threshold:g})"
+        )
+
+
+def _measure(score: MethodScore, metric: str) -> float | None:
+    if metric == "false_alarm_trial_fraction":
+        return score.false_alarm_trials / score.n_trials if score.n_trials else None
+    return score.metric(metric)
+
+
+def check_limits(
+    score: MethodScore, limits: Limits, *, height_mm: float | None = None
+) -> list[Miss]:
+    """Every limit of ``limits`` that ``score`` misses (no data counts as a miss)."""
+    out = []
+    for name, threshold in limits.items():
+        metric, sense, _kind = LIMIT_METRICS[name]
+        value = _measure(score, metric)
+        ok = value is not None and (value >= threshold if sense == "min" else value <= threshold)
+        if not ok:
+            out.append(
+                Miss(
+                    method=score.method,
+                    limit=name,
+                    measured=value,
+                    threshold=threshold,
+                    height_mm=height_mm,
+                )
+            )
+    return out
+
+
+@dataclass(frozen=True, kw_only=True)
+class MethodBudget:
+    """A budget file's table for one method: its limits overall and per height (mm).
+
+    ``mode`` / ``wavelet`` None: the command line's choice.
+    """
+
+    method: str
+    mode: str | None = None
+    wavelet: str | None = None
+    limits: Limits = field(default_factory=Limits)
+    heights: dict[float, Limits] = field(default_factory=dict)
+
+
+@dataclass(frozen=True, kw_only=True)
+class Budget:
+    """A detection budget: the hit window (None: the default) and one table per method."""
+
+    window: ScoringParams | None
+    methods: tuple[MethodBudget, ...]
+
+
+def check_budget(budget: Budget, scores: Mapping[str, MethodScore]) -> list[Miss]:
+    """Every limit of ``budget`` that ``scores`` (method name -> score) misses.
+
+    A height with a limit but no scored trial is a miss ("no data").  A method of the
+    budget that was not scored raises KeyError.
+    """
+    out: list[Miss] = []
+    for mb in budget.methods:
+        score = scores[mb.method]
+        out.extend(check_limits(score, mb.limits))
+        for height, limits in sorted(mb.heights.items()):
+            sub = score.heights.get(float(height))
+            if sub is None:
+                out.extend(
+                    Miss(method=mb.method, limit=n, measured=None, threshold=v, height_mm=height)
+                    for n, v in limits.items()
+                )
+            else:
+                out.extend(check_limits(sub, limits, height_mm=height))
+    return out
+
+
+# -- running detectors on trial files ---------------------------------------------------
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -163,37 +437,143 @@ def trial_file(path: str | Path, trial: str | None = None) -> TrialFile:
     )
 
 
+@dataclass(frozen=True, kw_only=True)
+class RunSpec:
+    """One detector to score: a registered ``method`` with its wavelet and mode, or a
+    plug-in ``factory`` (see :mod:`paddysim.plugin`; then ``method`` is its spec)."""
+
+    method: str
+    wavelet: str = "paul"
+    mode: str = "offline"
+    factory: Callable[[], Any] | None = None
+
+
+@dataclass(frozen=True, kw_only=True)
+class ScoreReport:
+    """Everything :func:`score_files` measured.
+
+    Attributes:
+        methods: one aggregate per run spec, in the given order.
+        per_trial: method -> its trial scores.
+        estimation: per trial, the estimated vs true collision force (None: not asked).
+        skipped: one line per trial that could not be scored.
+        n_files: trials given.
+    """
+
+    methods: list[MethodScore]
+    per_trial: dict[str, list[TrialScore]]
+    estimation: list[ForceQuality] | None
+    skipped: list[str]
+    n_files: int
+
+    def by_method(self) -> dict[str, MethodScore]:
+        """Method name -> aggregate."""
+        return {m.method: m for m in self.methods}
+
+
+def motor_on_time_s(motor: np.ndarray | None, dt: float) -> float | None:
+    """Motor-on time of a trace, s (samples with u_m > 0.5 times the interval dt)."""
+    if motor is None:
+        return None
+    return float(np.count_nonzero(np.asarray(motor) > MOTOR_ON_LEVEL) * dt)
+
+
+def _estimation(tf: TrialFile, trace: Any, result: Any) -> ForceQuality | None:
+    meta = read_trial_metadata(tf.path)
+    mass = robot_mass_kg(meta)
+    if mass is None or result is None or result.estimates is None:
+        return None
+    return force_quality(
+        trial=tf.trial,
+        height_mm=tf.height_mm,
+        t=result.estimates.t,
+        states=result.estimates.x,
+        mass_kg=mass,
+        gt=read_ground_truth(tf.path),
+        had_contact=tf.t_contact_s is not None,
+    )
+
+
+def _score_one_trial(
+    tf: TrialFile,
+    runs: Sequence[RunSpec],
+    params: ScoringParams,
+    profile: Profile | None,
+    estimation: bool,
+) -> tuple[dict[str, TrialScore], ForceQuality | None]:
+    """Every run spec on one trial; ValueError (not PluginError) = unusable trace."""
+    trace = read_trace(tf.path, "mcap", ReadOptions())
+    motor_s = motor_on_time_s(trace.motor, trace.dt)
+    out: dict[str, TrialScore] = {}
+    first_result = None
+    for run in runs:
+        if run.factory is not None:
+            detections = run_plugin(run.factory, trace, spec=run.method, trial=tf.trial)
+        else:
+            result = detect(
+                trace, method=run.method, wavelet=run.wavelet, mode=run.mode, profile=profile
+            )
+            first_result = first_result or result
+            detections = result.detections
+        out[run.method] = score_trial(
+            tf.trial, tf.height_mm, tf.t_contact_s, detections, params, motor_on_s=motor_s
+        )
+    quality = None
+    if estimation:
+        if first_result is None:
+            first_result = detect(trace, method="paper", mode="offline", profile=profile)
+        quality = _estimation(tf, trace, first_result)
+    return out, quality
+
+
 def score_files(
     files: Iterable[TrialFile],
-    methods: Sequence[str],
+    runs: Sequence[RunSpec],
     *,
-    wavelet: str = "paul",
-    mode: str = "offline",
     params: ScoringParams | None = None,
     profile: Profile | None = None,
+    estimation: bool = True,
     progress: bool = False,
-) -> tuple[list[MethodScore], dict[str, list[TrialScore]], list[str]]:
-    """Run each method on each trial; return the aggregates, the per-trial scores and
-    one line per trial that could not be scored (unreadable or too short a trace)."""
+) -> ScoreReport:
+    """Run each detector of ``runs`` on each trial and score it.
+
+    ``estimation``: also compare the EKF's collision force with the true ridge force
+    (:mod:`paddysim.estimation`; the profile's EKF, as the paper's rule runs it).
+    Unreadable or unusable trials are skipped (one line each in ``skipped``); a plug-in
+    detector that fails raises :class:`paddysim.plugin.PluginError`.
+    """
     p = params if params is not None else ScoringParams()
     items = list(files)
-    per_method: dict[str, list[TrialScore]] = {m: [] for m in methods}
+    per_method: dict[str, list[TrialScore]] = {r.method: [] for r in runs}
+    quality: list[ForceQuality] = []
     iterator: Iterable[TrialFile] = items
     if progress:
         from tqdm import tqdm
 
-        iterator = tqdm(items, desc="scoring", unit="trial")
+        iterator = tqdm(items, desc="scoring", unit="trial", leave=False)
     skipped: list[str] = []
     for tf in iterator:
         try:
-            trace = read_trace(tf.path, "mcap", ReadOptions())
-        except ValueError as exc:  # ReadError is a ValueError
+            scores, q = _score_one_trial(tf, runs, p, profile, estimation)
+        except PluginError:
+            raise
+        except ValueError as exc:  # ReadError is a ValueError; so is the pipeline's refusal
             skipped.append(f"{tf.trial}: {exc}")
             continue
-        for method in methods:
-            result = detect(trace, method=method, wavelet=wavelet, mode=mode, profile=profile)
-            per_method[method].append(
-                score_trial(tf.trial, tf.height_mm, tf.t_contact_s, result.detections, p)
-            )
-    aggregates = [aggregate(m, wavelet, mode, per_method[m]) for m in methods]
-    return aggregates, per_method, skipped
+        for method, s in scores.items():
+            per_method[method].append(s)
+        if q is not None:
+            quality.append(q)
+    aggregates = [aggregate(r.method, r.wavelet, r.mode, per_method[r.method]) for r in runs]
+    return ScoreReport(
+        methods=aggregates,
+        per_trial=per_method,
+        estimation=quality if estimation else None,
+        skipped=skipped,
+        n_files=len(items),
+    )
+
+
+def trial_rows(per_trial: Mapping[str, Sequence[TrialScore]]) -> list[dict[str, Any]]:
+    """Flat rows (method + every TrialScore field) for a CSV file."""
+    return [{"method": m, **asdict(s)} for m, scores in per_trial.items() for s in scores]

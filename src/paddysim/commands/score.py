@@ -1,7 +1,11 @@
 """``paddysim score``: detection rate, timing error and latency of detectors on simulated trials.
 
-CI-friendly: ``--min-detection-rate``, ``--max-latency`` and ``--max-false-alarm-rate`` turn
-the scores into an exit code (0 all met, 1 a threshold missed, 2 bad input).
+CI-friendly: ``--budget FILE.toml`` (see :mod:`paddysim.budget`) or the threshold flags
+``--min-detection-rate``, ``--max-latency`` and ``--max-false-alarm-rate`` turn the scores
+into an exit code: 0 every limit holds, 1 a limit is missed (one ``FAIL:`` line each),
+2 bad input.  ``--detector MODULE:FACTORY`` scores a user's own detector
+(:mod:`paddysim.plugin`).  The rules live in :mod:`paddysim.scoring`; this module parses,
+runs and prints.
 """
 
 from __future__ import annotations
@@ -11,11 +15,15 @@ import csv
 import json
 import sys
 from pathlib import Path
+from typing import Any
 
+from detector.pipeline import METHODS, MODES
+from detector.wavelets import WAVELET_NAMES
 from paddysim.commands._output import check_output
 from paddysim.errors import UsageError
 
-METHODS = ("paper", "beta-threshold", "accel-threshold", "cusum")
+#: ``--early`` / ``--late`` defaults, s (:class:`paddysim.scoring.ScoringParams`).
+DEFAULT_EARLY_S, DEFAULT_LATE_S = 0.25, 1.0
 
 
 def add_parser(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
@@ -35,12 +43,12 @@ def add_parser(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-ar
     )
     p.add_argument(
         "--method",
-        default="paper",
         metavar="M[,M...]",
-        help=f"methods, comma separated, or 'all' ({', '.join(METHODS)}; default paper)",
+        help=f"methods, comma separated, or 'all' ({', '.join(METHODS)}; default paper, "
+        "or the budget's methods)",
     )
-    p.add_argument("--wavelet", choices=("paul", "morlet", "mexhat"), default="paul")
-    p.add_argument("--mode", choices=("offline", "online"), default="offline")
+    p.add_argument("--wavelet", choices=WAVELET_NAMES, default="paul")
+    p.add_argument("--mode", choices=MODES, default="offline")
     p.add_argument(
         "--profile",
         default="paddysim",
@@ -48,19 +56,26 @@ def add_parser(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-ar
         help="detector parameters (default paddysim; see paddysim detect --help)",
     )
     p.add_argument(
+        "--detector",
+        action="append",
+        default=[],
+        metavar="MODULE:FACTORY",
+        help="also score your own detector (FACTORY() -> object with push(t, accel, gyro, u_m))",
+    )
+    p.add_argument(
         "--early",
         type=float,
-        default=1.0,
         metavar="S",
-        help="a collision estimate up to S s before contact still hits (default 1)",
+        help="a collision estimate up to S s before contact still hits "
+        f"(default {DEFAULT_EARLY_S:g})",
     )
     p.add_argument(
         "--late",
         type=float,
-        default=3.0,
         metavar="S",
-        help="... and up to S s after it (default 3)",
+        help=f"... and up to S s after it (default {DEFAULT_LATE_S:g})",
     )
+    p.add_argument("--budget", type=Path, metavar="FILE.toml", help="limits per method (exit 1)")
     p.add_argument("--json", action="store_true", help="print one JSON object")
     p.add_argument("--csv", type=Path, metavar="OUT.csv", help="write per-trial scores")
     p.add_argument("--plot", type=Path, metavar="OUT.png", help="write a figure of the scores")
@@ -90,7 +105,7 @@ def _methods(text: str) -> list[str]:
     return out
 
 
-def _trial_files(inputs: list[Path]):
+def _trial_files(inputs: list[Path]) -> list[Any]:
     from paddysim.manifest import ManifestError, read_manifest
     from paddysim.scoring import TrialFile, trial_file
 
@@ -104,18 +119,16 @@ def _trial_files(inputs: list[Path]):
                 rows = read_manifest(manifest)
             except ManifestError as exc:
                 raise UsageError(f"{manifest}: {exc}") from None
-            for row in rows:
-                s = row.summary
-                if s.status != "ok":
-                    continue
-                files.append(
-                    TrialFile(
-                        trial=row.trial_id,
-                        path=path / s.file,
-                        height_mm=s.height_mm,
-                        t_contact_s=s.t_contact_s,
-                    )
+            files.extend(
+                TrialFile(
+                    trial=row.trial_id,
+                    path=path / row.summary.file,
+                    height_mm=row.summary.height_mm,
+                    t_contact_s=row.summary.t_contact_s,
                 )
+                for row in rows
+                if row.summary.status == "ok"
+            )
         elif path.is_file():
             try:
                 files.append(trial_file(path))
@@ -134,111 +147,201 @@ def _trial_files(inputs: list[Path]):
     return files
 
 
-def _fmt(x: float | None, unit: str = "", digits: int = 2) -> str:
-    return "-" if x is None else f"{x:.{digits}f}{unit}"
+def _flag_limits(args: argparse.Namespace) -> Any:
+    """The threshold flags as :class:`paddysim.scoring.Limits` (range-checked)."""
+    from paddysim.scoring import Limits, check_limit_value
+
+    flags = {
+        "min_detection_rate": ("--min-detection-rate", args.min_detection_rate),
+        "max_latency_median_s": ("--max-latency", args.max_latency),
+        "max_false_alarm_trial_fraction": ("--max-false-alarm-rate", args.max_false_alarm_rate),
+    }
+    values = {}
+    for name, (flag, value) in flags.items():
+        if value is None:
+            continue
+        try:
+            values[name] = check_limit_value(name, value, label=flag)
+        except ValueError as exc:
+            raise UsageError(str(exc)) from None
+    return Limits(**values)
+
+
+def _window(args: argparse.Namespace, budget: Any) -> Any:
+    from paddysim.scoring import ScoringParams
+
+    flags = args.early is not None or args.late is not None
+    if budget is not None and budget.window is not None:
+        if flags:
+            raise UsageError("--early/--late and the budget's [window] both set the hit window")
+        return budget.window
+    early = DEFAULT_EARLY_S if args.early is None else args.early
+    late = DEFAULT_LATE_S if args.late is None else args.late
+    try:
+        return ScoringParams(early_tolerance_s=early, late_tolerance_s=late)
+    except ValueError:
+        raise UsageError(f"--early and --late must be times >= 0 s, got {early}, {late}") from None
+
+
+def _runs(args: argparse.Namespace, budget: Any) -> list[Any]:
+    """What to score: --method's methods, the budget's tables, then each --detector."""
+    from paddysim.plugin import PluginError, load_factory
+    from paddysim.scoring import RunSpec
+
+    names = _methods(args.method or "paper") if args.method or budget is None else []
+    tables = {} if budget is None else {mb.method: mb for mb in budget.methods}
+    names += [n for n in tables if n not in names and ":" not in n]
+    plugins = list(dict.fromkeys([*args.detector, *(n for n in tables if ":" in n)]))
+    runs = []
+    for name in names:
+        mb = tables.get(name)
+        runs.append(
+            RunSpec(
+                method=name,
+                wavelet=(mb.wavelet if mb and mb.wavelet else args.wavelet),
+                mode=(mb.mode if mb and mb.mode else args.mode),
+            )
+        )
+    for spec in plugins:
+        try:
+            factory = load_factory(spec)
+        except PluginError as exc:
+            raise UsageError(str(exc)) from None
+        runs.append(RunSpec(method=spec, wavelet="-", mode="online", factory=factory))
+    return runs
+
+
+def _load_budget(path: Path | None) -> Any:
+    if path is None:
+        return None
+    from paddysim.budget import BudgetError, load_budget
+
+    if not path.is_file():
+        raise UsageError(f"--budget {path}: no such file")
+    try:
+        return load_budget(path, methods=METHODS, modes=MODES, wavelets=WAVELET_NAMES)
+    except BudgetError as exc:
+        raise UsageError(str(exc)) from None
 
 
 def run(args: argparse.Namespace) -> int:
-    """Score; print a table (or JSON); apply the thresholds; return the exit code."""
-    from paddysim.scoring import ScoringParams, score_files
+    """Score; print a table (or JSON); apply the limits; return the exit code."""
+    from detector.profiles import load_profile
+    from paddysim.plugin import PluginError
+    from paddysim.scoring import check_budget, check_limits, score_files
 
-    methods = _methods(args.method)
-    if args.early < 0 or args.late < 0:
-        raise UsageError("--early and --late must be >= 0 s")
     for opt, suffix in (("plot", ".png"), ("csv", ".csv")):
         if getattr(args, opt) is not None:
             check_output(getattr(args, opt), f"--{opt}", suffix)
-    from detector.profiles import load_profile
-
+    flag_limits = _flag_limits(args)
+    budget = _load_budget(args.budget)
+    params = _window(args, budget)
     try:
         profile = load_profile(args.profile)
     except ValueError as exc:
         raise UsageError(f"--profile: {exc}") from None
+    runs = _runs(args, budget)
     files = _trial_files(args.inputs)
-    params = ScoringParams(early_tolerance_s=args.early, late_tolerance_s=args.late)
-    scores, per_trial, skipped = score_files(
-        files,
-        methods,
-        wavelet=args.wavelet,
-        mode=args.mode,
-        params=params,
-        profile=profile,
-        progress=not args.json and sys.stderr.isatty(),
-    )
-    for line in skipped:
+    try:
+        report = score_files(
+            files,
+            runs,
+            params=params,
+            profile=profile,
+            progress=not args.json and sys.stderr.isatty(),
+        )
+    except PluginError as exc:
+        raise UsageError(str(exc)) from None
+    for line in report.skipped:
         print(f"paddysim: warning: skipped {line}", file=sys.stderr)
-    if len(skipped) == len(files):
+    if len(report.skipped) == len(files):
         raise UsageError(f"none of the {len(files)} trials could be scored")
-    failures = _thresholds(args, scores)
+    misses = [m for s in report.methods for m in check_limits(s, flag_limits)]
+    if budget is not None:
+        misses += check_budget(budget, report.by_method())
+    _write_outputs(args, report)
+    if args.json:
+        print(json.dumps(_json(report, params, misses)))
+    else:
+        _print_table(args, report, params)
+        for m in misses:
+            print(f"FAIL: {m.line()}")
+    return 1 if misses else 0
+
+
+def _write_outputs(args: argparse.Namespace, report: Any) -> None:
     if args.csv is not None:
-        _write_csv(args.csv, per_trial)
+        from detector.fileio import atomic_path
+        from paddysim.scoring import trial_rows
+
+        rows = trial_rows(report.per_trial)
+        with atomic_path(args.csv) as tmp, tmp.open("w", newline="") as f:
+            writer = csv.DictWriter(f, fieldnames=list(rows[0]))
+            writer.writeheader()
+            writer.writerows(rows)
     if args.plot is not None:
         from paddysim.score_plot import plot_scores
 
-        plot_scores(per_trial, args.plot, title=f"{args.wavelet}, {args.mode}")
-    if args.json:
+        plot_scores(report.per_trial, args.plot, title=f"{args.wavelet}, {args.mode}")
+
+
+def _json(report: Any, params: Any, misses: list[Any]) -> dict[str, Any]:
+    from paddysim.estimation import summarise
+
+    estimation = None
+    if report.estimation is not None:
+        estimation = {
+            "summary": summarise(report.estimation),
+            "trials": [q.to_dict() for q in report.estimation],
+        }
+    return {
+        "methods": [s.to_dict() for s in report.methods],
+        "window": {"early_s": params.early_tolerance_s, "late_s": params.late_tolerance_s},
+        "failures": [m.line() for m in misses],
+        "misses": [
+            {
+                "method": m.method,
+                "height_mm": m.height_mm,
+                "metric": m.metric,
+                "limit": m.limit,
+                "measured": m.measured,
+                "threshold": m.threshold,
+            }
+            for m in misses
+        ],
+        "estimation": estimation,
+        "trials": report.n_files - len(report.skipped),
+        "skipped": report.skipped,
+    }
+
+
+def _fmt(x: float | None, digits: int = 2) -> str:
+    return "-" if x is None else f"{x:.{digits}f}"
+
+
+def _print_table(args: argparse.Namespace, report: Any, params: Any) -> None:
+    from paddysim.estimation import summarise
+
+    first = report.methods[0]
+    print(
+        f"{first.n_trials} trials ({first.contact_trials} with contact), hit window "
+        f"[-{params.early_tolerance_s:g}, +{params.late_tolerance_s:g}] s around contact"
+    )
+    print(
+        f"{'method':>16} {'mode':>7} {'det.rate':>8} {'FA/trial':>8} {'FA/min':>6} "
+        f"{'|err|med':>8} {'|err|p95':>8} {'lat.med':>7} {'lat.p95':>7} {'lat.max':>7}  (s)"
+    )
+    for s in report.methods:
         print(
-            json.dumps(
-                {
-                    "methods": [s.to_dict() for s in scores],
-                    "failures": failures,
-                    "trials": len(files) - len(skipped),
-                    "skipped": skipped,
-                }
-            )
+            f"{s.method:>16} {s.mode:>7} {_fmt(s.detection_rate):>8} "
+            f"{_fmt(s.false_alarms_per_trial):>8} {_fmt(s.false_alarms_per_min):>6} "
+            f"{_fmt(s.abs_error_median_s):>8} {_fmt(s.abs_error_p95_s):>8} "
+            f"{_fmt(s.latency_median_s):>7} {_fmt(s.latency_p95_s):>7} {_fmt(s.latency_max_s):>7}"
         )
-    else:
+    if report.estimation:
+        est = summarise(report.estimation)["all"]
         print(
-            f"{len(files) - len(skipped)} trials "
-            f"({sum(f.t_contact_s is not None for f in files)} with contact), "
-            f"wavelet {args.wavelet}, {args.mode}"
+            f"collision force m*beta*v vs true ridge force ({est['n_trials']} trials with "
+            f"contact): median correlation {_fmt(est['corr_median'])}, median lag "
+            f"{_fmt(est['lag_median_s'])} s"
         )
-        print(
-            f"{'method':>16} {'det. rate':>9} {'FA trials':>9} {'timing err':>10} "
-            f"{'|err|':>6} {'latency':>8} {'lat. p90':>8}"
-        )
-        for s in scores:
-            print(
-                f"{s.method:>16} {_fmt(s.detection_rate, '', 2):>9} {s.false_alarm_trials:>9d} "
-                f"{_fmt(s.timing_error_median_s, ' s'):>10} {_fmt(s.timing_error_mean_abs_s):>6} "
-                f"{_fmt(s.latency_median_s, ' s'):>8} {_fmt(s.latency_p90_s, ' s'):>8}"
-            )
-        for f in failures:
-            print(f"FAIL: {f}")
-    return 1 if failures else 0
-
-
-def _thresholds(args: argparse.Namespace, scores) -> list[str]:
-    out = []
-    for s in scores:
-        if (
-            args.min_detection_rate is not None
-            and (s.detection_rate or 0.0) < args.min_detection_rate
-        ):
-            out.append(
-                f"{s.method}: detection rate {_fmt(s.detection_rate)} < {args.min_detection_rate}"
-            )
-        if args.max_latency is not None and (
-            s.latency_median_s is None or s.latency_median_s > args.max_latency
-        ):
-            out.append(
-                f"{s.method}: median latency {_fmt(s.latency_median_s, ' s')} "
-                f"> {args.max_latency} s"
-            )
-        if args.max_false_alarm_rate is not None and s.trials:
-            rate = s.false_alarm_trials / s.trials
-            if rate > args.max_false_alarm_rate:
-                out.append(f"{s.method}: false-alarm rate {rate:.2f} > {args.max_false_alarm_rate}")
-    return out
-
-
-def _write_csv(path: Path, per_trial) -> None:
-    from dataclasses import asdict
-
-    from detector.fileio import atomic_path
-
-    rows = [{"method": m, **asdict(s)} for m, scores in per_trial.items() for s in scores]
-    with atomic_path(path) as tmp, tmp.open("w", newline="") as f:
-        writer = csv.DictWriter(f, fieldnames=list(rows[0]))
-        writer.writeheader()
-        writer.writerows(rows)

@@ -1,0 +1,34 @@
+"""Synthetic trial MCAPs (the detector tests' clear collisions) with paddysim ground truth."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from _synthetic import collision_trace
+from paddysim.recording import write_trial_mcap
+from paddysim.results import GroundTruthSeries, TrialResult, TrialSummary
+
+
+def write_synthetic_trial(path, rng, t_c: float | None, height_mm: float) -> None:
+    """A synthetic trace with known contact time, written as a paddysim trial MCAP."""
+    syn = collision_trace(rng, t_c=t_c, beta_step=5.0)  # the detector tests' clear collision
+    imu = syn.trace
+    m = 10
+    t = np.linspace(0.0, imu.t[-1], m)
+    z3, z1 = np.zeros((m, 3)), np.zeros(m)
+    quat = np.tile([1.0, 0.0, 0.0, 0.0], (m, 1))
+    gt = GroundTruthSeries(
+        t=t,
+        pos=z3,
+        quat=quat,
+        linvel=z3,
+        angvel=z3,
+        ridge_force=z3,
+        ridge_normal=z1,
+        buoyancy=z3,
+        drag=z3,
+        wheel_load=np.zeros((m, 2)),
+        motor=z1,
+    )
+    summary = TrialSummary(height_mm=height_mm, seed=0, t_contact_s=t_c, file=str(path))
+    write_trial_mcap(path, TrialResult(imu=imu, ground_truth=gt, summary=summary))
