@@ -6,6 +6,7 @@ the end-to-end tests use the real one.
 
 from __future__ import annotations
 
+import importlib
 import json
 import sys
 import types
@@ -17,6 +18,7 @@ from mcap.reader import make_reader
 from mcap_ros2.decoder import DecoderFactory
 
 import detector
+from detector import pipeline
 from detector.io.mcap_reader import read_mcap
 from paddysim.cli import main
 from test_readers import (
@@ -30,6 +32,8 @@ from test_readers import (
 
 JSON_KEYS = {"file", "method", "wavelet", "mode", "t0_stamp_s", "detections", "warnings"}
 DETECTION_KEYS = {"t_collision_s", "t_decision_s", "strength"}
+#: Online detections also carry the stranding risk (issue 9).
+ONLINE_DETECTION_KEYS = DETECTION_KEYS | {"p_stranded", "t_risk_s"}
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -79,6 +83,10 @@ def fake_pipeline(monkeypatch):
         if getattr(module, "fail_plot", False):
             raise RuntimeError("plot failed half-way")
 
+    real = importlib.import_module("detector.pipeline")
+    for name in ("METHODS", "MODES", "DEFAULT_ONLINE_METHOD", "make_detector"):
+        if hasattr(real, name):
+            setattr(module, name, getattr(real, name))
     module.detect = detect
     module.plot = plot
     module.calls = calls
@@ -95,7 +103,8 @@ def mcap_file(tmp_path, rng):
 
 
 def test_json_output_has_exactly_the_documented_keys(mcap_file, fake_pipeline, capsys):
-    code = main(["detect", str(mcap_file), "--json", "--wavelet", "morlet", "--mode", "online"])
+    argv = ["detect", str(mcap_file), "--json", "--wavelet", "morlet", "--mode", "online"]
+    code = main([*argv, "--method", "paper"])
     out, err = capsys.readouterr()
     assert code == 0
     assert err == ""
@@ -104,11 +113,28 @@ def test_json_output_has_exactly_the_documented_keys(mcap_file, fake_pipeline, c
     assert doc["file"] == str(mcap_file)
     assert (doc["method"], doc["wavelet"], doc["mode"]) == ("paper", "morlet", "online")
     assert doc["t0_stamp_s"] == 0.0
-    assert doc["detections"] == [{"t_collision_s": 7.0, "t_decision_s": 10.0, "strength": -2.5}]
-    assert set(doc["detections"][0]) == DETECTION_KEYS
+    (det,) = doc["detections"]
+    assert set(det) == ONLINE_DETECTION_KEYS  # online: with the stranding risk
+    assert {k: det[k] for k in DETECTION_KEYS} == {
+        "t_collision_s": 7.0,
+        "t_decision_s": 10.0,
+        "strength": -2.5,
+    }
     assert doc["warnings"] == ["pipeline says hi"]
     call = fake_pipeline.calls[0]
     assert (call["method"], call["wavelet"], call["mode"]) == ("paper", "morlet", "online")
+
+
+@pytest.mark.parametrize(
+    ("mode", "expected"),
+    [("offline", "paper"), ("online", getattr(pipeline, "DEFAULT_ONLINE_METHOD", "paper"))],
+)
+def test_default_method_depends_on_the_mode(mcap_file, fake_pipeline, capsys, mode, expected):
+    assert main(["detect", str(mcap_file), "--json", "--mode", mode]) == 0
+    doc = json.loads(capsys.readouterr().out)
+    assert doc["method"] == expected and fake_pipeline.calls[0]["method"] == expected
+    keys = ONLINE_DETECTION_KEYS if mode == "online" else DETECTION_KEYS
+    assert set(doc["detections"][0]) == keys
 
 
 def test_human_output_lists_detections_and_a_verdict(mcap_file, fake_pipeline, capsys):

@@ -124,7 +124,7 @@ def test_detect_serial_end_to_end_over_a_pty():
     tty.setraw(slave)
     frames = _capture()
     t0 = time.monotonic()
-    proc = _start(os.ttyname(slave), "--motor-on", "2", "--motor-off", "14")
+    proc = _start(os.ttyname(slave), "--method", "paper", "--motor-on", "2", "--motor-off", "14")
     lines: list[tuple[float, str]] = []
     errors: list[tuple[float, str]] = []
     pumps = [_read_lines(proc.stdout, t0, lines), _read_lines(proc.stderr, t0, errors)]
@@ -203,3 +203,64 @@ def test_missing_pyserial_is_a_one_line_usage_error(monkeypatch, capsys):
     assert (
         err == "paddysim: error: live serial input needs pyserial: pip install 'paddysim[serial]'\n"
     )
+
+
+# --- the live loop (detector.io.streaming) ------------------------------------------------------
+
+
+def test_run_stream_gates_the_motor_and_reports_as_decided():
+    from types import SimpleNamespace
+
+    from detector.detect import Detection
+    from detector.io.checks import motor_from_times
+    from detector.io.streaming import run_stream
+
+    class Echo:  # decides a collision at every motor start edge
+        def __init__(self):
+            self.u: list[float] = []
+
+        def push(self, t, accel, gyro, u_m):
+            self.u.append(u_m)
+            edge = len(self.u) > 1 and u_m > self.u[-2]
+            return [Detection(t_collision_s=t, t_decision_s=t, strength=1.0)] if edge else []
+
+    class Risk:
+        def push(self, t, accel, gyro, u_m, dets):
+            return [SimpleNamespace(t_collision_s=d.t_collision_s, p_stranded=0.5) for d in dets]
+
+    t = np.arange(40) * 0.05
+    samples = [SimpleNamespace(t=float(x), accel=np.zeros(3), gyro=np.zeros(3)) for x in t]
+    seen, risks = [], []
+    det = Echo()
+    record = run_stream(
+        samples,
+        det,
+        motor_on_s=0.5,
+        motor_off_s=1.5,
+        risk=Risk(),
+        on_detection=seen.append,
+        on_risk=risks.append,
+    )
+    assert det.u == list(motor_from_times(t, 0.5, 1.5))  # the readers' rule, sample by sample
+    assert [d.t_collision_s for d in seen] == pytest.approx([0.5])
+    assert record.detections == seen and record.risks == risks and len(risks) == 1
+    trace = record.trace(t0_stamp_s=0.0, source="test")
+    assert trace.n == 40 and np.array_equal(trace.motor, det.u)
+
+
+def test_run_stream_ends_on_ctrl_c():
+    from types import SimpleNamespace
+
+    from detector.io.streaming import run_stream
+
+    def samples():
+        for k in range(5):
+            yield SimpleNamespace(t=k * 0.05, accel=np.zeros(3), gyro=np.zeros(3))
+        raise KeyboardInterrupt
+
+    class Quiet:
+        def push(self, t, accel, gyro, u_m):
+            return []
+
+    record = run_stream(samples(), Quiet())
+    assert record.interrupted and record.n == 5 and record.motor == [1.0] * 5

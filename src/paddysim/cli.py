@@ -31,13 +31,7 @@ def build_parser() -> argparse.ArgumentParser:
     parser.add_argument("--version", action="version", version=f"paddysim {__version__}")
     sub = parser.add_subparsers(dest="command", required=True, parser_class=_Parser)
     for name in COMMANDS:
-        try:
-            module = importlib.import_module(f"paddysim.commands.{name}")
-        except ModuleNotFoundError as exc:  # a subcommand not built yet
-            if exc.name != f"paddysim.commands.{name}":
-                raise
-            continue
-        module.add_parser(sub)
+        importlib.import_module(f"paddysim.commands.{name}").add_parser(sub)
     return parser
 
 

@@ -31,7 +31,6 @@ __all__ = [
 FORMATS = ("auto", "mcap", "csv", "witmotion-txt", "witmotion-bin")
 
 _SNIFF_BYTES = 4096
-_MCAP_MAGIC = b"\x89MCAP0\r\n"
 _WITMOTION_MARKERS = ("chiptime", "chip time", "anglex(deg)", "angle x(deg)")
 
 
@@ -56,6 +55,7 @@ def detect_format(path: str | os.PathLike[str]) -> str:
     ``witmotion-txt``; other text -> ``csv``.  Raises :class:`ReadError` for an empty or
     unreadable file.
     """
+    from detector.io.mcap_reader import MCAP_MAGIC
     from detector.io.witmotion import FRAME_LEN, KNOWN_TYPES, checksum
 
     p = Path(path)
@@ -66,7 +66,7 @@ def detect_format(path: str | os.PathLike[str]) -> str:
         raise ReadError(f"cannot open {p}: {exc.strerror}") from exc
     if not head:
         raise ReadError(f"{p.name}: empty file")
-    if head.startswith(_MCAP_MAGIC) or p.suffix.lower() == ".mcap":
+    if head.startswith(MCAP_MAGIC) or p.suffix.lower() == ".mcap":
         return "mcap"
     for k in range(min(len(head) - FRAME_LEN, 2 * FRAME_LEN) + 1):
         frame = head[k : k + FRAME_LEN]

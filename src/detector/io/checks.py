@@ -351,17 +351,10 @@ def nominal_interval(median_dt: float, limits: CheckLimits) -> float:
     return median_dt
 
 
-def resample_uniform(raw: RawSamples, *, dt: float | None, limits: CheckLimits) -> Resampled:
-    """Check gaps and length; resample to a uniform grid when the timestamps jitter.
-
-    ``dt`` (s) is the target interval (None: the median interval, snapped to a whole-Hz
-    rate by :func:`nominal_interval`).  Times are returned
-    relative to the first sample.  Accel, gyro and angles (unwrapped) are interpolated
-    linearly; the motor command is held (zero-order).
-    """
-    t = raw.t - raw.t[0]
+def _check_span(t: FloatArray, d: FloatArray, limits: CheckLimits) -> float:
+    """The duration of times ``t`` (s, from 0; ``d`` their intervals) after the gap and
+    length checks (ReadError when one fails)."""
     n = t.shape[0]
-    d = np.diff(t)
     if n >= 2 and d.max() > limits.max_gap_s:
         i = int(np.argmax(d))
         raise ReadError(
@@ -374,6 +367,31 @@ def resample_uniform(raw: RawSamples, *, dt: float | None, limits: CheckLimits) 
             f"trace is {duration:.2f} s long ({n} samples); the wavelet bands need at "
             f"least {limits.min_duration_s:g} s"
         )
+    return duration
+
+
+def _interp3(t: FloatArray, arr: FloatArray, t_new: FloatArray, unwrap: bool = False) -> FloatArray:
+    """Linear interpolation of (N, 3) ``arr`` from ``t`` to ``t_new``; angles (rad)
+    unwrapped first and wrapped back to [-pi, pi)."""
+    src = np.unwrap(arr, axis=0) if unwrap else arr
+    out = np.column_stack([np.interp(t_new, t, src[:, k]) for k in range(3)])
+    if unwrap:
+        out = (out + np.pi) % (2 * np.pi) - np.pi
+    return out
+
+
+def resample_uniform(raw: RawSamples, *, dt: float | None, limits: CheckLimits) -> Resampled:
+    """Check gaps and length; resample to a uniform grid when the timestamps jitter.
+
+    ``dt`` (s) is the target interval (None: the median interval, snapped to a whole-Hz
+    rate by :func:`nominal_interval`).  Times are returned
+    relative to the first sample.  Accel, gyro and angles (unwrapped) are interpolated
+    linearly; the motor command is held (zero-order).
+    """
+    t = raw.t - raw.t[0]
+    n = t.shape[0]
+    d = np.diff(t)
+    duration = _check_span(t, d, limits)
     median = float(np.median(d))
     target = nominal_interval(median, limits) if dt is None else dt
     jitter = np.abs(d - target)
@@ -385,24 +403,11 @@ def resample_uniform(raw: RawSamples, *, dt: float | None, limits: CheckLimits) 
         irregular = np.ones_like(d, dtype=bool)
     t_new = np.arange(0.0, duration + 0.5 * target, target)
     t_new = t_new[t_new <= duration + _FLOAT_SLACK * target]  # no extrapolation
-
-    def interp(arr: FloatArray | None, unwrap: bool = False) -> FloatArray | None:
-        if arr is None:
-            return None
-        src = np.unwrap(arr, axis=0) if unwrap else arr
-        out = np.column_stack([np.interp(t_new, t, src[:, k]) for k in range(3)])
-        if unwrap:
-            out = (out + np.pi) % (2 * np.pi) - np.pi
-        return out
-
-    accel = interp(raw.accel)
-    gyro = interp(raw.gyro)
-    assert accel is not None and gyro is not None
     resampled = RawSamples(
         t=t_new,
-        accel=accel,
-        gyro=gyro,
-        angles=interp(raw.angles, unwrap=True),
+        accel=_interp3(t, raw.accel, t_new),
+        gyro=_interp3(t, raw.gyro, t_new),
+        angles=None if raw.angles is None else _interp3(t, raw.angles, t_new, unwrap=True),
         motor=None if raw.motor is None else _hold(t, raw.motor, t_new),
     )
     if dt is not None and not math.isclose(dt, median, rel_tol=limits.jitter_tolerance):

@@ -16,7 +16,7 @@ from __future__ import annotations
 
 import json
 import os
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import IO, Any
 
@@ -93,13 +93,6 @@ def _summary_channels(reader: McapReader, path: Path) -> list[ChannelInfo]:
     return out
 
 
-def list_channels(path: str | os.PathLike[str]) -> list[ChannelInfo]:
-    """List the channels of an MCAP file (topic, schema name, message count)."""
-    p = Path(path)
-    with _open_file(p) as f:
-        return _summary_channels(_open_reader(f, p), p)
-
-
 def _open_file(p: Path) -> IO[bytes]:
     try:
         return open(p, "rb")
@@ -167,42 +160,22 @@ def read_mcap(
         imu_topic = _pick_imu_topic(channels, topic, name)
         has_motor = any(c.topic == MOTOR_TOPIC and c.schema == ros2_msgs.FLOAT64 for c in channels)
         topics = [imu_topic] + ([MOTOR_TOPIC] if has_motor else [])
-        stamps: list[int] = []
-        log_times: list[int] = []
-        rows: list[list[float]] = []
-        quats: list[list[float]] = []
-        orientation_valid = True
-        frame_id = ""
-        motor_t: list[int] = []
-        motor_v: list[float] = []
-        for _schema, channel, message, msg in _decoded(reader, topics, name):
-            if channel.topic == MOTOR_TOPIC:
-                motor_t.append(message.log_time)
-                motor_v.append(float(msg.data))
-                continue
-            stamps.append(_stamp_ns(msg.header))
-            log_times.append(message.log_time)
-            frame_id = frame_id or msg.header.frame_id
-            a, w, q = msg.linear_acceleration, msg.angular_velocity, msg.orientation
-            rows.append([a.x, a.y, a.z, w.x, w.y, w.z])
-            quats.append([q.x, q.y, q.z, q.w])
-            if msg.orientation_covariance[0] == -1.0:
-                orientation_valid = False
-    if not rows:
+        msgs = _collect_imu(_decoded(reader, topics, name))
+    if not msgs.rows:
         raise ReadError(f"{name}: topic {imu_topic} has no messages")
     warnings: list[str] = []
-    stamp_arr = np.asarray(stamps, dtype=np.int64)
-    log_arr = np.asarray(log_times, dtype=np.int64)
+    stamp_arr = np.asarray(msgs.stamps, dtype=np.int64)
+    log_arr = np.asarray(msgs.log_times, dtype=np.int64)
     if not stamp_arr.any():
         warnings.append(f"{imu_topic}: header stamps are all zero; using log times")
         stamp_arr = log_arr
-    data = np.asarray(rows, dtype=float)
-    angles = _angles(np.asarray(quats, dtype=float)) if orientation_valid else None
+    data = np.asarray(msgs.rows, dtype=float)
+    angles = _angles(np.asarray(msgs.quats, dtype=float)) if msgs.orientation_valid else None
     motor = None
-    if motor_t:
-        mt = np.asarray(motor_t, dtype=np.int64)
+    if msgs.motor_t:
+        mt = np.asarray(msgs.motor_t, dtype=np.int64)
         idx = np.searchsorted(mt, log_arr, side="right") - 1
-        motor = np.where(idx >= 0, np.asarray(motor_v)[np.clip(idx, 0, None)], 0.0)
+        motor = np.where(idx >= 0, np.asarray(msgs.motor_v)[np.clip(idx, 0, None)], 0.0)
     t_ns = stamp_arr - stamp_arr[0]
     raw = RawSamples(t=t_ns * _NS, accel=data[:, :3], gyro=data[:, 3:], angles=angles, motor=motor)
     return finalize(
@@ -215,8 +188,41 @@ def read_mcap(
         motor_off_s=motor_off_s,
         limits=limits,
         warnings=warnings,
-        meta={"topic": imu_topic, "frame_id": frame_id, "format": "mcap", "path": str(p)},
+        meta={"topic": imu_topic, "frame_id": msgs.frame_id, "format": "mcap", "path": str(p)},
     )
+
+
+@dataclass(kw_only=True)
+class _ImuMessages:
+    """The decoded IMU and motor messages of a file, as lists (ns, SI)."""
+
+    stamps: list[int] = field(default_factory=list)
+    log_times: list[int] = field(default_factory=list)
+    rows: list[list[float]] = field(default_factory=list)  # ax, ay, az, wx, wy, wz
+    quats: list[list[float]] = field(default_factory=list)  # x, y, z, w
+    orientation_valid: bool = True
+    frame_id: str = ""
+    motor_t: list[int] = field(default_factory=list)
+    motor_v: list[float] = field(default_factory=list)
+
+
+def _collect_imu(decoded: Any) -> _ImuMessages:
+    """Gather ``(schema, channel, message, msg)`` tuples of the IMU and motor topics."""
+    out = _ImuMessages()
+    for _schema, channel, message, msg in decoded:
+        if channel.topic == MOTOR_TOPIC:
+            out.motor_t.append(message.log_time)
+            out.motor_v.append(float(msg.data))
+            continue
+        out.stamps.append(_stamp_ns(msg.header))
+        out.log_times.append(message.log_time)
+        out.frame_id = out.frame_id or msg.header.frame_id
+        a, w, q = msg.linear_acceleration, msg.angular_velocity, msg.orientation
+        out.rows.append([a.x, a.y, a.z, w.x, w.y, w.z])
+        out.quats.append([q.x, q.y, q.z, q.w])
+        if msg.orientation_covariance[0] == -1.0:
+            out.orientation_valid = False
+    return out
 
 
 def _angles(quat_xyzw: FloatArray) -> FloatArray | None:
@@ -293,38 +299,51 @@ def read_ground_truth(path: str | os.PathLike[str]) -> dict[str, FloatArray]:
         reader = _open_reader(f, p)
         channels = _summary_channels(reader, p)
         present = {c.topic for c in channels}
-        imu_topic = None
         try:
-            imu_topic = _pick_imu_topic(channels, None, p.name)
+            imu_topic: str | None = _pick_imu_topic(channels, None, p.name)
         except ReadError:
             imu_topic = None
         wanted = {topic: key for key, (topic, _kind) in GROUND_TRUTH_TOPICS.items()}
         topics = [t for t in wanted if t in present]
-        series: dict[str, tuple[list[int], list[list[float]]]] = {k: ([], []) for k in wanted}
         t_first: int | None = None
         if imu_topic is not None:
             for _s, _c, _m, msg in _decoded(reader, [imu_topic], p.name):
                 t_first = _stamp_ns(msg.header)
                 break
-        for _s, channel, message, msg in _decoded(reader, topics, p.name):
-            key = wanted[channel.topic]
-            kind = GROUND_TRUTH_TOPICS[key][1]
-            times, values = series[channel.topic]
-            if kind == "float":
-                times.append(message.log_time)
-                values.append([float(msg.data)])
-                continue
-            times.append(_stamp_ns(msg.header))
-            if kind == "odom":
-                pos, q = msg.pose.pose.position, msg.pose.pose.orientation
-                lin, ang = msg.twist.twist.linear, msg.twist.twist.angular
-                pose_row = [pos.x, pos.y, pos.z, q.w, q.x, q.y, q.z]
-                values.append([*pose_row, lin.x, lin.y, lin.z, ang.x, ang.y, ang.z])
-            elif kind == "force":
-                values.append([msg.wrench.force.x, msg.wrench.force.y, msg.wrench.force.z])
-            else:
-                values.append([msg.wrench.force.z])
-    base = t_first if t_first is not None else 0
+        series = _collect_ground_truth(_decoded(reader, topics, p.name), wanted)
+    return _ground_truth_arrays(series, wanted, t_first if t_first is not None else 0)
+
+
+def _ground_truth_row(kind: str, msg: Any) -> list[float]:
+    """The values of one ground-truth message of ``kind`` (see GROUND_TRUTH_TOPICS)."""
+    if kind == "float":
+        return [float(msg.data)]
+    if kind == "odom":
+        pos, q = msg.pose.pose.position, msg.pose.pose.orientation
+        lin, ang = msg.twist.twist.linear, msg.twist.twist.angular
+        return [pos.x, pos.y, pos.z, q.w, q.x, q.y, q.z, lin.x, lin.y, lin.z, ang.x, ang.y, ang.z]
+    if kind == "force":
+        return [msg.wrench.force.x, msg.wrench.force.y, msg.wrench.force.z]
+    return [msg.wrench.force.z]
+
+
+def _collect_ground_truth(
+    decoded: Any, wanted: dict[str, str]
+) -> dict[str, tuple[list[int], list[list[float]]]]:
+    """topic -> (times in ns: log time for Float64, else header stamp; value rows)."""
+    series: dict[str, tuple[list[int], list[list[float]]]] = {t: ([], []) for t in wanted}
+    for _s, channel, message, msg in decoded:
+        kind = GROUND_TRUTH_TOPICS[wanted[channel.topic]][1]
+        times, values = series[channel.topic]
+        times.append(message.log_time if kind == "float" else _stamp_ns(msg.header))
+        values.append(_ground_truth_row(kind, msg))
+    return series
+
+
+def _ground_truth_arrays(
+    series: dict[str, tuple[list[int], list[list[float]]]], wanted: dict[str, str], base: int
+) -> dict[str, FloatArray]:
+    """The dict of :func:`read_ground_truth` from the collected series (base: first IMU ns)."""
     out: dict[str, FloatArray] = {}
     for topic, (times, values) in series.items():
         if not times:
@@ -339,14 +358,8 @@ def read_ground_truth(path: str | os.PathLike[str]) -> dict[str, FloatArray]:
             rot = Rotation.from_quat(v[:, [4, 5, 6, 3]])
             out["linvel"] = rot.apply(v[:, 7:10])
             out["angvel"] = v[:, 10:13]
-        elif key.startswith("wheel_load_"):
-            out[key] = v[:, 0]
-            out[f"{key}_t"] = t
-        elif v.shape[1] == 1:
-            out[key] = v[:, 0]
-            out[f"{key}_t"] = t
         else:
-            out[key] = v
+            out[key] = v[:, 0] if v.shape[1] == 1 else v
             out[f"{key}_t"] = t
     if "wheel_load_left" in out and "wheel_load_right" in out:
         left, right = out.pop("wheel_load_left"), out.pop("wheel_load_right")

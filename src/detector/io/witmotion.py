@@ -471,6 +471,115 @@ def _merge_datetime(cells: list[str]) -> list[str]:
     return out
 
 
+def _find_header(lines: list[str], name: str) -> tuple[int, str | None, list[str]]:
+    """Index, delimiter and cells of the WitMotion header line."""
+    header_at = next(
+        (k for k, line in enumerate(lines) if _is_header(split_line(line, detect_delimiter(line)))),
+        None,
+    )
+    if header_at is None:
+        raise ReadError(
+            f"{name}: no WitMotion header (expected columns like 'ax(g)' and 'wx(deg/s)')"
+        )
+    delimiter = detect_delimiter(lines[header_at])
+    return header_at, delimiter, split_line(lines[header_at], delimiter)
+
+
+def _data_rows(
+    lines: list[str], header_at: int, delimiter: str | None, n_fields: int, name: str
+) -> list[tuple[int, list[str]]]:
+    """(line number, cells) of every data row after the header."""
+    rows = []
+    for line_no, line in enumerate(lines[header_at + 1 :], start=header_at + 2):
+        if not line.strip():
+            continue
+        cells = split_line(line, delimiter)
+        if delimiter is None:
+            cells = _merge_datetime(cells)
+        while len(cells) > n_fields and cells[-1] == "":
+            cells.pop()
+        if len(cells) != n_fields:
+            raise ReadError(
+                f"{name}: line {line_no} has {len(cells)} fields, the header has {n_fields}"
+            )
+        rows.append((line_no, cells))
+    if not rows:
+        raise ReadError(f"{name}: header but no data rows")
+    return rows
+
+
+def _time_columns(header: list[str], first: list[str], name: str) -> tuple[int | None, int | None]:
+    """(numeric time column, clock column): exactly one of them is not None."""
+    numeric_time = next(
+        (
+            k
+            for k, cell in enumerate(header)
+            if (c := parse_column(cell)) is not None and c.quantity == "time" and c.unit
+        ),
+        None,
+    )
+    if numeric_time is not None:
+        return numeric_time, None
+    # the sensor's chip clock first, then the PC's receive time
+    clock = next(
+        (
+            k
+            for key in ("chiptime", "time")
+            for k, cell in enumerate(header)
+            if _clock_key(cell) == key and ":" in first[k]
+        ),
+        None,
+    )
+    if clock is None:
+        raise ReadError(
+            f"{name}: no time column ('Time(s)' or a 'Chiptime' clock); header: {', '.join(header)}"
+        )
+    return None, clock
+
+
+def _parse_cells(
+    rows: list[tuple[int, list[str]]],
+    header: list[str],
+    *,
+    clock: int | None,
+    used: set[int],
+    decimal_comma: bool,
+    name: str,
+) -> tuple[np.ndarray, np.ndarray]:
+    """The numeric table (NaN where unused) and the clock column in microseconds."""
+    data = np.full((len(rows), len(header)), np.nan)
+    t_us = np.zeros(len(rows), dtype=np.int64)
+    for r, (line_no, cells) in enumerate(rows):
+        for c, cell in enumerate(cells):
+            if c == clock:
+                try:
+                    t_us[r] = clock_microseconds(cell)
+                except ValueError:
+                    raise ReadError(
+                        f"{name}: line {line_no}: bad time {cell!r} in column {header[c]!r}"
+                    ) from None
+                continue
+            if c not in used:
+                continue
+            try:
+                data[r, c] = to_float(cell, decimal_comma=decimal_comma)
+            except ValueError:
+                raise ReadError(
+                    f"{name}: line {line_no}, column {header[c]!r}: not a number: {cell!r}"
+                ) from None
+    return data, t_us
+
+
+def _clock_times(t_us: np.ndarray) -> tuple[np.ndarray, float]:
+    """(t in s from the first sample, first time in s) of a clock column in us.
+
+    A clock-only time wraps at midnight: unwrapped (a jump back by more than 12 h).
+    """
+    wraps = np.concatenate([[0], np.cumsum(np.diff(t_us) < -_US_PER_DAY // 2)])
+    t_us = t_us + wraps * _US_PER_DAY
+    return (t_us - t_us[0]) / _US_PER_S, int(t_us[0]) / _US_PER_S
+
+
 def read_witmotion_txt(
     path: str | os.PathLike[str],
     *,
@@ -488,94 +597,27 @@ def read_witmotion_txt(
     """
     p = Path(path)
     lines = read_lines(p)
-    header_at = next(
-        (k for k, line in enumerate(lines) if _is_header(split_line(line, detect_delimiter(line)))),
-        None,
-    )
-    if header_at is None:
-        raise ReadError(
-            f"{p.name}: no WitMotion header (expected columns like 'ax(g)' and 'wx(deg/s)')"
-        )
-    delimiter = detect_delimiter(lines[header_at])
-    header = split_line(lines[header_at], delimiter)
-    rows = []
-    for line_no, line in enumerate(lines[header_at + 1 :], start=header_at + 2):
-        if not line.strip():
-            continue
-        cells = split_line(line, delimiter)
-        if delimiter is None:
-            cells = _merge_datetime(cells)
-        while len(cells) > len(header) and cells[-1] == "":
-            cells.pop()
-        if len(cells) != len(header):
-            raise ReadError(
-                f"{p.name}: line {line_no} has {len(cells)} fields, the header has {len(header)}"
-            )
-        rows.append((line_no, cells))
-    if not rows:
-        raise ReadError(f"{p.name}: header but no data rows")
-    numeric_time = next(
-        (
-            k
-            for k, cell in enumerate(header)
-            if (c := parse_column(cell)) is not None and c.quantity == "time" and c.unit
-        ),
-        None,
-    )
-    clock = None
-    if numeric_time is None:
-        first = rows[0][1]
-        # the sensor's chip clock first, then the PC's receive time
-        clock = next(
-            (
-                k
-                for name in ("chiptime", "time")
-                for k, cell in enumerate(header)
-                if _clock_key(cell) == name and ":" in first[k]
-            ),
-            None,
-        )
-        if clock is None:
-            raise ReadError(
-                f"{p.name}: no time column ('Time(s)' or a 'Chiptime' clock); "
-                f"header: {', '.join(header)}"
-            )
+    header_at, delimiter, header = _find_header(lines, p.name)
+    rows = _data_rows(lines, header_at, delimiter, len(header), p.name)
+    numeric_time, clock = _time_columns(header, rows[0][1], p.name)
     masked = [
         "" if (k == clock or (_clock_key(c) in _CLOCK_NAMES and k != numeric_time)) else c
         for k, c in enumerate(header)
     ]
     columns = build_columns(masked, {}, p.name)
-    decimal_comma = delimiter != ","
-    used = set(columns.index.values())
-    data = np.full((len(rows), len(header)), np.nan)
-    t_us = np.zeros(len(rows), dtype=np.int64)
-    for r, (line_no, cells) in enumerate(rows):
-        for c, cell in enumerate(cells):
-            if c == clock:
-                try:
-                    t_us[r] = clock_microseconds(cell)
-                except ValueError:
-                    raise ReadError(
-                        f"{p.name}: line {line_no}: bad time {cell!r} in column {header[c]!r}"
-                    ) from None
-                continue
-            if c not in used:
-                continue
-            try:
-                data[r, c] = to_float(cell, decimal_comma=decimal_comma)
-            except ValueError:
-                raise ReadError(
-                    f"{p.name}: line {line_no}, column {header[c]!r}: not a number: {cell!r}"
-                ) from None
+    data, t_us = _parse_cells(
+        rows,
+        header,
+        clock=clock,
+        used=set(columns.index.values()),
+        decimal_comma=delimiter != ",",
+        name=p.name,
+    )
     if clock is None:
         t = columns.column(data, "time")
         t0_stamp_s = float(t[0])
     else:
-        # a clock-only time wraps at midnight: unwrap (a jump back by more than 12 h)
-        wraps = np.concatenate([[0], np.cumsum(np.diff(t_us) < -_US_PER_DAY // 2)])
-        t_us = t_us + wraps * _US_PER_DAY
-        t = (t_us - t_us[0]) / _US_PER_S
-        t0_stamp_s = int(t_us[0]) / _US_PER_S
+        t, t0_stamp_s = _clock_times(t_us)
     warnings: list[str] = []
     raw = raw_from_table(data, t, columns, p.name, warnings)
     return finalize(

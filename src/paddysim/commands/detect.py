@@ -6,9 +6,14 @@ Times on the command line and in the output are s from the first IMU sample.
 
 Output: the detections and a one-line verdict, or with ``--json`` exactly one JSON
 object ``{"file", "method", "wavelet", "mode", "t0_stamp_s", "detections":
-[{"t_collision_s", "t_decision_s", "strength"}], "warnings"}``.  With ``--serial
---json`` the output is JSON Lines: ``{"event": "detection", ...}`` per detection as it
-is decided, then one ``{"event": "end", ...}`` object with the keys above.
+[{"t_collision_s", "t_decision_s", "strength"}], "warnings"}``; online detections also
+carry ``p_stranded`` (probability that the collision strands the robot, from the
+profile's risk model; null without one) and ``t_risk_s`` (when that estimate was made).
+With ``--serial --json`` the output is JSON Lines: ``{"event": "detection", ...}`` per
+detection as it is decided, ``{"event": "risk", ...}`` per risk estimate, then one
+``{"event": "end", ...}`` object with the keys above.  Without ``--method`` the offline
+default is the paper's rule and the online default the best online method
+(``detector.pipeline.DEFAULT_ONLINE_METHOD``).
 Exit codes: 0 success (with or without detections), 2 bad input, 1 internal error.
 """
 
@@ -24,18 +29,19 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-import numpy as np
-
+from detector import pipeline
 from detector.fileio import atomic_path
 from detector.io import FORMATS, ReadError, ReadOptions, parse_mount, read_trace
 from detector.io.mcap_reader import TRIAL_METADATA
 from detector.trace import ImuTrace
+from detector.wavelets import WAVELET_NAMES
 from paddysim.commands._output import check_output
 from paddysim.errors import UsageError
 
-METHODS = ("paper", "beta-threshold", "accel-threshold", "cusum")
-WAVELETS = ("paul", "morlet", "mexhat")
-MODES = ("offline", "online")
+METHODS = pipeline.METHODS
+MODES = pipeline.MODES
+#: The paper's rule offline; the best online method online (issue 8).
+DEFAULT_OFFLINE_METHOD = "paper"
 DEFAULT_BAUD = 9600  # HWT905-TTL factory baud rate (WitMotion manual)
 DEFAULT_RATE_HZ = 20.0  # Hz; the paper's IMU rate (dt = 0.05 s)
 
@@ -60,8 +66,12 @@ def add_parser(subparsers: Any) -> None:
         metavar="HZ",
         help="binary/serial: sample rate (default 20); other formats: resample to it",
     )
-    p.add_argument("--method", choices=METHODS, default="paper")
-    p.add_argument("--wavelet", choices=WAVELETS, default="paul")
+    p.add_argument(
+        "--method",
+        choices=METHODS,
+        help="detector (default: paper offline, the best online method online)",
+    )
+    p.add_argument("--wavelet", choices=WAVELET_NAMES, default="paul")
     p.add_argument("--mode", choices=MODES, default="offline")
     p.add_argument(
         "--profile",
@@ -85,13 +95,6 @@ def add_parser(subparsers: Any) -> None:
 
 
 @dataclass(frozen=True, kw_only=True)
-class _Detection:
-    t_collision_s: float | None
-    t_decision_s: float | None
-    strength: float | None
-
-
-@dataclass(frozen=True, kw_only=True)
 class _LiveResult:
     """A DetectionResult-like record of a live session (for ``--write-mcap``)."""
 
@@ -110,13 +113,21 @@ def _finite(v: Any) -> float | None:
     return f if math.isfinite(f) else None
 
 
-def detection_dict(det: Any) -> dict[str, float | None]:
-    """The JSON form of a detection (s from the first sample; None when undefined)."""
-    return {
+def detection_dict(det: Any, risk: Any = None, *, online: bool = False) -> dict[str, Any]:
+    """The JSON form of a detection (s from the first sample; None when undefined).
+
+    Online detections also carry ``p_stranded`` and ``t_risk_s`` from ``risk`` (a
+    :class:`detector.risk.RiskEstimate`, or None without a risk model).
+    """
+    out: dict[str, Any] = {
         "t_collision_s": _finite(det.t_collision_s),
         "t_decision_s": _finite(getattr(det, "t_decision_s", None)),
         "strength": _finite(getattr(det, "strength", None)),
     }
+    if online:
+        out["p_stranded"] = None if risk is None else _finite(risk.p_stranded)
+        out["t_risk_s"] = None if risk is None else _finite(risk.t_risk_s)
+    return out
 
 
 def _check_output(path: str | None, suffix: str, option: str) -> Path | None:
@@ -148,6 +159,15 @@ def _options(args: argparse.Namespace) -> ReadOptions:
     )
 
 
+def _method(args: argparse.Namespace) -> str:
+    """``--method``, or the default of the mode (paper offline, the best online method)."""
+    if args.method is not None:
+        return args.method
+    online = args.mode == "online" or args.serial is not None
+    default_online = getattr(pipeline, "DEFAULT_ONLINE_METHOD", DEFAULT_OFFLINE_METHOD)
+    return default_online if online else DEFAULT_OFFLINE_METHOD
+
+
 def run(args: argparse.Namespace) -> int:
     """Run ``paddysim detect``; returns the exit code."""
     if (args.file is None) == (args.serial is None):
@@ -155,6 +175,7 @@ def run(args: argparse.Namespace) -> int:
     plot_out = _check_output(args.plot, ".png", "--plot")
     mcap_out = _check_output(args.write_mcap, ".mcap", "--write-mcap")
     options = _options(args)
+    args.method = _method(args)
     args.loaded_profile = _profile(args)  # fail early on a bad --profile
     if args.serial is not None:
         if plot_out is not None:
@@ -167,10 +188,10 @@ def run(args: argparse.Namespace) -> int:
     except ReadError as exc:
         raise UsageError(str(exc)) from None
 
-    from detector import pipeline
+    from detector import pipeline as pipe  # (tests swap in a stand-in)
 
     try:
-        result = pipeline.detect(
+        result = pipe.detect(
             trace,
             method=args.method,
             wavelet=args.wavelet,
@@ -187,13 +208,33 @@ def run(args: argparse.Namespace) -> int:
         write_detection_mcap(mcap_out, trace, result, source=str(args.file))
     t_contact_s = _true_contact(trace)
     if plot_out is not None:
-        _plot(pipeline, result, trace, plot_out, t_contact_s)
-    detections = [detection_dict(d) for d in result.detections]
+        _plot(pipe, result, trace, plot_out, t_contact_s)
+    online = args.mode == "online"
+    risks = _risks(args.loaded_profile, trace, result.detections) if online else []
+    detections = [
+        detection_dict(d, r, online=online)
+        for d, r in zip(result.detections, risks or [None] * len(result.detections), strict=True)
+    ]
     if args.json:
         print(json.dumps(_summary(args, float(trace.t0_stamp_s), detections, warnings)))
     else:
         _print_human(args, trace, detections, warnings, t_contact_s)
     return 0
+
+
+def _risk_model(profile: Any) -> Any:
+    """The profile's stranding-risk model, or None (no ``risk`` section)."""
+    return getattr(profile, "risk", None)
+
+
+def _risks(profile: Any, trace: ImuTrace, detections: Any) -> list[Any]:
+    """One risk estimate per detection (empty without a risk model)."""
+    model = _risk_model(profile)
+    if model is None or not detections:
+        return []
+    from detector.risk import risk_for_trace
+
+    return list(risk_for_trace(trace, tuple(detections), model))
 
 
 def _true_contact(trace: ImuTrace) -> float | None:
@@ -230,13 +271,19 @@ def _summary(
     }
 
 
-def _describe(det: dict[str, float | None], online: bool) -> str:
+def _describe(det: dict[str, Any], online: bool) -> str:
     parts = [f"collision at {det['t_collision_s']:.2f} s"]
     if online and det["t_decision_s"] is not None:
         parts.append(f"decided at {det['t_decision_s']:.2f} s")
     if det["strength"] is not None:
         parts.append(f"strength {det['strength']:.3g}")
+    if det.get("p_stranded") is not None:
+        parts.append(_describe_risk(det))
     return ", ".join(parts)
+
+
+def _describe_risk(est: dict[str, Any]) -> str:
+    return f"p_stranded {est['p_stranded']:.2f} (estimated at {est['t_risk_s']:.2f} s)"
 
 
 def _verdict(detections: list[dict[str, float | None]]) -> str:
@@ -289,7 +336,9 @@ def _profile(args: argparse.Namespace) -> Any:
 
 
 def _run_serial(args: argparse.Namespace, options: ReadOptions, mcap_out: Path | None) -> int:
+    """The live loop (:func:`detector.io.streaming.run_stream`) with its printing."""
     from detector.io.serial_stream import SampleStream, open_serial, serial_reader
+    from detector.io.streaming import run_stream
 
     rate = options.rate_hz or DEFAULT_RATE_HZ
     if args.baud <= 0:
@@ -300,73 +349,104 @@ def _run_serial(args: argparse.Namespace, options: ReadOptions, mcap_out: Path |
         raise UsageError(str(exc)) from None
     warnings: list[str] = []
     if options.motor_on_s is None and options.motor_off_s is None:
-        warnings.append("live input without --motor-on/--motor-off: motor assumed on (u_m = 1)")
-    for w in warnings:
-        if not args.json:
-            print(f"paddysim: warning: {w}", file=sys.stderr)
+        _warn(
+            args, warnings, "live input without --motor-on/--motor-off: motor assumed on (u_m = 1)"
+        )
     detector = _online_detector(args, rate)
+    risk = _online_risk(args.loaded_profile, rate)
     stream = SampleStream(serial_reader(port), rate_hz=rate, mount=options.mount)
-    detections: list[dict[str, float | None]] = []
-    raw_detections: list[Any] = []
-    t_list: list[float] = []
-    accel: list[np.ndarray] = []
-    gyro: list[np.ndarray] = []
-    motor: list[float] = []
-    on = -math.inf if options.motor_on_s is None else options.motor_on_s
-    off = math.inf if options.motor_off_s is None else options.motor_off_s
     banner = f"{args.serial}: listening at {args.baud} baud, {rate:g} Hz (Ctrl-C ends)"
     print(banner, file=sys.stderr if args.json else sys.stdout, flush=True)
     try:
-        for sample in stream:
-            u_m = 1.0 if on <= sample.t < off else 0.0
-            t_list.append(sample.t)
-            accel.append(sample.accel)
-            gyro.append(sample.gyro)
-            motor.append(u_m)
-            for det in detector.push(sample.t, sample.accel, sample.gyro, u_m):
-                d = detection_dict(det)
-                detections.append(d)
-                raw_detections.append(det)
-                if args.json:
-                    print(json.dumps({"event": "detection", **d}), flush=True)
-                else:
-                    print(f"  {_describe(d, True)}", flush=True)
-    except KeyboardInterrupt:
-        pass
+        record = run_stream(
+            stream,
+            detector,
+            motor_on_s=options.motor_on_s,
+            motor_off_s=options.motor_off_s,
+            risk=risk,
+            on_detection=lambda det: _live_event(args, "detection", detection_dict(det)),
+            on_risk=lambda est: _live_event(args, "risk", _risk_dict(est)),
+        )
     finally:
         port.close()
-    stats = stream.stats
-    if stats.problems or stats.garbage_bytes:
+    if stream.stats.problems or stream.stats.garbage_bytes:
         from detector.io.witmotion import stats_warning
 
-        warning = stats_warning(stats)
+        warning = stats_warning(stream.stats)
         if warning:
-            warnings.append(warning)
-            if not args.json:
-                print(f"paddysim: warning: {warning}", file=sys.stderr)
-    if mcap_out is not None and t_list:
-        from detector.io.mcap_writer import write_detection_mcap
-
-        trace = ImuTrace(
-            t=np.asarray(t_list),
-            accel=np.asarray(accel),
-            gyro=np.asarray(gyro),
-            motor=np.asarray(motor),
-            t0_stamp_s=stream.t0_wall_s or 0.0,
-            source=args.serial,
-        )
-        live = _LiveResult(
-            method=args.method,
-            wavelet=args.wavelet,
-            mode="online",
-            detections=tuple(raw_detections),
-            warnings=tuple(warnings),
-        )
-        write_detection_mcap(mcap_out, trace, live, source=args.serial)
+            _warn(args, warnings, warning)
+    if mcap_out is not None:
+        _write_live_mcap(args, record, stream.t0_wall_s, warnings, mcap_out)
+    detections = _live_detections(record)
     if args.json:
         summary = _summary(args, stream.t0_wall_s, detections, warnings)
         print(json.dumps({"event": "end", **summary}))
     else:
-        print(f"end of stream after {len(t_list)} samples")
+        print(f"end of stream after {record.n} samples")
         print(_verdict(detections))
     return 0
+
+
+def _warn(args: argparse.Namespace, warnings: list[str], text: str) -> None:
+    warnings.append(text)
+    if not args.json:
+        print(f"paddysim: warning: {text}", file=sys.stderr)
+
+
+def _online_risk(profile: Any, rate_hz: float) -> Any:
+    """A causal risk estimator for the live loop, or None without a risk model."""
+    model = _risk_model(profile)
+    if model is None:
+        return None
+    from detector.risk import OnlineRisk
+
+    return OnlineRisk(1.0 / rate_hz, model)
+
+
+def _risk_dict(est: Any) -> dict[str, float | None]:
+    return {
+        "t_collision_s": _finite(est.t_collision_s),
+        "p_stranded": _finite(est.p_stranded),
+        "t_risk_s": _finite(est.t_risk_s),
+    }
+
+
+def _live_event(args: argparse.Namespace, event: str, d: dict[str, Any]) -> None:
+    """Print a live detection or risk estimate as it is made (JSON Lines with --json)."""
+    if args.json:
+        print(json.dumps({"event": event, **d}), flush=True)
+    elif event == "detection":
+        print(f"  {_describe(d, True)}", flush=True)
+    else:
+        print(f"  collision at {d['t_collision_s']:.2f} s: {_describe_risk(d)}", flush=True)
+
+
+def _live_detections(record: Any) -> list[dict[str, Any]]:
+    """The session's detections, each with its risk estimate (matched on t_collision_s)."""
+    by_time = {float(r.t_collision_s): r for r in record.risks}
+    return [
+        detection_dict(d, by_time.get(float(d.t_collision_s)), online=True)
+        for d in record.detections
+    ]
+
+
+def _write_live_mcap(
+    args: argparse.Namespace,
+    record: Any,
+    t0_wall_s: float | None,
+    warnings: list[str],
+    out: Path,
+) -> None:
+    trace = record.trace(t0_stamp_s=t0_wall_s or 0.0, source=args.serial)
+    if trace is None:
+        return
+    from detector.io.mcap_writer import write_detection_mcap
+
+    live = _LiveResult(
+        method=args.method,
+        wavelet=args.wavelet,
+        mode="online",
+        detections=tuple(record.detections),
+        warnings=tuple(warnings),
+    )
+    write_detection_mcap(out, trace, live, source=args.serial)

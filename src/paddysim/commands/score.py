@@ -75,10 +75,16 @@ def add_parser(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-ar
         metavar="S",
         help=f"... and up to S s after it (default {DEFAULT_LATE_S:g})",
     )
-    p.add_argument("--budget", type=Path, metavar="FILE.toml", help="limits per method (exit 1)")
     p.add_argument("--json", action="store_true", help="print one JSON object")
     p.add_argument("--csv", type=Path, metavar="OUT.csv", help="write per-trial scores")
     p.add_argument("--plot", type=Path, metavar="OUT.png", help="write a figure of the scores")
+    _add_limit_arguments(p)
+    p.set_defaults(func=run)
+
+
+def _add_limit_arguments(p: argparse.ArgumentParser) -> None:
+    """The pass/fail options: a budget file and the threshold flags."""
+    p.add_argument("--budget", type=Path, metavar="FILE.toml", help="limits per method (exit 1)")
     p.add_argument("--min-detection-rate", type=float, metavar="R", help="fail (exit 1) below R")
     p.add_argument(
         "--max-latency", type=float, metavar="S", help="fail if the median latency exceeds S"
@@ -89,7 +95,6 @@ def add_parser(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-ar
         metavar="R",
         help="fail if more than this fraction of trials has a false alarm",
     )
-    p.set_defaults(func=run)
 
 
 def _methods(text: str) -> list[str]:
