@@ -5,6 +5,8 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
+import paddysim  # noqa: F401  (first: sets MUJOCO_GL=egl when headless, before mujoco loads)
+
 
 @pytest.fixture
 def rng() -> np.random.Generator:

@@ -2,12 +2,15 @@
 
 from __future__ import annotations
 
+from dataclasses import fields
+from pathlib import Path
+
 import gymnasium as gym
 import numpy as np
 import pytest
 from gymnasium.utils.env_checker import check_env
 
-from paddysim.envs import RIDGE_CROSSING_ID, RidgeCrossingEnv
+from paddysim.envs import RIDGE_CROSSING_ID, RidgeCrossingEnv, RidgeCrossingParams
 from paddysim.envs.ridge_crossing import (
     BAND_DB_RANGE,
     N_OBS_DETECTOR,
@@ -18,6 +21,7 @@ from paddysim.envs.ridge_crossing import (
 )
 from paddysim.errors import SimulationDiverged
 from paddysim.imu import ImuParams
+from paddysim.outcome import OutcomeParams, window_progress
 from paddysim.params import SceneParams, TankParams
 
 FORWARD = np.ones(2)
@@ -125,6 +129,7 @@ def test_full_forward_low_ridge_reaches_goal() -> None:
 
 
 def test_full_forward_70mm_ridge_strands() -> None:
+    """The episode ends at the first step where the outcome's stranding rule holds."""
     env = RidgeCrossingEnv(ridge_height_m=0.070)
     _, rewards, infos, (terminated, truncated) = _run(env, lambda o: FORWARD, seed=1)
     last = infos[-1]
@@ -132,11 +137,17 @@ def test_full_forward_70mm_ridge_strands() -> None:
     assert last["stranded"] and last["end_reason"] == "stranded"
     assert not last["reached_goal"]
     assert last["reward_strand"] == -100.0
-    assert last["ridge_normal_force"] > 0.05
-    # stranding needs the whole 2 s window after contact
-    assert last["t"] >= last["t_contact"] + 2.0 - 1e-9
+    assert last["t_contact"] is not None and last["t"] > last["t_contact"]
+    # the rule of paddysim.outcome on the episode's x(t): true now, false one step before
+    t = np.array([i["t"] for i in infos])
     x = np.array([i["x_position"] for i in infos])
-    assert x[-1] - x[-41] < 0.010
+    window = OutcomeParams().strand_window
+
+    def progress(k: int) -> float:
+        return window_progress(t[: k + 1], x[: k + 1], t[k] - window - 1e-9, t[k] + 1e-9)
+
+    assert progress(len(t) - 1) < 0.010
+    assert progress(len(t) - 2) >= 0.010
     assert rewards.sum() < 0.0
 
 
@@ -288,12 +299,32 @@ def test_detector_flag_latches() -> None:
         ({"stop_command": 0.9}, "stop_command"),
         ({"abort_window_s": 0.0}, "abort_window_s"),
         ({"detector_wavelet": "haar"}, "unknown wavelet"),
-        ({"render_mode": "rgb_array"}, "render_mode"),
+        ({"render_mode": "ascii"}, "render_mode"),
+        ({"width": 0}, "width and height"),
+        ({"history": 0}, "history"),
+        ({"history": 2.0}, "history"),
     ],
 )
 def test_bad_arguments(kwargs: dict, message: str) -> None:
     with pytest.raises(ValueError, match=message):
         RidgeCrossingEnv(**kwargs)
+
+
+def test_unknown_keyword_is_named() -> None:
+    with pytest.raises(TypeError, match=r"unknown keyword argument\(s\) \['ridge_hieght_m'\]"):
+        RidgeCrossingEnv(ridge_hieght_m=0.03)
+    with pytest.raises(TypeError, match="ridge_hieght_m"):
+        gym.make(RIDGE_CROSSING_ID, ridge_hieght_m=0.03)
+
+
+def test_every_task_parameter_is_a_keyword_and_in_the_docs() -> None:
+    """The keywords come from RidgeCrossingParams; each is in the docstring and docs/env.md."""
+    docs = (Path(__file__).resolve().parents[1] / "docs" / "env.md").read_text()
+    for f in fields(RidgeCrossingParams):
+        assert f"`{f.name}`" in (RidgeCrossingEnv.__doc__ or ""), f.name
+        assert f"`{f.name}`" in docs, f.name
+    env = RidgeCrossingEnv(goal_reward=7.0, history=3, settle_s=0.0)
+    assert env.params == RidgeCrossingParams(goal_reward=7.0, history=3, settle_s=0.0)
 
 
 def test_bad_action_and_option() -> None:

@@ -27,9 +27,18 @@ import numpy as np
 from scipy.signal import find_peaks
 
 from detector.ekf import EkfConfig, EkfState, Estimates, estimate, initial_state, step
-from detector.model import FloatArray, ModelParams, measurements_from_arrays
+from detector.model import IAX, IBETA, FloatArray, ModelParams, measurements_from_arrays
 from detector.trace import ImuTrace
-from detector.wavelets import CWTResult, band_in_coi, cwt, get_wavelet, scale_average
+from detector.wavelets import (
+    DJ,
+    J_MAX,
+    S0_IN_DT,
+    CWTResult,
+    band_in_coi,
+    cwt,
+    get_wavelet,
+    scale_average,
+)
 
 _DB_FLOOR = 1e-30  # power ratio floor before log10 (a constant series has zero power)
 
@@ -175,16 +184,18 @@ class BandPowers:
 
 
 def _scales_needed(p_max: float, dt: float, fourier_factor: float, n: int) -> int:
-    """Smallest J (dj = 1/24, s0 = 2 dt) whose largest period reaches p_max, <= 168."""
-    s0 = 2.0 * dt  # T&C sec. 3f; paper 4.1
-    j = math.ceil(24.0 * math.log2(max(p_max / (fourier_factor * s0), 1.0)))
-    j_fit = math.floor(24.0 * math.log2(n * dt / s0)) if n * dt > s0 else 0
+    """Smallest J on the paper's scale grid (wavelets.S0_IN_DT, DJ) whose largest period
+    reaches p_max, at most wavelets.J_MAX."""
+    s0 = S0_IN_DT * dt  # T&C sec. 3f; paper 4.1
+    per_octave = 1.0 / DJ
+    j = math.ceil(per_octave * math.log2(max(p_max / (fourier_factor * s0), 1.0)))
+    j_fit = math.floor(per_octave * math.log2(n * dt / s0)) if n * dt > s0 else 0
     if j > j_fit:
         raise ValueError(
             f"series of {n} samples ({n * dt:g} s) is too short for the {p_max:g} s band: "
-            f"it needs at least {fourier_factor * s0 * 2.0 ** (j / 24.0):.2f} s"
+            f"it needs at least {fourier_factor * s0 * 2.0 ** (j * DJ):.2f} s"
         )
-    return min(j, 168)
+    return min(j, J_MAX)
 
 
 def _relative_db(result: CWTResult, band: tuple[float, float]) -> FloatArray:
@@ -204,15 +215,16 @@ def band_powers(
 ) -> BandPowers:
     """Scale-averaged powers of the estimated a_x (m/s^2) and beta (1/s), dB re variance.
 
-    Scales as in the paper (s0 = 2 dt, dj = 1/24), up to the largest band period.
+    Scales as in the paper (:data:`detector.wavelets.S0_IN_DT`, ``DJ``), up to the largest
+    band period.
     """
     d = decision if decision is not None else DecisionParams()
     mother = get_wavelet(wavelet)
     n = len(a_x_hat)
     j_a = _scales_needed(d.accel_band[1], dt, mother.fourier_factor, n)
     j_b = _scales_needed(d.beta_band[1], dt, mother.fourier_factor, n)
-    ra = cwt(a_x_hat, dt, dj=1.0 / 24.0, J=j_a, wavelet=mother)
-    rb = cwt(beta_hat, dt, dj=1.0 / 24.0, J=j_b, wavelet=mother)
+    ra = cwt(a_x_hat, dt, dj=DJ, J=j_a, wavelet=mother)
+    rb = cwt(beta_hat, dt, dj=DJ, J=j_b, wavelet=mother)
     return BandPowers(
         accel_db=_relative_db(ra, d.accel_band),
         beta_db=_relative_db(rb, d.beta_band),
@@ -423,6 +435,13 @@ class OnlineDetector:
         self._count = 0
         self._reported: list[float] = []  # peak times already reported, s
         self._dt = dt
+        self._powers: BandPowers | None = None
+
+    @property
+    def latest_powers(self) -> BandPowers | None:
+        """Band powers of the last evaluation (over the sliding window, newest sample
+        last), or None before the window covers the accel band."""
+        return self._powers
 
     @property
     def state(self) -> EkfState:
@@ -439,8 +458,8 @@ class OnlineDetector:
         self._state = step(self._state, y, float(u_m))
         self._t.append(float(t))
         self._u.append(float(u_m))
-        self._ax.append(float(self._state.x[1]))
-        self._beta.append(float(self._state.x[5]))
+        self._ax.append(float(self._state.x[IAX]))
+        self._beta.append(float(self._state.x[IBETA]))
         self._count += 1
         if self._count % self.decision.online_every:
             return []
@@ -456,6 +475,7 @@ class OnlineDetector:
             )
         except ValueError:
             return []  # window still shorter than the accel band needs
+        self._powers = powers
         t_now = float(t[-1])
         # peaks near the window's start are edge-affected: skip the COI of the band's top
         coi_s = self._mother.coi_factor * d.accel_band[1] / self._mother.fourier_factor

@@ -41,6 +41,12 @@ def add_parser(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-ar
         help="ridge orientation relative to the path (default across)",
     )
     p.add_argument("--json", action="store_true", help="print one JSON object instead of a summary")
+    p.add_argument(
+        "--video",
+        type=Path,
+        metavar="FILE.mp4",
+        help="also write a video of the trial (side camera, 20 fps; needs paddysim[video])",
+    )
     p.set_defaults(func=run)
 
 
@@ -54,6 +60,8 @@ def _check(args: argparse.Namespace) -> None:
     if args.seed < 0:
         raise UsageError(f"--seed must be >= 0, got {args.seed}")
     check_output(args.out, "--out")
+    if args.video is not None:
+        check_output(args.video, "--video", suffix=".mp4")
 
 
 def run(args: argparse.Namespace) -> int:
@@ -74,6 +82,10 @@ def run(args: argparse.Namespace) -> int:
         summary = simulate_to_file(config, args.seed, args.out)
     except OSError as exc:
         raise UsageError(f"--out {args.out}: cannot write: {exc.strerror or exc}") from None
+    if args.video is not None and summary.status == "ok":
+        from paddysim.render import video_or_usage_error
+
+        video_or_usage_error(config, args.seed, args.video)
     record = summary.to_dict()
     record["file"] = summary.file
     if args.json:

@@ -1,16 +1,20 @@
 """Gymnasium task: drive the float robot across (or away from) a soft ridge of unknown height.
 
 The physics is :class:`paddysim.simulator.Simulator`; this module holds only the task
-(observation, reward, episode start and end).  Frames: world W (REP-103: X along the
-tank, Y left, Z up) for the ground truth in ``info``; the IMU's sensor frame X'-Y'-Z' for
-the observation.  Units SI (m, s, rad, m/s^2, rad/s, N).
+(observation, reward, episode start and end).  Its parameters are
+:class:`paddysim.envs.params.RidgeCrossingParams`, the detector features
+:mod:`paddysim.envs.features`, the stranding rule :mod:`paddysim.outcome` and the pictures
+:mod:`paddysim.render`.  Frames: world W (REP-103: X along the tank, Y left, Z up) for the
+ground truth in ``info``; the IMU's sensor frame X'-Y'-Z' for the observation.  Units SI
+(m, s, rad, m/s^2, rad/s, N).
 """
 
 from __future__ import annotations
 
 import math
+import os
 from collections import deque
-from dataclasses import dataclass, field, replace
+from dataclasses import dataclass, replace
 from typing import Any
 
 import gymnasium as gym
@@ -18,21 +22,34 @@ import numpy as np
 from gymnasium import spaces
 from numpy.typing import NDArray
 
-from detector.detect import OnlineDetector, band_powers
-from detector.wavelets import get_wavelet
+from paddysim.envs.features import BAND_DB_RANGE, N_FEATURES, DetectorFeatures, feature_bounds
+from paddysim.envs.params import MAX_RIDGE_HEIGHT_M, RidgeCrossingParams, arguments_table
 from paddysim.errors import SimulationDiverged
 from paddysim.imu import ImuParams, ImuSample
-from paddysim.outcome import OutcomeParams
-from paddysim.params import Orientation, Randomization, SceneParams
+from paddysim.outcome import StrandingWindow
+from paddysim.params import Randomization, SceneParams
 from paddysim.scene import ROBOT_FRONT_OFFSET
 from paddysim.simulator import SimState, Simulator
 
 FloatArray = NDArray[np.float64]
 
-#: Highest ridge height the task accepts, m (the trial configuration's limit, params.py).
-MAX_RIDGE_HEIGHT_M = 0.10
+__all__ = [
+    "BAND_DB_RANGE",
+    "MAX_RIDGE_HEIGHT_M",
+    "N_OBS_DETECTOR",
+    "N_OBS_IMU",
+    "OBS_ACCEL",
+    "OBS_COMMAND",
+    "OBS_DETECTOR",
+    "OBS_GYRO",
+    "OBS_PITCH",
+    "OBS_ROLL",
+    "RidgeCrossingEnv",
+    "RidgeCrossingParams",
+]
 
-#: Observation layout (indices into the observation vector).
+#: Observation layout of one sample (indices into a per-sample vector; with ``history=K``
+#: the observation is K such vectors, oldest first).
 OBS_ACCEL = slice(0, 3)  # specific force X'Y'Z', m/s^2
 OBS_GYRO = slice(3, 6)  # angular rate X'Y'Z', rad/s
 OBS_ROLL = 6  # fused roll, rad
@@ -40,94 +57,13 @@ OBS_PITCH = 7  # fused pitch, rad (> 0 nose down)
 OBS_COMMAND = slice(8, 10)  # last wheel commands (left, right), -
 OBS_DETECTOR = slice(10, 15)  # optional detector features (see the class docstring)
 N_OBS_IMU = 10
-N_OBS_DETECTOR = 5
-
-#: Clipping ranges of the detector features (the observation space's bounds).
-BETA_LIMIT = 1.0e3  # 1/s, |beta_hat| beyond this is clipped (EKF values are O(10))
-BAND_DB_RANGE = (-60.0, 40.0)  # dB re the series variance; low end also = "not yet available"
-
+N_OBS_DETECTOR = N_FEATURES
 
 #: m, distance to the side wall at which the robot counts as touching it (its float
 #: corners reach the wall first when it is yawed).
 WALL_CONTACT_MARGIN_M = 0.005
-
-
-@dataclass(frozen=True, kw_only=True)
-class RidgeCrossingParams:
-    """Task parameters of :class:`RidgeCrossingEnv` (its constructor keywords).
-
-    Sources: [task] a choice of this environment (reason in docs/env.md); [paper] and
-    [design] as in :mod:`paddysim.params`; [outcome] ``paddysim.outcome.OutcomeParams``.
-    """
-
-    ridge_height_m: float | None = None  # m, fixed height; None: draw from the range [task]
-    # m, uniform draw per reset from the env's np_random: the paper's 0-60 mm plus a
-    # margin that strands every seed [paper, task]
-    ridge_height_range_m: tuple[float, float] = (0.0, 0.070)
-    orientation: Orientation = "across"  # ridge's 350 mm side across or along the path [design]
-    time_limit_s: float = 20.0  # s of controlled driving before truncation [task]
-    # s of zero commands after the simulator's reset before the first observation: the
-    # robot settles in the water and the detector's EKF converges [design: trials settle 2 s]
-    settle_s: float = 2.0
-    goal_offset_m: float = 0.05  # m, goal line beyond the ridge's far face [task]
-    # m, half the robot's 240 mm lateral size (the floats): the episode ends when the
-    # robot's side reaches the tank's side wall (it scrapes along it from then on) [paper]
-    robot_half_width_m: float = 0.12
-    progress_reward_weight: float = 100.0  # 1/m, reward per metre of forward (world X) travel
-    ctrl_cost_weight: float = 0.01  # per step per unit command^2 summed over both wheels [task]
-    goal_reward: float = 50.0  # once, when the robot's rear passes the goal line [task]
-    strand_penalty: float = 100.0  # once, when the robot strands [task]
-    abort_penalty: float = 20.0  # once, on a safe stop or at the time limit clear of the ridge
-    # -, mean wheel command over the stranding window counted as "commanding forward" [task]
-    strand_min_command: float = 0.5
-    stop_command: float = 0.05  # -, |u| at or below this on both wheels counts as stopped [task]
-    abort_window_s: float = 1.0  # s stopped (clear of the ridge) that ends the episode [task]
-    detector_features: bool = False  # append the online detector's features [task]
-    detector_wavelet: str = "paul"  # mother wavelet of the online detector [paper]
-    # contact threshold, stranding window and progress, rear offset [outcome]
-    outcome: OutcomeParams = field(default_factory=OutcomeParams)
-
-    def __post_init__(self) -> None:
-        h = self.ridge_height_m
-        if h is not None and not (0.0 <= h <= MAX_RIDGE_HEIGHT_M):
-            raise ValueError(f"ridge_height_m must be in 0..{MAX_RIDGE_HEIGHT_M} m, got {h!r}")
-        rng = tuple(self.ridge_height_range_m)
-        if len(rng) != 2 or not (0.0 <= rng[0] <= rng[1] <= MAX_RIDGE_HEIGHT_M):
-            raise ValueError(
-                "ridge_height_range_m must be (low, high) with "
-                f"0 <= low <= high <= {MAX_RIDGE_HEIGHT_M} m, got {self.ridge_height_range_m!r}"
-            )
-        if self.orientation not in ("across", "along"):
-            raise ValueError(f"orientation must be 'across' or 'along', got {self.orientation!r}")
-        for name in ("time_limit_s", "abort_window_s"):
-            v = getattr(self, name)
-            if not (math.isfinite(v) and v > 0.0):
-                raise ValueError(f"{name} must be a finite number > 0 s, got {v!r}")
-        for name in (
-            "settle_s",
-            "goal_offset_m",
-            "robot_half_width_m",
-            "progress_reward_weight",
-            "ctrl_cost_weight",
-            "goal_reward",
-            "strand_penalty",
-            "abort_penalty",
-        ):
-            v = getattr(self, name)
-            if not (math.isfinite(v) and v >= 0.0):
-                raise ValueError(f"{name} must be a finite number >= 0, got {v!r}")
-        if not (0.0 < self.strand_min_command <= 1.0):
-            raise ValueError(
-                f"strand_min_command must be in (0, 1], got {self.strand_min_command!r}"
-            )
-        if not (0.0 <= self.stop_command < self.strand_min_command):
-            raise ValueError(
-                f"stop_command must be in [0, strand_min_command), got {self.stop_command!r}"
-            )
-        get_wavelet(self.detector_wavelet)  # ValueError naming the choices
-
-
-_DEFAULTS = RidgeCrossingParams()
+#: Default rendered frame size, pixels (4:3; about 0.14 s a frame with EGL on llvmpipe).
+RENDER_WIDTH, RENDER_HEIGHT = 480, 360
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -157,6 +93,12 @@ class _Flags:
         if self.timed_out:
             return "time_limit"
         return ""
+
+
+def _render_modes() -> list[str]:
+    """Render modes this machine supports: rgb_array always, human with a display."""
+    has_display = bool(os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY"))
+    return ["human", "rgb_array"] if has_display else ["rgb_array"]
 
 
 class RidgeCrossingEnv(gym.Env[FloatArray, FloatArray]):
@@ -198,10 +140,12 @@ class RidgeCrossingEnv(gym.Env[FloatArray, FloatArray]):
     What the real robot has: its IMU (WitMotion HWT905, 20 Hz, sensor frame X' forward,
     Y' left, Z' up; noise, bias, band-limit, saturation and quantisation modelled) and the
     commands it sent.  No ground truth: positions, speeds and contact forces are in
-    ``info``.  ``Box(low, high, (10,), float64)``, or ``(15,)`` with
-    ``detector_features=True``.  Accel and gyro bounds are the sensor's full scale (it
-    saturates there), so every value lies inside the bounds without clipping; the
-    detector features are clipped to the bounds listed.
+    ``info``.  ``Box(low, high, (10 K,), float64)``, or ``(15 K,)`` with
+    ``detector_features=True``, for ``history=K`` (default 1): the last K per-sample
+    vectors of the table below, oldest first (``obs.reshape(K, -1)[-1]`` is the newest;
+    at reset the history holds the settle's samples).  Accel and gyro bounds are the
+    sensor's full scale (it saturates there), so every value lies inside the bounds
+    without clipping; the detector features are clipped to the bounds listed.
 
     | Num | Observation                                   | Min     | Max    | Unit  |
     |-----|-----------------------------------------------|---------|--------|-------|
@@ -268,10 +212,16 @@ class RidgeCrossingEnv(gym.Env[FloatArray, FloatArray]):
 
     1. *goal*: the robot's rear (base link x - 0.1825 m) passes the goal line,
        ``goal_offset_m`` beyond the ridge's far face (``info["reached_goal"]``).
-    2. *stranded* (the physics-based definition of :mod:`paddysim.outcome`): over the last
-       ``strand_window`` (2 s) the robot moved forward less than ``strand_progress``
-       (10 mm) while its mean wheel command was at least ``strand_min_command`` and it
-       is touching the ridge now (normal force above 0.05 N) (``info["stranded"]``).
+    2. *stranded*: the rule of :mod:`paddysim.outcome` (:class:`~paddysim.outcome.
+       StrandingWindow`, the same functions as the trial outcome), applied at every
+       step: the robot has touched the ridge (normal force above 0.05 N) at some time
+       in the episode, and over the last ``strand_window`` (2 s) of control it moved
+       forward less than ``strand_progress`` (10 mm), progress being the mean base-link x
+       over the window's last ``progress_average`` (0.5 s) minus its mean over the
+       first, so a stuck robot rocking on its lobes is not read as moving; and its mean
+       wheel command over the window was at least ``strand_min_command`` (it was
+       driving forward: the env's counterpart of the trial's motor-on window)
+       (``info["stranded"]``).
     3. *aborted*: both commands within ``stop_command`` of zero for ``abort_window_s`` while
        clear of the ridge (``info["aborted"]``): the safe stop.  Doing nothing aborts.
     4. *left_tank*: the robot's footprint (``robot_half_width_m`` x the half length, turned by
@@ -289,99 +239,62 @@ class RidgeCrossingEnv(gym.Env[FloatArray, FloatArray]):
 
     ## Arguments
 
-    All keyword-only; each reward weight and threshold is a field of
-    :class:`RidgeCrossingParams` (units and sources there):
+    All keyword-only.  The task keywords are the fields of :class:`~paddysim.envs.params.
+    RidgeCrossingParams` (units and sources in its field comments); an unknown keyword
+    raises ``TypeError`` naming it and a bad value ``ValueError`` naming the argument.
 
-    | Argument               | Default      | Meaning                                           |
-    |------------------------|--------------|---------------------------------------------------|
-    | ridge_height_m         | None         | fixed ridge height, m (None: draw from the range) |
-    | ridge_height_range_m   | (0.0, 0.070) | uniform height range, m                           |
-    | orientation            | "across"     | "across" or "along"                               |
-    | time_limit_s           | 20.0         | s of control before truncation                    |
-    | settle_s               | 2.0          | s of zero commands before the first observation   |
-    | goal_offset_m          | 0.05         | goal line beyond the ridge's far face, m          |
-    | robot_half_width_m     | 0.12         | half the robot's width (tank-side check), m       |
-    | progress_reward_weight | 100.0        | reward per metre of forward travel                |
-    | ctrl_cost_weight       | 0.01         | per step per unit command^2                       |
-    | goal_reward            | 50.0         | reward on reaching the goal                       |
-    | strand_penalty         | 100.0        | cost of stranding                                 |
-    | abort_penalty          | 20.0         | cost of a safe stop / time-out clear of the ridge |
-    | strand_min_command     | 0.5          | mean command counted as commanding forward        |
-    | stop_command           | 0.05         | command magnitude counted as stopped              |
-    | abort_window_s         | 1.0          | s stopped that ends the episode                   |
-    | detector_features      | False        | append the online detector's 5 features           |
-    | detector_wavelet       | "paul"       | "paul", "morlet" or "mexhat"                      |
-    | outcome                | default      | ``OutcomeParams``: contact/stranding thresholds   |
-    | scene                  | default      | ``SceneParams`` (its ridge height/orientation are |
-    |                        |              | replaced by the task's)                           |
-    | imu                    | default      | ``ImuParams``                                     |
-    | randomization          | default      | ``Randomization``                                 |
-    | render_mode            | None         | only None (no rendering)                          |
+    ARGUMENTS_TABLE
 
-    Bad values raise ``ValueError`` naming the argument.
+    ## Rendering
+
+    ``render_mode="rgb_array"``: :meth:`render` returns an RGB frame (``height`` x
+    ``width`` x 3, uint8) from a side camera that tracks the robot and shows the ridge
+    and the water line (:mod:`paddysim.render`; MuJoCo's offscreen renderer, EGL by
+    default on a machine without a display).  ``"human"`` (listed in
+    ``metadata["render_modes"]`` only when ``DISPLAY`` or ``WAYLAND_DISPLAY`` is set): a
+    MuJoCo viewer window, refreshed by each :meth:`render`.  ``metadata["render_fps"]`` is
+    the IMU rate (20).  No GL backend: a one-line ``RenderUnavailable`` naming
+    ``MUJOCO_GL`` at the first :meth:`render`.
 
     ## Version History
 
-    - v0: initial version (paddysim 0.1.0).
+    - v0: initial version (paddysim 0.1.0); rendering, ``history`` and the outcome's
+      stranding rule (window-end means, contact at any time) added in 0.1.0.
     """
 
-    metadata = {"render_modes": [], "render_fps": 20}  # noqa: RUF012 (Gymnasium's convention)
+    #: "human" only where a display exists (MuJoCo's viewer exits the process without one)
+    metadata = {"render_modes": _render_modes(), "render_fps": 20}  # noqa: RUF012
 
     def __init__(
         self,
         *,
-        ridge_height_m: float | None = _DEFAULTS.ridge_height_m,
-        ridge_height_range_m: tuple[float, float] = _DEFAULTS.ridge_height_range_m,
-        orientation: Orientation = _DEFAULTS.orientation,
-        time_limit_s: float = _DEFAULTS.time_limit_s,
-        settle_s: float = _DEFAULTS.settle_s,
-        goal_offset_m: float = _DEFAULTS.goal_offset_m,
-        robot_half_width_m: float = _DEFAULTS.robot_half_width_m,
-        progress_reward_weight: float = _DEFAULTS.progress_reward_weight,
-        ctrl_cost_weight: float = _DEFAULTS.ctrl_cost_weight,
-        goal_reward: float = _DEFAULTS.goal_reward,
-        strand_penalty: float = _DEFAULTS.strand_penalty,
-        abort_penalty: float = _DEFAULTS.abort_penalty,
-        strand_min_command: float = _DEFAULTS.strand_min_command,
-        stop_command: float = _DEFAULTS.stop_command,
-        abort_window_s: float = _DEFAULTS.abort_window_s,
-        detector_features: bool = _DEFAULTS.detector_features,
-        detector_wavelet: str = _DEFAULTS.detector_wavelet,
-        outcome: OutcomeParams | None = None,
         scene: SceneParams | None = None,
         imu: ImuParams | None = None,
         randomization: Randomization | None = None,
         render_mode: str | None = None,
+        width: int = RENDER_WIDTH,
+        height: int = RENDER_HEIGHT,
+        **task: Any,
     ) -> None:
-        if render_mode is not None:
+        if render_mode == "human" and "human" not in self.metadata["render_modes"]:
             raise ValueError(
-                f"render_mode must be None (this environment does not render), got {render_mode!r}"
+                "render_mode='human' needs a display (DISPLAY or WAYLAND_DISPLAY is unset); "
+                "use 'rgb_array'"
             )
-        self.params = RidgeCrossingParams(
-            ridge_height_m=ridge_height_m,
-            ridge_height_range_m=tuple(ridge_height_range_m),  # type: ignore[arg-type]
-            orientation=orientation,
-            time_limit_s=time_limit_s,
-            settle_s=settle_s,
-            goal_offset_m=goal_offset_m,
-            robot_half_width_m=robot_half_width_m,
-            progress_reward_weight=progress_reward_weight,
-            ctrl_cost_weight=ctrl_cost_weight,
-            goal_reward=goal_reward,
-            strand_penalty=strand_penalty,
-            abort_penalty=abort_penalty,
-            strand_min_command=strand_min_command,
-            stop_command=stop_command,
-            abort_window_s=abort_window_s,
-            detector_features=detector_features,
-            detector_wavelet=detector_wavelet,
-            outcome=outcome if outcome is not None else OutcomeParams(),
-        )
+        if render_mode is not None and render_mode not in self.metadata["render_modes"]:
+            raise ValueError(
+                f"render_mode must be None, 'rgb_array' or 'human', got {render_mode!r}"
+            )
+        if not (isinstance(width, int) and isinstance(height, int) and width > 0 and height > 0):
+            raise ValueError(f"width and height must be positive integers, got {width}x{height}")
+        self.params = RidgeCrossingParams.from_keywords(task)
         self.render_mode = render_mode
+        self.width, self.height = width, height
         self.scene_params = scene if scene is not None else SceneParams()
         self.imu_params = imu if imu is not None else ImuParams()
         self.randomization = randomization if randomization is not None else Randomization()
         self.dt = 1.0 / self.imu_params.rate_hz  # s, one step = one IMU period
+        self.metadata = {**self.metadata, "render_fps": round(self.imu_params.rate_hz)}
         p = self.params
         self._max_steps = self._whole_steps(p.time_limit_s, "time_limit_s", minimum=1)
         self._settle_steps = self._whole_steps(p.settle_s, "settle_s", minimum=0)
@@ -389,9 +302,13 @@ class RidgeCrossingEnv(gym.Env[FloatArray, FloatArray]):
         self._abort_steps = self._whole_steps(p.abort_window_s, "abort_window_s", minimum=1)
         self.action_space = spaces.Box(-1.0, 1.0, shape=(2,), dtype=np.float64)
         low, high = self._observation_bounds()
-        self.observation_space = spaces.Box(low, high, dtype=np.float64)
+        self.observation_space = spaces.Box(
+            np.tile(low, p.history), np.tile(high, p.history), dtype=np.float64
+        )
         self._sim: Simulator | None = None
-        self._detector: OnlineDetector | None = None
+        self._features: DetectorFeatures | None = None
+        self._renderer: Any = None  # paddysim.render.TrialRenderer, made at the first render()
+        self._viewer: Any = None  # mujoco.viewer handle ("human")
 
     # -- spaces --------------------------------------------------------------------
 
@@ -404,7 +321,7 @@ class RidgeCrossingEnv(gym.Env[FloatArray, FloatArray]):
         return n
 
     def _observation_bounds(self) -> tuple[FloatArray, FloatArray]:
-        """Observation-space bounds (see the class docstring's table)."""
+        """Bounds of one per-sample vector (see the class docstring's table)."""
         ip = self.imu_params
         roll = min(math.pi, ip.angle_full_scale)
         pitch = min(math.pi / 2, ip.angle_full_scale)
@@ -412,16 +329,8 @@ class RidgeCrossingEnv(gym.Env[FloatArray, FloatArray]):
         low = [-v for v in high]
         lo, hi = np.array(low, dtype=np.float64), np.array(high, dtype=np.float64)
         if self.params.detector_features:
-            f_lo, f_hi = self._feature_bounds()
+            f_lo, f_hi = feature_bounds(ip.accel_full_scale)
             lo, hi = np.concatenate([lo, f_lo]), np.concatenate([hi, f_hi])
-        return lo, hi
-
-    def _feature_bounds(self) -> tuple[FloatArray, FloatArray]:
-        """Bounds of the 5 detector features (a_x_hat, beta_hat, 2 band powers, flag)."""
-        a = self.imu_params.accel_full_scale
-        db_lo, db_hi = BAND_DB_RANGE
-        lo = np.array([-a, -BETA_LIMIT, db_lo, db_lo, 0.0])
-        hi = np.array([a, BETA_LIMIT, db_hi, db_hi, 1.0])
         return lo, hi
 
     # -- reward terms ----------------------------------------------------------------
@@ -459,42 +368,32 @@ class RidgeCrossingEnv(gym.Env[FloatArray, FloatArray]):
         p = self.params
         height = self._episode_height(options)
         sim_seed = int(self.np_random.integers(0, 2**63 - 1))
-        ridge = replace(self.scene_params.ridge, height=height, orientation=p.orientation)
-        self._sim = Simulator(
-            replace(self.scene_params, ridge=ridge),
-            imu=self.imu_params,
-            randomization=self.randomization,
-        )
+        sim = self._simulator(height)
         self._height = height
         self._sim_seed = sim_seed
-        layout = self._sim.scene.ridge
-        self._goal_x = layout.x_far + p.goal_offset_m  # m, world X of the goal line
-        self._detector = (
-            OnlineDetector(self.dt, wavelet=p.detector_wavelet) if p.detector_features else None
+        self._goal_x = sim.scene.ridge.x_far + p.goal_offset_m  # m, world X of the goal line
+        t0 = self._settle_steps * self.dt  # s since the simulator's reset: episode t = 0
+        self._features = (
+            DetectorFeatures(self.dt, p.detector_wavelet, self.imu_params.accel_full_scale, t0)
+            if p.detector_features
+            else None
         )
-        self._det_ax: deque[float] = deque()
-        self._det_beta: deque[float] = deque()
-        if self._detector is not None:
-            n_win = max(2, round(self._detector.decision.online_window_s / self.dt))
-            self._det_ax = deque(maxlen=n_win)
-            self._det_beta = deque(maxlen=n_win)
-        self._detected_at: float | None = None  # s, episode time of the first detection
-        self._detected_estimate: float | None = None  # s, its estimated collision time
-        self._features = self._idle_features()
+        self._frames: deque[FloatArray] = deque(maxlen=p.history)
         zero = np.zeros(2)
-        sample = self._sim.reset(sim_seed)
-        self._feed_detector(sample, zero)
+        sample = sim.reset(sim_seed)
+        self._push_sample(sample, zero)
         for _ in range(self._settle_steps):
-            sample = self._sim.step(0.0, 0.0)
-            self._feed_detector(sample, zero)
+            sample = sim.step(0.0, 0.0)
+            self._push_sample(sample, zero)
         self._steps = 0
         self._stopped_steps = 0
         self._t_contact: float | None = None
-        state = self._sim.state()
+        state = sim.state()
         self._x_prev = float(state.pos[0])
-        self._x_hist: deque[float] = deque([self._x_prev], maxlen=self._strand_steps + 1)
+        self._strand = StrandingWindow(self.dt, p.outcome)
+        self._strand.clear(0.0, self._x_prev)
         self._u_hist: deque[float] = deque(maxlen=self._strand_steps)
-        self._last_obs = self._observation(sample, zero)
+        self._last_obs = self._observation()
         return self._last_obs.copy(), self._info(state, _Flags(), None)
 
     def step(self, action: FloatArray) -> tuple[FloatArray, float, bool, bool, dict[str, Any]]:
@@ -505,61 +404,116 @@ class RidgeCrossingEnv(gym.Env[FloatArray, FloatArray]):
         if a.shape != (2,) or not np.all(np.isfinite(a)):
             raise ValueError(f"action must be 2 finite wheel commands, got {action!r}")
         u = np.clip(a, -1.0, 1.0)
-        p = self.params
         try:
             sample = self._sim.step(float(u[0]), float(u[1]))
         except SimulationDiverged as exc:
             return self._diverged(u, str(exc))
         self._steps += 1
-        self._feed_detector(sample, u)
+        self._push_sample(sample, u)
         state = self._sim.state()
         x = float(state.pos[0])
         dx = x - self._x_prev
         self._x_prev = x
-        self._x_hist.append(x)
-        self._u_hist.append(float(np.mean(u)))
+        flags, touching = self._end_flags(state, u)
+        terminated = flags.reached_goal or flags.stranded or flags.aborted or flags.left_tank
+        truncated = not terminated and self._steps >= self._max_steps
+        if truncated:  # left on the ridge, the robot is stranded whatever it commands
+            flags = replace(flags, stranded=touching, timed_out=not touching)
+        terms = {
+            "reward_progress": self.progress_reward(dx),
+            "reward_goal": self.goal_reward(flags.reached_goal),
+            "reward_ctrl": -self.control_cost(u),
+            "reward_strand": -self.strand_cost(flags.stranded),
+            "reward_abort": -self.abort_cost(flags.aborted or flags.left_tank or flags.timed_out),
+        }
+        reward = float(sum(terms.values()))
+        self._last_obs = self._observation()
+        info = self._info(state, flags, terms)
+        if self.render_mode == "human":
+            self.render()
+        return self._last_obs.copy(), reward, terminated, truncated, info
+
+    def render(self) -> NDArray[np.uint8] | None:
+        """The current frame (``rgb_array``) or a refreshed viewer (``human``); None without
+        a render mode.  Call after :meth:`reset`."""
+        if self.render_mode is None:
+            gym.logger.warn("render() called without a render_mode (rgb_array or human)")
+            return None
+        sim = self._sim
+        if sim is None:
+            raise RuntimeError("call reset() before render()")
+        if self.render_mode == "human":
+            self._show(sim)
+            return None
+        from paddysim.render import TrialRenderer
+
+        if self._renderer is None or self._renderer.model is not sim.model:
+            if self._renderer is not None:
+                self._renderer.close()
+            self._renderer = TrialRenderer(sim.model, width=self.width, height=self.height)
+        return self._renderer.frame(sim.data)
+
+    def close(self) -> None:
+        """Release the simulator, the renderer and the viewer."""
+        if self._renderer is not None:
+            self._renderer.close()
+            self._renderer = None
+        if self._viewer is not None:
+            self._viewer.close()
+            self._viewer = None
+        self._sim = None
+        self._features = None
+
+    # -- internals -------------------------------------------------------------------
+
+    def _simulator(self, height: float) -> Simulator:
+        """The simulator for this height: the previous one when its scene is unchanged
+        (its reset restores every state it changed), else a freshly built one."""
+        ridge = replace(self.scene_params.ridge, height=height, orientation=self.params.orientation)
+        scene = replace(self.scene_params, ridge=ridge)
+        if self._sim is None or self._sim.params != scene:
+            self._sim = Simulator(scene, imu=self.imu_params, randomization=self.randomization)
+        return self._sim
+
+    def _show(self, sim: Simulator) -> None:
+        """Open (or refresh) the MuJoCo viewer window for ``render_mode="human"``."""
+        if self._viewer is not None and self._viewer_model is not sim.model:
+            self._viewer.close()
+            self._viewer = None
+        if self._viewer is None:
+            import mujoco.viewer
+
+            self._viewer = mujoco.viewer.launch_passive(sim.model, sim.data)
+            self._viewer_model = sim.model
+        self._viewer.sync()
+
+    def _end_flags(self, state: SimState, u: FloatArray) -> tuple[_Flags, bool]:
+        """Terminal events of this step (before truncation) and whether it touches the ridge."""
+        p = self.params
+        t = self._steps * self.dt
         touching = state.ridge_normal > p.outcome.contact_threshold
         if touching and self._t_contact is None:
-            self._t_contact = self._steps * self.dt
+            self._t_contact = t
+        self._u_hist.append(float(np.mean(u)))
+        no_progress = self._strand.push(t, float(state.pos[0]), bool(touching))
+        commanding = (
+            len(self._u_hist) == self._strand_steps
+            and float(np.mean(self._u_hist)) >= p.strand_min_command
+        )
         stopped = bool(np.all(np.abs(u) <= p.stop_command)) and not touching
         self._stopped_steps = self._stopped_steps + 1 if stopped else 0
-        reached = x - p.outcome.robot_rear_offset > self._goal_x
-        stranded = not reached and self._stranded_now(touching)
+        reached = float(state.pos[0]) - p.outcome.robot_rear_offset > self._goal_x
+        stranded = not reached and no_progress and commanding
         aborted = not (reached or stranded) and self._stopped_steps >= self._abort_steps
         half_tank = self.scene_params.tank.width / 2
         left_tank = not (reached or stranded or aborted) and (
             abs(float(state.pos[1])) + _lateral_half_extent(state.quat, p.robot_half_width_m)
             > half_tank - WALL_CONTACT_MARGIN_M
         )
-        terminated = reached or stranded or aborted or left_tank
-        truncated = not terminated and self._steps >= self._max_steps
-        timed_out = truncated and not touching
-        stranded = stranded or (truncated and touching)
         flags = _Flags(
-            reached_goal=reached,
-            stranded=stranded,
-            aborted=aborted,
-            left_tank=left_tank,
-            timed_out=timed_out,
+            reached_goal=reached, stranded=stranded, aborted=aborted, left_tank=left_tank
         )
-        terms = {
-            "reward_progress": self.progress_reward(dx),
-            "reward_goal": self.goal_reward(reached),
-            "reward_ctrl": -self.control_cost(u),
-            "reward_strand": -self.strand_cost(stranded),
-            "reward_abort": -self.abort_cost(aborted or left_tank or timed_out),
-        }
-        reward = float(sum(terms.values()))
-        self._last_obs = self._observation(sample, u)
-        info = self._info(state, flags, terms)
-        return self._last_obs.copy(), reward, terminated, truncated, info
-
-    def close(self) -> None:
-        """Release the simulator."""
-        self._sim = None
-        self._detector = None
-
-    # -- internals -------------------------------------------------------------------
+        return flags, bool(touching)
 
     def _episode_height(self, options: dict[str, Any] | None) -> float:
         """This episode's ridge height, m: options > fixed argument > draw from the range."""
@@ -579,63 +533,24 @@ class RidgeCrossingEnv(gym.Env[FloatArray, FloatArray]):
         lo, hi = p.ridge_height_range_m
         return float(self.np_random.uniform(lo, hi))
 
-    def _stranded_now(self, touching: bool) -> bool:
-        """Stranded [outcome]: no progress over the window, commanding forward, on the ridge."""
-        p = self.params
-        if not touching or len(self._u_hist) < self._strand_steps:
-            return False
-        progress = self._x_hist[-1] - self._x_hist[0]
-        commanding = float(np.mean(self._u_hist)) >= p.strand_min_command
-        return commanding and progress < p.outcome.strand_progress
-
-    def _idle_features(self) -> FloatArray:
-        """Detector features before any estimate: zeros, band powers at the floor, no flag."""
-        f = np.zeros(N_OBS_DETECTOR)
-        f[2:4] = BAND_DB_RANGE[0]
-        return f
-
-    def _feed_detector(self, sample: ImuSample, u: FloatArray) -> None:
-        """Push one sample to the online detector and refresh its features."""
-        det = self._detector
-        if det is None:
-            return
-        sim = self._sim
-        assert sim is not None
-        t = (sim.sample_index - 1) * self.dt  # s since the simulator's reset
-        found = det.push(t, sample.accel, sample.gyro, float(np.mean(u)))
-        if found and self._detected_at is None:
-            t0 = self._settle_steps * self.dt
-            self._detected_at = t - t0
-            self._detected_estimate = found[0].t_collision_s - t0
-        x = det.state.x
-        self._det_ax.append(float(x[1]))
-        self._det_beta.append(float(x[5]))
-        f = self._idle_features()
-        f[0] = x[1]
-        f[1] = x[5]
-        try:
-            bp = band_powers(
-                np.array(self._det_ax),
-                np.array(self._det_beta),
-                self.dt,
-                wavelet=det.wavelet,
-                decision=det.decision,
-            )
-            f[2] = bp.accel_db[-1]
-            f[3] = bp.beta_db[-1]
-        except ValueError:
-            pass  # window still shorter than the 2-8 s band needs: keep the floor
-        f[4] = 1.0 if self._detected_at is not None else 0.0
-        f = np.nan_to_num(f, nan=0.0)  # a failed EKF must not leave the space
-        lo, hi = self._feature_bounds()
-        self._features = np.clip(f, lo, hi)
-
-    def _observation(self, sample: ImuSample, u: FloatArray) -> FloatArray:
-        """The observation vector (see the class docstring's table)."""
+    def _push_sample(self, sample: ImuSample, u: FloatArray) -> None:
+        """Feed one sample to the detector features and append its vector to the history."""
+        feats = self._features
         parts = [sample.accel, sample.gyro, sample.angles[:2], u]
-        if self.params.detector_features:
-            parts.append(self._features)
-        return np.concatenate(parts).astype(np.float64)
+        if feats is not None:
+            sim = self._sim
+            assert sim is not None
+            t = (sim.sample_index - 1) * self.dt  # s since the simulator's reset
+            feats.push(t, sample.accel, sample.gyro, float(np.mean(u)))
+            parts.append(feats.values)
+        self._frames.append(np.concatenate(parts).astype(np.float64))
+
+    def _observation(self) -> FloatArray:
+        """The last ``history`` sample vectors, oldest first (the settle's first repeated
+        when the history is longer than the settle)."""
+        frames = list(self._frames)
+        pad = [frames[0]] * (self.params.history - len(frames))
+        return np.concatenate(pad + frames)
 
     def _info(
         self, state: SimState, flags: _Flags, terms: dict[str, float] | None
@@ -662,10 +577,11 @@ class RidgeCrossingEnv(gym.Env[FloatArray, FloatArray]):
             "diverged": flags.diverged,
             "end_reason": flags.end_reason,
         }
-        if self.params.detector_features:
-            info["collision_detected"] = self._detected_at is not None
-            info["t_detection"] = self._detected_at  # s of control, decision time, or None
-            info["t_collision_estimate"] = self._detected_estimate  # s of control, or None
+        feats = self._features
+        if feats is not None:
+            info["collision_detected"] = feats.t_detection is not None
+            info["t_detection"] = feats.t_detection  # s of control, decision time, or None
+            info["t_collision_estimate"] = feats.t_collision_estimate  # s of control, or None
         if terms is not None:
             info.update(terms)
         return info
@@ -688,6 +604,15 @@ class RidgeCrossingEnv(gym.Env[FloatArray, FloatArray]):
         info["error"] = error
         self._sim = None  # the physics state is unusable: reset() is required
         return self._last_obs.copy(), float(sum(terms.values())), True, False, info
+
+
+def _indent(text: str, prefix: str) -> str:
+    return "\n".join(prefix + line if line else line for line in text.splitlines())
+
+
+RidgeCrossingEnv.__doc__ = (RidgeCrossingEnv.__doc__ or "").replace(
+    "    ARGUMENTS_TABLE", _indent(arguments_table(), "    ")
+)
 
 
 def _lateral_half_extent(quat: np.ndarray, half_width: float) -> float:
