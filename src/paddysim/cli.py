@@ -15,7 +15,7 @@ from paddysim import __version__
 from paddysim.errors import UsageError
 
 #: Subcommand modules, in the order ``paddysim --help`` lists them.
-COMMANDS = ("simulate", "sweep", "detect", "score")
+COMMANDS = ("simulate", "sweep", "detect", "score", "replicate")
 
 
 class _Parser(argparse.ArgumentParser):

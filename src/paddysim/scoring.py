@@ -25,8 +25,11 @@ Times in s from the first IMU sample.
 
 from __future__ import annotations
 
+import contextlib
+import functools
 import math
 from collections.abc import Callable, Iterable, Mapping, Sequence
+from concurrent.futures import ProcessPoolExecutor
 from dataclasses import asdict, dataclass, field, fields
 from pathlib import Path
 from typing import Any
@@ -446,6 +449,12 @@ class RunSpec:
     wavelet: str = "paul"
     mode: str = "offline"
     factory: Callable[[], Any] | None = None
+    name: str | None = None  # the name in the output (default: ``method``)
+
+    @property
+    def key(self) -> str:
+        """The name of this detector in the scores."""
+        return self.name or self.method
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -515,7 +524,7 @@ def _score_one_trial(
             )
             first_result = first_result or result
             detections = result.detections
-        out[run.method] = score_trial(
+        out[run.key] = score_trial(
             tf.trial, tf.height_mm, tf.t_contact_s, detections, params, motor_on_s=motor_s
         )
     quality = None
@@ -526,6 +535,23 @@ def _score_one_trial(
     return out, quality
 
 
+def _score_or_skip(
+    tf: TrialFile,
+    *,
+    runs: Sequence[RunSpec],
+    params: ScoringParams,
+    profile: Profile | None,
+    estimation: bool,
+) -> tuple[dict[str, TrialScore], ForceQuality | None] | str:
+    """:func:`_score_one_trial`, or the reason (text) why the trial cannot be scored."""
+    try:
+        return _score_one_trial(tf, runs, params, profile, estimation)
+    except PluginError:
+        raise
+    except ValueError as exc:  # ReadError is a ValueError; so is the pipeline's refusal
+        return str(exc)
+
+
 def score_files(
     files: Iterable[TrialFile],
     runs: Sequence[RunSpec],
@@ -534,37 +560,45 @@ def score_files(
     profile: Profile | None = None,
     estimation: bool = True,
     progress: bool = False,
+    workers: int = 1,
 ) -> ScoreReport:
     """Run each detector of ``runs`` on each trial and score it.
 
     ``estimation``: also compare the EKF's collision force with the true ridge force
     (:mod:`paddysim.estimation`; the profile's EKF, as the paper's rule runs it).
     Unreadable or unusable trials are skipped (one line each in ``skipped``); a plug-in
-    detector that fails raises :class:`paddysim.plugin.PluginError`.
+    detector that fails raises :class:`paddysim.plugin.PluginError`.  ``workers`` > 1
+    scores trials in parallel processes (registered methods only; same results).
     """
     p = params if params is not None else ScoringParams()
     items = list(files)
-    per_method: dict[str, list[TrialScore]] = {r.method: [] for r in runs}
+    per_method: dict[str, list[TrialScore]] = {r.key: [] for r in runs}
     quality: list[ForceQuality] = []
-    iterator: Iterable[TrialFile] = items
-    if progress:
-        from tqdm import tqdm
-
-        iterator = tqdm(items, desc="scoring", unit="trial", leave=False)
     skipped: list[str] = []
-    for tf in iterator:
-        try:
-            scores, q = _score_one_trial(tf, runs, p, profile, estimation)
-        except PluginError:
-            raise
-        except ValueError as exc:  # ReadError is a ValueError; so is the pipeline's refusal
-            skipped.append(f"{tf.trial}: {exc}")
-            continue
-        for method, s in scores.items():
-            per_method[method].append(s)
-        if q is not None:
-            quality.append(q)
-    aggregates = [aggregate(r.method, r.wavelet, r.mode, per_method[r.method]) for r in runs]
+    job = functools.partial(
+        _score_or_skip, runs=runs, params=p, profile=profile, estimation=estimation
+    )
+    parallel = workers > 1 and len(items) > 1 and all(r.factory is None for r in runs)
+    with contextlib.ExitStack() as stack:
+        if parallel:
+            pool = stack.enter_context(ProcessPoolExecutor(min(workers, len(items))))
+            results: Iterable[Any] = pool.map(job, items)
+        else:
+            results = map(job, items)
+        if progress:
+            from tqdm import tqdm
+
+            results = tqdm(results, total=len(items), desc="scoring", unit="trial", leave=False)
+        for tf, outcome in zip(items, results, strict=True):
+            if isinstance(outcome, str):
+                skipped.append(f"{tf.trial}: {outcome}")
+                continue
+            scores, q = outcome
+            for method, s in scores.items():
+                per_method[method].append(s)
+            if q is not None:
+                quality.append(q)
+    aggregates = [aggregate(r.key, r.wavelet, r.mode, per_method[r.key]) for r in runs]
     return ScoreReport(
         methods=aggregates,
         per_trial=per_method,

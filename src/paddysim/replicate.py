@@ -1,0 +1,383 @@
+"""``paddysim replicate``: the paper's tank experiment in the simulator, figures and tables.
+
+Runs the paper's trial set (ridge heights 0, 30, 40, 50, 55, 60 mm; 3 trials at 0 mm and
+5 elsewhere, or N per height) as a resumable sweep in ``DIR/sweep`` (the sweep machinery:
+same seeds, same resume rules, a progress bar) and writes into ``DIR``:
+
+* ``fig4_acceleration.png``, ``fig5_angular_rate.png``: the IMU signals of one trial per
+  height with the motor edges and the true contact (the paper's Fig. 4 and 5);
+* ``fig6_mother_wavelets.png``: the three mother wavelets (Fig. 6);
+* ``fig7_case{1,2,3}_*.png``: estimate, scalogram and band-averaged power of a_x and
+  beta for a 0 mm trial, a 50 mm trial that did not strand and a 60 mm trial that did
+  (Fig. 7; a stated fallback when no such trial exists);
+* ``stranding.png`` and the stranding table beside the paper's;
+* Table 3 measured from the data beside the paper's; the detection table of every
+  method; the estimated-vs-true collision force; all tied together in ``report.md``
+  (figures by relative path) and the raw numbers in ``scores.json``.
+
+Table 3 measured: for each trial and event (motor start, collision = the true contact,
+motor stop), "a_x peaks" = the 2-8 s band power of a_x has a local maximum at or above
+the rule's ``accel_peak_db`` within ``peak_window_s`` of the event; "beta changes" = the
+mean 0-1 s band power of beta over ``beta_window_s`` after the event (``beta_gap_s``
+away) differs by at least the rule's ``beta_drop_db`` from the mean before it.  The
+thresholds are the detector profile's (the paper gives none).
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+from scipy.signal import find_peaks
+
+from detector.detect import DecisionParams, DetectionResult
+from detector.fileio import atomic_path
+from detector.io import ReadOptions, read_trace
+from detector.profiles import Profile
+from detector.trace import ImuTrace
+from paddysim.manifest import ManifestRow
+from paddysim.replicate_figures import (
+    FIG4_COLUMNS,
+    FIG5_COLUMNS,
+    TraceRow,
+    motor_start_stop,
+    plot_imu_grid,
+)
+from paddysim.report import PAPER_OUTCOMES, outcome_table, plot_outcomes
+from paddysim.scoring import RunSpec, ScoreReport, TrialFile, score_files
+from paddysim.sweep import (
+    DEFAULT_DURATION_S,
+    SweepResult,
+    SweepSpec,
+    run_sweep,
+    spec_from_options,
+)
+
+SWEEP_DIR = "sweep"
+REPORT = "report.md"
+SCORES_JSON = "scores.json"
+FIG4 = "fig4_acceleration.png"
+FIG5 = "fig5_angular_rate.png"
+FIG6 = "fig6_mother_wavelets.png"
+STRANDING = "stranding.png"
+#: The paper's Table 3 (sec. 4.2): event -> (2-8 s band of a_x peaks, 0-1 s band of beta
+#: changes).  "The 2-8 s components of a_x showed peaks when the behavior of the robot
+#: changed ... the 0-1 s components of beta changed only at the time of collision."
+PAPER_TABLE3: dict[str, tuple[bool, bool]] = {
+    "motor start": (True, False),
+    "collision": (True, True),
+    "motor stop": (True, False),
+}
+EVENTS = tuple(PAPER_TABLE3)
+
+
+@dataclass(frozen=True, kw_only=True)
+class ReplicateParams:
+    """Choices of the replication (the paper's where it states them)."""
+
+    wavelet: str = "paul"  # paper 4.2: the Paul wavelet was selected
+    # s around an event in which an a_x band peak counts as "at" the event [design: the
+    # rule's own onset search reaches 2 s before a peak; a change's 2-8 s power peaks
+    # within about half the band's shortest period after it, margin 1 s before]
+    peak_window_s: tuple[float, float] = (-1.0, 3.0)
+
+
+@dataclass(frozen=True, kw_only=True)
+class Case:
+    """A finished trial with its trace and the paper's rule run offline on it."""
+
+    row: ManifestRow
+    trace: ImuTrace
+    result: DetectionResult
+
+    @property
+    def height_mm(self) -> float:
+        """Ridge height, mm."""
+        return self.row.summary.height_mm
+
+
+@dataclass(frozen=True, kw_only=True)
+class EventResponse:
+    """Table 3 measured for one event: trials where it applies, and the yes counts."""
+
+    event: str
+    trials: int
+    accel_peaks: int
+    beta_changes: int
+
+
+@dataclass(frozen=True, kw_only=True)
+class Fig7Case:
+    """One Fig. 7 case: its label, the trial, the file and the fallback note (or "")."""
+
+    label: str
+    case: Case
+    file: str
+    note: str = ""
+
+
+@dataclass(frozen=True, kw_only=True)
+class ReplicateResult:
+    """What :func:`run_replicate` wrote."""
+
+    out_dir: Path
+    report: Path
+    figures: list[Path]
+    sweep: SweepResult
+    scores: ScoreReport
+    table3: list[EventResponse]
+    cases: list[Case] = field(default_factory=list)
+    fig7: list[Fig7Case] = field(default_factory=list)
+    notes: list[str] = field(default_factory=list)
+
+
+def event_times(trace: ImuTrace, t_contact_s: float | None) -> dict[str, float | None]:
+    """Times of the Table 3 events in ``trace``, s (None when the event is absent)."""
+    on, off = motor_start_stop(trace)
+    return {"motor start": on, "collision": t_contact_s, "motor stop": off}
+
+
+def accel_peak_at(
+    t: np.ndarray, accel_db: np.ndarray, t_event: float, window: tuple[float, float], min_db: float
+) -> bool:
+    """Whether the a_x band power (dB) has a peak >= ``min_db`` within ``window`` of t_event."""
+    peaks, _ = find_peaks(np.nan_to_num(accel_db, nan=-np.inf), height=min_db)
+    times = t[peaks]
+    return bool(np.any((times >= t_event + window[0]) & (times <= t_event + window[1])))
+
+
+def beta_change_at(
+    t: np.ndarray, beta_db: np.ndarray, t_event: float, decision: DecisionParams
+) -> bool | None:
+    """Whether the mean beta band power (dB) differs by >= beta_drop_db across t_event.
+
+    None when a before/after window is shorter than the rule's ``min_window_s``.
+    """
+    gap, width = decision.beta_gap_s, decision.beta_window_s
+    before = (t >= t_event - gap - width) & (t < t_event - gap)
+    after = (t > t_event + gap) & (t <= t_event + gap + width)
+    dt = float(np.median(np.diff(t)))
+    if min(before.sum(), after.sum()) * dt < decision.min_window_s:
+        return None
+    change = abs(float(np.mean(beta_db[after])) - float(np.mean(beta_db[before])))
+    return change >= decision.beta_drop_db
+
+
+def measure_table3(
+    cases: Sequence[Case], decision: DecisionParams, params: ReplicateParams
+) -> list[EventResponse]:
+    """Table 3 from the data: per event, how many trials show each response."""
+    counts = {e: [0, 0, 0] for e in EVENTS}  # trials, accel peaks, beta changes
+    for c in cases:
+        s = c.result.series
+        for event, t_event in event_times(c.trace, c.row.summary.t_contact_s).items():
+            if t_event is None:
+                continue
+            changed = beta_change_at(s["t"], s["beta_band_power"], t_event, decision)
+            if changed is None:
+                continue
+            peak = accel_peak_at(
+                s["t"], s["accel_band_power"], t_event, params.peak_window_s, decision.accel_peak_db
+            )
+            counts[event][0] += 1
+            counts[event][1] += int(peak)
+            counts[event][2] += int(changed)
+    return [
+        EventResponse(event=e, trials=n, accel_peaks=a, beta_changes=b)
+        for e, (n, a, b) in counts.items()
+    ]
+
+
+def pick_fig7_cases(cases: Sequence[Case]) -> list[tuple[str, str, Case | None, str]]:
+    """(label, file stem, trial or None, fallback note) for the paper's three cases."""
+    by_h: dict[float, list[Case]] = {}
+    for c in cases:
+        by_h.setdefault(c.height_mm, []).append(c)
+
+    def pick(height: float, want_stranded: bool | None, what: str) -> tuple[Case | None, str]:
+        group = by_h.get(height, [])
+        if not group:
+            return None, f"no finished {height:g} mm trial: case not drawn"
+        if want_stranded is None:
+            return group[0], ""
+        match = [c for c in group if c.row.summary.stranded == want_stranded]
+        if match:
+            return match[0], ""
+        return group[0], (
+            f"fallback: no {height:g} mm trial {what}; showing {group[0].row.trial_id} "
+            f"({'stranded' if group[0].row.summary.stranded else 'not stranded'})"
+        )
+
+    out = []
+    for label, stem, height, want, what in (
+        ("Case 1: 0 mm (no obstacle)", "fig7_case1_0mm", 0.0, None, ""),
+        ("Case 2: 50 mm, not stranded", "fig7_case2_50mm", 50.0, False, "cleared (all stranded)"),
+        ("Case 3: 60 mm, stranded", "fig7_case3_60mm", 60.0, True, "stranded"),
+    ):
+        case, note = pick(height, want, what)
+        out.append((label, stem, case, note))
+    return out
+
+
+def load_cases(
+    sweep_dir: Path, rows: Sequence[ManifestRow], profile: Profile | None, wavelet: str
+) -> list[Case]:
+    """Read each finished trial and run the paper's rule offline on it."""
+    from detector.pipeline import detect
+
+    cases = []
+    for row in rows:
+        if row.summary.status != "ok":
+            continue
+        trace = read_trace(sweep_dir / row.summary.file, "mcap", ReadOptions())
+        result = detect(trace, method="paper", wavelet=wavelet, mode="offline", profile=profile)
+        cases.append(Case(row=row, trace=trace, result=result))
+    return cases
+
+
+def default_runs(wavelet: str) -> list[RunSpec]:
+    """The paper's rule offline (as the paper ran it) and every method online."""
+    from detector.pipeline import METHODS
+
+    runs = [RunSpec(method="paper", wavelet=wavelet, mode="offline", name="paper (offline)")]
+    runs += [RunSpec(method=m, wavelet=wavelet, mode="online", name=m) for m in METHODS]
+    return runs
+
+
+def paper_spec(trials: int | None, seed: int) -> SweepSpec:
+    """The sweep of the paper's experiment (``trials`` per height; None: 3 at 0 mm, 5 else)."""
+    return spec_from_options(
+        preset="paper",
+        heights_mm=None,
+        trials=trials,
+        seed=seed,
+        orientation="across",
+        duration_s=DEFAULT_DURATION_S,
+    )
+
+
+def run_replicate(
+    out_dir: str | os.PathLike[str],
+    *,
+    trials: int | None = None,
+    seed: int = 0,
+    workers: int | None = None,
+    profile: Profile | None = None,
+    runs: Sequence[RunSpec] | None = None,
+    params: ReplicateParams | None = None,
+    progress: bool = True,
+) -> ReplicateResult:
+    """Run (or resume) the paper's experiment into ``out_dir`` and write the report.
+
+    ``runs``: the detectors of the detection table (default :func:`default_runs`).
+    Raises UsageError for bad options (as the sweep does).
+    """
+    p = params or ReplicateParams()
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    sweep = run_sweep(paper_spec(trials, seed), out / SWEEP_DIR, workers=workers, progress=progress)
+    cases = load_cases(out / SWEEP_DIR, sweep.rows, profile, p.wavelet)
+    figures, fig7, notes = write_figures(out, cases, sweep.rows)
+    decision = profile.decision_for(p.wavelet) if profile else DecisionParams.for_wavelet(p.wavelet)
+    table3 = measure_table3(cases, decision, p)
+    files = [
+        TrialFile(
+            trial=c.row.trial_id,
+            path=out / SWEEP_DIR / c.row.summary.file,
+            height_mm=c.height_mm,
+            t_contact_s=c.row.summary.t_contact_s,
+        )
+        for c in cases
+    ]
+    scores = score_files(
+        files,
+        list(runs) if runs is not None else default_runs(p.wavelet),
+        profile=profile,
+        progress=progress,
+        workers=workers or 1,
+    )
+    result = ReplicateResult(
+        out_dir=out,
+        report=out / REPORT,
+        figures=figures,
+        sweep=sweep,
+        scores=scores,
+        table3=table3,
+        cases=cases,
+        fig7=fig7,
+        notes=notes,
+    )
+    from paddysim.replicate_report import write_report
+
+    write_report(result, spec_seed=seed, decision=decision, params=p)
+    _write_json(out / SCORES_JSON, result)
+    return result
+
+
+def write_figures(
+    out: Path, cases: Sequence[Case], rows: Sequence[ManifestRow]
+) -> tuple[list[Path], list[Fig7Case], list[str]]:
+    """Fig. 4-7 and the stranding figure; returns the files, the Fig. 7 cases drawn and
+    the fallback notes."""
+    from detector.figures import plot_mother_wavelets
+    from detector.pipeline import plot
+
+    first: dict[float, Case] = {}
+    for c in cases:
+        first.setdefault(c.height_mm, c)
+    grid = [
+        TraceRow(label=f"{h:g} mm", trace=c.trace, t_contact_s=c.row.summary.t_contact_s)
+        for h, c in sorted(first.items())
+    ]
+    figures = []
+    if grid:
+        figures.append(plot_imu_grid(grid, out / FIG4, columns=FIG4_COLUMNS, title="Fig. 4"))
+        figures.append(plot_imu_grid(grid, out / FIG5, columns=FIG5_COLUMNS, title="Fig. 5"))
+    figures.append(plot_mother_wavelets(out / FIG6))
+    notes, fig7 = [], []
+    for label, stem, case, note in pick_fig7_cases(cases):
+        if note:
+            notes.append(f"Fig. 7 {label}: {note}")
+        if case is None:
+            continue
+        path = out / f"{stem}.png"
+        plot(case.result, case.trace, path, t_contact_s=case.row.summary.t_contact_s)
+        figures.append(path)
+        fig7.append(Fig7Case(label=label, case=case, file=path.name, note=note))
+    plot_outcomes(outcome_table(rows), out / STRANDING)
+    figures.append(out / STRANDING)
+    return figures, fig7, notes
+
+
+def _finite_or_none(x: Any) -> Any:
+    if isinstance(x, float) and not math.isfinite(x):
+        return None
+    return x
+
+
+def _write_json(path: Path, result: ReplicateResult) -> None:
+    from paddysim.estimation import summarise
+
+    scores = result.scores
+    doc = {
+        "methods": [s.to_dict() for s in scores.methods],
+        "table3": [vars(e) for e in result.table3],
+        "paper_table3": {k: list(v) for k, v in PAPER_TABLE3.items()},
+        "paper_outcomes": {f"{h:g}": v for h, v in PAPER_OUTCOMES.items()},
+        "estimation": None
+        if scores.estimation is None
+        else {
+            "summary": summarise(scores.estimation),
+            "trials": [q.to_dict() for q in scores.estimation],
+        },
+        "skipped": scores.skipped,
+        "notes": result.notes,
+    }
+    with atomic_path(path) as tmp:
+        tmp.write_text(json.dumps(doc, indent=1, default=_finite_or_none))
