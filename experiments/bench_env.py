@@ -1,11 +1,20 @@
 """Benchmark: env steps per second of paddysim/RidgeCrossing-v0 under full forward.
 
-Heights are drawn from the env's default range (0-70 mm) by the reset seeds; resets (and
-their 2 s settle) count in the wall time, as they do in training.  Four settings: one
-env and ``gym.make_vec(..., num_envs=2, vectorization_mode="async")``, detector features
-off and on.  Also prints the per-step cost of the detector features (on minus off, one
-env) and the 2-env speed-up.  Targets (issue 11): 2 async envs >= 1.6x one env, features
-on adding <= 1 ms per step.
+Heights are drawn from the env's default range (0-70 mm) by the reset seeds (60000+,
+the env/PPO training range); resets and their 2 s settle count in the time, as they do in
+training.  Four settings: one env and ``gym.make_vec(..., num_envs=2,
+vectorization_mode="async")``, detector features off and on.  Printed per setting: wall
+steps/s, and CPU ms per step of the process(es) that step the envs (measured inside each
+env with ``time.process_time``, so it does not depend on what else runs on the machine).
+
+Also printed: the 2-env speed-up, the per-step cost of the detector features, and the
+*lockstep bound*: a vector env waits for its slowest env at every step, and a step that
+touches the ridge costs about 3x one in free water, a reset about 40 steps (the settle).
+Pairing the one-env per-step CPU times of two halves of the run gives the speed-up two
+perfectly parallel workers could reach in lockstep: sum(a + b) / sum(max(a, b)).
+Targets (issue 11): 2 async envs >= 1.6x one env, features on adding <= 1 ms per step.
+The machine's load average is printed too: on a shared 2-core machine the wall numbers
+of the async setting only mean something when the load is below about 1.
 
     python experiments/bench_env.py [--steps 2000] [--seed 60000]
 """
@@ -13,18 +22,43 @@ on adding <= 1 ms per step.
 from __future__ import annotations
 
 import argparse
+import os
 import time
 
 import gymnasium as gym
 import numpy as np
 
-import paddysim  # noqa: F401  (registers the env id)
-from paddysim.envs import RIDGE_CROSSING_ID
+import paddysim  # registers the env id
 
 
-def bench_single(steps: int, seed: int, features: bool) -> float:
-    """Env steps per second of one env under full forward."""
-    env = gym.make(RIDGE_CROSSING_ID, detector_features=features)
+class CpuClock(gym.Wrapper):
+    """Records the CPU time (s) of every step, a triggered reset counted in its step."""
+
+    def __init__(self, env: gym.Env) -> None:
+        super().__init__(env)
+        self.step_cpu: list[float] = []
+
+    def reset(self, **kwargs):
+        c = time.process_time()
+        out = self.env.reset(**kwargs)
+        if self.step_cpu:
+            self.step_cpu[-1] += time.process_time() - c
+        return out
+
+    def step(self, action):
+        c = time.process_time()
+        out = self.env.step(action)
+        self.step_cpu.append(time.process_time() - c)
+        return out
+
+    def cpu_times(self) -> list[float]:
+        """CPU s of each step so far."""
+        return list(self.step_cpu)
+
+
+def bench_single(steps: int, seed: int, features: bool) -> tuple[float, np.ndarray]:
+    """Wall steps/s of one env under full forward, and the CPU s of each step."""
+    env = CpuClock(gym.make(paddysim.RIDGE_CROSSING_ID, detector_features=features))
     forward = np.ones(2)
     env.reset(seed=seed)
     episode = 0
@@ -35,16 +69,19 @@ def bench_single(steps: int, seed: int, features: bool) -> float:
             episode += 1
             env.reset(seed=seed + episode)
     rate = steps / (time.perf_counter() - t0)
+    cpu = np.array(env.cpu_times())
     env.close()
-    return rate
+    return rate, cpu
 
 
-def bench_async(steps: int, seed: int, features: bool, num_envs: int = 2) -> float:
-    """Env steps per second (summed over the envs) of an async vector env, full forward."""
+def bench_async(steps: int, seed: int, features: bool, num_envs: int = 2) -> tuple[float, float]:
+    """Wall steps/s (summed over the envs) of an async vector env, and the mean CPU s of
+    a step inside the workers."""
     envs = gym.make_vec(
-        RIDGE_CROSSING_ID,
+        paddysim.RIDGE_CROSSING_ID,
         num_envs=num_envs,
         vectorization_mode="async",
+        wrappers=[CpuClock],
         detector_features=features,
     )
     forward = np.ones((num_envs, 2))
@@ -54,29 +91,48 @@ def bench_async(steps: int, seed: int, features: bool, num_envs: int = 2) -> flo
     for _ in range(n):
         envs.step(forward)
     rate = n * num_envs / (time.perf_counter() - t0)
+    cpu = np.concatenate([np.array(c) for c in envs.call("cpu_times")])
     envs.close()
-    return rate
+    return rate, float(cpu.mean())
+
+
+def lockstep_bound(cpu: np.ndarray) -> float:
+    """Speed-up of 2 lockstep workers fed the two halves of a one-env run."""
+    half = cpu.size // 2
+    a, b = cpu[:half], cpu[half : 2 * half]
+    return float((a.sum() + b.sum()) / np.maximum(a, b).sum())
 
 
 def main(argv: list[str] | None = None) -> int:
-    """Run the four settings and print steps/s, the speed-up and the feature cost."""
+    """Run the four settings and print steps/s, CPU per step, speed-ups, feature cost."""
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--steps", type=int, default=2000, help="env steps per setting")
     ap.add_argument("--seed", type=int, default=60000, help="first reset seed")
     args = ap.parse_args(argv)
+    print(f"load average before: {os.getloadavg()[0]:.2f} ({os.cpu_count()} cores)")
     rates: dict[tuple[str, bool], float] = {}
-    print(f"{'setting':<22} {'steps/s':>8}")
+    cpu_ms: dict[tuple[str, bool], float] = {}
+    bounds: dict[bool, float] = {}
+    print(f"{'setting':<26} {'steps/s':>8} {'CPU ms/step':>12}")
     for features in (False, True):
-        for name, fn in (("1 env", bench_single), ("2 async envs", bench_async)):
-            r = fn(args.steps, args.seed, features)
-            rates[name, features] = r
+        rate, cpu = bench_single(args.steps, args.seed, features)
+        rates["1 env", features], cpu_ms["1 env", features] = rate, 1e3 * cpu.mean()
+        bounds[features] = lockstep_bound(cpu)
+        rate, mean_cpu = bench_async(args.steps, args.seed, features)
+        rates["2 async", features], cpu_ms["2 async", features] = rate, 1e3 * mean_cpu
+        for name in ("1 env", "2 async"):
             label = f"{name}, features {'on' if features else 'off'}"
-            print(f"{label:<22} {r:8.0f}", flush=True)
+            r, c = rates[name, features], cpu_ms[name, features]
+            print(f"{label:<26} {r:8.0f} {c:12.2f}", flush=True)
     for features in (False, True):
-        s = rates["2 async envs", features] / rates["1 env", features]
-        print(f"speed-up 2 async / 1 env, features {'on' if features else 'off'}: {s:.2f}x")
-    extra_ms = 1e3 * (1 / rates["1 env", True] - 1 / rates["1 env", False])
-    print(f"detector features: +{extra_ms:.2f} ms per step (1 env)")
+        s = rates["2 async", features] / rates["1 env", features]
+        print(
+            f"features {'on ' if features else 'off'}: 2 async / 1 env = {s:.2f}x wall; "
+            f"lockstep bound {bounds[features]:.2f}x"
+        )
+    extra = cpu_ms["1 env", True] - cpu_ms["1 env", False]
+    print(f"detector features: +{extra:.2f} ms CPU per step (1 env)")
+    print(f"load average after: {os.getloadavg()[0]:.2f}")
     return 0
 
 

@@ -10,9 +10,9 @@ Policies (actions are the two wheel commands in [-1, 1]):
   ``info`` (privileged, whatever the height: the return of always avoiding, a
   reference rather than a real policy).
 
-Prints, per policy and ridge height, the mean return and how the episodes ended.
-With ``--sb3-steps N`` it also trains a stable-baselines3 PPO agent for N steps and
-evaluates it the same way; without stable-baselines3 installed that part is skipped.
+Prints, per policy and ridge height, the mean return and how the episodes ended.  The
+helpers here (``back_off_policy``, ``run_episode``, ``SCRIPTED``) are shared by
+``train_ppo.py``, ``risk_policy.py`` and ``reaction_budget.py``.  PPO: ``train_ppo.py``.
 
     python experiments/env_random_policy.py [--heights-mm 0 30 50 70] [--seeds 2]
 """
@@ -28,18 +28,20 @@ from typing import Any
 import gymnasium as gym
 import numpy as np
 
-import paddysim.envs  # noqa: F401  (registers the env id)
-from paddysim.envs import RIDGE_CROSSING_ID
+import paddysim
 from paddysim.envs.ridge_crossing import OBS_DETECTOR
 
 Policy = Callable[[np.ndarray, dict[str, Any]], np.ndarray]
 FORWARD = np.ones(2)
 REVERSE = -np.ones(2)
 STOP = np.zeros(2)
-FLAG = OBS_DETECTOR.start + 4  # collision flag in the observation
+FLAG = OBS_DETECTOR.start + 4  # collision flag in the observation (history=1)
+BACK_OFF_S = 2.0  # s of full reverse after a trigger: clears a 55-60 mm ridge (docs/env.md)
 
 
-def back_off_policy(trigger: Callable[[np.ndarray, dict[str, Any]], bool], back_off_s: float):
+def back_off_policy(
+    trigger: Callable[[np.ndarray, dict[str, Any]], bool], back_off_s: float = BACK_OFF_S
+) -> Policy:
     """Forward until ``trigger(obs, info)``, then reverse for ``back_off_s`` s, then stop."""
     state: dict[str, float | None] = {"t0": None}
 
@@ -51,14 +53,26 @@ def back_off_policy(trigger: Callable[[np.ndarray, dict[str, Any]], bool], back_
         t0 = state["t0"]
         if t0 is None:
             return FORWARD
-        return REVERSE if info["t"] < t0 + back_off_s else STOP
+        return REVERSE if info["t"] < t0 + back_off_s - 1e-9 else STOP
 
     return policy
 
 
-def run_episode(env: gym.Env, policy: Policy, seed: int, height_m: float) -> tuple[float, str]:
-    """Return and end reason of one episode."""
-    obs, info = env.reset(seed=seed, options={"ridge_height_m": height_m})
+def scripted_policies(back_off_s: float = BACK_OFF_S) -> dict[str, Policy]:
+    """full forward, always-avoid (privileged contact) and detector-flag back-off."""
+    return {
+        "forward": lambda obs, info: FORWARD,
+        "avoid": back_off_policy(lambda obs, info: info["t_contact"] is not None, back_off_s),
+        "detector": back_off_policy(lambda obs, info: bool(obs[FLAG] == 1.0), back_off_s),
+    }
+
+
+def run_episode(
+    env: gym.Env, policy: Policy, seed: int, height_m: float | None = None
+) -> tuple[float, str]:
+    """Return and end reason of one episode (height from the env's range when None)."""
+    options = None if height_m is None else {"ridge_height_m": height_m}
+    obs, info = env.reset(seed=seed, options=options)
     total = 0.0
     while True:
         obs, reward, terminated, truncated, info = env.step(policy(obs, info))
@@ -72,28 +86,12 @@ def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--heights-mm", type=float, nargs="+", default=[0.0, 30.0, 50.0, 70.0])
     ap.add_argument("--seeds", type=int, default=2, help="episodes per policy and height")
-    ap.add_argument("--back-off", type=float, default=2.0, help="s of reverse after a trigger")
-    ap.add_argument("--sb3-steps", type=int, default=0, help="train PPO for this many steps")
+    ap.add_argument("--back-off", type=float, default=BACK_OFF_S, help="s of reverse")
     args = ap.parse_args(argv)
-    env = gym.make(RIDGE_CROSSING_ID, detector_features=True)
+    env = gym.make(paddysim.RIDGE_CROSSING_ID, detector_features=True)
     env.action_space.seed(0)
-    policies: dict[str, Policy] = {
-        "random": lambda obs, info: env.action_space.sample(),
-        "forward": lambda obs, info: FORWARD,
-        "detector": back_off_policy(lambda obs, info: obs[FLAG] == 1.0, args.back_off),
-        "avoid": back_off_policy(lambda obs, info: info["t_contact"] is not None, args.back_off),
-    }
-    if args.sb3_steps > 0:
-        try:
-            from stable_baselines3 import PPO
-        except ImportError:
-            print("stable-baselines3 is not installed (pip install -e '.[rl]'): PPO skipped")
-        else:
-            t0 = time.perf_counter()
-            model = PPO("MlpPolicy", env, seed=0, verbose=0)
-            model.learn(total_timesteps=args.sb3_steps)
-            print(f"PPO: {args.sb3_steps} steps in {time.perf_counter() - t0:.0f} s")
-            policies["ppo"] = lambda obs, info: model.predict(obs, deterministic=True)[0]
+    policies: dict[str, Policy] = {"random": lambda obs, info: env.action_space.sample()}
+    policies.update(scripted_policies(args.back_off))
     print(f"{'policy':<9} {'h mm':>5} {'return':>8}  ends ({args.seeds} seeds)  wall s")
     for name, policy in policies.items():
         for h_mm in args.heights_mm:

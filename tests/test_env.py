@@ -280,6 +280,11 @@ def test_detector_flag_latches() -> None:
     last = infos[-1]
     if last["collision_detected"]:
         assert last["t_detection"] > last["t_collision_estimate"]
+    # the risk row mirrors info["p_stranded"] (-1 / None before the first estimate)
+    for o, info in zip(obs, infos, strict=True):
+        p = info["p_stranded"]
+        assert o[OBS_DETECTOR][5] == (-1.0 if p is None else p)
+        assert (p is None) == (info["t_risk"] is None)
 
 
 @pytest.mark.parametrize(

@@ -1,13 +1,21 @@
-"""The env's optional detector features: the paper's online detector, fed sample by sample.
+"""The env's optional detector features: online detectors fed sample by sample.
 
-:class:`DetectorFeatures` wraps one :class:`detector.detect.OnlineDetector` and turns its
-state after each sample into the 5 observation rows (EKF a_x_hat and beta_hat, the
-detector's own newest band powers, the latched detection flag).  The band powers are the
-ones the detector computed for its rule (``OnlineDetector.latest_powers``): no second
-wavelet transform.  Units SI; times in s since the simulator's reset.
+:class:`DetectorFeatures` wraps one :class:`detector.detect.OnlineDetector` (the paper's
+rule) and turns its state after each sample into observation rows 0-4 of the features
+(EKF a_x_hat and beta_hat, the detector's own newest band powers, the latched detection
+flag).  The band powers are the ones the detector computed for its rule
+(``OnlineDetector.latest_powers``): no second wavelet transform.
+
+Row 5 is the stranding risk (issue 9): the newest ``p_stranded`` of
+:class:`detector.risk.OnlineRisk`, fed the detections of the profile's default online
+method (``detector.pipeline.DEFAULT_ONLINE_METHOD``, which decides within about a second
+of contact, where the paper's rule takes 3.5-4.5 s), or -1 before the first estimate and
+when the profile has no risk model.  Units SI; times in s since the simulator's reset.
 """
 
 from __future__ import annotations
+
+from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
@@ -17,25 +25,69 @@ from detector.model import IAX, IBETA
 
 FloatArray = NDArray[np.float64]
 
-N_FEATURES = 5
+N_FEATURES = 6
+NO_RISK = -1.0  # row 5 before the first risk estimate (or without a risk model)
+#: Detector profile the risk model and its detector come from (detector.profiles).
+RISK_PROFILE = "paddysim"
 #: Clipping ranges of the detector features (the observation space's bounds).
 BETA_LIMIT = 1.0e3  # 1/s, |beta_hat| beyond this is clipped (EKF values are O(10))
 BAND_DB_RANGE = (-60.0, 40.0)  # dB re the series variance; low end also = "not yet available"
 
 
 def feature_bounds(accel_full_scale: float) -> tuple[FloatArray, FloatArray]:
-    """Bounds of the 5 features (a_x_hat m/s^2, beta_hat 1/s, 2 band powers dB, flag)."""
+    """Bounds of the 6 features (a_x_hat m/s^2, beta_hat 1/s, 2 band powers dB, flag,
+    p_stranded)."""
     db_lo, db_hi = BAND_DB_RANGE
-    lo = np.array([-accel_full_scale, -BETA_LIMIT, db_lo, db_lo, 0.0])
-    hi = np.array([accel_full_scale, BETA_LIMIT, db_hi, db_hi, 1.0])
+    lo = np.array([-accel_full_scale, -BETA_LIMIT, db_lo, db_lo, 0.0, NO_RISK])
+    hi = np.array([accel_full_scale, BETA_LIMIT, db_hi, db_hi, 1.0, 1.0])
     return lo, hi
 
 
 def idle_features() -> FloatArray:
-    """Features before any estimate: zeros, band powers at the floor, no flag."""
+    """Features before any estimate: zeros, band powers at the floor, no flag, no risk."""
     f = np.zeros(N_FEATURES)
     f[2:4] = BAND_DB_RANGE[0]
+    f[5] = NO_RISK
     return f
+
+
+class RiskFeature:
+    """The stranding-risk estimate of the newest online detection (issue 9).
+
+    Args:
+        dt: IMU sample interval, s.
+        t0: time (s since the reset) of the episode's t = 0.
+        profile: a :class:`detector.profiles.Profile` (its ``risk`` model and the default
+            online method's parameters).
+    """
+
+    def __init__(self, dt: float, t0: float, profile: Any) -> None:
+        from detector.pipeline import DEFAULT_ONLINE_METHOD, make_detector
+        from detector.risk import OnlineRisk
+
+        self.model = profile.risk
+        self._t0 = t0
+        self.detector = make_detector(DEFAULT_ONLINE_METHOD, profile=profile).online(dt)
+        self.risk = OnlineRisk(dt, self.model) if self.model is not None else None
+
+    def push(self, t: float, accel: FloatArray, gyro: FloatArray, u_m: float) -> None:
+        """Feed one sample (t s since reset) to the detector and the risk estimator."""
+        if self.risk is None:
+            return
+        found = self.detector.push(t, accel, gyro, u_m)
+        self.risk.push(t, accel, gyro, u_m, found)
+
+    @property
+    def p_stranded(self) -> float | None:
+        """Newest estimate's probability of stranding, or None before the first one."""
+        latest = self.risk.latest if self.risk is not None else None
+        return None if latest is None else float(latest.p_stranded)
+
+    @property
+    def t_risk(self) -> float | None:
+        """When the newest estimate was made, s of control, or None."""
+        latest = self.risk.latest if self.risk is not None else None
+        return None if latest is None else float(latest.t_risk_s) - self._t0
 
 
 class DetectorFeatures:
@@ -46,10 +98,19 @@ class DetectorFeatures:
         wavelet: the detector's mother wavelet.
         accel_full_scale: the IMU's accelerometer full scale, m/s^2 (a_x_hat's bound).
         t0: time (s since the reset) that counts as the episode's t = 0 (after the settle).
+        risk_profile: detector profile for the risk row (None: the row stays -1).
     """
 
-    def __init__(self, dt: float, wavelet: str, accel_full_scale: float, t0: float) -> None:
+    def __init__(
+        self,
+        dt: float,
+        wavelet: str,
+        accel_full_scale: float,
+        t0: float,
+        risk_profile: Any = None,
+    ) -> None:
         self.detector = OnlineDetector(dt, wavelet=wavelet)
+        self.risk = RiskFeature(dt, t0, risk_profile) if risk_profile is not None else None
         self._lo, self._hi = feature_bounds(accel_full_scale)
         self._t0 = t0
         self.values = idle_features()
@@ -72,5 +133,9 @@ class DetectorFeatures:
             f[2] = bp.accel_db[-1]
             f[3] = bp.beta_db[-1]
         f[4] = 1.0 if self.t_detection is not None else 0.0
+        if self.risk is not None:
+            self.risk.push(t, accel, gyro, u_m)
+            p = self.risk.p_stranded
+            f[5] = NO_RISK if p is None else p
         f = np.nan_to_num(f, nan=0.0)  # a failed EKF must not leave the space
         self.values = np.clip(f, self._lo, self._hi)

@@ -22,7 +22,13 @@ import numpy as np
 from gymnasium import spaces
 from numpy.typing import NDArray
 
-from paddysim.envs.features import BAND_DB_RANGE, N_FEATURES, DetectorFeatures, feature_bounds
+from paddysim.envs.features import (
+    BAND_DB_RANGE,
+    N_FEATURES,
+    RISK_PROFILE,
+    DetectorFeatures,
+    feature_bounds,
+)
 from paddysim.envs.params import MAX_RIDGE_HEIGHT_M, RidgeCrossingParams, arguments_table
 from paddysim.errors import SimulationDiverged
 from paddysim.imu import ImuParams, ImuSample
@@ -55,7 +61,7 @@ OBS_GYRO = slice(3, 6)  # angular rate X'Y'Z', rad/s
 OBS_ROLL = 6  # fused roll, rad
 OBS_PITCH = 7  # fused pitch, rad (> 0 nose down)
 OBS_COMMAND = slice(8, 10)  # last wheel commands (left, right), -
-OBS_DETECTOR = slice(10, 15)  # optional detector features (see the class docstring)
+OBS_DETECTOR = slice(10, 16)  # optional detector features (see the class docstring)
 N_OBS_IMU = 10
 N_OBS_DETECTOR = N_FEATURES
 
@@ -140,7 +146,7 @@ class RidgeCrossingEnv(gym.Env[FloatArray, FloatArray]):
     What the real robot has: its IMU (WitMotion HWT905, 20 Hz, sensor frame X' forward,
     Y' left, Z' up; noise, bias, band-limit, saturation and quantisation modelled) and the
     commands it sent.  No ground truth: positions, speeds and contact forces are in
-    ``info``.  ``Box(low, high, (10 K,), float64)``, or ``(15 K,)`` with
+    ``info``.  ``Box(low, high, (10 K,), float64)``, or ``(16 K,)`` with
     ``detector_features=True``, for ``history=K`` (default 1): the last K per-sample
     vectors of the table below, oldest first (``obs.reshape(K, -1)[-1]`` is the newest;
     at reset the history holds the settle's samples).  Accel and gyro bounds are the
@@ -164,6 +170,7 @@ class RidgeCrossingEnv(gym.Env[FloatArray, FloatArray]):
     | 12  | a_x power, 2-8 s band, latest sample (*, **)  | -60     | 40     | dB    |
     | 13  | beta power, 0-1 s band, latest sample (*, **) | -60     | 40     | dB    |
     | 14  | collision detected by the paper's rule (*)    | 0       | 1      | -     |
+    | 15  | stranding risk p_stranded, -1: none yet (*)   | -1      | 1      | -     |
 
     (*) only with ``detector_features=True``: :class:`detector.detect.OnlineDetector`
     (``detector_wavelet``) fed every sample from the simulator's reset on, with the mean
@@ -176,6 +183,12 @@ class RidgeCrossingEnv(gym.Env[FloatArray, FloatArray]):
     stays 1; full forward strands 2.2-2.6 s after contact.  The rule treats every change
     of u_m as a motor edge, so a policy whose commands vary all the time suppresses its
     detections.  Full-scale bounds come from the ``imu`` argument (defaults shown).
+    Row 15 (issue 9): the newest estimate of :class:`detector.risk.OnlineRisk` (the
+    ``paddysim`` detector profile's risk model), fed the detections of the profile's
+    default online method, which decides within about a second of contact; -1 before the
+    first estimate, and always -1 when the profile has no risk model.
+    ``info["p_stranded"]`` holds the same estimate (None before the first) and
+    ``info["t_risk"]`` the time it was made, s of control.
 
     ## Rewards
 
@@ -374,7 +387,13 @@ class RidgeCrossingEnv(gym.Env[FloatArray, FloatArray]):
         self._goal_x = sim.scene.ridge.x_far + p.goal_offset_m  # m, world X of the goal line
         t0 = self._settle_steps * self.dt  # s since the simulator's reset: episode t = 0
         self._features = (
-            DetectorFeatures(self.dt, p.detector_wavelet, self.imu_params.accel_full_scale, t0)
+            DetectorFeatures(
+                self.dt,
+                p.detector_wavelet,
+                self.imu_params.accel_full_scale,
+                t0,
+                risk_profile=self._risk_profile(),
+            )
             if p.detector_features
             else None
         )
@@ -474,6 +493,15 @@ class RidgeCrossingEnv(gym.Env[FloatArray, FloatArray]):
         if self._sim is None or self._sim.params != scene:
             self._sim = Simulator(scene, imu=self.imu_params, randomization=self.randomization)
         return self._sim
+
+    def _risk_profile(self) -> Any:
+        """The detector profile of the risk row, loaded once (None without a risk model)."""
+        if not hasattr(self, "_profile"):
+            from detector.profiles import load_profile
+
+            profile = load_profile(RISK_PROFILE)
+            self._profile = profile if profile.risk is not None else None
+        return self._profile
 
     def _show(self, sim: Simulator) -> None:
         """Open (or refresh) the MuJoCo viewer window for ``render_mode="human"``."""
@@ -582,6 +610,9 @@ class RidgeCrossingEnv(gym.Env[FloatArray, FloatArray]):
             info["collision_detected"] = feats.t_detection is not None
             info["t_detection"] = feats.t_detection  # s of control, decision time, or None
             info["t_collision_estimate"] = feats.t_collision_estimate  # s of control, or None
+            risk = feats.risk
+            info["p_stranded"] = risk.p_stranded if risk is not None else None  # newest, or None
+            info["t_risk"] = risk.t_risk if risk is not None else None  # s of control, or None
         if terms is not None:
             info.update(terms)
         return info

@@ -1,0 +1,253 @@
+"""Train a Stable-Baselines3 PPO agent on paddysim/RidgeCrossing-v0; evaluate it beside the
+scripted policies and the oracle on held-out seeds.
+
+Training: reset seeds 60000+ (the env/PPO training range), heights from the env's
+default range (0-70 mm), observation ``history`` IMU samples (default 20 = 1 s), obs and
+reward normalised by SB3's ``VecNormalize``, a wall-clock budget (``--budget-min``),
+torch on one thread.  Evaluation: reset seeds 50000.. (held-out, never trained on), the
+same episodes for every policy (one seed = one episode, whatever the observation
+options): PPO (deterministic), full forward, always-avoid (privileged: back off at the
+first true contact), detector-triggered back-off, risk-triggered back-off (when the env
+exposes ``info["p_stranded"]``; ``risk_policy.py``), and the oracle (per episode the
+better of full forward and always-avoid).
+
+Outputs in ``--out``: ``learning_curve.png`` (episode returns over training steps with
+the evaluation means of the scripted policies), ``results.json``, ``results.md`` (the
+table for docs/env.md), ``ppo.zip`` + ``vecnormalize.pkl``.
+
+    python experiments/train_ppo.py [--budget-min 30] [--history 20] [--eval-episodes 50]
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+import time
+from collections import Counter
+from pathlib import Path
+from typing import Any
+
+import gymnasium as gym
+import numpy as np
+from tqdm import tqdm
+
+import paddysim
+from env_random_policy import Policy, run_episode, scripted_policies
+
+TRAIN_SEED = 60000  # env/PPO training seeds (docs/env.md)
+EVAL_SEED = 50000  # held-out evaluation seeds
+
+
+def _make_train_env(history: int, n_envs: int, seed: int):
+    from stable_baselines3.common.monitor import Monitor
+    from stable_baselines3.common.vec_env import DummyVecEnv
+
+    def factory() -> gym.Env:
+        return Monitor(
+            gym.make(paddysim.RIDGE_CROSSING_ID, history=history), info_keywords=("end_reason",)
+        )
+
+    venv = DummyVecEnv([factory] * n_envs)
+    venv.seed(seed)
+    return venv
+
+
+class _Budget:
+    """SB3 callback: records finished episodes, shows progress, stops at the wall budget."""
+
+    def __init__(self, budget_s: float, total_steps: int) -> None:
+        from stable_baselines3.common.callbacks import BaseCallback
+
+        outer = self
+
+        class Callback(BaseCallback):
+            def _on_step(self) -> bool:
+                return outer.on_step(self.num_timesteps, self.locals.get("infos", []))
+
+        self.callback = Callback()
+        self.t0 = time.perf_counter()
+        self.budget_s = budget_s
+        self.episodes: list[tuple[int, float, str]] = []  # (timesteps, return, end reason)
+        self.bar = tqdm(total=total_steps, unit="step", mininterval=10.0)
+        self._last = 0
+
+    def on_step(self, steps: int, infos: list[dict[str, Any]]) -> bool:
+        for info in infos:
+            ep = info.get("episode")
+            if ep is not None:
+                self.episodes.append((steps, float(ep["r"]), str(info.get("end_reason", ""))))
+        self.bar.update(steps - self._last)
+        self._last = steps
+        if self.episodes and steps % 2048 == 0:
+            recent = [r for _, r, _ in self.episodes[-50:]]
+            self.bar.set_postfix(ep=len(self.episodes), ret50=f"{np.mean(recent):.1f}")
+        return time.perf_counter() - self.t0 < self.budget_s
+
+
+def train(args: argparse.Namespace):
+    """Train PPO within the budget; return (model, VecNormalize, episodes, steps, wall s)."""
+    import torch
+    from stable_baselines3 import PPO
+    from stable_baselines3.common.vec_env import VecNormalize
+
+    torch.set_num_threads(1)
+    venv = VecNormalize(
+        _make_train_env(args.history, args.n_envs, TRAIN_SEED), gamma=args.gamma, clip_obs=10.0
+    )
+    model = PPO(
+        "MlpPolicy",
+        venv,
+        n_steps=args.n_steps,
+        batch_size=256,
+        gamma=args.gamma,
+        gae_lambda=0.95,
+        learning_rate=3e-4,
+        ent_coef=0.0,
+        policy_kwargs={"net_arch": [128, 128]},
+        seed=args.seed,
+        device="cpu",
+        verbose=0,
+    )
+    budget = _Budget(args.budget_min * 60.0, args.max_steps)
+    t0 = time.perf_counter()
+    model.learn(total_timesteps=args.max_steps, callback=budget.callback)
+    budget.bar.close()
+    return model, venv, budget.episodes, model.num_timesteps, time.perf_counter() - t0
+
+
+def ppo_policy(model, venv) -> Policy:
+    """Deterministic PPO actions on VecNormalize-normalised observations."""
+
+    def policy(obs: np.ndarray, info: dict[str, Any]) -> np.ndarray:
+        action, _ = model.predict(venv.normalize_obs(obs[None, :]), deterministic=True)
+        return np.clip(action[0], -1.0, 1.0)
+
+    return policy
+
+
+def evaluate(policy: Policy, env: gym.Env, seeds: list[int], name: str) -> list[tuple[float, str]]:
+    """(return, end reason) per held-out seed."""
+    return [run_episode(env, policy, s) for s in tqdm(seeds, desc=name, mininterval=10.0)]
+
+
+def _summary(results: list[tuple[float, str]]) -> dict[str, Any]:
+    r = np.array([x for x, _ in results])
+    ends = Counter(e for _, e in results)
+    return {
+        "mean": float(r.mean()),
+        "sem": float(r.std(ddof=1) / np.sqrt(r.size)) if r.size > 1 else 0.0,
+        "ends": dict(sorted(ends.items())),
+        "returns": r.tolist(),
+    }
+
+
+def evaluate_all(args: argparse.Namespace, ppo: Policy | None) -> dict[str, dict[str, Any]]:
+    """Every policy on the same held-out seeds; the oracle from forward and avoid."""
+    seeds = list(range(EVAL_SEED, EVAL_SEED + args.eval_episodes))
+    out: dict[str, dict[str, Any]] = {}
+    if ppo is not None:
+        env = gym.make(paddysim.RIDGE_CROSSING_ID, history=args.history)
+        out["ppo"] = _summary(evaluate(ppo, env, seeds, "ppo"))
+    env = gym.make(paddysim.RIDGE_CROSSING_ID, detector_features=True)
+    policies = scripted_policies()
+    try:
+        from risk_policy import risk_back_off
+
+        policies["risk"] = risk_back_off()
+    except ImportError:
+        pass
+    raw: dict[str, list[tuple[float, str]]] = {}
+    for name, pol in policies.items():
+        try:
+            raw[name] = evaluate(pol, env, seeds, name)
+        except KeyError as exc:  # the env has no p_stranded (no risk estimator yet)
+            print(f"{name}: skipped ({exc})", file=sys.stderr)
+            continue
+        out[name] = _summary(raw[name])
+    oracle = [
+        max(f, a, key=lambda x: x[0]) for f, a in zip(raw["forward"], raw["avoid"], strict=True)
+    ]
+    out["oracle"] = _summary(oracle)
+    return out
+
+
+def table(results: dict[str, dict[str, Any]], n: int) -> str:
+    """Markdown table of the evaluation."""
+    lines = [
+        f"| policy | mean return ({n} held-out episodes) | +- s.e. | episode ends |",
+        "|---|---|---|---|",
+    ]
+    for name, r in results.items():
+        ends = ", ".join(f"{k} {v}" for k, v in r["ends"].items())
+        lines.append(f"| {name} | {r['mean']:.1f} | {r['sem']:.1f} | {ends} |")
+    return "\n".join(lines)
+
+
+def plot_curve(path: Path, episodes: list[tuple[int, float, str]], results: dict[str, Any]) -> None:
+    """Learning curve: episode return over training steps, rolling mean, eval references."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, ax = plt.subplots(figsize=(8, 4.5))
+    if episodes:
+        steps = np.array([s for s, _, _ in episodes])
+        rets = np.array([r for _, r, _ in episodes])
+        ax.plot(steps, rets, ".", ms=2, alpha=0.3, color="0.5", label="training episode")
+        k = min(50, rets.size)
+        roll = np.convolve(rets, np.ones(k) / k, mode="valid")
+        ax.plot(steps[k - 1 :], roll, color="k", label=f"rolling mean ({k} episodes)")
+    for name, style in (("forward", "--"), ("avoid", ":"), ("oracle", "-."), ("ppo", "-")):
+        if name in results:
+            ax.axhline(results[name]["mean"], ls=style, lw=1.2, label=f"{name} (held-out eval)")
+    ax.set_xlabel("training env steps")
+    ax.set_ylabel("episode return")
+    ax.set_title("PPO on paddysim/RidgeCrossing-v0 (heights 0-70 mm)")
+    ax.legend(fontsize=8, loc="lower right")
+    fig.tight_layout()
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Train, evaluate, write the figure and tables."""
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--budget-min", type=float, default=30.0, help="training wall budget, min")
+    ap.add_argument("--max-steps", type=int, default=2_000_000, help="training step cap")
+    ap.add_argument("--history", type=int, default=20, help="IMU samples per observation")
+    ap.add_argument("--n-envs", type=int, default=4, help="envs in the (in-process) VecEnv")
+    ap.add_argument("--n-steps", type=int, default=512, help="PPO rollout steps per env")
+    ap.add_argument("--gamma", type=float, default=0.995)
+    ap.add_argument("--seed", type=int, default=0, help="PPO's own seed (network, sampling)")
+    ap.add_argument("--eval-episodes", type=int, default=50)
+    ap.add_argument("--out", type=Path, default=Path("experiments/results/ppo"))
+    ap.add_argument("--eval-only", action="store_true", help="skip PPO: scripted policies only")
+    args = ap.parse_args(argv)
+    args.out.mkdir(parents=True, exist_ok=True)
+    episodes: list[tuple[int, float, str]] = []
+    ppo = None
+    meta: dict[str, Any] = {"args": {k: str(v) for k, v in vars(args).items()}}
+    if not args.eval_only:
+        model, venv, episodes, steps, wall = train(args)
+        model.save(args.out / "ppo.zip")
+        venv.save(str(args.out / "vecnormalize.pkl"))
+        venv.training = False
+        ppo = ppo_policy(model, venv)
+        meta.update(train_steps=steps, train_wall_s=wall, train_episodes=len(episodes))
+        print(f"PPO: {steps} steps, {len(episodes)} episodes in {wall / 60:.1f} min")
+    results = evaluate_all(args, ppo)
+    md = table(results, args.eval_episodes)
+    print(md)
+    (args.out / "results.md").write_text(md + "\n")
+    meta["results"] = results
+    meta["training_episodes"] = episodes
+    (args.out / "results.json").write_text(json.dumps(meta, indent=1))
+    plot_curve(args.out / "learning_curve.png", episodes, results)
+    print(f"wrote {args.out}/learning_curve.png, results.md, results.json")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
