@@ -1,0 +1,113 @@
+"""Risk-triggered back-off (issue 9 item 3) against full forward, always-avoid and the oracle.
+
+The scripted policy drives full forward; when the env's newest stranding-risk estimate
+(``info["p_stranded"]``, detector features on) exceeds a threshold it reverses at full
+speed for 2 s and stops.  The threshold is chosen on training seeds (60000.., heights
+from the env's default range) from ``--thresholds`` by mean return, then the chosen
+policy is scored once on held-out seeds (50000..) beside full forward, always-avoid
+(privileged: back off at the first true contact) and the oracle (per episode the better
+of those two).  Writes ``--out``/risk_policy.{md,json}.
+
+    python experiments/risk_policy.py [--train-episodes 30] [--eval-episodes 50]
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+from pathlib import Path
+from typing import Any
+
+import gymnasium as gym
+import numpy as np
+from tqdm import tqdm
+
+import paddysim
+from env_random_policy import BACK_OFF_S, Policy, back_off_policy, run_episode, scripted_policies
+
+TRAIN_SEED, EVAL_SEED = 60000, 50000
+THRESHOLDS = (0.3, 0.5, 0.7)
+#: Threshold used when none was tuned (train_ppo.py's table): the middle of the grid.
+DEFAULT_THRESHOLD = 0.5
+
+
+def risk_available() -> bool:
+    """True when the paddysim detector profile has a risk model."""
+    from detector.profiles import load_profile
+
+    return load_profile("paddysim").risk is not None
+
+
+def risk_back_off(threshold: float = DEFAULT_THRESHOLD, back_off_s: float = BACK_OFF_S) -> Policy:
+    """Forward; reverse ``back_off_s`` s once p_stranded > threshold; then stop."""
+    if not risk_available():
+        raise ImportError("the paddysim detector profile has no risk model yet")
+
+    def trigger(obs: np.ndarray, info: dict[str, Any]) -> bool:
+        p = info["p_stranded"]
+        return p is not None and p > threshold
+
+    return back_off_policy(trigger, back_off_s)
+
+
+def _returns(env: gym.Env, policy: Policy, seeds: range, desc: str) -> list[tuple[float, str]]:
+    return [run_episode(env, policy, s) for s in tqdm(seeds, desc=desc, mininterval=10.0)]
+
+
+def _row(name: str, res: list[tuple[float, str]]) -> dict[str, Any]:
+    r = np.array([x for x, _ in res])
+    ends: dict[str, int] = {}
+    for _, e in res:
+        ends[e] = ends.get(e, 0) + 1
+    sem = float(r.std(ddof=1) / np.sqrt(r.size)) if r.size > 1 else 0.0
+    return {"policy": name, "mean": float(r.mean()), "sem": sem, "ends": dict(sorted(ends.items()))}
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Tune the threshold on training seeds, score on held-out seeds, write the table."""
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--thresholds", type=float, nargs="+", default=list(THRESHOLDS))
+    ap.add_argument("--train-episodes", type=int, default=30)
+    ap.add_argument("--eval-episodes", type=int, default=50)
+    ap.add_argument("--out", type=Path, default=Path("experiments/results/risk_policy"))
+    args = ap.parse_args(argv)
+    args.out.mkdir(parents=True, exist_ok=True)
+    env = gym.make(paddysim.RIDGE_CROSSING_ID, detector_features=True)
+    train = range(TRAIN_SEED, TRAIN_SEED + args.train_episodes)
+    tuning = {
+        th: float(np.mean([r for r, _ in _returns(env, risk_back_off(th), train, f"p>{th:g}")]))
+        for th in args.thresholds
+    }
+    best = max(tuning, key=lambda th: tuning[th])
+    print("training seeds, mean return per threshold:", {k: round(v, 1) for k, v in tuning.items()})
+    held = range(EVAL_SEED, EVAL_SEED + args.eval_episodes)
+    scripted = scripted_policies()
+    raw = {
+        f"risk (p > {best:g})": _returns(env, risk_back_off(best), held, "risk"),
+        "forward": _returns(env, scripted["forward"], held, "forward"),
+        "avoid": _returns(env, scripted["avoid"], held, "avoid"),
+    }
+    raw["oracle"] = [
+        max(f, a, key=lambda x: x[0]) for f, a in zip(raw["forward"], raw["avoid"], strict=True)
+    ]
+    rows = [_row(k, v) for k, v in raw.items()]
+    n = args.eval_episodes
+    lines = [
+        f"| policy | mean return ({n} held-out episodes) | +- s.e. | ends |",
+        "|---|---|---|---|",
+    ]
+    for r in rows:
+        ends = ", ".join(f"{k} {v}" for k, v in r["ends"].items())
+        lines.append(f"| {r['policy']} | {r['mean']:.1f} | {r['sem']:.1f} | {ends} |")
+    md = "\n".join(lines)
+    print(md)
+    (args.out / "risk_policy.md").write_text(md + "\n")
+    (args.out / "risk_policy.json").write_text(
+        json.dumps({"tuning": tuning, "threshold": best, "rows": rows}, indent=1)
+    )
+    env.close()
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
