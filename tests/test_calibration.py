@@ -135,8 +135,7 @@ def paper_preset():
         return list(ex.map(_run, jobs))
 
 
-@pytest.mark.slow
-def test_paper_preset_outcome_bands(paper_preset) -> None:
+def test_paper_preset_outcome_bands(paper_preset) -> None:  # default run (issue 10 item 3)
     """Issue 4: <=40 mm never strands; 50 mm 1-4 of 5; 55 mm >= 3; 60 mm >= 4 of 5."""
     by_height: dict[float, list[_Row]] = {}
     for r in paper_preset:
