@@ -3,7 +3,8 @@
 Prints: CWT time for N = 400 and 2000 samples at 169 scales per mother wavelet beside
 PyWavelets' ``pywt.cwt`` on the same scales; EKF throughput (batch) and the online
 per-sample update time (median, p99); the full offline pipeline on an 18 s trace;
-the online paper detector's per-sample cost. Targets (issue 3): CWT <= 2 ms (N=400),
+the online paper detector's per-sample cost; every online method's per-sample cost with the
+shipped profile (``--online``: only that). Targets (issue 3): CWT <= 2 ms (N=400),
 <= 8 ms (N=2000); EKF >= 20 000 samples/s; online p99 <= 1 ms; pipeline <= 20 ms.
 """
 
@@ -109,11 +110,41 @@ def bench_pipeline(rng: np.random.Generator) -> None:
     print(f"EKF alone on the 18 s trace: {t * 1e3:.1f} ms")
 
 
+def bench_online_methods(rng: np.random.Generator) -> None:
+    """Per-sample cost of every online method with the shipped profile (issue 8: the
+    fast method's p99 must stay <= 1 ms), over five 18 s traces."""
+    from detector.pipeline import METHODS, make_detector
+    from detector.profiles import load_profile
+
+    profile = load_profile("paddysim")
+    traces = [collision_trace(rng, t_c=6.0, beta_step=10.0).trace for _ in range(5)]
+    for method in METHODS:
+        wall, cpu = [], []
+        for trace in traces:
+            det = make_detector(method, profile=profile).online(trace.dt)
+            for k in range(trace.n):
+                c0, t0 = time.thread_time(), time.perf_counter()
+                det.push(float(trace.t[k]), trace.accel[k], trace.gyro[k], float(trace.motor[k]))
+                wall.append(time.perf_counter() - t0)
+                cpu.append(time.thread_time() - c0)
+        a, c = np.array(wall) * 1e3, np.array(cpu) * 1e3
+        print(
+            f"online {method:16s} push ({a.size} samples): wall median {np.median(a):.3f} ms, "
+            f"p99 {np.percentile(a, 99):.3f} ms; CPU (thread time, without preemption by "
+            f"other jobs) median {np.median(c):.3f} ms, p99 {np.percentile(c, 99):.3f} ms "
+            "(target p99 <= 1 ms)"
+        )
+
+
 def main() -> None:
     rng = np.random.default_rng(20261213)
+    if "--online" in sys.argv[1:]:  # only the online methods' per-sample cost
+        bench_online_methods(rng)
+        return
     bench_cwt(rng)
     bench_ekf(rng)
     bench_pipeline(rng)
+    bench_online_methods(rng)
 
 
 if __name__ == "__main__":

@@ -174,3 +174,54 @@ def test_stiff_drive_gets_more_rk4_substeps() -> None:
     tr = sim.trace
     est = estimate(measurements_from_arrays(tr.accel, tr.gyro), tr.motor, tr.dt, stiff)
     assert np.all(np.isfinite(est.x)) and np.all(np.isfinite(est.nis))
+
+
+@pytest.mark.parametrize("use_gyro", [False, True])
+def test_inlined_equations_match_the_model(use_gyro: bool) -> None:
+    """ekf.py inlines f, F, h and H for speed: one predict and one update must equal a
+    textbook RK4 of model.dynamics / dynamics_jacobian and the update built from
+    model.observe / observe_jacobian / measurement_noise."""
+    from detector.model import (
+        dynamics,
+        dynamics_jacobian,
+        measurement_noise,
+        observe,
+        observe_jacobian,
+        process_noise,
+    )
+
+    p = ModelParams(tau=0.3, c=0.8, zeta_p=0.15)
+    config = EkfConfig(params=p, dt=0.05, use_gyro=use_gyro, n_substeps=2)
+    rng = np.random.default_rng(11)
+    x0 = np.array([0.08, -0.2, 0.1, 0.05, -0.3, 1.5])
+    A = rng.standard_normal((6, 6))
+    P0 = A @ A.T * 1e-3 + np.eye(6) * 1e-4
+    state = replace(initial_state(config), x=x0, P=P0, u=1.0, is_prior=False)
+
+    def rates(x, P):
+        F = dynamics_jacobian(x, p)
+        return dynamics(x, 1.0, p), F @ P + P @ F.T + process_noise(p)
+
+    x, P = x0.copy(), P0.copy()
+    h = 0.05 / 2
+    for _ in range(2):
+        k1 = rates(x, P)
+        k2 = rates(x + 0.5 * h * k1[0], P + 0.5 * h * k1[1])
+        k3 = rates(x + 0.5 * h * k2[0], P + 0.5 * h * k2[1])
+        k4 = rates(x + h * k3[0], P + h * k3[1])
+        x = x + h / 6 * (k1[0] + 2 * k2[0] + 2 * k3[0] + k4[0])
+        P = P + h / 6 * (k1[1] + 2 * k2[1] + 2 * k3[1] + k4[1])
+    prior = predict(state)
+    np.testing.assert_allclose(prior.x, x, rtol=1e-12, atol=1e-14)
+    np.testing.assert_allclose(prior.P, 0.5 * (P + P.T), rtol=1e-10, atol=1e-14)
+
+    y = observe(x, p, use_gyro=use_gyro) + rng.normal(0.0, 0.05, config.m)
+    H = observe_jacobian(x, p, use_gyro=use_gyro)
+    S = H @ prior.P @ H.T + measurement_noise(p, use_gyro=use_gyro)
+    K = prior.P @ H.T @ np.linalg.inv(S)
+    e = y - observe(x, p, use_gyro=use_gyro)
+    post = update(prior, y)
+    np.testing.assert_allclose(post.innovation, e, rtol=1e-12, atol=1e-14)
+    np.testing.assert_allclose(post.S, S, rtol=1e-10)
+    np.testing.assert_allclose(post.x, prior.x + K @ e, rtol=1e-9, atol=1e-12)
+    np.testing.assert_allclose(post.P, (np.eye(6) - K @ H) @ prior.P, rtol=1e-6, atol=1e-10)

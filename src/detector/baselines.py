@@ -197,7 +197,7 @@ class OnlineCusum:
         return [det]
 
 
-class _BaselineBase:
+class CausalDetectorBase:
     """Offline = the online detector run over the whole trace, plus standard series."""
 
     name = ""
@@ -226,7 +226,7 @@ class _BaselineBase:
         )
 
 
-class AccelThresholdDetector(_BaselineBase):
+class AccelThresholdDetector(CausalDetectorBase):
     """Conventional raw X' acceleration threshold."""
 
     name = "accel-threshold"
@@ -247,7 +247,7 @@ class AccelThresholdDetector(_BaselineBase):
         return OnlineAccelThreshold(dt, self.params)
 
 
-class BetaThresholdDetector(_BaselineBase):
+class BetaThresholdDetector(CausalDetectorBase):
     """Threshold on the EKF's beta (the authors' previous study)."""
 
     name = "beta-threshold"
@@ -268,7 +268,7 @@ class BetaThresholdDetector(_BaselineBase):
         return OnlineBetaThreshold(dt, self.params, self.model, self.use_gyro)
 
 
-class CusumDetector(_BaselineBase):
+class CusumDetector(CausalDetectorBase):
     """CUSUM on the EKF's normalised X' innovations."""
 
     name = "cusum"

@@ -27,7 +27,10 @@ import numpy as np
 
 from detector.model import (
     IAX,
+    IAZ,
     IBETA,
+    IOMEGA,
+    ITHETA,
     IV,
     N_STATE,
     FloatArray,
@@ -176,7 +179,11 @@ def _propagate(
 
     The mean rates are those of :func:`detector.model.dynamics`, inlined as plain floats
     (beta is constant during a prediction, d beta/dt = 0); F is re-evaluated at every
-    stage (only F[a_x, beta] = -v/tau changes within the interval).
+    stage (only F[a_x, beta] = -v/tau changes within the interval).  ``dP1``-``dP4`` are
+    the RK4 stage slopes of P (not Kalman gains).  One function on purpose (about 70
+    lines): it is the filter's hot loop (four stages unrolled, plain floats, no calls),
+    and ``tests/test_ekf.py`` checks it against :func:`detector.model.dynamics` and
+    :func:`detector.model.dynamics_jacobian` integrated by a textbook RK4.
     """
     p = config.params
     Qc = config.Qc
@@ -196,44 +203,44 @@ def _propagate(
         d1 = (a_x, bu - k * v - a_x * inv_tau, -al * a_z, om, -w2 * th - zw * om)
         F[IAX, IBETA] = -v * inv_tau
         M = F @ P
-        K1 = M + M.T
-        K1 += Qc
+        dP1 = M + M.T
+        dP1 += Qc
         s2 = (v + hh * d1[0], a_x + hh * d1[1], a_z + hh * d1[2], th + hh * d1[3], om + hh * d1[4])
         d2 = (s2[1], bu - k * s2[0] - s2[1] * inv_tau, -al * s2[2], s2[4], -w2 * s2[3] - zw * s2[4])
         F[IAX, IBETA] = -s2[0] * inv_tau
-        Pa = K1 * hh
+        Pa = dP1 * hh
         Pa += P
         M = F @ Pa
-        K2 = M + M.T
-        K2 += Qc
+        dP2 = M + M.T
+        dP2 += Qc
         s3 = (v + hh * d2[0], a_x + hh * d2[1], a_z + hh * d2[2], th + hh * d2[3], om + hh * d2[4])
         d3 = (s3[1], bu - k * s3[0] - s3[1] * inv_tau, -al * s3[2], s3[4], -w2 * s3[3] - zw * s3[4])
         F[IAX, IBETA] = -s3[0] * inv_tau
-        Pa = K2 * hh
+        Pa = dP2 * hh
         Pa += P
         M = F @ Pa
-        K3 = M + M.T
-        K3 += Qc
+        dP3 = M + M.T
+        dP3 += Qc
         s4 = (v + h * d3[0], a_x + h * d3[1], a_z + h * d3[2], th + h * d3[3], om + h * d3[4])
         d4 = (s4[1], bu - k * s4[0] - s4[1] * inv_tau, -al * s4[2], s4[4], -w2 * s4[3] - zw * s4[4])
         F[IAX, IBETA] = -s4[0] * inv_tau
-        Pa = K3 * h
+        Pa = dP3 * h
         Pa += P
         M = F @ Pa
-        K4 = M + M.T
-        K4 += Qc
+        dP4 = M + M.T
+        dP4 += Qc
         h6 = h / 6.0
         v += h6 * (d1[0] + 2.0 * (d2[0] + d3[0]) + d4[0])
         a_x += h6 * (d1[1] + 2.0 * (d2[1] + d3[1]) + d4[1])
         a_z += h6 * (d1[2] + 2.0 * (d2[2] + d3[2]) + d4[2])
         th += h6 * (d1[3] + 2.0 * (d2[3] + d3[3]) + d4[3])
         om += h6 * (d1[4] + 2.0 * (d2[4] + d3[4]) + d4[4])
-        K2 += K3
-        K2 *= 2.0
-        K2 += K1
-        K2 += K4
-        K2 *= h6
-        P = P + K2
+        dP2 += dP3
+        dP2 *= 2.0
+        dP2 += dP1
+        dP2 += dP4
+        dP2 *= h6
+        P = P + dP2
     P_sym = P + P.T
     P_sym *= 0.5
     return np.array([v, a_x, a_z, th, om, beta]), P_sym
@@ -246,20 +253,22 @@ def _update(
     p = config.params
     R = config.R
     m = R.shape[0]
-    a_x, a_z, theta = float(x[1]), float(x[2]), float(x[3])
+    a_x, a_z, theta = float(x[IAX]), float(x[IAZ]), float(x[ITHETA])
     ct, st = math.cos(theta), math.sin(theta)
     gz = a_z + p.g
-    H = np.zeros((m, N_STATE))  # H = dh/dz (model.observe_jacobian, inlined)
-    H[0, 1], H[0, 2], H[0, 3] = ct, -st, -a_x * st - gz * ct
-    H[1, 1], H[1, 2], H[1, 3] = st, ct, a_x * ct - gz * st
-    hx = [a_x * ct - gz * st, a_x * st + gz * ct]  # h(z) (model.observe, inlined)
+    # H = dh/dz and h(z) (model.observe_jacobian / model.observe inlined; tests/test_ekf.py
+    # checks them against each other)
+    H = np.zeros((m, N_STATE))
+    H[0, IAX], H[0, IAZ], H[0, ITHETA] = ct, -st, -a_x * st - gz * ct
+    H[1, IAX], H[1, IAZ], H[1, ITHETA] = st, ct, a_x * ct - gz * st
+    hx = [a_x * ct - gz * st, a_x * st + gz * ct]
     row = 2
     if config.use_gyro:
-        H[row, 4] = 1.0
-        hx.append(float(x[4]))
+        H[row, IOMEGA] = 1.0
+        hx.append(float(x[IOMEGA]))
         row += 1
     if config.use_angle:
-        H[row, 3] = 1.0
+        H[row, ITHETA] = 1.0
         hx.append(theta)
     innovation = y - np.array(hx)
     PHt = P @ H.T

@@ -28,6 +28,7 @@ from detector.significance import (
     scale_average_significance,
 )
 from detector.wavelets import (
+    J_MAX,
     CWTResult,
     MexicanHat,
     Morlet,
@@ -239,7 +240,7 @@ def plot_collision_analysis(
     accel_band: tuple[float, float] = (2.0, 8.0),
     beta_band: tuple[float, float] = (0.0, 1.0),
     title: str = "",
-    J: int = 168,
+    J: int = J_MAX,
     background: str = "filtered",
     figsize_in: tuple[float, float] = (12.0, 9.0),
     dpi: int = 100,

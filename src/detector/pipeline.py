@@ -4,7 +4,8 @@
     plot(result, trace, "fig7.png", t_contact_s=5.2)
 
 Methods: "paper" (EKF + wavelet band powers + the paper's Table 3 rule),
-"beta-threshold", "accel-threshold" and "cusum" (see :mod:`detector.baselines`).
+"beta-threshold", "accel-threshold" and "cusum" (see :mod:`detector.baselines`) and the
+fast online classifier "logistic" (:mod:`detector.logistic`).
 Modes: "offline" (whole trace) and "online" (the causal detector fed sample by
 sample). The series in the result (estimates and band powers) are always computed
 over the whole trace, for plots and scoring; online detections never use them.
@@ -26,12 +27,17 @@ from detector.detect import (
     motor_edges,
     run_online,
 )
+from detector.logistic import LogisticDetector
 from detector.model import ModelParams
 from detector.profiles import Profile
 from detector.trace import ImuTrace
 from detector.wavelets import WAVELET_NAMES, get_wavelet
 
-METHODS = ("paper", "beta-threshold", "accel-threshold", "cusum")
+METHODS = ("paper", "beta-threshold", "accel-threshold", "cusum", "logistic")
+#: The best online method (held-out scores in docs/detector.md): ``paddysim detect
+#: --mode online`` without ``--method``.  The offline default stays the paper's rule.
+DEFAULT_ONLINE_METHOD = "logistic"
+DEFAULT_OFFLINE_METHOD = "paper"
 MODES = ("offline", "online")
 PAPER_DT_S = 0.05  # s, the paper's sample interval (thresholds were tuned at 20 Hz)
 _UNIFORM_RTOL = 0.01  # 1, largest relative deviation of a sample interval from dt
@@ -70,6 +76,12 @@ def make_detector(
         )
     if method == "cusum":
         return CusumDetector(**kw, params=profile.cusum if profile is not None else None)
+    if method == "logistic":
+        return LogisticDetector(
+            **kw,
+            params=profile.logistic if profile is not None else None,
+            features=profile.features if profile is not None else None,
+        )
     raise ValueError(f"unknown method {method!r}; choose one of {', '.join(METHODS)}")
 
 

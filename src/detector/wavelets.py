@@ -272,8 +272,13 @@ _WAVELETS: dict[str, type[Paul] | type[Morlet] | type[MexicanHat]] = {
     "mexhat": MexicanHat,
 }
 
-#: Names accepted by :func:`get_wavelet`.
+#: Names accepted by :func:`get_wavelet` (the one list of mother-wavelet names).
 WAVELET_NAMES: tuple[str, ...] = tuple(_WAVELETS)
+
+#: The paper's scale grid (section 4.1; T&C sec. 3f), the defaults of :func:`cwt`:
+S0_IN_DT = 2.0  # smallest scale s0 in sample intervals, 1
+DJ = 1.0 / 24.0  # scale spacing, octaves
+J_MAX = 168  # number of scales minus one (169 scales, 0.1-12.8 s at dt = 0.05 s)
 
 
 def get_wavelet(name: str) -> MotherWavelet:
@@ -404,8 +409,8 @@ def cwt(
     dt: float,
     *,
     s0: float | None = None,
-    dj: float = 1.0 / 24.0,
-    J: int = 168,
+    dj: float = DJ,
+    J: int = J_MAX,
     wavelet: MotherWavelet | None = None,
 ) -> CWTResult:
     """Continuous wavelet transform of a uniformly sampled series (T&C eqs. 3-6).
@@ -429,7 +434,7 @@ def cwt(
     if not (math.isfinite(dt) and dt > 0.0):
         raise ValueError(f"cwt: dt must be a positive finite number of seconds, got {dt}")
     if s0 is None:
-        s0 = 2.0 * dt  # T&C sec. 3f
+        s0 = S0_IN_DT * dt  # T&C sec. 3f
     if not (math.isfinite(s0) and s0 > 0.0):
         raise ValueError(f"cwt: s0 must be positive, got {s0}")
     if not (math.isfinite(dj) and dj > 0.0):

@@ -24,8 +24,12 @@ from typing import Any
 
 from detector.baselines import AccelThresholdParams, BetaThresholdParams, CusumParams
 from detector.detect import DecisionParams
+from detector.features import FeatureParams
 from detector.fileio import atomic_path
+from detector.logistic import LogisticParams
 from detector.model import ModelParams
+from detector.risk import RiskModel
+from detector.wavelets import WAVELET_NAMES
 
 PROFILE_DIR = Path(__file__).resolve().parent
 BUILTIN = ("synthetic", "paddysim")
@@ -41,20 +45,24 @@ class Profile:
         decision: the paper's rule per mother wavelet ("paul", "morlet", "mexhat").
         use_gyro: add the gyro's pitch rate to the EKF's measurements.
         accel_threshold, beta_threshold, cusum: the baselines' parameters.
+        features: windows of the causal features (:mod:`detector.features`).
+        logistic: the fast online classifier (:mod:`detector.logistic`).
+        risk: the stranding-risk model (:mod:`detector.risk`, docs/risk.md), or None.
         provenance: how the values were obtained (free-form, JSON).
     """
 
     name: str
     model: ModelParams = field(default_factory=ModelParams)
     decision: dict[str, DecisionParams] = field(
-        default_factory=lambda: {
-            w: DecisionParams.for_wavelet(w) for w in ("paul", "morlet", "mexhat")
-        }
+        default_factory=lambda: {w: DecisionParams.for_wavelet(w) for w in WAVELET_NAMES}
     )
     use_gyro: bool = False
     accel_threshold: AccelThresholdParams = field(default_factory=AccelThresholdParams)
     beta_threshold: BetaThresholdParams = field(default_factory=BetaThresholdParams)
     cusum: CusumParams = field(default_factory=CusumParams)
+    features: FeatureParams = field(default_factory=FeatureParams)
+    logistic: LogisticParams = field(default_factory=LogisticParams)
+    risk: RiskModel | None = None
     provenance: dict[str, Any] = field(default_factory=dict)
 
     def decision_for(self, wavelet: str) -> DecisionParams:
@@ -82,6 +90,9 @@ def profile_from_dict(data: dict[str, Any]) -> Profile:
             BetaThresholdParams(), data.get("beta_threshold", {}), "beta_threshold"
         ),
         cusum=_merge(CusumParams(), data.get("cusum", {}), "cusum"),
+        features=_merge(FeatureParams(), data.get("features", {}), "features"),
+        logistic=_merge(LogisticParams(), data.get("logistic", {}), "logistic"),
+        risk=RiskModel.from_dict(data["risk"]) if data.get("risk") is not None else None,
         provenance=dict(data.get("provenance", {})),
     )
 
@@ -106,6 +117,9 @@ def profile_to_dict(profile: Profile) -> dict[str, Any]:
         "accel_threshold": asdict(profile.accel_threshold),
         "beta_threshold": asdict(profile.beta_threshold),
         "cusum": asdict(profile.cusum),
+        "features": asdict(profile.features),
+        "logistic": asdict(profile.logistic),
+        "risk": profile.risk.to_dict() if profile.risk is not None else None,
         "provenance": profile.provenance,
     }
 
