@@ -75,6 +75,7 @@ def add_parser(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-ar
         metavar="S",
         help=f"... and up to S s after it (default {DEFAULT_LATE_S:g})",
     )
+    p.add_argument("--workers", type=int, default=1, help="score trials in N processes (default 1)")
     p.add_argument("--json", action="store_true", help="print one JSON object")
     p.add_argument("--csv", type=Path, metavar="OUT.csv", help="write per-trial scores")
     p.add_argument("--plot", type=Path, metavar="OUT.png", help="write a figure of the scores")
@@ -238,6 +239,8 @@ def run(args: argparse.Namespace) -> int:
     for opt, suffix in (("plot", ".png"), ("csv", ".csv")):
         if getattr(args, opt) is not None:
             check_output(getattr(args, opt), f"--{opt}", suffix)
+    if args.workers < 1:
+        raise UsageError(f"--workers must be >= 1, got {args.workers}")
     flag_limits = _flag_limits(args)
     budget = _load_budget(args.budget)
     params = _window(args, budget)
@@ -254,6 +257,7 @@ def run(args: argparse.Namespace) -> int:
             params=params,
             profile=profile,
             progress=not args.json and sys.stderr.isatty(),
+            workers=args.workers,
         )
     except PluginError as exc:
         raise UsageError(str(exc)) from None
