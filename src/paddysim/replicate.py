@@ -292,6 +292,7 @@ def run_replicate(
             path=out / SWEEP_DIR / c.row.summary.file,
             height_mm=c.height_mm,
             t_contact_s=c.row.summary.t_contact_s,
+            stranded=c.row.summary.stranded,
         )
         for c in cases
     ]

@@ -43,6 +43,7 @@ from detector.pipeline import detect
 from detector.profiles import Profile
 from paddysim.estimation import ForceQuality, force_quality, robot_mass_kg
 from paddysim.plugin import PluginError, run_plugin
+from paddysim.risk_scoring import brier_score, roc_auc, stranding_fire_time
 
 SECONDS_PER_MINUTE = 60.0
 #: Percentile of the "p95" metrics, %.
@@ -84,6 +85,11 @@ class TrialScore:
     latency_s: float | None
     false_alarms: int
     motor_on_s: float | None = None  # s of motor-on time in the trial (None: unknown)
+    stranded: bool | None = None  # the trial's ground-truth outcome (None: unknown)
+    p_stranded: float | None = None  # the hit's stranding-risk estimate, in [0, 1]
+    t_risk_s: float | None = None  # when that estimate was made, s
+    t_strand_s: float | None = None  # when the ground-truth stranding rule first fires, s
+    risk_lead_s: float | None = None  # t_strand_s - t_risk_s, s (positive: risk known first)
 
 
 #: The metrics of a :class:`MethodScore` that limits refer to (None where undefined).
@@ -104,6 +110,11 @@ METRICS = (
     "latency_p90_s",
     "latency_p95_s",
     "latency_max_s",
+    "risk_trials",
+    "risk_auc",
+    "risk_brier",
+    "risk_lead_median_s",
+    "risk_lead_min_s",
 )
 
 
@@ -131,6 +142,11 @@ class MethodScore:
     latency_p90_s: float | None
     latency_p95_s: float | None
     latency_max_s: float | None
+    risk_trials: int  # hits with a stranding-risk estimate (online methods)
+    risk_auc: float | None  # ROC AUC of p_stranded against the stranded outcome
+    risk_brier: float | None  # Brier score of p_stranded
+    risk_lead_median_s: float | None  # stranding rule fires - risk estimated, stranded trials
+    risk_lead_min_s: float | None
     heights: dict[float, MethodScore] = field(default_factory=dict)
 
     @property
@@ -174,9 +190,19 @@ def score_trial(
     params: ScoringParams,
     *,
     motor_on_s: float | None = None,
+    stranded: bool | None = None,
+    t_strand_s: float | None = None,
+    risk: Callable[[Detection], Any] | None = None,
 ) -> TrialScore:
-    """Score one detector's detections on one trial (``motor_on_s``: motor-on time, s)."""
+    """Score one detector's detections on one trial.
+
+    ``motor_on_s``: the trial's motor-on time, s; ``stranded`` and ``t_strand_s``: its
+    outcome and when the stranding rule fired (s); ``risk``: gives the stranding-risk
+    estimate (``p_stranded``, ``t_risk_s``) of the hit, or None.
+    """
     hit, false = match_detections(detections, t_contact, params)
+    est = None if hit is None or risk is None else risk(hit)
+    t_risk = None if est is None else float(est.t_risk_s)
     return TrialScore(
         trial=trial,
         height_mm=height_mm,
@@ -188,6 +214,11 @@ def score_trial(
         latency_s=None if hit is None else hit.t_decision_s - t_contact,  # type: ignore[operator]
         false_alarms=false,
         motor_on_s=motor_on_s,
+        stranded=stranded,
+        p_stranded=None if est is None else float(est.p_stranded),
+        t_risk_s=t_risk,
+        t_strand_s=t_strand_s,
+        risk_lead_s=None if t_risk is None or t_strand_s is None else t_strand_s - t_risk,
     )
 
 
@@ -226,7 +257,22 @@ def _aggregate_one(method: str, wavelet: str, mode: str, scores: Sequence[TrialS
         latency_p90_s=_stat(latencies, lambda a: np.percentile(a, 90.0)),
         latency_p95_s=_stat(latencies, lambda a: np.percentile(a, P95)),
         latency_max_s=_stat(latencies, np.max),
+        **_risk_metrics(scores),
     )
+
+
+def _risk_metrics(scores: Sequence[TrialScore]) -> dict[str, Any]:
+    rated = [s for s in scores if s.p_stranded is not None and s.stranded is not None]
+    labels = [bool(s.stranded) for s in rated]
+    probs = [float(s.p_stranded) for s in rated]  # type: ignore[arg-type]
+    leads = [s.risk_lead_s for s in rated if s.stranded and s.risk_lead_s is not None]
+    return {
+        "risk_trials": len(rated),
+        "risk_auc": roc_auc(labels, probs),
+        "risk_brier": brier_score(labels, probs),
+        "risk_lead_median_s": _stat(leads, np.median),  # type: ignore[arg-type]
+        "risk_lead_min_s": _stat(leads, np.min),  # type: ignore[arg-type]
+    }
 
 
 def aggregate(method: str, wavelet: str, mode: str, scores: Sequence[TrialScore]) -> MethodScore:
@@ -423,6 +469,7 @@ class TrialFile:
     path: Path
     height_mm: float
     t_contact_s: float | None
+    stranded: bool | None = None
 
 
 def trial_file(path: str | Path, trial: str | None = None) -> TrialFile:
@@ -437,6 +484,7 @@ def trial_file(path: str | Path, trial: str | None = None) -> TrialFile:
         path=p,
         height_mm=float(summary.get("height_mm", float("nan"))),
         t_contact_s=summary.get("t_contact_s"),
+        stranded=summary.get("stranded"),
     )
 
 
@@ -487,9 +535,37 @@ def motor_on_time_s(motor: np.ndarray | None, dt: float) -> float | None:
     return float(np.count_nonzero(np.asarray(motor) > MOTOR_ON_LEVEL) * dt)
 
 
-def _estimation(tf: TrialFile, trace: Any, result: Any) -> ForceQuality | None:
-    meta = read_trial_metadata(tf.path)
-    mass = robot_mass_kg(meta)
+@dataclass
+class _TrialTruth:
+    """A trial's metadata and ground truth, read once when first needed."""
+
+    path: Path
+    _meta: dict[str, Any] | None = None
+    _gt: dict[str, Any] | None = None
+
+    @property
+    def meta(self) -> dict[str, Any]:
+        if self._meta is None:
+            self._meta = read_trial_metadata(self.path)
+        return self._meta
+
+    @property
+    def gt(self) -> dict[str, Any]:
+        if self._gt is None:
+            self._gt = read_ground_truth(self.path)
+        return self._gt
+
+    def strand_time(self) -> float | None:
+        """When the ground-truth stranding rule first fires, s (None: never)."""
+        par = self.meta.get("parameters", {})
+        on, off = par.get("motor_on_s"), par.get("motor_off_s")
+        if on is None or off is None:
+            return None
+        return stranding_fire_time(self.gt, float(on), float(off))
+
+
+def _estimation(tf: TrialFile, truth: _TrialTruth, result: Any) -> ForceQuality | None:
+    mass = robot_mass_kg(truth.meta)
     if mass is None or result is None or result.estimates is None:
         return None
     return force_quality(
@@ -498,9 +574,19 @@ def _estimation(tf: TrialFile, trace: Any, result: Any) -> ForceQuality | None:
         t=result.estimates.t,
         states=result.estimates.x,
         mass_kg=mass,
-        gt=read_ground_truth(tf.path),
+        gt=truth.gt,
         had_contact=tf.t_contact_s is not None,
     )
+
+
+def _risk_fn(profile: Profile | None, trace: Any) -> Callable[[Detection], Any] | None:
+    """Detection -> its stranding-risk estimate (None: no risk model in the profile)."""
+    model = getattr(profile, "risk", None)
+    if model is None:
+        return None
+    from detector.risk import risk_for_trace
+
+    return lambda det: risk_for_trace(trace, (det,), model)[0]
 
 
 def _score_one_trial(
@@ -512,7 +598,10 @@ def _score_one_trial(
 ) -> tuple[dict[str, TrialScore], ForceQuality | None]:
     """Every run spec on one trial; ValueError (not PluginError) = unusable trace."""
     trace = read_trace(tf.path, "mcap", ReadOptions())
-    motor_s = motor_on_time_s(trace.motor, trace.dt)
+    truth = _TrialTruth(path=tf.path)
+    risk = _risk_fn(profile, trace)
+    t_strand = truth.strand_time() if risk is not None and tf.stranded else None
+    common = {"motor_on_s": motor_on_time_s(trace.motor, trace.dt), "stranded": tf.stranded}
     out: dict[str, TrialScore] = {}
     first_result = None
     for run in runs:
@@ -525,13 +614,20 @@ def _score_one_trial(
             first_result = first_result or result
             detections = result.detections
         out[run.key] = score_trial(
-            tf.trial, tf.height_mm, tf.t_contact_s, detections, params, motor_on_s=motor_s
+            tf.trial,
+            tf.height_mm,
+            tf.t_contact_s,
+            detections,
+            params,
+            t_strand_s=t_strand,
+            risk=risk if run.mode == "online" else None,
+            **common,
         )
     quality = None
     if estimation:
         if first_result is None:
             first_result = detect(trace, method="paper", mode="offline", profile=profile)
-        quality = _estimation(tf, trace, first_result)
+        quality = _estimation(tf, truth, first_result)
     return out, quality
 
 

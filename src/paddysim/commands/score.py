@@ -131,6 +131,7 @@ def _trial_files(inputs: list[Path]) -> list[Any]:
                     path=path / row.summary.file,
                     height_mm=row.summary.height_mm,
                     t_contact_s=row.summary.t_contact_s,
+                    stranded=row.summary.stranded,
                 )
                 for row in rows
                 if row.summary.status == "ok"
@@ -347,6 +348,14 @@ def _print_table(args: argparse.Namespace, report: Any, params: Any) -> None:
             f"{_fmt(s.abs_error_median_s):>8} {_fmt(s.abs_error_p95_s):>8} "
             f"{_fmt(s.latency_median_s):>7} {_fmt(s.latency_p95_s):>7} {_fmt(s.latency_max_s):>7}"
         )
+    for s in report.methods:
+        if s.risk_trials:
+            print(
+                f"{s.method}: stranding risk on {s.risk_trials} hits: ROC AUC "
+                f"{_fmt(s.risk_auc)}, Brier {_fmt(s.risk_brier, 3)}, lead before the "
+                f"stranding rule fires: median {_fmt(s.risk_lead_median_s)} s, "
+                f"min {_fmt(s.risk_lead_min_s)} s"
+            )
     if report.estimation:
         est = summarise(report.estimation)["all"]
         print(
