@@ -161,6 +161,33 @@ def detection_section(methods: Sequence[MethodScore], window: Any) -> str:
     )
 
 
+def risk_section(methods: Sequence[MethodScore]) -> str:
+    """Stranding-risk quality of the online methods' hits (when the profile has a model)."""
+    rated = [s for s in methods if s.risk_trials]
+    if not rated:
+        return ""
+    rows = [
+        (
+            s.method,
+            str(s.risk_trials),
+            _f(s.risk_auc),
+            _f(s.risk_brier, 3),
+            _f(s.heights[50.0].risk_auc) if 50.0 in s.heights else "-",
+            _f(s.risk_lead_median_s),
+            _f(s.risk_lead_min_s),
+        )
+        for s in rated
+    ]
+    header = ("method", "hits rated", "ROC AUC", "Brier", "AUC at 50 mm", "lead median (s)",
+              "lead min (s)")  # fmt: skip
+    return (
+        "## Will it strand? (the paper's open question)\n\n"
+        "p_stranded of each hit (the profile's risk model) against the simulator's stranded "
+        "flag; lead = when the ground-truth stranding rule fires - when the estimate was "
+        "made.\n\n" + md_table(header, rows) + "\n"
+    )
+
+
 def estimation_section(estimation: Sequence[Any] | None) -> str:
     """Estimated collision force m*beta*v against the true ridge force, per height."""
     if not estimation:
@@ -232,6 +259,7 @@ def write_report(result: Any, *, spec_seed: int, decision: DecisionParams, param
         figures_section(result.fig7, result.notes),
         table3_section(result.table3, decision, params.peak_window_s),
         detection_section(scores.methods, window),
+        risk_section(scores.methods),
         estimation_section(scores.estimation),
     ]
     if scores.skipped:
