@@ -1,0 +1,516 @@
+"""Train, choose and score the stranding-risk model (issue 9 item 1); write the profile's
+``risk`` section, the held-out table and the reliability diagram.
+
+1. Simulate (cached under ``--cache``, keyed by the trial configuration, the seed and the
+   physics source) training, validation and test trials at 30-70 mm, nominal and perturbed
+   (``TrialConfig`` perturbation of PHYS), one seed per trial:
+   training 10000-19999, validation 20000-29999, test 30000-39999 (docs/risk.md).
+2. Run the online collision detector (``--method``, default the best online method) on
+   each trial and keep the first detection within [-0.25, +1.0] s of the true contact
+   (the scoring's hit window); the risk features are computed at that detection.
+3. Fit an L2 logistic regression on the standardised features of the training trials
+   for each horizon and penalty of the grid; choose on the validation trials (ROC AUC
+   minus Brier, among the horizons whose estimate is known by contact + 1.0 s in >= 90 %
+   of validation trials); Platt-recalibrate on the validation trials.
+4. Score the chosen model once on the test trials (40-60 mm; nominal, perturbed, all;
+   AUC within 50 mm alone; fraction known by contact + 1.0 s) and write
+   ``experiments/results/risk/{heldout.json,heldout.md,reliability.png}`` and the profile.
+
+    python experiments/train_risk.py [--workers 2] [--method logistic|cusum|truth]
+        [--no-write-profile]
+"""
+
+from __future__ import annotations
+
+import argparse
+import datetime as dt_module
+import hashlib
+import json
+import pickle
+import subprocess
+import time
+from concurrent.futures import ProcessPoolExecutor
+from dataclasses import dataclass, replace
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+from tqdm import tqdm
+
+from detector.detect import Detection, run_online
+from detector.fileio import atomic_path
+from detector.pipeline import DEFAULT_ONLINE_METHOD, make_detector
+from detector.profiles import PROFILE_DIR, load_profile
+from detector.risk import FEATURE_NAMES, RiskFeatureParams, RiskModel, risk_for_trace
+from detector.risk_fit import brier, fit_logistic, fit_platt, reliability, roc_auc
+from detector.trace import ImuTrace
+
+REPO = Path(__file__).resolve().parents[1]
+OUT_DIR = REPO / "experiments" / "results" / "risk"
+DEFAULT_CACHE = Path("/work/team/cache_risk")
+#: physics sources whose content defines a trial (cache key and profile fingerprint)
+PHYSICS_SOURCES = (
+    "models",
+    "src/paddysim/params.py",
+    "src/paddysim/scene.py",
+    "src/paddysim/simulator.py",
+    "src/paddysim/ridge.py",
+    "src/paddysim/buoyancy.py",
+    "src/paddysim/hydrodynamics.py",
+    "src/paddysim/imu.py",
+    "src/paddysim/outcome.py",
+    "src/paddysim/runner.py",
+)
+
+# Trial sets: (heights mm, trials per height, nominal and perturbed each)
+TRAIN_HEIGHTS_MM = (30, 35, 40, 42.5, 45, 47.5, 50, 52.5, 55, 57.5, 60, 65, 70)
+TRAIN_PER_HEIGHT = 6
+VAL_HEIGHTS_MM = (40, 42.5, 45, 47.5, 50, 52.5, 55, 57.5, 60)
+VAL_PER_HEIGHT = 4
+TEST_HEIGHTS_MM = (40, 42.5, 45, 47.5, 50, 52.5, 55, 57.5, 60)
+TEST_PER_HEIGHT = 6
+TEST_EXTRA_AT_50 = 6  # more trials where outcomes mix (AUC within 50 mm)
+SEED_BASE = {"train": 10_000, "val": 20_000, "test": 30_000}
+PERTURBED_OFFSET = 5_000  # perturbed trials: seeds base + 5000 + i (same range)
+
+HIT_WINDOW_S = (-0.25, 1.0)  # s, detection vs true contact (paddysim score default)
+KNOWN_BY_S = 1.0  # s after the true contact (issue 9 target)
+HORIZONS_S = (0.6, 0.7, 0.8, 0.9, 1.0)
+L2_GRID = (0.1, 1.0, 10.0, 30.0)
+TRUTH_JITTER_S = 0.1  # s, std of the contact-time error of the "truth" pseudo-detector
+MIN_KNOWN = 0.90
+
+
+@dataclass(frozen=True)
+class Job:
+    """One trial to simulate."""
+
+    split: str
+    height_mm: float
+    seed: int
+    perturbed: bool
+
+
+def trial_jobs(split: str) -> list[Job]:
+    """The trials of a split, each with its own seed."""
+    if split == "train":
+        heights, per = TRAIN_HEIGHTS_MM, TRAIN_PER_HEIGHT
+    elif split == "val":
+        heights, per = VAL_HEIGHTS_MM, VAL_PER_HEIGHT
+    else:
+        heights, per = TEST_HEIGHTS_MM, TEST_PER_HEIGHT
+    jobs: list[Job] = []
+    for perturbed in (False, True):
+        seed = SEED_BASE[split] + (PERTURBED_OFFSET if perturbed else 0)
+        for h in heights:
+            n = per + (TEST_EXTRA_AT_50 if split == "test" and h == 50 else 0)
+            for _ in range(n):
+                jobs.append(Job(split, float(h), seed, perturbed))
+                seed += 1
+    return jobs
+
+
+def physics_fingerprint() -> str:
+    """SHA-256 (first 16 hex) over the physics sources and the MJCF files."""
+    h = hashlib.sha256()
+    for rel in PHYSICS_SOURCES:
+        p = REPO / rel
+        files = sorted(p.glob("*.xml")) if p.is_dir() else [p]
+        for f in files:
+            h.update(f.relative_to(REPO).as_posix().encode())
+            h.update(f.read_bytes())
+    return h.hexdigest()[:16]
+
+
+def trial_config(height_mm: float, perturbed: bool) -> Any:
+    """The TrialConfig of one trial (PHYS's perturbation when ``perturbed``)."""
+    from paddysim.params import TrialConfig
+
+    config = TrialConfig(height_m=height_mm * 1e-3)
+    if perturbed:
+        fields = TrialConfig.__dataclass_fields__
+        if "perturb" not in fields:
+            raise SystemExit("train_risk: this paddysim has no TrialConfig.perturb (PHYS's API)")
+        config = replace(config, perturb=True)
+    return config
+
+
+def simulate(args: tuple[Job, str, str]) -> dict[str, Any]:
+    """One trial, cached: IMU trace and the ground-truth summary."""
+    job, cache, fingerprint = args
+    from paddysim.runner import run_trial
+
+    config = trial_config(job.height_mm, job.perturbed)
+    key = hashlib.sha256(
+        json.dumps([config.to_dict(), job.seed, fingerprint], sort_keys=True, default=str).encode()
+    ).hexdigest()[:24]
+    path = Path(cache) / f"{key}.pkl"
+    if path.is_file():
+        return pickle.loads(path.read_bytes())
+    r = run_trial(config, job.seed)
+    out = {
+        "job": job,
+        "imu": r.imu,
+        "t_contact_s": r.summary.t_contact_s,
+        "stranded": bool(r.summary.stranded),
+        "cleared": bool(r.summary.cleared),
+        "perturbation": r.parameters.get("perturbation"),
+    }
+    path.parent.mkdir(parents=True, exist_ok=True)
+    with atomic_path(path) as tmp:
+        tmp.write_bytes(pickle.dumps(out))
+    return out
+
+
+def run_trials(jobs: list[Job], cache: Path, workers: int, desc: str) -> list[dict[str, Any]]:
+    """Simulate (or load) every job, with progress."""
+    fp = physics_fingerprint()
+    items = [(j, str(cache), fp) for j in jobs]
+    if workers <= 1:
+        return [simulate(a) for a in tqdm(items, desc=desc)]
+    with ProcessPoolExecutor(workers) as ex:
+        return list(tqdm(ex.map(simulate, items), total=len(items), desc=desc))
+
+
+def detections(trial: dict[str, Any], method: str, profile: Any) -> tuple[Detection, ...]:
+    """Online detections of ``method``; "truth" = the true contact + seeded jitter."""
+    imu: ImuTrace = trial["imu"]
+    if method == "truth":
+        tc = trial["t_contact_s"]
+        if tc is None:
+            return ()
+        rng = np.random.default_rng(trial["job"].seed)
+        t = tc + float(rng.normal(0.0, TRUTH_JITTER_S))
+        return (Detection(t_collision_s=t, t_decision_s=t, strength=1.0),)
+    det = make_detector(method, profile=profile)
+    return run_online(det.online(imu.dt), imu)
+
+
+def matched(trial: dict[str, Any], dets: tuple[Detection, ...]) -> Detection | None:
+    """The first detection within the hit window of the true contact, or None."""
+    tc = trial["t_contact_s"]
+    if tc is None:
+        return None
+    for d in dets:
+        if HIT_WINDOW_S[0] <= d.t_collision_s - tc <= HIT_WINDOW_S[1]:
+            return d
+    return None
+
+
+def _template(horizon_s: float) -> RiskModel:
+    """A neutral model carrying only the feature windows (to compute features)."""
+    k = len(FEATURE_NAMES)
+    return RiskModel(
+        features=RiskFeatureParams(horizon_s=horizon_s),
+        names=FEATURE_NAMES,
+        mean=(0.0,) * k,
+        scale=(1.0,) * k,
+        coef=(0.0,) * k,
+        intercept=0.0,
+    )
+
+
+@dataclass
+class Rows:
+    """Feature rows of one split at one horizon (trials with a matched estimate)."""
+
+    X: np.ndarray  # (n, k) features
+    y: np.ndarray  # (n,) stranded
+    h: np.ndarray  # (n,) height, mm
+    perturbed: np.ndarray  # (n,) bool
+    t_risk_after_contact: np.ndarray  # (n,) s
+    n_trials: int  # trials with contact in the split
+    index: np.ndarray  # (n,) trial index within the split
+
+
+def rows(trials: list[dict[str, Any]], dets: list[Detection | None], horizon_s: float) -> Rows:
+    """Features at each matched detection (NaN rows dropped)."""
+    model = _template(horizon_s)
+    X, y, h, pert, lat, idx = [], [], [], [], [], []
+    n_contact = 0
+    for i, (tr, d) in enumerate(zip(trials, dets, strict=True)):
+        if tr["t_contact_s"] is None:
+            continue
+        n_contact += 1
+        if d is None:
+            continue
+        (est,) = risk_for_trace(tr["imu"], (d,), model)
+        if est is None:
+            continue
+        v = np.array([est.features[n] for n in FEATURE_NAMES])
+        if not np.all(np.isfinite(v)):
+            continue
+        X.append(v)
+        y.append(float(tr["stranded"]))
+        h.append(tr["job"].height_mm)
+        pert.append(tr["job"].perturbed)
+        lat.append(est.t_risk_s - tr["t_contact_s"])
+        idx.append(i)
+    return Rows(
+        np.array(X).reshape(-1, len(FEATURE_NAMES)),
+        np.array(y),
+        np.array(h),
+        np.array(pert, dtype=bool),
+        np.array(lat),
+        n_contact,
+        np.array(idx, dtype=int),
+    )
+
+
+def fit_model(train: Rows, horizon_s: float, l2: float) -> RiskModel:
+    """L2 logistic regression on standardised training features."""
+    mean = train.X.mean(axis=0)
+    scale = train.X.std(axis=0)
+    scale = np.where(scale > 0.0, scale, 1.0)
+    w, w0 = fit_logistic((train.X - mean) / scale, train.y, l2=l2)
+    return RiskModel(
+        features=RiskFeatureParams(horizon_s=horizon_s),
+        names=FEATURE_NAMES,
+        mean=tuple(float(x) for x in mean),
+        scale=tuple(float(x) for x in scale),
+        coef=tuple(float(x) for x in w),
+        intercept=w0,
+    )
+
+
+def predict(model: RiskModel, r: Rows) -> np.ndarray:
+    """p_stranded for every row."""
+    return np.array([model.probability(x) for x in r.X])
+
+
+def scores(r: Rows, p: np.ndarray, sel: np.ndarray | None = None) -> dict[str, Any]:
+    """AUC, Brier, AUC at 50 mm, fraction known by contact + 1 s (of trials with contact)."""
+    sel = np.ones(len(r.y), dtype=bool) if sel is None else sel
+    y, pp, h = r.y[sel], p[sel], r.h[sel]
+    at50 = h == 50.0
+    known = int(np.count_nonzero(r.t_risk_after_contact[sel] <= KNOWN_BY_S + 1e-9))
+    return {
+        "n_estimates": int(sel.sum()),
+        "stranded": int(y.sum()),
+        "auc": roc_auc(y, pp),
+        "brier": brier(y, pp),
+        "auc_50mm": roc_auc(y[at50], pp[at50]),
+        "n_50mm": int(at50.sum()),
+        "stranded_50mm": int(y[at50].sum()),
+        "known_by_1s": known,
+    }
+
+
+def git_head() -> str:
+    try:
+        return subprocess.run(
+            ["git", "rev-parse", "HEAD"], cwd=REPO, capture_output=True, text=True, check=True
+        ).stdout.strip()
+    except (OSError, subprocess.CalledProcessError):
+        return "unknown"
+
+
+def figure(r: Rows, p: np.ndarray, path: Path, title: str) -> None:
+    """Reliability diagram (nominal / perturbed) and p_stranded against height."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, (ax, bx) = plt.subplots(1, 2, figsize=(11, 4.6))
+    ax.plot([0, 1], [0, 1], color="0.6", lw=1, ls="--", label="perfect calibration")
+    for name, sel, c in (("nominal", ~r.perturbed, "C0"), ("perturbed", r.perturbed, "C3")):
+        rb = reliability(r.y[sel], p[sel], bins=5)
+        ok = rb.count > 0
+        ax.plot(rb.mean_p[ok], rb.frequency[ok], "o-", color=c, label=f"{name} (n={sel.sum()})")
+        for mp, fr, n in zip(rb.mean_p[ok], rb.frequency[ok], rb.count[ok], strict=True):
+            ax.annotate(str(n), (mp, fr), textcoords="offset points", xytext=(4, -10), fontsize=7)
+    ax.set_xlabel("forecast p_stranded (bin mean)")
+    ax.set_ylabel("observed stranding frequency")
+    ax.set_xlim(0, 1)
+    ax.set_ylim(-0.02, 1.02)
+    ax.legend(loc="upper left", fontsize=8)
+    ax.set_title("reliability (held-out, 5 bins; numbers = trials)")
+    rng = np.random.default_rng(0)  # horizontal jitter of the dots only
+    jit = rng.uniform(-0.6, 0.6, size=len(p))
+    for val, mk, lab in ((0.0, "o", "crossed"), (1.0, "x", "stranded")):
+        sel = r.y == val
+        bx.scatter(
+            r.h[sel] + jit[sel],
+            p[sel],
+            marker=mk,
+            s=18,
+            label=lab,
+            c=np.where(r.perturbed[sel], "C3", "C0"),
+        )
+    bx.set_xlabel("ridge height, mm (blue nominal, red perturbed)")
+    bx.set_ylabel("p_stranded")
+    bx.set_ylim(-0.02, 1.02)
+    bx.legend(fontsize=8)
+    bx.set_title("estimate per held-out trial")
+    fig.suptitle(title, fontsize=10)
+    fig.tight_layout()
+    with atomic_path(path) as tmp:
+        fig.savefig(tmp, format="png", dpi=110)
+    plt.close(fig)
+
+
+def table_md(res: dict[str, Any]) -> str:
+    """The held-out table in Markdown."""
+    lines = [
+        "| physics | trials with contact | estimates | stranded | ROC AUC | Brier | AUC at 50 mm "
+        "(n, stranded) | known by contact + 1.0 s |",
+        "|---|---|---|---|---|---|---|---|",
+    ]
+    for name in ("nominal", "perturbed", "all"):
+        s = res[name]
+        lines.append(
+            f"| {name} | {s['n_trials']} | {s['n_estimates']} | {s['stranded']} | "
+            f"{s['auc']:.3f} | {s['brier']:.3f} | {s['auc_50mm']:.3f} ({s['n_50mm']}, "
+            f"{s['stranded_50mm']}) | {s['known_by_1s']}/{s['n_trials']} = "
+            f"{s['known_by_1s'] / max(s['n_trials'], 1):.2f} |"
+        )
+    return "\n".join(lines) + "\n"
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--workers", type=int, default=2)
+    ap.add_argument(
+        "--method",
+        default=DEFAULT_ONLINE_METHOD,
+        help="online detector whose detections the model is trained and scored on "
+        "('truth' = true contact + 0.1 s jitter)",
+    )
+    ap.add_argument("--cache", type=Path, default=DEFAULT_CACHE)
+    ap.add_argument("--profile", default="paddysim")
+    ap.add_argument("--no-write-profile", action="store_true")
+    ap.add_argument("--no-perturb", action="store_true", help="nominal trials only (development)")
+    ap.add_argument("--skip-test", action="store_true", help="train and validate only")
+    args = ap.parse_args(argv)
+    t0 = time.perf_counter()
+    profile = load_profile(args.profile)
+
+    def load(split: str) -> list[dict[str, Any]]:
+        jobs = [j for j in trial_jobs(split) if not (args.no_perturb and j.perturbed)]
+        return run_trials(jobs, args.cache, args.workers, split)
+
+    def match(trials: list[dict[str, Any]], desc: str) -> list[Detection | None]:
+        return [matched(t, detections(t, args.method, profile)) for t in tqdm(trials, desc=desc)]
+
+    train, val = load("train"), load("val")
+    d_train, d_val = match(train, "detect train"), match(val, "detect val")
+    best: tuple[float, RiskModel, Rows] | None = None
+    grid: list[dict[str, Any]] = []
+    for horizon in HORIZONS_S:
+        r_tr, r_va = rows(train, d_train, horizon), rows(val, d_val, horizon)
+        known = float(np.mean(r_va.t_risk_after_contact <= KNOWN_BY_S + 1e-9)) * (
+            len(r_va.y) / max(r_va.n_trials, 1)
+        )
+        for l2 in L2_GRID:
+            m = fit_model(r_tr, horizon, l2)
+            p = predict(m, r_va)
+            s = scores(r_va, p)
+            obj = s["auc"] - s["brier"]
+            grid.append({"horizon_s": horizon, "l2": l2, "known": known, **s})
+            print(
+                f"  horizon {horizon:.1f} s, l2 {l2:g}: val AUC {s['auc']:.3f} Brier "
+                f"{s['brier']:.3f} known {known:.2f}"
+            )
+            if known >= MIN_KNOWN and (best is None or obj > best[0]):
+                best = (obj, m, r_va)
+    if best is None:
+        raise SystemExit(
+            "train_risk: no horizon gives an estimate by contact + 1 s in 90 % of validation trials"
+        )
+    _, model, r_va = best
+    logits = np.array([model.logit(x) for x in r_va.X])
+    a, b = fit_platt(logits, r_va.y)
+    model = replace(model, platt_a=a, platt_b=b)
+    n_tr = rows(train, d_train, model.horizon_s)
+    print(
+        f"chosen: horizon {model.horizon_s} s, Platt a={a:.3f} b={b:.3f}; "
+        f"coef {dict(zip(FEATURE_NAMES, np.round(model.coef, 3), strict=True))}"
+    )
+    provenance: dict[str, Any] = {
+        "script": "experiments/train_risk.py",
+        "date": dt_module.datetime.now(dt_module.timezone.utc).strftime("%Y-%m-%d %H:%M UTC"),
+        "git_head": git_head(),
+        "physics_fingerprint": physics_fingerprint(),
+        "detector_method": args.method,
+        "train": {
+            "seeds": "10000-19999",
+            "heights_mm": list(TRAIN_HEIGHTS_MM),
+            "trials": len(train),
+            "estimates": len(n_tr.y),
+            "stranded": int(n_tr.y.sum()),
+        },
+        "validation": {
+            "seeds": "20000-29999",
+            "heights_mm": list(VAL_HEIGHTS_MM),
+            "trials": len(val),
+            "estimates": len(r_va.y),
+        },
+        "perturbed": not args.no_perturb,
+        "selection": "max validation AUC - Brier over horizon x l2 with >= 90 % known by "
+        "contact + 1 s; Platt on validation",
+        "grid": grid,
+    }
+    if not args.skip_test:
+        test = load("test")
+        d_te = match(test, "detect test")
+        r_te = rows(test, d_te, model.horizon_s)
+        p = predict(model, r_te)
+        held: dict[str, Any] = {}
+        for name, sel in (
+            ("nominal", ~r_te.perturbed),
+            ("perturbed", r_te.perturbed),
+            ("all", np.ones(len(r_te.y), dtype=bool)),
+        ):
+            s = scores(r_te, p, sel)
+            n_with_contact = sum(
+                1
+                for t in test
+                if t["t_contact_s"] is not None
+                and (name == "all" or t["job"].perturbed == (name == "perturbed"))
+            )
+            held[name] = {**s, "n_trials": n_with_contact}
+        held["trials"] = len(test)
+        held["seeds"] = "30000-39999"
+        held["heights_mm"] = list(TEST_HEIGHTS_MM)
+        provenance["heldout"] = held
+        OUT_DIR.mkdir(parents=True, exist_ok=True)
+        md = table_md(held)
+        print(md)
+        with atomic_path(OUT_DIR / "heldout.md") as tmp:
+            tmp.write_text(md)
+        figure(
+            r_te,
+            p,
+            OUT_DIR / "reliability.png",
+            f"stranding risk at t_c + {model.horizon_s:.1f} s, detector '{args.method}', "
+            f"held-out seeds 30000-39999",
+        )
+        per_trial = [
+            {
+                "height_mm": float(h),
+                "perturbed": bool(q),
+                "stranded": bool(y),
+                "p": float(pp),
+                "t_risk_after_contact_s": float(la),
+            }
+            for h, q, y, pp, la in zip(
+                r_te.h, r_te.perturbed, r_te.y, p, r_te.t_risk_after_contact, strict=True
+            )
+        ]
+        with atomic_path(OUT_DIR / "heldout.json") as tmp:
+            tmp.write_text(json.dumps({"summary": held, "trials": per_trial}, indent=1) + "\n")
+    model = replace(model, provenance={k: v for k, v in provenance.items() if k != "grid"})
+    if not args.no_write_profile:
+        path = PROFILE_DIR / f"{args.profile}.json"
+        data = json.loads(path.read_text())
+        data["risk"] = model.to_dict()  # only this key is RISK's
+        with atomic_path(path) as tmp:
+            tmp.write_text(json.dumps(data, indent=2, sort_keys=True) + "\n")
+        print(f"wrote the risk section of {path}")
+    print(f"done in {time.perf_counter() - t0:.0f} s")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
