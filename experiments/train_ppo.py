@@ -4,7 +4,10 @@ scripted policies and the oracle on held-out seeds.
 Training: reset seeds 60000+ (the env/PPO training range), heights from the env's
 default range (0-70 mm), observation ``history`` IMU samples (default 20 = 1 s), obs and
 reward normalised by SB3's ``VecNormalize``, a wall-clock budget (``--budget-min``),
-torch on one thread.  Evaluation: reset seeds 50000.. (held-out, never trained on), the
+torch on one thread.  ``--actions discrete`` (default) gives PPO the three commands the
+scripted policies use (forward, reverse, stop on both wheels; ``ThreeCommands``), so it
+explores the push-or-back-off decision instead of steering; ``box`` keeps the env's
+continuous wheel commands.  Evaluation: reset seeds 50000.. (held-out, never trained on), the
 same episodes for every policy (one seed = one episode, whatever the observation
 options): PPO (deterministic), full forward, always-avoid (privileged: back off at the
 first true contact), detector-triggered back-off, risk-triggered back-off (when the env
@@ -37,16 +40,30 @@ from env_random_policy import Policy, run_episode, scripted_policies
 
 TRAIN_SEED = 60000  # env/PPO training seeds (docs/env.md)
 EVAL_SEED = 50000  # held-out evaluation seeds
+#: ``--actions discrete``: the three commands a back-off policy needs (both wheels).
+COMMANDS = np.array([[1.0, 1.0], [-1.0, -1.0], [0.0, 0.0]])  # forward, reverse, stop
 
 
-def _make_train_env(history: int, n_envs: int, seed: int):
+class ThreeCommands(gym.ActionWrapper):
+    """Discrete(3) actions: forward, reverse, stop (the scripted policies' alphabet)."""
+
+    def __init__(self, env: gym.Env) -> None:
+        super().__init__(env)
+        self.action_space = gym.spaces.Discrete(len(COMMANDS))
+
+    def action(self, action: Any) -> np.ndarray:
+        return COMMANDS[int(action)]
+
+
+def _make_train_env(history: int, n_envs: int, seed: int, discrete: bool):
     from stable_baselines3.common.monitor import Monitor
     from stable_baselines3.common.vec_env import DummyVecEnv
 
     def factory() -> gym.Env:
-        return Monitor(
-            gym.make(paddysim.RIDGE_CROSSING_ID, history=history), info_keywords=("end_reason",)
-        )
+        env = gym.make(paddysim.RIDGE_CROSSING_ID, history=history)
+        if discrete:
+            env = ThreeCommands(env)
+        return Monitor(env, info_keywords=("end_reason",))
 
     venv = DummyVecEnv([factory] * n_envs)
     venv.seed(seed)
@@ -93,7 +110,9 @@ def train(args: argparse.Namespace):
 
     torch.set_num_threads(1)
     venv = VecNormalize(
-        _make_train_env(args.history, args.n_envs, TRAIN_SEED), gamma=args.gamma, clip_obs=10.0
+        _make_train_env(args.history, args.n_envs, TRAIN_SEED, args.actions == "discrete"),
+        gamma=args.gamma,
+        clip_obs=10.0,
     )
     model = PPO(
         "MlpPolicy",
@@ -116,11 +135,13 @@ def train(args: argparse.Namespace):
     return model, venv, budget.episodes, model.num_timesteps, time.perf_counter() - t0
 
 
-def ppo_policy(model, venv) -> Policy:
+def ppo_policy(model, venv, discrete: bool) -> Policy:
     """Deterministic PPO actions on VecNormalize-normalised observations."""
 
     def policy(obs: np.ndarray, info: dict[str, Any]) -> np.ndarray:
         action, _ = model.predict(venv.normalize_obs(obs[None, :]), deterministic=True)
+        if discrete:
+            return COMMANDS[int(action[0])]
         return np.clip(action[0], -1.0, 1.0)
 
     return policy
@@ -220,6 +241,12 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--n-envs", type=int, default=4, help="envs in the (in-process) VecEnv")
     ap.add_argument("--n-steps", type=int, default=512, help="PPO rollout steps per env")
     ap.add_argument("--gamma", type=float, default=0.995)
+    ap.add_argument(
+        "--actions",
+        choices=("discrete", "box"),
+        default="discrete",
+        help="discrete: forward/reverse/stop (ThreeCommands); box: the env's 2 wheel commands",
+    )
     ap.add_argument("--seed", type=int, default=0, help="PPO's own seed (network, sampling)")
     ap.add_argument("--eval-episodes", type=int, default=50)
     ap.add_argument("--out", type=Path, default=Path("experiments/results/ppo"))
@@ -234,7 +261,7 @@ def main(argv: list[str] | None = None) -> int:
         model.save(args.out / "ppo.zip")
         venv.save(str(args.out / "vecnormalize.pkl"))
         venv.training = False
-        ppo = ppo_policy(model, venv)
+        ppo = ppo_policy(model, venv, args.actions == "discrete")
         meta.update(train_steps=steps, train_wall_s=wall, train_episodes=len(episodes))
         print(f"PPO: {steps} steps, {len(episodes)} episodes in {wall / 60:.1f} min")
     results = evaluate_all(args, ppo)
