@@ -212,3 +212,18 @@ def test_pipeline_plot_writes_png(tmp_path) -> None:
     result = detect(trace, use_gyro=True)
     out = plot(result, trace, tmp_path / "fig7.png", t_contact_s=8.0)
     assert out.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+
+
+def test_steepest_rise_timing_finds_a_step() -> None:
+    """timing="steepest_rise" puts the collision at a nose-up step of a_x (the ride-up),
+    where the default (deepest deceleration) would pick the trough before it."""
+    from detector.detect import collision_time
+
+    t = 0.05 * np.arange(400)
+    a_x = np.where(t >= 10.0, 1.5, 0.0) - 0.3 * ((t > 8.5) & (t < 9.1))
+    d = DecisionParams(timing="steepest_rise", decel_lag_s=0.0, smooth_s=0.5)
+    assert abs(collision_time(t, a_x, 10.5, d) - 10.0) <= 0.05 + 1e-9  # one sample
+    default = replace(d, timing="deepest_deceleration")
+    assert abs(collision_time(t, a_x, 10.5, default) - 8.8) <= 0.1
+    with pytest.raises(ValueError, match="timing"):
+        DecisionParams(timing="nope")

@@ -63,6 +63,10 @@ class DecisionParams:
     smooth_s: float = 0.75  # s, moving average of a_x for timing: one lobe period (paper 2.2)
     onset_search_s: tuple[float, float] = (2.0, 0.5)  # s, search before/after the peak; tuned
     decel_lag_s: float = 0.32  # s, deepest deceleration minus contact time; tuned
+    # timing feature: "deepest_deceleration" (minimum of the smoothed a_x, the default) or
+    # "steepest_rise" (maximum slope of the smoothed a_x: the nose-up step that a soft
+    # ridge's ride-up puts into a_x through gravity, docs/detector.md); tuned
+    timing: str = "deepest_deceleration"
     min_separation_s: float = 3.0  # s, detections closer than this are merged
     online_window_s: float = 16.0  # s, sliding past window of the online detector
     online_delay_s: float = 3.0  # s, data needed after a peak before it is accepted
@@ -91,6 +95,14 @@ class DecisionParams:
             )
         if self.online_every < 1:
             raise ValueError(f"DecisionParams.online_every must be >= 1, got {self.online_every}")
+        if self.timing not in TIMING_FEATURES:
+            raise ValueError(
+                f"DecisionParams.timing must be one of {', '.join(TIMING_FEATURES)}, "
+                f"got {self.timing!r}"
+            )
+
+
+TIMING_FEATURES = ("deepest_deceleration", "steepest_rise")
 
 
 _WAVELET_OVERRIDES: dict[str, dict[str, float]] = {
@@ -327,7 +339,9 @@ def collision_time(
     a_x (moving average over one lobe period, which cancels the 1.33 Hz lobe
     oscillation) reaches its minimum ``decel_lag_s`` after contact (the drive's
     response time). Search window: ``onset_search_s`` before/after the peak.
-    Uses samples up to t_peak + onset_search_s[1] + smooth_s / 2 only.
+    With ``timing="steepest_rise"`` the largest slope of the smoothed a_x is taken instead
+    (the nose-up step of a float riding up a soft ridge).  Uses samples up to
+    t_peak + onset_search_s[1] + smooth_s / 2 (+ one sample for the slope) only.
     """
     d = decision
     dt = float(t[1] - t[0])
@@ -336,7 +350,10 @@ def collision_time(
     sel = np.flatnonzero((t >= t_peak - d.onset_search_s[0]) & (t <= t_peak + d.onset_search_s[1]))
     if sel.size == 0:
         return t_peak - d.decel_lag_s
-    i = sel[np.argmin(smooth[sel])]
+    if d.timing == "steepest_rise":
+        i = sel[np.argmax(np.gradient(smooth)[sel])]
+    else:
+        i = sel[np.argmin(smooth[sel])]
     return float(t[i]) - d.decel_lag_s
 
 

@@ -281,6 +281,8 @@ def plot_collision_analysis(
         ValueError: mismatched or non-finite inputs, non-uniform t, a trace shorter
             than the largest scale, an empty band, an unknown wavelet, a non-.png path.
         FileNotFoundError: the output directory does not exist.
+
+    Length: 53 lines of code under this documentation (one sequential job, kept whole).
     """
     path = _check_png(out_path)
     times, dt = _check_time(t)
