@@ -146,10 +146,9 @@ def simulate(args: tuple[Job, str, str]) -> dict[str, Any]:
     ).hexdigest()[:24]
     path = Path(cache) / f"{key}.pkl"
     if path.is_file():
-        return pickle.loads(path.read_bytes())
+        return {**pickle.loads(path.read_bytes()), "job": job}
     r = run_trial(config, job.seed)
     out = {
-        "job": job,
         "imu": r.imu,
         "t_contact_s": r.summary.t_contact_s,
         "stranded": bool(r.summary.stranded),
@@ -158,8 +157,8 @@ def simulate(args: tuple[Job, str, str]) -> dict[str, Any]:
     }
     path.parent.mkdir(parents=True, exist_ok=True)
     with atomic_path(path) as tmp:
-        tmp.write_bytes(pickle.dumps(out))
-    return out
+        tmp.write_bytes(pickle.dumps(out))  # plain types only (no classes of __main__)
+    return {**out, "job": job}
 
 
 def run_trials(jobs: list[Job], cache: Path, workers: int, desc: str) -> list[dict[str, Any]]:
@@ -382,6 +381,12 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--no-write-profile", action="store_true")
     ap.add_argument("--no-perturb", action="store_true", help="nominal trials only (development)")
     ap.add_argument("--skip-test", action="store_true", help="train and validate only")
+    ap.add_argument(
+        "--report-on",
+        choices=("test", "val"),
+        default="test",
+        help="split of the final table ('val' to try the reporting without the test seeds)",
+    )
     args = ap.parse_args(argv)
     t0 = time.perf_counter()
     profile = load_profile(args.profile)
@@ -452,7 +457,7 @@ def main(argv: list[str] | None = None) -> int:
         "grid": grid,
     }
     if not args.skip_test:
-        test = load("test")
+        test = load(args.report_on)
         d_te = match(test, "detect test")
         r_te = rows(test, d_te, model.horizon_s)
         p = predict(model, r_te)
