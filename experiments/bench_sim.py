@@ -7,6 +7,10 @@ logging), measured by wrapping those calls with ``time.perf_counter``.
 
 Targets (issue 2, for the 50 mm trial on the 2-core machine): real-time factor >= 10 and our
 own per-step work <= 50 % of ``mj_step``'s time.  The wrappers add about 1 us per call.
+``sample us`` is the cost of one 50 ms IMU sample (one ``Simulator.step``, one env step of
+``RidgeCrossing-v0`` before the task's own work); issue 11 asks >= 600 env steps/s.
+Wall times on a shared machine vary by 2x or more with the other processes: compare runs
+made back to back; ``per cpu-s`` (samples per second of this process's CPU time) varies less.
 
     python experiments/bench_sim.py [--repeat 3]
 """
@@ -46,6 +50,7 @@ def bench(height_m: float, seed: int = 1) -> dict[str, float]:
     sim.ridge.update_hardening = _timed(sim.ridge.update_hardening, t, "ridge")  # type: ignore[method-assign]
     try:
         t0 = time.perf_counter()
+        c0 = time.process_time()
         sim.reset(seed)
         sim.imu.push_block = _timed(sim.imu.push_block, t, "imu")  # type: ignore[method-assign]
         dt = 1.0 / cfg.imu.rate_hz
@@ -56,9 +61,11 @@ def bench(height_m: float, seed: int = 1) -> dict[str, float]:
         sim.ground_truth()
         sim.imu_trace()
         t["total"] = time.perf_counter() - t0
+        t["cpu"] = time.process_time() - c0
     finally:
         simmod.mujoco.mj_step = real_step  # type: ignore[attr-defined]
     t["steps"] = (n - 1) * cfg.scene.sim.substeps * sim.blocks_per_sample
+    t["samples"] = n - 1
     t["duration"] = cfg.duration_s
     t["nv"] = sim.model.nv
     return t
@@ -70,7 +77,8 @@ def main() -> None:
     args = parser.parse_args()
     print(
         f"{'case':>10} {'nv':>4} {'wall s':>7} {'RTF':>6} {'mj_step us':>10} {'ours us':>8} "
-        f"{'ours/mj':>7} | {'hydro':>6} {'ridge':>6} {'imu':>6} {'rest':>6}  (us/step)"
+        f"{'ours/mj':>7} | {'hydro':>6} {'ridge':>6} {'imu':>6} {'rest':>6}  (us/step) | "
+        f"{'sample us':>9} {'samples/s':>9} {'per cpu-s':>9}"
     )
     for name, h in (("flat", 0.0), ("ridge50", 0.05)):
         best = min((bench(h) for _ in range(args.repeat)), key=lambda r: r["total"])
@@ -84,6 +92,8 @@ def main() -> None:
             f"{best['duration'] / best['total']:>6.1f} {mj:>10.1f} {ours:>8.1f} "
             f"{ours / mj:>7.2f} | "
             f"{parts['hydro']:>6.1f} {parts['ridge']:>6.1f} {parts['imu']:>6.1f} {rest:>6.1f}"
+            f"            | {best['total'] / best['samples'] * 1e6:>9.0f} "
+            f"{best['samples'] / best['total']:>9.0f} {best['samples'] / best['cpu']:>9.0f}"
         )
 
 

@@ -98,8 +98,13 @@ def test_noise_bandwidth_matches_impulse_response() -> None:
     assert noise_bandwidth_hz(b, a, params.input_rate_hz) == pytest.approx(expected, rel=1e-9)
     model = ImuModel(params, np.random.default_rng(0))
     assert model.noise_bandwidth_hz == pytest.approx(expected, rel=1e-9)
-    # A 2nd-order Butterworth's noise bandwidth is about 1.1 x its cut-off.
-    assert 1.0 * params.bandwidth_hz < expected < 1.2 * params.bandwidth_hz
+    # The analog 2nd-order Butterworth's noise bandwidth is pi / (2 sqrt 2) = 1.11 x its
+    # cut-off; the digital filter approaches it when the input rate is far above the cut-off
+    # (at the simulator's 60 Hz the bilinear warping lowers it to 0.98 x, checked exactly above).
+    fast = ImuParams(oversample=50)  # 1 kHz input, the MPU-9250's own DLPF rate
+    b, a = signal.butter(2, fast.bandwidth_hz, fs=fast.input_rate_hz)
+    ratio = noise_bandwidth_hz(b, a, fast.input_rate_hz) / fast.bandwidth_hz
+    assert ratio == pytest.approx(math.pi / (2.0 * math.sqrt(2.0)), rel=0.01)
 
 
 @pytest.mark.parametrize("quantise", [True, False])

@@ -56,6 +56,77 @@ class SubmergedBoxes:
     fraction: FloatArray
 
 
+class BoxSet:
+    """A fixed set of boxes whose submerged part is computed repeatedly (the simulator's).
+
+    Holds what does not change between calls (half sizes, edge lengths, volumes and the
+    subset weights of the closed form), so :meth:`submerged` costs about half of
+    :func:`submerged_boxes` for the robot's ~20 boxes.
+
+    Args:
+        half_size: box half sizes along the box axes, m, shape (n, 3).
+    """
+
+    def __init__(self, half_size: FloatArray) -> None:
+        self.half = np.array(half_size, dtype=np.float64).reshape(-1, 3)
+        self.length = 2.0 * self.half  # edge lengths L_i
+        self.volume = self.length[:, 0] * self.length[:, 1] * self.length[:, 2]
+        self._full_volume = self.volume * (1.0 - 1e-12)
+        # One product for all sums over the subsets: column 0 the signed sum (volume),
+        # columns 1-3 the signed sums over the subsets containing k (first moments).
+        self._weights = np.column_stack([_SIGNS, _SIGNS[:, None] * _SUBSETS])  # (8, 4)
+        # (3, 8): p_S = sum_i a_i h_i (1 - 2 [i in S]) + (z_w - z_c)
+        self._corner_rise = 1.0 - 2.0 * _SUBSETS.T
+
+    def submerged(self, center: FloatArray, rot9: FloatArray, water_z: float) -> SubmergedBoxes:
+        """Submerged volume and centroid (see :func:`submerged_boxes`).
+
+        Args:
+            center: box centres in world coordinates, m, shape (n, 3).
+            rot9: rotation matrices world <- box, row-major, shape (n, 9).
+            water_z: height of the water surface in world coordinates, m.
+        """
+        volume, centroid = self.volume_and_centroid(center, rot9, water_z)
+        return SubmergedBoxes(volume=volume, centroid=centroid, fraction=volume / self.volume)
+
+    def volume_and_centroid(
+        self, center: FloatArray, rot9: FloatArray, water_z: float
+    ) -> tuple[FloatArray, FloatArray]:
+        """Submerged volume (m^3, (n,)) and its centroid (m, world, (n, 3)), no record built."""
+        half = self.half
+        rz = rot9[:, 6:9]  # world z-component of each box axis
+        a = np.abs(rz)
+        np.maximum(a, A_MIN, out=a)  # edge rises (clamped about the centre)
+        # p_S = d - sum_{i in S} a_i L_i with d = (z_w - z_c) + sum_i a_i h_i, the depth of
+        # the surface above the lowest corner (the clamped plane pivots about the centre).
+        p = (a * half) @ self._corner_rise
+        p += (water_z - center[:, 2])[:, None]
+        np.maximum(p, 0.0, out=p)
+        p3 = p * p
+        p3 *= p
+        inv6a = 1.0 / (6.0 * a[:, 0] * a[:, 1] * a[:, 2])
+        sums = p3 @ self._weights  # (n, 4)
+        p3 *= p
+        g = (p3 @ _SIGNS) * (0.25 * inv6a)  # G = sum (-1)^|S| phi^4 / (24 prod a)
+        volume = sums[:, 0] * inv6a
+        # M_k = G / a_k + L_k / (6 prod a) * sum_{S containing k} (-1)^|S| phi^3, and the
+        # mean of u_k over the submerged part is M_k / V.
+        inside = (volume > 0.0) & (volume < self._full_volume)
+        np.minimum(np.maximum(volume, 0.0, out=volume), self.volume, out=volume)
+        inv_v = np.where(inside, volume, 1.0)
+        np.reciprocal(inv_v, out=inv_v)
+        inv_v *= inside  # dry or full boxes: centroid at the centre
+        sums[:, 1:] *= self.length
+        sums[:, 1:] *= inv6a[:, None]
+        sums[:, 1:] += g[:, None] / a
+        # The lowest corner lies at -sign_i h_i and u_i grows along sign_i * axis_i.
+        offset = sums[:, 1:] * inv_v[:, None]
+        offset -= half * inside[:, None]
+        offset *= np.copysign(1.0, rz)
+        centroid = center + np.einsum("nij,nj->ni", rot9.reshape(-1, 3, 3), offset)
+        return volume, centroid
+
+
 def submerged_boxes(
     center: FloatArray, rot: FloatArray, half_size: FloatArray, water_z: float
 ) -> SubmergedBoxes:
@@ -70,46 +141,4 @@ def submerged_boxes(
     """
     center = np.asarray(center, dtype=np.float64)
     rot9 = np.asarray(rot, dtype=np.float64).reshape(-1, 9)
-    half = np.asarray(half_size, dtype=np.float64)
-    length = 2.0 * half  # edge lengths L_i
-    rz = rot9[:, 6:9]  # world z-component of each box axis
-    sign = np.copysign(1.0, rz)
-    a = np.maximum(np.abs(rz), A_MIN)  # edge rises (clamped about the centre)
-    ah = a * half
-    # Depth of the surface above the lowest corner, with the (clamped) slopes so the plane
-    # pivots about the box centre: z_corner = z_c - sum a_i h_i.
-    d = (water_z - center[:, 2]) + ah.sum(axis=1)
-    p = d[:, None] - (2.0 * ah) @ _SUBSETS.T  # (n, 8): d - sum_{i in S} a_i L_i
-    np.maximum(p, 0.0, out=p)
-    p3 = p * p * p
-    inv6a = 1.0 / (6.0 * a[:, 0] * a[:, 1] * a[:, 2])
-    volume = (p3 @ _SIGNS) * inv6a
-    g = ((p3 * p) @ _SIGNS) * (0.25 * inv6a)  # G = sum (-1)^|S| phi^4 / (24 prod a)
-    s3k = (p3 * _SIGNS) @ _SUBSETS  # (n, 3) sums over the subsets containing k
-    moment = g[:, None] / a + length * s3k * inv6a[:, None]  # M_k = G/a_k + L_k/(6 prod a) sum
-    box_volume = length[:, 0] * length[:, 1] * length[:, 2]
-    full = volume >= box_volume * (1.0 - 1e-12)
-    wet = volume > 0.0
-    volume = np.clip(volume, 0.0, box_volume)
-    safe = np.where(wet, volume, 1.0)
-    u_mean = moment / safe[:, None]
-    # The lowest corner lies at -sign_i h_i and u_i grows along sign_i * axis_i; boxes fully
-    # under water (or dry) have their centroid at the centre.
-    offset = (u_mean - half) * sign
-    offset[~wet | full] = 0.0
-    r = rot9.reshape(-1, 3, 3)
-    centroid = center + (r @ offset[:, :, None])[:, :, 0]
-    return SubmergedBoxes(volume=volume, centroid=centroid, fraction=volume / box_volume)
-
-
-def buoyancy_forces(volume: FloatArray, rho: float, g: float) -> FloatArray:
-    """Archimedes' force on each box, N, world frame (+Z up), shape (n, 3).
-
-    Args:
-        volume: submerged volumes, m^3, shape (n,).
-        rho: water density, kg/m^3.
-        g: gravitational acceleration magnitude, m/s^2.
-    """
-    force = np.zeros((np.shape(volume)[0], 3))
-    force[:, 2] = rho * g * np.asarray(volume)
-    return force
+    return BoxSet(half_size).submerged(center, rot9, water_z)

@@ -23,7 +23,7 @@ import mujoco
 import numpy as np
 from numpy.typing import NDArray
 
-from paddysim.buoyancy import submerged_boxes
+from paddysim.buoyancy import BoxSet
 from paddysim.params import WaterParams
 
 FloatArray = NDArray[np.float64]
@@ -35,7 +35,6 @@ class HydroForces:
 
     buoyancy: FloatArray  # (3,)
     drag: FloatArray  # (3,)
-    submerged_volume: float  # m^3
 
 
 class Hydrodynamics:
@@ -63,40 +62,42 @@ class Hydrodynamics:
             [h[:, 1] * h[:, 2], h[:, 0] * h[:, 2], h[:, 0] * h[:, 1]], axis=1
         )
         self.root = int(model.body_rootid[self.bodies[0]])
+        self._boxes = BoxSet(self.half)
+        # -A_k / V_box: the drag area of each face scaled by the submerged fraction
+        self._neg_face_area_per_volume = -self.face_area / self._boxes.volume[:, None]
         self._rho_g = water.density * gravity
         self._half_rho_cd = 0.5 * water.density * water.drag_coefficient
 
-    def compute(self, data: mujoco.MjData) -> tuple[FloatArray, FloatArray, FloatArray, float]:
-        """Per-body wrenches (n_bodies, 6) [force, torque], and net buoyancy/drag (3,), volume."""
-        pos = data.geom_xpos[self.geoms]
+    def compute(self, data: mujoco.MjData) -> tuple[FloatArray, FloatArray, FloatArray]:
+        """Per-body wrenches (n_bodies, 6) [force, torque] and net buoyancy and drag (3,), N."""
         rot9 = data.geom_xmat[self.geoms]
-        sub = submerged_boxes(pos, rot9, self.half, self.water.depth)
+        volume, centroid = self._boxes.volume_and_centroid(
+            data.geom_xpos[self.geoms], rot9, self.water.depth
+        )
         rot = rot9.reshape(-1, 3, 3)
-        force = np.zeros((pos.shape[0], 3))
-        force[:, 2] = self._rho_g * sub.volume  # Archimedes
-        buoy_z = float(force[:, 2].sum())
+        buoy_z = self._rho_g * volume  # Archimedes, per box
         # Velocity of each centre of buoyancy: cvel is [rot, lin] about the root subtree com.
         cvel = data.cvel[self.bodies_of_geom]
-        v = cvel[:, 3:] + _cross(cvel[:, :3], sub.centroid - data.subtree_com[self.root])
-        v_local = (v[:, None, :] @ rot)[:, 0, :]  # R^T v, box frame
-        area = self.face_area * sub.fraction[:, None]
-        f_local = -area * v_local * (self.water.linear_drag + self._half_rho_cd * np.abs(v_local))
-        drag = (rot @ f_local[:, :, None])[:, :, 0]
-        force += drag
-        torque = _cross(sub.centroid - data.xipos[self.bodies_of_geom], force)
+        v = cvel[:, 3:] + _cross(cvel[:, :3], centroid - data.subtree_com[self.root])
+        v_local = np.einsum("nji,nj->ni", rot, v)  # R^T v, box frame
+        # F_k = -(c_lin + 1/2 rho C_d |v_k|) A_k v_k, A_k scaled by the submerged fraction
+        f_local = np.abs(v_local)
+        f_local *= self._half_rho_cd
+        f_local += self.water.linear_drag
+        f_local *= v_local
+        f_local *= self._neg_face_area_per_volume * volume[:, None]
+        force = np.einsum("nij,nj->ni", rot, f_local)  # drag, world
+        drag = force.sum(axis=0)
+        force[:, 2] += buoy_z
+        torque = _cross(centroid - data.xipos[self.bodies_of_geom], force)
         wrench = self._agg @ np.concatenate([force, torque], axis=1)
-        return (
-            wrench,
-            np.array([0.0, 0.0, buoy_z]),
-            drag.sum(axis=0),
-            float(sub.volume.sum()),
-        )
+        return wrench, np.array([0.0, 0.0, buoy_z.sum()]), drag
 
     def apply(self, data: mujoco.MjData) -> HydroForces:
         """Write the wrenches into ``data.xfrc_applied`` and return the net forces."""
-        wrench, buoy, drag, vol = self.compute(data)
+        wrench, buoy, drag = self.compute(data)
         data.xfrc_applied[self.bodies] = wrench
-        return HydroForces(buoyancy=buoy, drag=drag, submerged_volume=vol)
+        return HydroForces(buoyancy=buoy, drag=drag)
 
 
 def _cross(a: FloatArray, b: FloatArray) -> FloatArray:

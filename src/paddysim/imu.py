@@ -72,8 +72,9 @@ class ImuParams:
 
     # Output sample rate, Hz (paper sec. 2.2: dt = 0.05 s).
     rate_hz: float = 20.0
-    # Noiseless input samples per output sample (simulator: 10 ms blocks, 100 Hz input).
-    oversample: int = 5
+    # Noiseless input samples per output sample (simulator: 16.7 ms blocks, 60 Hz input;
+    # the 20 Hz band-limit stays below the 30 Hz input Nyquist frequency).
+    oversample: int = 3
     # Accelerometer white-noise density, m/s^2/sqrt(Hz) (MPU-9250 datasheet PS-MPU-9250A-01,
     # "noise power spectral density" 300 ug/sqrt(Hz)).
     accel_noise_density: float = 300e-6 * STANDARD_GRAVITY_MPS2

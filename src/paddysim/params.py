@@ -98,17 +98,17 @@ class RidgeParams:
     # Vertical (compaction) spring of each cell: force per cell = stiffness * elastic part,
     # elastic part limited to +- yield_vertical (then it flows plastically).
     stiffness_vertical: float = 1500.0  # N/m per cell [cal]
-    # m, elastic range (yield force = k * yield): 0.6 N per 25 mm cell = 0.96 kPa (a loose,
-    # freshly demolded top), hardening to 3.6 kPa; surface bearing capacity of loose
-    # submerged beads 1.3-4.4 kPa [cal]
-    yield_vertical: float = 0.0004
+    # m, elastic range (yield force = k * yield): 0.675 N per 25 mm cell = 1.08 kPa (a
+    # loose, freshly demolded top), hardening to 4.5 kPa; surface bearing capacity of loose
+    # submerged beads 0.9-4.4 kPa [cal: 0.45 mm at the 5.56 ms step, 0.4 mm at 2 ms]
+    yield_vertical: float = 0.00045
     damping_vertical: float = 6.0  # N s/m per cell, viscous flow of saturated beads [cal]
     stiffness_horizontal: float = 1500.0  # N/m per cell [cal]
-    yield_horizontal: float = 0.0004  # m [cal]
+    yield_horizontal: float = 0.00045  # m [cal: as yield_vertical]
     damping_horizontal: float = 6.0  # N s/m per cell [cal]
     # Hardening: yield force multiplied by (1 + hardening * plastic compaction / height)
     # (Bekker-type pressure-sinkage growth, as in Chrono's SCM terrain) [cal]
-    hardening: float = 3.5
+    hardening: float = 4.0  # [cal: 4.0 at the 5.56 ms step, 3.5 at 2 ms]
     # Hardening of the horizontal (bulldozing) yield force with plastic push, same form.
     # 0: a bulldozed column flows at a constant force (no Bekker hardening in shear); the
     # resistance still grows as more cells are engaged ahead of the float [cal]
@@ -139,12 +139,16 @@ class TankParams:
 class SimParams:
     """Numerical settings."""
 
-    # s, physics step: 2 ms keeps the stiffest mode (ridge cell on its spring, ~170 rad/s)
-    # at > 15 steps per period and gives a real-time factor above 10 [design notes, measured]
-    timestep: float = 0.002
-    # physics steps per hydrodynamics/sensor update (10 ms, 100 Hz: 75x the pitch frequency);
-    # the IMU model's oversample must equal 0.05 s / (timestep * substeps) = 5 [est]
-    substeps: int = 5
+    # s, physics step: 1/180 s = 5.56 ms, 9 steps per 50 ms IMU period.  Stable with margin:
+    # a ridge cell's spring is explicit but its damping implicit (``implicitfast``), which
+    # is stable for dt k / c < 2 (here 1.39 for any cell mass); every contact time constant
+    # (bed 30 ms, MuJoCo's default 20 ms) is above 2 dt.  Chosen for speed (2 ms before,
+    # issue 11); the ridge yield was re-calibrated for it, docs/calibration.md [cal]
+    timestep: float = 0.05 / 9
+    # physics steps per hydrodynamics/sensor update (16.7 ms, 60 Hz: 44x the pitch
+    # frequency); the IMU model's oversample must equal 0.05 s / (timestep * substeps) = 3
+    # [est]
+    substeps: int = 3
 
 
 @dataclass(frozen=True, kw_only=True)

@@ -164,6 +164,21 @@ class RidgeState:
         )
         cell_area = params.cell_size**2
         self.cell_area = cell_area
+        # Both joint sets in one array for the per-block hardening update (vertical first).
+        self._joints = np.concatenate([self.z_joints, self.x_joints])
+        self._plastic_adr = np.concatenate([self.z_plastic_adr, self.x_plastic_adr])
+        self._qpos_spring = np.concatenate([self.z_qpos_spring, self.x_qpos_spring])
+        self._yield0 = np.concatenate([self.z_yield0, self.x_yield0])
+        if self.deformable:
+            rate = np.concatenate(
+                [
+                    np.full(self.z_joints.size, params.hardening / params.height),
+                    np.full(self.x_joints.size, params.hardening_horizontal / params.height),
+                ]
+            )
+        else:
+            rate = np.zeros(0)
+        self._hardening_rate = rate  # 1/m, per joint
 
     @property
     def deformable(self) -> bool:
@@ -186,9 +201,7 @@ class RidgeState:
         """
         if not self.deformable:
             return
-        h = self.params.height
-        dz, dx = self.plastic_displacement(data)
-        k_z = self.params.hardening / h
-        k_x = self.params.hardening_horizontal / h
-        model.jnt_springyield[self.z_joints] = self.z_yield0 * scale * (1.0 + k_z * np.abs(dz))
-        model.jnt_springyield[self.x_joints] = self.x_yield0 * scale * (1.0 + k_x * np.abs(dx))
+        plastic = np.abs(data.plastic[self._plastic_adr] - self._qpos_spring)
+        model.jnt_springyield[self._joints] = (
+            self._yield0 * scale * (1.0 + self._hardening_rate * plastic)
+        )

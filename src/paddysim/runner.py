@@ -20,8 +20,8 @@ from paddysim.params import TrialConfig
 from paddysim.results import TrialResult, TrialSummary
 from paddysim.simulator import Simulator
 
-#: Ground truth is recorded every block (100 Hz); files keep every ``GT_FILE_DECIMATE``-th row.
-GT_FILE_DECIMATE = 2
+#: Ground truth is recorded every block (60 Hz); files keep every ``GT_FILE_DECIMATE``-th row.
+GT_FILE_DECIMATE = 1
 
 
 def run_trial(config: TrialConfig, seed: int) -> TrialResult:

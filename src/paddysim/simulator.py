@@ -1,7 +1,7 @@
 """The steppable simulator: reset with a scene and a seed, step with wheel commands at 20 Hz.
 
 One :meth:`Simulator.step` advances one IMU period (``1 / imu.rate_hz`` s).  Inside it,
-every ``substeps`` physics steps (a *block*, 5 ms by default) the hydrodynamic forces are
+every ``substeps`` physics steps (a *block*, 16.7 ms by default) the hydrodynamic forces are
 recomputed and applied, the ridge's hardening is updated, and the noiseless IMU inputs and
 the ground truth are read from MuJoCo's sensors in bulk (contact sums are done by MuJoCo's
 ``contact`` sensors, not by a Python loop).  The accelerometer input of a block is the
@@ -123,6 +123,7 @@ class Simulator:
         slots = span(_RIDGE_SLOTS).reshape(-1, 4)  # found, fx (normal), fy, fz
         self._slot_normal_idx = slots[:, 1]
         self._imu_idx = np.concatenate([span("imu_linvel"), span("imu_gyro"), span("imu_quat")])
+        self._imu_site = m.site("imu_site").id
         self.gt_width = c + 1 + 3 + 3 + 2  # + ridge normal sum, buoyancy, drag, ctrl
         # One bulk read per block: IMU inputs, ground-truth sensors, ridge contact normals.
         self._raw_idx = np.concatenate([self._imu_idx, self._gt_idx, self._slot_normal_idx])
@@ -220,7 +221,7 @@ class Simulator:
         )
 
     def ground_truth(self, *, decimate: int = 1) -> GroundTruthSeries:
-        """Ground truth recorded every block (100 Hz by default), optionally decimated.
+        """Ground truth recorded every block (60 Hz by default), optionally decimated.
 
         Row 0 is the state at t = 0 (the reset sample); row k is at k blocks.
         """
@@ -262,7 +263,7 @@ class Simulator:
         return m.jnt_dofadr[j].astype(int)
 
     def _warning_count(self) -> int:
-        return int(sum(w.number for w in self.data.warning))
+        return int(self.data.warning.number.sum())
 
     def _advance(self, u: FloatArray) -> ImuSample:
         """Run one IMU period: per block hydro + mj_step + one bulk sensor read."""
@@ -272,6 +273,7 @@ class Simulator:
         block = m.opt.timestep * nstep
         d.ctrl[self.scene.wheel_actuators] = u * self.params.robot.motor.no_load_speed
         raw = np.empty((nb, self._raw_idx.size))
+        rot9 = np.empty((nb, 9))  # world <- sensor, row-major
         hydro = np.empty((nb, 6))
         times = np.empty(nb)
         first = self.sample_index == 0
@@ -283,11 +285,13 @@ class Simulator:
                 mujoco.mj_step(m, d, nstep)
                 self.ridge.update_hardening(m, d, self.ridge_scale)
             raw[b] = d.sensordata[self._raw_idx]
+            rot9[b] = d.site_xmat[self._imu_site]
             hydro[b, :3] = hf.buoyancy
             hydro[b, 3:] = hf.drag
             times[b] = d.time
             if first:  # one reading stands for the whole (zero-length) first block
                 raw[1:] = raw[0]
+                rot9[1:] = rot9[0]
                 hydro[1:] = hydro[0]
                 times[1:] = times[0]
                 break
@@ -300,8 +304,7 @@ class Simulator:
         a_world = (vel - prev) / block if not first else np.zeros((nb, 3))
         self._prev_site_vel = vel[-1].copy()
         quat = raw[:, 6:10]
-        rot = _quat_to_mat(quat)  # (nb, 3, 3) world <- sensor
-        acc = np.einsum("nji,nj->ni", rot, a_world - self._gravity)
+        acc = np.einsum("nji,nj->ni", rot9.reshape(nb, 3, 3), a_world - self._gravity)
         gyr = raw[:, 3:6]
         rows = 1 if first else nb
         gt = np.empty((rows, self.gt_width + 1))
@@ -327,19 +330,3 @@ class Simulator:
         ]
         where = f"at t = {self.data.time:.3f} s"
         return f"simulation diverged {where}: " + (", ".join(hits) if hits else "non-finite state")
-
-
-def _quat_to_mat(q: FloatArray) -> FloatArray:
-    """Rotation matrices (n, 3, 3) of unit quaternions (n, 4) (w, x, y, z)."""
-    w, x, y, z = q[:, 0], q[:, 1], q[:, 2], q[:, 3]
-    r = np.empty((q.shape[0], 3, 3))
-    r[:, 0, 0] = 1 - 2 * (y * y + z * z)
-    r[:, 0, 1] = 2 * (x * y - w * z)
-    r[:, 0, 2] = 2 * (x * z + w * y)
-    r[:, 1, 0] = 2 * (x * y + w * z)
-    r[:, 1, 1] = 1 - 2 * (x * x + z * z)
-    r[:, 1, 2] = 2 * (y * z - w * x)
-    r[:, 2, 0] = 2 * (x * z - w * y)
-    r[:, 2, 1] = 2 * (y * z + w * x)
-    r[:, 2, 2] = 1 - 2 * (x * x + y * y)
-    return r
