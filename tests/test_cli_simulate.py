@@ -127,3 +127,19 @@ def test_same_seed_gives_identical_imu_payloads(tmp_path) -> None:
     assert len(runs["a"]) == 60
     assert runs["a"] == runs["b"]
     assert runs["a"] != runs["c"]
+
+
+def test_simulate_perturb_records_the_draws(tmp_path, capsys) -> None:
+    from detector.io.mcap_reader import read_trial_metadata
+    from paddysim.params import PerturbationRanges
+    from paddysim.perturbation import draw_perturbation
+
+    out = tmp_path / "p.mcap"
+    argv = ["simulate", "--height", "0", "--seed", "4", "--duration", "1", "--out", str(out)]
+    assert main([*argv, "--perturb", "--json"]) == 0
+    record = json.loads(capsys.readouterr().out)
+    drawn = draw_perturbation(PerturbationRanges(), 4).to_dict()
+    assert json.loads(record["perturbation"]) == drawn
+    assert read_trial_metadata(out)["parameters"]["perturbation"] == drawn
+    assert main([*argv, "--json"]) == 0  # without the flag: nominal physics
+    assert json.loads(capsys.readouterr().out)["perturbation"] == ""

@@ -2,7 +2,8 @@
 
 Columns, in order: ``id, height_mm, seed, file, status, error, t_contact_s, stranded,
 cleared, wall_s``, then every other :class:`~paddysim.results.TrialSummary` field
-(``duration_s, peak_ridge_force_n, ...``).  Encoding: floats as ``repr`` (exact round
+(``duration_s, peak_ridge_force_n, ..., perturbation``: the perturbed-physics draws as a
+JSON object, empty for nominal physics).  Encoding: floats as ``repr`` (exact round
 trip), None and NaN as an empty cell, booleans as ``true``/``false``; ``file`` is relative
 to the sweep directory; ``height_mm`` in mm (the user-facing unit), times in s.
 """
@@ -36,6 +37,9 @@ LEADING_COLUMNS = (
 _SUMMARY_FIELDS = {f.name: f for f in dataclasses.fields(TrialSummary)}
 #: Every column: the leading ones, then the remaining TrialSummary fields in their order.
 COLUMNS = LEADING_COLUMNS + tuple(name for name in _SUMMARY_FIELDS if name not in LEADING_COLUMNS)
+
+#: Columns added after the first manifests: read as their TrialSummary default when absent.
+OPTIONAL_COLUMNS = ("perturbation",)
 
 _TRUE, _FALSE = "true", "false"
 
@@ -121,7 +125,7 @@ def read_manifest(path: str | os.PathLike[str]) -> list[ManifestRow]:
     with open(Path(path), newline="", encoding="utf-8") as f:
         reader = csv.DictReader(f)
         header = tuple(reader.fieldnames or ())
-        missing = [c for c in COLUMNS if c not in header]
+        missing = [c for c in COLUMNS if c not in header and c not in OPTIONAL_COLUMNS]
         if missing:
             raise ManifestError(f"{path}: not a sweep manifest (missing columns {missing})")
         rows: list[ManifestRow] = []
@@ -131,6 +135,8 @@ def read_manifest(path: str | os.PathLike[str]) -> list[ManifestRow]:
             if trial_id in seen:
                 raise ManifestError(f"{path}: duplicate trial id {trial_id!r}")
             seen.add(trial_id)
-            kwargs = {name: _parse(name, record[name]) for name in _SUMMARY_FIELDS}
+            kwargs = {
+                name: _parse(name, record[name]) for name in _SUMMARY_FIELDS if name in record
+            }
             rows.append(ManifestRow(trial_id=trial_id, summary=TrialSummary(**kwargs)))
     return rows

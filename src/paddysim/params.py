@@ -77,6 +77,9 @@ class RobotParams:
     hull_friction: float = 0.25
     motor: MotorParams = field(default_factory=MotorParams)
     start_x: float = 0.40  # m, base_link x at start (tank start wall at x = 0) [design]
+    # rad, the IMU's mounting roll and pitch on the deck (0: axes aligned with base_link,
+    # paper Fig. 3) [design]; set by the perturbed physics (PerturbationRanges.imu_tilt)
+    imu_tilt: tuple[float, float] = (0.0, 0.0)
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -163,6 +166,34 @@ class Randomization:
     # lobes; a half-lobe offset would cancel the pitching fundamental the paper sees [est]
     wheel_phase_offset: float = 0.02
     enabled: bool = True
+    # draw the model errors of ``perturbation`` per trial (paddysim.perturbation) [issue 8]
+    perturb: bool = False
+    perturbation: PerturbationRanges = field(default_factory=lambda: PerturbationRanges())
+
+
+@dataclass(frozen=True, kw_only=True)
+class PerturbationRanges:
+    """Model errors beyond the per-seed randomisation: real paddies are not this tank.
+
+    Drawn once per trial when ``Randomization.perturb`` is set, uniformly within each range
+    (the IMU noise factor log-uniformly), from a stream of its own (see
+    :mod:`paddysim.perturbation`); rationale of each range in docs/sweeps.md.
+    """
+
+    # +- relative, on both ridge yields (strength; on top of the +-20 % per-seed draw):
+    # hand-packed ridges and field levees of other soils [issue 8]
+    ridge_strength: float = 0.40
+    # factor range on the bed's contact time constant (BedParams.solref[0], stiffness):
+    # softer or firmer mud than the glass-bead bed [est]
+    bed_timeconst: tuple[float, float] = (0.7, 1.5)
+    # factor range on the lobe-bed friction (BedParams.friction and
+    # RobotParams.wheel_friction together: MuJoCo uses the larger of the two) [est]
+    bed_friction: tuple[float, float] = (0.75, 1.25)
+    water_depth: tuple[float, float] = (0.040, 0.060)  # m, range [issue 8]
+    imu_tilt: float = 0.05235987755982989  # rad (3 deg), +- on mounting roll and pitch [issue 8]
+    motor_speed: float = 0.15  # +- relative, motor no-load speed (battery, load) [issue 8]
+    # factor range on the IMU white noise (accel, gyro, fused roll/pitch) [issue 8]
+    imu_noise: tuple[float, float] = (0.5, 2.0)
 
 
 @dataclass(frozen=True, kw_only=True)

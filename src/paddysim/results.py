@@ -69,6 +69,8 @@ class TrialSummary:
         mean_speed_before_contact_mps: mean forward speed while driving before contact
             (or over the whole motor-on time without contact), m/s.
         file: the MCAP file written, or "" when none.
+        perturbation: the perturbed-physics draws of the trial as a JSON object
+            (:class:`paddysim.perturbation.Perturbation` fields), or "" for nominal physics.
     """
 
     height_mm: float
@@ -85,6 +87,7 @@ class TrialSummary:
     ridge_volume_displaced_cm3: float = 0.0
     mean_speed_before_contact_mps: float = float("nan")
     file: str = ""
+    perturbation: str = ""
 
     def to_dict(self) -> dict[str, Any]:
         """JSON-ready dict (NaN becomes None)."""

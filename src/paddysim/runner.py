@@ -8,6 +8,7 @@ and turns a diverging simulation into a failed summary instead of an exception.
 
 from __future__ import annotations
 
+import json
 import time
 from pathlib import Path
 
@@ -17,6 +18,7 @@ from paddysim import __version__
 from paddysim.errors import SimulationDiverged
 from paddysim.outcome import OutcomeParams, trial_outcome
 from paddysim.params import TrialConfig
+from paddysim.perturbation import effective_config
 from paddysim.results import TrialResult, TrialSummary
 from paddysim.simulator import Simulator
 
@@ -27,6 +29,7 @@ GT_FILE_DECIMATE = 1
 def run_trial(config: TrialConfig, seed: int) -> TrialResult:
     """Simulate one trial; raises :class:`SimulationDiverged` when the physics blows up."""
     t_wall = time.perf_counter()
+    config, perturbation = effective_config(config, seed)
     sim = Simulator(config.scene_params(), imu=config.imu, randomization=config.randomization)
     sim.reset(seed)
     dt = 1.0 / config.imu.rate_hz
@@ -40,9 +43,11 @@ def run_trial(config: TrialConfig, seed: int) -> TrialResult:
     deformation = float(np.max(np.abs(np.concatenate([dz, dx])))) if dz.size else 0.0
     cell_area = sim.ridge.cell_area
     volume = float(np.sum(np.abs(dz)) * cell_area) if dz.size else 0.0
+    drawn = None if perturbation is None else perturbation.to_dict()
     summary = TrialSummary(
         height_mm=config.height_m * 1e3,
         seed=seed,
+        perturbation="" if drawn is None else json.dumps(drawn, sort_keys=True),
         t_contact_s=out.t_contact,
         stranded=out.stranded,
         cleared=out.cleared,
@@ -64,6 +69,7 @@ def run_trial(config: TrialConfig, seed: int) -> TrialResult:
         "cells": sim.scene.n_cells,
     }
     params["ridge_scale"] = sim.ridge_scale
+    params["perturbation"] = drawn  # the model errors drawn (None: nominal physics)
     noise = sim.imu.expected_noise_std()  # declared per-sample std (for the Imu covariances)
     params["imu"]["accel_noise_std"] = noise.accel
     params["imu"]["gyro_noise_std"] = noise.gyro

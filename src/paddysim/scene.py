@@ -98,6 +98,11 @@ def build_scene(params: SceneParams) -> Scene:
             if g.contype:
                 mu = robot.wheel_friction if g.name.startswith("wheel_") else robot.hull_friction
                 g.friction = [mu, 0.005, 0.0001]
+    if any(robot.imu_tilt):  # mounting roll and pitch of the IMU on the deck
+        roll, pitch = robot.imu_tilt
+        quat = np.zeros(4)
+        mujoco.mju_euler2Quat(quat, np.array([roll, pitch, 0.0]), "XYZ")
+        spec.site("imu_site").quat = quat
     motor = robot.motor
     for side in ("left", "right"):
         act = spec.actuator(f"wheel_{side}_motor")

@@ -100,6 +100,7 @@ class TrialPlan:
         orientation: ``"across"`` or ``"along"``.
         duration_s: simulated duration, s.
         file: the trial's MCAP, relative to the sweep directory (POSIX separators).
+        perturb: simulate with perturbed physics (``Randomization.perturb``).
     """
 
     trial_id: str
@@ -109,6 +110,7 @@ class TrialPlan:
     orientation: str
     duration_s: float
     file: str
+    perturb: bool = False
 
     @property
     def height_mm(self) -> float:
@@ -126,6 +128,7 @@ class SweepSpec:
         orientation: ridge orientation, ``"across"`` or ``"along"``.
         duration_s: simulated duration of each trial, s.
         preset: the preset's name, or None when the heights were given.
+        perturb: every trial draws perturbed physics (:mod:`paddysim.perturbation`).
     """
 
     trials_per_height: dict[float, int]
@@ -133,6 +136,7 @@ class SweepSpec:
     orientation: str = "across"
     duration_s: float = DEFAULT_DURATION_S
     preset: str | None = None
+    perturb: bool = False
 
     def __post_init__(self) -> None:
         if not self.trials_per_height:
@@ -165,6 +169,7 @@ class SweepSpec:
                         orientation=self.orientation,
                         duration_s=self.duration_s,
                         file=f"{TRIALS_DIR}/{tid}.mcap",
+                        perturb=self.perturb,
                     )
                 )
         return out
@@ -249,6 +254,7 @@ def spec_from_options(
     seed: int,
     orientation: str,
     duration_s: float,
+    perturb: bool = False,
 ) -> SweepSpec:
     """Build a SweepSpec from CLI-style options (heights in mm).
 
@@ -275,6 +281,7 @@ def spec_from_options(
         orientation=orientation,
         duration_s=duration_s,
         preset=preset,
+        perturb=perturb,
     )
 
 
@@ -289,12 +296,15 @@ def simulate_trial(config: Any, seed: int, path: Path) -> TrialSummary:
 
 
 def runner_config(plan: TrialPlan) -> Any:
-    """The default config function: a :class:`paddysim.runner.TrialConfig` for ``plan``."""
-    from paddysim.runner import TrialConfig
+    """The default config function: a :class:`paddysim.params.TrialConfig` for ``plan``."""
+    from paddysim.params import Randomization, TrialConfig
 
-    return TrialConfig(
+    config = TrialConfig(
         height_m=plan.height_m, orientation=plan.orientation, duration_s=plan.duration_s
     )
+    if plan.perturb:
+        config = dataclasses.replace(config, randomization=Randomization(perturb=True))
+    return config
 
 
 def plan_as_config(plan: TrialPlan) -> TrialPlan:
@@ -371,7 +381,10 @@ def run_trial_task(task: TrialTask) -> ManifestRow:
 
 
 def _sweep_record(spec: SweepSpec, plans: list[TrialPlan], trial_fn: Any, config_fn: Any) -> dict:
+    # "perturb" only when set, so the records of nominal sweeps made before it existed match
+    extra = {"perturb": True} if spec.perturb else {}
     return {
+        **extra,
         "format": SWEEP_FORMAT,
         "preset": spec.preset,
         "seed": spec.seed,

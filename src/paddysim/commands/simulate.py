@@ -40,6 +40,11 @@ def add_parser(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-ar
         default="across",
         help="ridge orientation relative to the path (default across)",
     )
+    p.add_argument(
+        "--perturb",
+        action="store_true",
+        help="perturbed physics: draw model errors from the seed (docs/sweeps.md)",
+    )
     p.add_argument("--json", action="store_true", help="print one JSON object instead of a summary")
     p.add_argument(
         "--video",
@@ -67,7 +72,7 @@ def _check(args: argparse.Namespace) -> None:
 def run(args: argparse.Namespace) -> int:
     """Run the trial; print a summary (or JSON); return the exit code."""
     _check(args)
-    from paddysim.params import TrialConfig
+    from paddysim.params import Randomization, TrialConfig
     from paddysim.runner import simulate_to_file
 
     motor_off = min(14.0, args.duration)
@@ -77,6 +82,7 @@ def run(args: argparse.Namespace) -> int:
         duration_s=args.duration,
         motor_on_s=min(2.0, motor_off),
         motor_off_s=motor_off,
+        randomization=Randomization(perturb=args.perturb),
     )
     try:
         summary = simulate_to_file(config, args.seed, args.out)

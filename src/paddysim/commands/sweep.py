@@ -66,6 +66,11 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
     )
     p.add_argument("--orientation", choices=sweep.ORIENTATIONS, default="across")
     p.add_argument(
+        "--perturb",
+        action="store_true",
+        help="perturbed physics: each trial draws model errors (docs/sweeps.md)",
+    )
+    p.add_argument(
         "--trial-fn",
         metavar="MODULE:FUNCTION",
         help="run this trial function instead of the simulator (it gets the TrialPlan)",
@@ -103,6 +108,7 @@ def run(args: argparse.Namespace) -> int:
         seed=args.seed,
         orientation=args.orientation,
         duration_s=args.duration,
+        perturb=args.perturb,
     )
     trial_fn = None if args.trial_fn is None else sweep.resolve_callable(args.trial_fn)
     result = sweep.run_sweep(
