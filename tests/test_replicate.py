@@ -52,9 +52,9 @@ def test_every_listed_figure_is_written(replicated) -> None:
     for name in (FIG4, FIG5, FIG6, STRANDING, *drawn):
         path = out / name
         assert path.is_file() and path.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n", name
-    # every Fig. 7 case is drawn, or its absence is stated in a note
-    for stem in FIG7:
-        assert stem in drawn or any(stem.split("_")[2][:-4] in n for n in result.notes)
+    assert drawn == set(FIG7)  # every case is drawn (a stated fallback where needed)
+    for f in result.fig7:
+        assert not f.note or f.note.startswith("fallback: ")
     assert len(result.sweep.rows) == 6  # one trial at each of the paper's six heights
 
 

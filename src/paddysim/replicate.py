@@ -194,33 +194,57 @@ def measure_table3(
     ]
 
 
+def _pick(
+    group: Sequence[Case], prefer: Sequence[tuple[str, Any]], height: float
+) -> tuple[Case | None, str]:
+    """The first trial of ``group`` matching the first satisfiable preference.
+
+    ``prefer``: (description, predicate on a Case) in order; a note says which fallback
+    was taken ("" for the first preference).
+    """
+    if not group:
+        return None, f"no finished {height:g} mm trial: case not drawn"
+    for k, (what, ok) in enumerate(prefer):
+        match = [c for c in group if ok(c)]
+        if match:
+            if k == 0:
+                return match[0], ""
+            return match[0], (
+                f"fallback: no {height:g} mm trial {prefer[0][0]}; showing "
+                f"{match[0].row.trial_id}, {what}"
+            )
+    return group[
+        0
+    ], f"fallback: no {height:g} mm trial {prefer[0][0]}; showing {group[0].row.trial_id}"
+
+
 def pick_fig7_cases(cases: Sequence[Case]) -> list[tuple[str, str, Case | None, str]]:
-    """(label, file stem, trial or None, fallback note) for the paper's three cases."""
+    """(label, file stem, trial or None, fallback note) for the paper's three cases.
+
+    Case 2 (the paper's 50 mm trial that was not stranded: it crossed) prefers a trial
+    that cleared the ridge, then one that did not strand, then any 50 mm trial; Case 3
+    prefers a stranded 60 mm trial.
+    """
     by_h: dict[float, list[Case]] = {}
     for c in cases:
         by_h.setdefault(c.height_mm, []).append(c)
-
-    def pick(height: float, want_stranded: bool | None, what: str) -> tuple[Case | None, str]:
-        group = by_h.get(height, [])
-        if not group:
-            return None, f"no finished {height:g} mm trial: case not drawn"
-        if want_stranded is None:
-            return group[0], ""
-        match = [c for c in group if c.row.summary.stranded == want_stranded]
-        if match:
-            return match[0], ""
-        return group[0], (
-            f"fallback: no {height:g} mm trial {what}; showing {group[0].row.trial_id} "
-            f"({'stranded' if group[0].row.summary.stranded else 'not stranded'})"
-        )
-
+    cleared = ("that cleared the ridge", lambda c: c.row.summary.cleared)
+    not_stranded = ("that did not strand (nor clear)", lambda c: not c.row.summary.stranded)
+    stranded = ("that stranded", lambda c: c.row.summary.stranded)
+    anything = ("(stranded)", lambda c: True)
+    specs = (
+        ("Case 1: 0 mm (no obstacle)", "fig7_case1_0mm", 0.0, (("", lambda c: True),)),
+        ("Case 2: 50 mm, not stranded", "fig7_case2_50mm", 50.0, (cleared, not_stranded, anything)),
+        (
+            "Case 3: 60 mm, stranded",
+            "fig7_case3_60mm",
+            60.0,
+            (stranded, ("(not stranded)", lambda c: True)),
+        ),
+    )
     out = []
-    for label, stem, height, want, what in (
-        ("Case 1: 0 mm (no obstacle)", "fig7_case1_0mm", 0.0, None, ""),
-        ("Case 2: 50 mm, not stranded", "fig7_case2_50mm", 50.0, False, "cleared (all stranded)"),
-        ("Case 3: 60 mm, stranded", "fig7_case3_60mm", 60.0, True, "stranded"),
-    ):
-        case, note = pick(height, want, what)
+    for label, stem, height, prefer in specs:
+        case, note = _pick(by_h.get(height, []), prefer, height)
         out.append((label, stem, case, note))
     return out
 
