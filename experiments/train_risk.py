@@ -48,28 +48,19 @@ from detector.trace import ImuTrace
 REPO = Path(__file__).resolve().parents[1]
 OUT_DIR = REPO / "experiments" / "results" / "risk"
 DEFAULT_CACHE = Path("/work/team/cache_risk")
-#: physics sources whose content defines a trial (cache key and profile fingerprint)
-PHYSICS_SOURCES = (
-    "models",
-    "src/paddysim/params.py",
-    "src/paddysim/scene.py",
-    "src/paddysim/simulator.py",
-    "src/paddysim/ridge.py",
-    "src/paddysim/buoyancy.py",
-    "src/paddysim/hydrodynamics.py",
-    "src/paddysim/imu.py",
-    "src/paddysim/outcome.py",
-    "src/paddysim/runner.py",
-)
-
 # Trial sets: (heights mm, trials per height, nominal and perturbed each)
 TRAIN_HEIGHTS_MM = (30, 35, 40, 42.5, 45, 47.5, 50, 52.5, 55, 57.5, 60, 65, 70)
-TRAIN_PER_HEIGHT = 6
+TRAIN_PER_HEIGHT = 10
 VAL_HEIGHTS_MM = (40, 42.5, 45, 47.5, 50, 52.5, 55, 57.5, 60)
-VAL_PER_HEIGHT = 4
+VAL_PER_HEIGHT = 8
 TEST_HEIGHTS_MM = (40, 42.5, 45, 47.5, 50, 52.5, 55, 57.5, 60)
 TEST_PER_HEIGHT = 6
 TEST_EXTRA_AT_50 = 6  # more trials where outcomes mix (AUC within 50 mm)
+#: The physics the cached trials belong to (PHYS's physics_final commit).  Later PHYS commits
+#: are behaviour-preserving (byte-identical traces) but change the sources and the config
+#: dict, so the cache is keyed on this tag, the trial's height, seed and perturbation flag;
+#: ``--verify`` re-simulates one cached trial per split and fails if it differs.
+PHYSICS_TAG = "57e0146"
 SEED_BASE = {"train": 10_000, "val": 20_000, "test": 30_000}
 PERTURBED_OFFSET = 5_000  # perturbed trials: seeds base + 5000 + i (same range)
 
@@ -111,43 +102,45 @@ def trial_jobs(split: str) -> list[Job]:
 
 
 def physics_fingerprint() -> str:
-    """SHA-256 (first 16 hex) over the physics sources and the MJCF files."""
-    h = hashlib.sha256()
-    for rel in PHYSICS_SOURCES:
-        p = REPO / rel
-        files = sorted(p.glob("*.xml")) if p.is_dir() else [p]
-        for f in files:
-            h.update(f.relative_to(REPO).as_posix().encode())
-            h.update(f.read_bytes())
-    return h.hexdigest()[:16]
+    """The physics fingerprint of experiments/tune_detector.py (the detector profile's)."""
+    import sys
+
+    sys.path.insert(0, str(REPO / "experiments"))
+    from tune_detector import physics_fingerprint as fingerprint
+
+    return fingerprint()
 
 
 def trial_config(height_mm: float, perturbed: bool) -> Any:
     """The TrialConfig of one trial (PHYS's perturbation when ``perturbed``)."""
-    from paddysim.params import TrialConfig
+    from paddysim.params import Randomization, TrialConfig
 
     config = TrialConfig(height_m=height_mm * 1e-3)
     if perturbed:
-        fields = TrialConfig.__dataclass_fields__
-        if "perturb" not in fields:
-            raise SystemExit("train_risk: this paddysim has no TrialConfig.perturb (PHYS's API)")
-        config = replace(config, perturb=True)
+        if "perturb" not in Randomization.__dataclass_fields__:
+            raise SystemExit("train_risk: this paddysim has no Randomization.perturb (PHYS's API)")
+        config = replace(config, randomization=replace(config.randomization, perturb=True))
     return config
 
 
-def simulate(args: tuple[Job, str, str]) -> dict[str, Any]:
+def cache_path(cache: Path, job: Job) -> Path:
+    """Cache file of a trial (see PHYSICS_TAG)."""
+    key = json.dumps([PHYSICS_TAG, job.height_mm, job.seed, job.perturbed])
+    return cache / f"{hashlib.sha256(key.encode()).hexdigest()[:24]}.pkl"
+
+
+def simulate(args: tuple[Job, str, bool]) -> dict[str, Any]:
     """One trial, cached: IMU trace and the ground-truth summary."""
-    job, cache, fingerprint = args
+    job, cache, use_cache = args
     from paddysim.runner import run_trial
 
     config = trial_config(job.height_mm, job.perturbed)
-    key = hashlib.sha256(
-        json.dumps([config.to_dict(), job.seed, fingerprint], sort_keys=True, default=str).encode()
-    ).hexdigest()[:24]
-    path = Path(cache) / f"{key}.pkl"
-    if path.is_file():
+    path = cache_path(Path(cache), job)
+    if use_cache and path.is_file():
         return {**pickle.loads(path.read_bytes()), "job": job}
     r = run_trial(config, job.seed)
+    if not use_cache:
+        return {"imu": r.imu, "stranded": bool(r.summary.stranded), "job": job}
     out = {
         "imu": r.imu,
         "t_contact_s": r.summary.t_contact_s,
@@ -163,12 +156,28 @@ def simulate(args: tuple[Job, str, str]) -> dict[str, Any]:
 
 def run_trials(jobs: list[Job], cache: Path, workers: int, desc: str) -> list[dict[str, Any]]:
     """Simulate (or load) every job, with progress."""
-    fp = physics_fingerprint()
-    items = [(j, str(cache), fp) for j in jobs]
+    items = [(j, str(cache), True) for j in jobs]
     if workers <= 1:
         return [simulate(a) for a in tqdm(items, desc=desc)]
     with ProcessPoolExecutor(workers) as ex:
         return list(tqdm(ex.map(simulate, items), total=len(items), desc=desc))
+
+
+def verify_cache(trials: list[dict[str, Any]]) -> None:
+    """Re-simulate the first trial and require byte-identical IMU data and outcome."""
+    if not trials:
+        return
+    old = trials[0]
+    new = simulate((old["job"], "", False))
+    same = all(
+        np.array_equal(getattr(old["imu"], k), getattr(new["imu"], k))
+        for k in ("t", "accel", "gyro")
+    )
+    if not (same and old["stranded"] == new["stranded"]):
+        raise SystemExit(
+            f"train_risk: cached trial {old['job']} differs from a fresh simulation: the physics "
+            f"changed since {PHYSICS_TAG}; update PHYSICS_TAG (new cache)"
+        )
 
 
 def detections(trial: dict[str, Any], method: str, profile: Any) -> tuple[Detection, ...]:
@@ -379,6 +388,9 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--cache", type=Path, default=DEFAULT_CACHE)
     ap.add_argument("--profile", default="paddysim")
     ap.add_argument("--no-write-profile", action="store_true")
+    ap.add_argument(
+        "--verify", action="store_true", help="re-simulate one cached trial per split and compare"
+    )
     ap.add_argument("--no-perturb", action="store_true", help="nominal trials only (development)")
     ap.add_argument("--skip-test", action="store_true", help="train and validate only")
     ap.add_argument(
@@ -393,7 +405,10 @@ def main(argv: list[str] | None = None) -> int:
 
     def load(split: str) -> list[dict[str, Any]]:
         jobs = [j for j in trial_jobs(split) if not (args.no_perturb and j.perturbed)]
-        return run_trials(jobs, args.cache, args.workers, split)
+        trials = run_trials(jobs, args.cache, args.workers, split)
+        if args.verify:
+            verify_cache(trials)
+        return trials
 
     def match(trials: list[dict[str, Any]], desc: str) -> list[Detection | None]:
         return [matched(t, detections(t, args.method, profile)) for t in tqdm(trials, desc=desc)]

@@ -131,6 +131,7 @@ def test_features_have_the_documented_physics() -> None:
     params = RiskFeatureParams(horizon_s=1.0)
     f = dict(zip(FEATURE_NAMES, risk_features(t, accel, gyro, 5.0, params), strict=True))
     assert f["pitch_up_late"] == pytest.approx(phi, abs=1e-12)
+    assert f["pitch_rise"] == pytest.approx(phi, abs=1e-12)  # level before the contact
     assert f["impact_rate"] == pytest.approx(2.0)
     assert f["rebound_rate"] == pytest.approx(1.0)
     # impact at the first -2 rad/s sample (5.0 s); pitch then changes by
@@ -191,3 +192,38 @@ def test_shipped_profile_risk_model_is_well_formed() -> None:
     assert risk.horizon_s <= 1.0
     assert risk.provenance.get("physics_fingerprint")
     assert set(risk.provenance.get("heldout", {})) >= {"nominal", "perturbed", "all"}
+
+
+#: Fresh trial seeds of the default-run MuJoCo test: outside the training (10000-19999),
+#: validation (20000-29999), test (30000-39999), CI (40000-40099) and env ranges.
+FRESH_SEEDS = (41000, 41001)
+#: Required mean separation of p_stranded between the 60 mm and 40 mm trials (docs/risk.md:
+#: on the held-out trials the mean p is ~0.2 at 40 mm and ~0.8 at 60 mm; 0.25 leaves room for
+#: the spread of two trials per height).
+MIN_SEPARATION = 0.25
+
+
+def test_fresh_mujoco_trials_separate_40_from_60_mm() -> None:
+    """Default-run: the shipped profile's detector + risk model on fresh simulated trials."""
+    from detector.detect import run_online
+    from detector.pipeline import DEFAULT_ONLINE_METHOD, make_detector
+    from paddysim.params import TrialConfig
+    from paddysim.runner import run_trial
+
+    profile = load_profile("paddysim")
+    if profile.risk is None:
+        pytest.skip("the paddysim profile has no risk section yet")
+    p: dict[int, list[float]] = {40: [], 60: []}
+    for h_mm in p:
+        for seed in FRESH_SEEDS:
+            # the risk estimate is due ~1 s after contact (~5.2 s): 7.5 s of trial suffice
+            config = TrialConfig(height_m=h_mm * 1e-3, duration_s=7.5, motor_off_s=7.5)
+            imu = run_trial(config, seed).imu
+            dets = run_online(
+                make_detector(DEFAULT_ONLINE_METHOD, profile=profile).online(imu.dt), imu
+            )
+            assert dets, f"no detection at {h_mm} mm, seed {seed}"
+            (est,) = risk_for_trace(imu, dets[:1], profile.risk)
+            assert est is not None and 0.0 <= est.p_stranded <= 1.0
+            p[h_mm].append(est.p_stranded)
+    assert np.mean(p[60]) - np.mean(p[40]) >= MIN_SEPARATION, p

@@ -19,6 +19,9 @@ nose-up pitch rate (minimum of gyro Y') near t_c: the ridge lifting the bow; win
   atan2(mean f_x, mean f_z) over the last ``late_window_s`` before the evaluation, rad:
   how far the bow has ridden up the ridge.
 * ``pitch_up``: the same over the last ``pitch_window_s``, rad.
+* ``pitch_rise``: ``pitch_up_late`` minus the same angle averaged over the pre-contact
+  window [t_c - pre_s, t_c - impact_lead_s), rad: insensitive to the IMU's mounting tilt
+  and the robot's trim.
 * ``impact_rate``: the impact's nose-up pitch rate (negated gyro Y' minimum), rad/s.
 * ``lift`` (a): nose-up pitch gained in the ``lift_window_s`` before the impact (gyro
   integrated), rad: how far the ridge lifted the bow.
@@ -53,6 +56,7 @@ from detector.trace import ImuTrace
 FEATURE_NAMES = (
     "pitch_up_late",
     "pitch_up",
+    "pitch_rise",
     "impact_rate",
     "lift",
     "rebound_rate",
@@ -60,7 +64,7 @@ FEATURE_NAMES = (
     "heave_std",
     "lobe_ratio",
 )
-FEATURE_UNITS = ("rad", "rad", "rad/s", "rad", "rad/s", "rad", "m/s^2", "1")
+FEATURE_UNITS = ("rad", "rad", "rad", "rad/s", "rad", "rad/s", "rad", "m/s^2", "1")
 
 _TIME_TOL_S = 1e-9  # s, float tolerance when comparing sample times to window limits
 _STD_FLOOR = 1e-9  # rad/s, floor of the pre-contact pitch-rate std in lobe_ratio
@@ -271,8 +275,11 @@ def risk_features(
     theta = np.cumsum(gy) * dt  # pitch relative to the window start, rad (nose-down > 0)
     late = window(t_end - p.late_window_s)
     pitch = window(t_end - p.pitch_window_s)
+    before = tt < tc - p.impact_lead_s - _TIME_TOL_S
     if late.any():
         out[0] = math.atan2(float(fx[late].mean()), float(fz[late].mean()))  # nose-up, rad
+        if before.any():
+            out[2] = out[0] - math.atan2(float(fx[before].mean()), float(fz[before].mean()))
     if pitch.any():
         out[1] = math.atan2(float(fx[pitch].mean()), float(fz[pitch].mean()))
     search = np.flatnonzero(window(tc - p.impact_lead_s) & (tt <= tc + p.impact_search_s))
@@ -280,19 +287,18 @@ def risk_features(
         return out
     ia = int(search[np.argmin(gy[search])])  # the impact: sharpest nose-up rate
     ta = float(tt[ia])
-    out[2] = -float(gy[ia])
+    out[3] = -float(gy[ia])
     before_impact = window(ta - p.lift_window_s) & (tt <= ta + _TIME_TOL_S)
-    out[3] = float(theta[before_impact].max() - theta[ia])
+    out[4] = float(theta[before_impact].max() - theta[ia])
     rebound = window(ta + p.rebound_window_s[0]) & (tt <= ta + p.rebound_window_s[1])
     if rebound.any():
-        out[4] = float(gy[rebound].max())
+        out[5] = float(gy[rebound].max())
     end = window(t_end - p.end_average_s)
-    out[5] = float(theta[end].mean() - theta[ia])
+    out[6] = float(theta[end].mean() - theta[ia])
     after = tt >= ta - _TIME_TOL_S
-    out[6] = float(fz[after].std())
-    before = tt < tc - p.impact_lead_s - _TIME_TOL_S
+    out[7] = float(fz[after].std())
     if np.count_nonzero(before) >= 2:
-        out[7] = float(gy[after].std()) / max(float(gy[before].std()), _STD_FLOOR)
+        out[8] = float(gy[after].std()) / max(float(gy[before].std()), _STD_FLOOR)
     return out
 
 
