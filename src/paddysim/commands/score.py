@@ -21,9 +21,12 @@ from detector.pipeline import METHODS, MODES
 from detector.wavelets import WAVELET_NAMES
 from paddysim.commands._output import check_output
 from paddysim.errors import UsageError
+from paddysim.scoring import ScoringParams
 
-#: ``--early`` / ``--late`` defaults, s (:class:`paddysim.scoring.ScoringParams`).
-DEFAULT_EARLY_S, DEFAULT_LATE_S = 0.25, 1.0
+#: ``--early`` / ``--late`` defaults, s: those of :class:`paddysim.scoring.ScoringParams`.
+_DEFAULT_WINDOW = ScoringParams()
+DEFAULT_EARLY_S = _DEFAULT_WINDOW.early_tolerance_s
+DEFAULT_LATE_S = _DEFAULT_WINDOW.late_tolerance_s
 
 
 def add_parser(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
