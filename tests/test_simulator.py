@@ -56,7 +56,7 @@ def test_static_equilibrium_supports_the_weight() -> None:
     assert support == pytest.approx(weight, rel=0.01)
     assert gt.buoyancy[late, 2].mean() > 0.1 * weight  # the floats really carry part of it
     m, d = sim.model, sim.data
-    for name in ("float_front", "float_rear"):
+    for name in ("buoyancy_front", "buoyancy_rear"):
         g = m.geom(name).id
         bottom = d.geom_xpos[g][2] - m.geom_size[g][2]
         assert bottom == pytest.approx(0.020, abs=0.005), name
@@ -196,3 +196,30 @@ def test_trial_config_validates_height() -> None:
         TrialConfig(height_m=-0.01)
     with pytest.raises(ValueError, match="orientation"):
         replace(TrialConfig(), orientation="diagonal")
+
+
+def test_robot_half_length_is_the_models() -> None:
+    """ROBOT_FRONT/REAR_OFFSET (ridge layout, stranding rule) match the MJCF's collision geoms."""
+    import mujoco
+
+    from paddysim.scene import ROBOT_FRONT_OFFSET, ROBOT_REAR_OFFSET
+
+    sim = Simulator(SceneParams(), randomization=Randomization(enabled=False))
+    m, d = sim.model, sim.data
+    mujoco.mj_kinematics(m, d)
+    base = m.body("base_link").id
+    xs = []
+    for g in range(m.ngeom):
+        if m.geom_bodyid[g] == base and m.geom_contype[g]:
+            rot = d.geom_xmat[g].reshape(3, 3)  # world <- geom
+            if m.geom_type[g] == mujoco.mjtGeom.mjGEOM_MESH:  # the bows: their vertices
+                k = m.geom_dataid[g]
+                verts = m.mesh_vert[m.mesh_vertadr[k] : m.mesh_vertadr[k] + m.mesh_vertnum[k]]
+                xs.extend(d.geom_xpos[g, 0] + verts @ rot[0])
+            else:  # primitives: the bounding box in the geom frame
+                centre = d.geom_xpos[g, 0] + rot[0] @ m.geom_aabb[g, :3]
+                half = np.abs(rot[0]) @ m.geom_aabb[g, 3:]
+                xs.extend([centre - half, centre + half])
+    x0 = d.xpos[base, 0]
+    assert max(xs) - x0 == pytest.approx(ROBOT_FRONT_OFFSET, abs=1e-6)
+    assert x0 - min(xs) == pytest.approx(ROBOT_REAR_OFFSET, abs=1e-6)

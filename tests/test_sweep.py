@@ -378,10 +378,10 @@ def test_cli_sweep_and_summary(tmp_path: Path, capsys: pytest.CaptureFixture[str
         (["--heights", "150"], "ridge height 150 mm is outside 0..100 mm"),
         (["--heights", "0,abc"], "expected comma-separated heights in mm"),
         (["--preset", "nope"], "invalid choice: 'nope'"),
-        (["--preset", "paper", "--heights", "30"], "either --preset or --heights"),
-        (["--trials", "0", "--heights", "30"], "--trials must be >= 1"),
+        (["--preset", "paper", "--heights", "30"], "either a preset or heights"),
+        (["--trials", "0", "--heights", "30"], "trials per height must be >= 1"),
         (["--duration", "-1"], "duration must be > 0 s"),
-        (["--workers", "0"], "--workers must be >= 1"),
+        (["--workers", "0"], "worker count must be >= 1"),
         (["--trial-fn", "no_such_module:f"], "cannot import no_such_module:f"),
     ],
 )

@@ -29,6 +29,8 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
+from detector.trace import STANDARD_GRAVITY  # m/s^2, CGPM 1901 standard gravity
+
 FloatArray = NDArray[np.float64]
 
 N_STATE = 6
@@ -36,7 +38,6 @@ IV, IAX, IAZ, ITHETA, IOMEGA, IBETA = range(N_STATE)
 STATE_NAMES = ("v", "a_x", "a_z", "theta", "omega", "beta")
 STATE_UNITS = ("m/s", "m/s^2", "m/s^2", "rad", "rad/s", "1/s")
 
-STANDARD_GRAVITY = 9.80665  # m/s^2, CGPM 1901 standard gravity
 PITCH_HZ_PAPER = 1.33  # Hz, paper section 2.2 (8 lobes x 10 rpm / 60)
 
 

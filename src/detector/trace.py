@@ -15,6 +15,9 @@ from numpy.typing import NDArray
 
 FloatArray = NDArray[np.float64]
 
+#: Standard gravity, m/s^2 (CGPM 1901; the unit "g" of the datasheets).
+STANDARD_GRAVITY = 9.80665
+
 
 @dataclass(frozen=True, kw_only=True)
 class ImuTrace:

@@ -33,6 +33,7 @@ import os
 from pathlib import Path
 from typing import Any
 
+from paddysim.params import MAX_RIDGE_HEIGHT_M
 from paddysim.scoring import (
     BUDGET_LIMITS,
     Budget,
@@ -50,7 +51,7 @@ except ModuleNotFoundError:  # pragma: no cover - Python 3.10 needs the tomli ba
 WINDOW_KEYS = {"early_s": "early_tolerance_s", "late_s": "late_tolerance_s"}
 METHOD_KEYS = ("mode", "wavelet", "heights", *BUDGET_LIMITS)
 #: Ridge heights a per-height table may name, mm (the sweep's range).
-MIN_HEIGHT_MM, MAX_HEIGHT_MM = 0.0, 100.0
+MIN_HEIGHT_MM, MAX_HEIGHT_MM = 0.0, MAX_RIDGE_HEIGHT_M * 1e3
 
 
 class BudgetError(ValueError):

@@ -45,10 +45,11 @@ import numpy as np
 from numpy.typing import ArrayLike
 from scipy import linalg, signal
 
-from detector.trace import FloatArray
+from detector.io.checks import HWT905_ACCEL_RANGE_G, HWT905_GYRO_RANGE_DPS
+from detector.trace import STANDARD_GRAVITY, FloatArray
 
-#: Standard gravity, m/s^2 (CGPM 1901; the unit "g" of the datasheets).
-STANDARD_GRAVITY_MPS2 = 9.80665
+#: Standard gravity, m/s^2 (CGPM 1901; one home: ``detector.trace.STANDARD_GRAVITY``).
+STANDARD_GRAVITY_MPS2 = STANDARD_GRAVITY
 
 #: Signed 16-bit output registers: counts span [-ADC_HALF_RANGE, ADC_HALF_RANGE - 1].
 ADC_HALF_RANGE = 32768
@@ -100,10 +101,10 @@ class ImuParams:
     bandwidth_hz: float = 20.0
     # Order of the Butterworth band-limit filter (choice: 2nd order, like the MPU's DLPF).
     filter_order: int = 2
-    # Accelerometer full scale, m/s^2 (HWT905 range +-16 g).
-    accel_full_scale: float = 16.0 * STANDARD_GRAVITY_MPS2
-    # Gyro full scale, rad/s (HWT905 range +-2000 deg/s).
-    gyro_full_scale: float = math.radians(2000.0)
+    # Accelerometer full scale, m/s^2 (HWT905 range +-16 g, detector.io.checks).
+    accel_full_scale: float = HWT905_ACCEL_RANGE_G * STANDARD_GRAVITY_MPS2
+    # Gyro full scale, rad/s (HWT905 range +-2000 deg/s, detector.io.checks).
+    gyro_full_scale: float = math.radians(HWT905_GYRO_RANGE_DPS)
     # Angle full scale, rad (HWT905 protocol: angle = count / 32768 * 180 deg).
     angle_full_scale: float = math.pi
     # Roll/pitch white-noise std, rad (HWT905 datasheet: 0.05 deg static accuracy; the

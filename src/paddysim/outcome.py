@@ -25,6 +25,7 @@ from numpy.typing import NDArray
 
 from paddysim.results import GroundTruthSeries
 from paddysim.ridge import RidgeLayout
+from paddysim.scene import ROBOT_REAR_OFFSET
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -34,7 +35,7 @@ class OutcomeParams:
     contact_threshold: float = 0.05  # N
     strand_progress: float = 0.010  # m
     strand_window: float = 2.0  # s
-    robot_rear_offset: float = 0.1825  # m, base_link origin to the rear float's stern
+    robot_rear_offset: float = ROBOT_REAR_OFFSET  # m, base_link origin to the rear float's stern
     # s, the window's ends are averaged over this long: more than one lobe period (0.75 s
     # at 1.33 Hz would cancel the rocking exactly; 0.5 s keeps the window's ends apart) [est]
     progress_average: float = 0.5

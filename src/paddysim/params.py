@@ -14,9 +14,19 @@ Sources are tagged in the field comments:
 from __future__ import annotations
 
 from dataclasses import asdict, dataclass, field
-from typing import Any, Literal
+from typing import Any, Literal, get_args
 
+#: Ridge orientation: "across" (the 350 mm side spans the path) or "along" [design].
 Orientation = Literal["across", "along"]
+#: The orientations, in the order of ``Orientation`` (the one home of these names).
+ORIENTATIONS: tuple[str, ...] = get_args(Orientation)
+#: Largest ridge height accepted, m: the paper's mold is 100 mm wide, its heights reach
+#: 60 mm and the robot strands from 55 mm, so 100 mm is far past stranding [design].
+MAX_RIDGE_HEIGHT_M = 0.10
+#: Trial schedule: settle 0-2 s, drive 2-14 s, stop to 18 s [design].
+TRIAL_DURATION_S = 18.0
+MOTOR_ON_S = 2.0
+MOTOR_OFF_S = 14.0
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -69,12 +79,12 @@ class RobotParams:
     mass: float = 3.45  # kg, total [paper]; the MJCF part masses are scaled to this total
     # -, lobe-bed tangential friction (lobes interlock with beads) [cal]
     wheel_friction: float = 0.9
-    # -, floats and hull (smooth polymer) sliding on wet, loose glass beads: wet polymer-glass
+    # -, the floats (smooth polymer) sliding on wet, loose glass beads: wet polymer-glass
     # sliding friction is 0.2-0.4, loose beads under the float roll [cal: 0.25 within that
     # range, docs/calibration.md].  The floats have contact priority (models/robot.xml), so
-    # their float-bed and float-ridge contacts use this value; for the hull, deck and motor
-    # box MuJoCo takes the larger of the two geoms' friction
-    hull_friction: float = 0.25
+    # their float-bed and float-ridge contacts use this value; the hull, deck and motor box
+    # get it too, but for them MuJoCo takes the larger of the two geoms' friction
+    float_friction: float = 0.25
     motor: MotorParams = field(default_factory=MotorParams)
     start_x: float = 0.40  # m, base_link x at start (tank start wall at x = 0) [design]
     # rad, the IMU's mounting roll and pitch on the deck (0: axes aligned with base_link,
@@ -119,7 +129,7 @@ class RidgeParams:
     max_compaction: float = 0.8  # -, largest vertical plastic compaction as a fraction of h [est]
     # -, the cells' own friction; the effective value of a contact is the larger of the two
     # geoms' (robot lobes 0.9; hull, deck, motor box 0.25) except for the floats, whose
-    # contact priority makes their own value act; kept <= the hull's so that it acts [cal]
+    # contact priority makes their own value act; kept <= float_friction so that it acts [cal]
     friction: float = 0.2
     # kg/m^3 of packed glass beads; cell mass = density x volume, its weight compensated
     # (the column's strength carries it) [sheet: soda-lime glass 2500 kg/m^3 at ~60 % packing]
@@ -227,23 +237,44 @@ class TrialConfig:
 
     height_m: float = 0.0  # m, ridge height [paper: 0-60 mm]
     orientation: Orientation = "across"  # [design]
-    duration_s: float = 18.0  # s [design: settle 0-2 s, drive 2-14 s, stop to 18 s]
-    motor_on_s: float = 2.0  # s [design]
-    motor_off_s: float = 14.0  # s [design]
+    duration_s: float = TRIAL_DURATION_S  # s [design]
+    motor_on_s: float = MOTOR_ON_S  # s [design]
+    motor_off_s: float = MOTOR_OFF_S  # s [design]
     motor_command: float = 1.0  # u_m while on, fraction of the no-load speed [paper: u_m = 1]
     scene: SceneParams = field(default_factory=SceneParams)
     imu: Any = field(default_factory=_default_imu)  # paddysim.imu.ImuParams
     randomization: Randomization = field(default_factory=Randomization)
 
     def __post_init__(self) -> None:
-        if not (0.0 <= self.height_m <= 0.10):
-            raise ValueError(f"ridge height must be in 0..100 mm, got {self.height_m * 1e3:g} mm")
-        if self.orientation not in ("across", "along"):
-            raise ValueError(f"orientation must be 'across' or 'along', got {self.orientation!r}")
+        if not (0.0 <= self.height_m <= MAX_RIDGE_HEIGHT_M):
+            raise ValueError(
+                f"ridge height must be in 0..{MAX_RIDGE_HEIGHT_M * 1e3:g} mm, "
+                f"got {self.height_m * 1e3:g} mm"
+            )
+        if self.orientation not in ORIENTATIONS:
+            raise ValueError(
+                f"orientation must be one of {', '.join(ORIENTATIONS)}, got {self.orientation!r}"
+            )
         if not self.duration_s > 0.0:
             raise ValueError(f"duration must be > 0 s, got {self.duration_s:g}")
         if not (0.0 <= self.motor_on_s <= self.motor_off_s):
             raise ValueError("motor times must satisfy 0 <= motor_on <= motor_off")
+
+    @classmethod
+    def for_duration(cls, duration_s: float, **kwargs: Any) -> TrialConfig:
+        """A trial of ``duration_s`` with the standard motor schedule cut to fit it.
+
+        The motor goes off at ``min(MOTOR_OFF_S, duration_s)`` and on at
+        ``min(MOTOR_ON_S, off)`` (the clamp of ``paddysim simulate`` and the sweep);
+        ``kwargs`` are the other TrialConfig fields.
+        """
+        motor_off = min(MOTOR_OFF_S, duration_s)
+        return cls(
+            duration_s=duration_s,
+            motor_on_s=min(MOTOR_ON_S, motor_off),
+            motor_off_s=motor_off,
+            **kwargs,
+        )
 
     def scene_params(self) -> SceneParams:
         """The scene with this trial's ridge height and orientation."""

@@ -22,7 +22,7 @@ import mujoco
 import numpy as np
 from numpy.typing import NDArray
 
-from paddysim.params import RidgeParams
+from paddysim.params import ORIENTATIONS, RidgeParams
 
 FloatArray = NDArray[np.float64]
 IntArray = NDArray[np.int_]
@@ -46,7 +46,9 @@ def ridge_layout(params: RidgeParams, robot_front_x: float) -> RidgeLayout:
     elif params.orientation == "along":
         size_x, size_y = params.length_across, params.length_along
     else:
-        raise ValueError(f"unknown ridge orientation {params.orientation!r} (across|along)")
+        raise ValueError(
+            f"unknown ridge orientation {params.orientation!r} ({'|'.join(ORIENTATIONS)})"
+        )
     x_near = robot_front_x + params.run_up
     return RidgeLayout(
         x_near=x_near,
@@ -72,6 +74,7 @@ def add_ridge(spec: mujoco.MjSpec, params: RidgeParams, layout: RidgeLayout) -> 
         return 0
     ridge = spec.body("ridge_link")
     ridge.pos = [0.0, 0.0, 0.0]
+    cell_class = spec.find_default("ridge_cell")
     xs = _cell_edges(layout.x_near, layout.x_far, params.cell_size)
     ys = _cell_edges(layout.y_min, layout.y_max, params.cell_size)
     h = params.height
@@ -101,15 +104,11 @@ def add_ridge(spec: mujoco.MjSpec, params: RidgeParams, layout: RidgeLayout) -> 
                     damping=[params.damping_horizontal, 0.0, 0.0],
                 )
             body.add_geom(
+                default=cell_class,  # models/scene.xml: box, collides with the robot only
                 name=f"ridge_cell_{i}_{j}_geom",
-                type=mujoco.mjtGeom.mjGEOM_BOX,
                 size=[hx, hy, h / 2],
                 mass=params.bulk_density * 8.0 * hx * hy * (h / 2),
-                contype=0,
-                conaffinity=2,
-                condim=3,
                 friction=[params.friction, 0.005, 0.0001],
-                rgba=[0.78, 0.72, 0.55, 1.0],
             )
             count += 1
     return count
@@ -133,35 +132,13 @@ class RidgeState:
             [j for j, n in enumerate(names) if n.startswith("ridge_cell_") and n.endswith("_x")],
             dtype=int,
         )
-        self.n_cells = int(
-            sum(1 for b in range(model.nbody) if model.body(b).name.startswith("ridge_cell_"))
-        )
-        self.z_plastic_adr = (
-            model.jnt_plasticadr[self.z_joints].astype(int)
-            if self.z_joints.size
-            else np.zeros(0, int)
-        )
-        self.x_plastic_adr = (
-            model.jnt_plasticadr[self.x_joints].astype(int)
-            if self.x_joints.size
-            else np.zeros(0, int)
-        )
-        self.z_qpos_spring = (
-            model.qpos_spring[model.jnt_qposadr[self.z_joints]]
-            if self.z_joints.size
-            else np.zeros(0)
-        )
-        self.x_qpos_spring = (
-            model.qpos_spring[model.jnt_qposadr[self.x_joints]]
-            if self.x_joints.size
-            else np.zeros(0)
-        )
-        self.z_yield0 = (
-            model.jnt_springyield[self.z_joints].copy() if self.z_joints.size else np.zeros(0)
-        )
-        self.x_yield0 = (
-            model.jnt_springyield[self.x_joints].copy() if self.x_joints.size else np.zeros(0)
-        )
+        z, x = self.z_joints, self.x_joints
+        self.z_plastic_adr = model.jnt_plasticadr[z].astype(int)
+        self.x_plastic_adr = model.jnt_plasticadr[x].astype(int)
+        self.z_qpos_spring = model.qpos_spring[model.jnt_qposadr[z]]
+        self.x_qpos_spring = model.qpos_spring[model.jnt_qposadr[x]]
+        self.z_yield0 = model.jnt_springyield[z].copy()
+        self.x_yield0 = model.jnt_springyield[x].copy()
         cell_area = params.cell_size**2
         self.cell_area = cell_area
         # Both joint sets in one array for the per-block hardening update (vertical first).

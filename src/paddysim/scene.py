@@ -15,20 +15,25 @@ import mujoco
 import numpy as np
 from numpy.typing import NDArray
 
-from paddysim.params import SceneParams
+from paddysim.params import RobotParams, SceneParams
 from paddysim.ridge import RidgeLayout, add_ridge, ridge_layout
 
 MODELS_DIR = Path(__file__).resolve().parent / "models"
 SCENE_XML = MODELS_DIR / "scene.xml"
 
 #: Robot geoms that displace water (boxes exactly; capsules/cylinders as equal-volume boxes).
-#: The floats' displacement boxes stand in for their round-ended collision geoms.
-DISPLACING_GEOMS = ("float_front", "float_rear", "motor_box", "hull", "deck")
+#: The floats' massless, non-colliding displacement boxes ``buoyancy_*`` stand in for their
+#: round-ended collision geoms ``float_*_core/bow/stern``.
+DISPLACING_GEOMS = ("buoyancy_front", "buoyancy_rear", "motor_box", "hull", "deck")
 DISPLACING_PREFIXES = ("wheel_left_hub", "wheel_right_hub", "wheel_left_lobe_", "wheel_right_lobe_")
 #: Geoms that count for displacement when WaterParams.floats_only is set.
-FLOAT_GEOMS = ("float_front", "float_rear")
-#: Half length of the robot from base_link origin to the float nose, m (models/robot.xml).
-ROBOT_FRONT_OFFSET = 0.1825
+FLOAT_GEOMS = ("buoyancy_front", "buoyancy_rear")
+#: Half length of the robot along X, m: its collision geoms span x = -0.1825..0.1825 about
+#: base_link (models/robot.xml; checked by tests/test_simulator.py).
+ROBOT_HALF_LENGTH = 0.1825
+#: base_link origin to the front float's nose and to the rear float's stern, m.
+ROBOT_FRONT_OFFSET = ROBOT_HALF_LENGTH
+ROBOT_REAR_OFFSET = ROBOT_HALF_LENGTH
 
 
 @dataclass(frozen=True)
@@ -39,7 +44,6 @@ class Scene:
     params: SceneParams
     ridge: RidgeLayout
     n_cells: int
-    base_body: int
     wheel_joints: NDArray[np.int_]  # hinge joint ids, left then right
     wheel_actuators: NDArray[np.int_]
     displacing_geoms: NDArray[np.int_]  # geom ids used for buoyancy and drag
@@ -65,10 +69,32 @@ def build_scene(params: SceneParams) -> Scene:
     """Compile the scene for ``params`` (robot at its nominal start pose)."""
     spec = mujoco.MjSpec.from_file(str(SCENE_XML))
     spec.option.timestep = params.sim.timestep
+    _configure_tank(spec, params)
+    _configure_robot(spec, params.robot)
+    layout = ridge_layout(params.ridge, params.robot.start_x + ROBOT_FRONT_OFFSET)
+    n_cells = add_ridge(spec, params.ridge, layout)
+    model = spec.compile()
+    disp_ids = _displacing_geoms(model, floats_only=params.water.floats_only)
+    return Scene(
+        model=model,
+        params=params,
+        ridge=layout,
+        n_cells=n_cells,
+        wheel_joints=np.array(
+            [model.joint("wheel_left_joint").id, model.joint("wheel_right_joint").id]
+        ),
+        wheel_actuators=np.array(
+            [model.actuator("wheel_left_motor").id, model.actuator("wheel_right_motor").id]
+        ),
+        displacing_geoms=disp_ids,
+        displacing_half_size=np.array([_equivalent_box(model, g) for g in disp_ids]),
+    )
 
-    # Bed contact softness and friction.
-    bed = spec.geom("bed")
+
+def _configure_tank(spec: mujoco.MjSpec, params: SceneParams) -> None:
+    """Bed (size, contact softness, friction), water surface and walls from ``params``."""
     tank = params.tank
+    bed = spec.geom("bed")
     bed.pos = [tank.length / 2, 0.0, 0.0]
     bed.size = [tank.length / 2, tank.width / 2, 0.01]
     bed.solref = list(params.bed.solref)
@@ -86,8 +112,9 @@ def build_scene(params: SceneParams) -> Scene:
         wall.pos = [tank.length / 2, side * (tank.width / 2 + 0.005), tank.wall_height / 2]
         wall.size = [tank.length / 2, 0.005, tank.wall_height / 2]
 
-    # Robot: total mass, motors, wheel friction.
-    robot = params.robot
+
+def _configure_robot(spec: mujoco.MjSpec, robot: RobotParams) -> None:
+    """Start x, total mass, friction, IMU mounting and the motors from ``robot``."""
     base = spec.body("base_link")
     base.pos = [robot.start_x, 0.0, base.pos[2]]
     nominal_mass = sum(g.mass for g in spec.geoms if _is_robot_geom(spec, g))
@@ -96,7 +123,7 @@ def build_scene(params: SceneParams) -> Scene:
         if _is_robot_geom(spec, g):
             g.mass = g.mass * scale
             if g.contype:
-                mu = robot.wheel_friction if g.name.startswith("wheel_") else robot.hull_friction
+                mu = robot.wheel_friction if g.name.startswith("wheel_") else robot.float_friction
                 g.friction = [mu, 0.005, 0.0001]
     if any(robot.imu_tilt):  # mounting roll and pitch of the IMU on the deck
         roll, pitch = robot.imu_tilt
@@ -104,9 +131,9 @@ def build_scene(params: SceneParams) -> Scene:
         mujoco.mju_euler2Quat(quat, np.array([roll, pitch, 0.0]), "XYZ")
         spec.site("imu_site").quat = quat
     motor = robot.motor
+    kv = motor.stall_torque / motor.no_load_speed
     for side in ("left", "right"):
         act = spec.actuator(f"wheel_{side}_motor")
-        kv = motor.stall_torque / motor.no_load_speed
         act.gainprm[0] = kv
         act.biasprm[2] = -kv
         act.forcerange = [-motor.stall_torque, motor.stall_torque]
@@ -116,12 +143,11 @@ def build_scene(params: SceneParams) -> Scene:
         joint.damping = [motor.gear_damping, 0.0, 0.0]
         joint.frictionloss = motor.gear_friction
 
-    layout = ridge_layout(params.ridge, robot.start_x + ROBOT_FRONT_OFFSET)
-    n_cells = add_ridge(spec, params.ridge, layout)
-    model = spec.compile()
 
+def _displacing_geoms(model: mujoco.MjModel, *, floats_only: bool) -> NDArray[np.int_]:
+    """Ids of the geoms that displace water (only the floats' boxes with ``floats_only``)."""
     names = [model.geom(g).name for g in range(model.ngeom)]
-    if params.water.floats_only:
+    if floats_only:
         disp = [g for g, n in enumerate(names) if n in FLOAT_GEOMS]
     else:
         disp = [
@@ -129,23 +155,7 @@ def build_scene(params: SceneParams) -> Scene:
             for g, n in enumerate(names)
             if n in DISPLACING_GEOMS or n.startswith(DISPLACING_PREFIXES)
         ]
-    disp_ids = np.array(disp, dtype=int)
-    half = np.array([_equivalent_box(model, g) for g in disp_ids])
-    return Scene(
-        model=model,
-        params=params,
-        ridge=layout,
-        n_cells=n_cells,
-        base_body=model.body("base_link").id,
-        wheel_joints=np.array(
-            [model.joint("wheel_left_joint").id, model.joint("wheel_right_joint").id]
-        ),
-        wheel_actuators=np.array(
-            [model.actuator("wheel_left_motor").id, model.actuator("wheel_right_motor").id]
-        ),
-        displacing_geoms=disp_ids,
-        displacing_half_size=half,
-    )
+    return np.array(disp, dtype=int)
 
 
 def _is_robot_geom(spec: mujoco.MjSpec, geom: mujoco.MjsGeom) -> bool:

@@ -32,18 +32,40 @@ from paddysim.scene import Scene, build_scene
 
 FloatArray = NDArray[np.float64]
 
-#: Ground-truth columns recorded every block (names -> width), in order.
+#: Ground-truth MuJoCo sensors recorded every block (name, width), in order.
 _GT_SENSORS = (
     ("base_pos", 3),
     ("base_quat", 4),
     ("base_linvel", 3),
     ("base_angvel", 3),
-    ("ridge_net", 7),
-    ("wheel_left_load", 4),
+    ("ridge_net", 7),  # contact sensor, data="found force torque": found, force (3), torque (3)
+    ("wheel_left_load", 4),  # data="found force": found, force (3)
     ("wheel_right_load", 4),
     ("bed_net", 4),
 )
+#: Columns of a ground-truth row after the sensors (name, width): our own per-block values.
+_GT_EXTRA = (
+    ("ridge_normal", 1),  # N, sum of the ridge contact normal forces (ridge_slots)
+    ("buoyancy", 3),  # N, world
+    ("drag", 3),  # N, world
+    ("ctrl", 2),  # u_m of the left and right wheel
+    ("time", 1),  # s, mjData.time at the end of the block
+)
+#: Columns of the one bulk sensor read per block (name, width); ``gt`` = ``_GT_SENSORS``.
+_IMU_INPUTS = (("imu_linvel", 3), ("imu_gyro", 3), ("imu_quat", 4))
 _RIDGE_SLOTS = "ridge_slots"
+#: Within a contact sensor's data ("found force ..."): the force, and its normal component.
+_CONTACT_FORCE = slice(1, 4)
+_CONTACT_NORMAL = 3
+
+
+def _columns(layout: tuple[tuple[str, int], ...]) -> dict[str, slice]:
+    """Named column slices of a row packing ``layout`` (name, width) in order."""
+    out, start = {}, 0
+    for name, width in layout:
+        out[name] = slice(start, start + width)
+        start += width
+    return out
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -115,17 +137,17 @@ class Simulator:
             return np.arange(s.adr[0], s.adr[0] + s.dim[0])
 
         self._gt_idx = np.concatenate([span(n) for n, _ in _GT_SENSORS])
-        self._gt_cols: dict[str, slice] = {}
-        c = 0
-        for n, w in _GT_SENSORS:
-            self._gt_cols[n] = slice(c, c + w)
-            c += w
+        self._gt_cols = _columns(_GT_SENSORS + _GT_EXTRA)
+        self.gt_width = self._gt_cols["time"].stop  # columns of a ground-truth row
         slots = span(_RIDGE_SLOTS).reshape(-1, 4)  # found, fx (normal), fy, fz
         self._slot_normal_idx = slots[:, 1]
-        self._imu_idx = np.concatenate([span("imu_linvel"), span("imu_gyro"), span("imu_quat")])
+        self._imu_idx = np.concatenate([span(n) for n, _ in _IMU_INPUTS])
         self._imu_site = m.site("imu_site").id
-        self.gt_width = c + 1 + 3 + 3 + 2  # + ridge normal sum, buoyancy, drag, ctrl
+        self._start_key = m.key("start").id
         # One bulk read per block: IMU inputs, ground-truth sensors, ridge contact normals.
+        self._raw_cols = _columns(
+            (*_IMU_INPUTS, ("gt", self._gt_idx.size), ("slots", self._slot_normal_idx.size))
+        )
         self._raw_idx = np.concatenate([self._imu_idx, self._gt_idx, self._slot_normal_idx])
 
     # -- public API ----------------------------------------------------------------
@@ -139,7 +161,7 @@ class Simulator:
         m, d = self.model, self.data
         seq = np.random.SeedSequence(seed)
         rng_scene, rng_imu = (np.random.default_rng(s) for s in seq.spawn(2))
-        mujoco.mj_resetData(m, d)
+        mujoco.mj_resetDataKeyframe(m, d, self._start_key)  # models/robot.xml: key "start"
         r = self.randomization
         if r.enabled:
             self.ridge_scale = 1.0 + rng_scene.uniform(-r.ridge_strength, r.ridge_strength)
@@ -184,11 +206,6 @@ class Simulator:
             raise ValueError(f"wheel commands must be finite, got {u_left}, {u_right}")
         return self._advance(u)
 
-    @property
-    def time(self) -> float:
-        """Simulation time, s."""
-        return float(self.data.time)
-
     def state(self) -> SimState:
         """A snapshot of the robot's state and the current ridge contact force."""
         d = self.data
@@ -196,9 +213,9 @@ class Simulator:
         m = self.model
         return SimState(
             t=float(d.time),
-            pos=sd[self._gt_idx[self._gt_cols["base_pos"]]].copy(),
-            quat=sd[self._gt_idx[self._gt_cols["base_quat"]]].copy(),
-            linvel=sd[self._gt_idx[self._gt_cols["base_linvel"]]].copy(),
+            pos=sd[self._gt_idx[self._gt_cols["base_pos"]]],
+            quat=sd[self._gt_idx[self._gt_cols["base_quat"]]],
+            linvel=sd[self._gt_idx[self._gt_cols["base_linvel"]]],
             ridge_normal=float(np.abs(sd[self._slot_normal_idx]).sum()),
             wheel_speed=d.qvel[m.jnt_dofadr[self.scene.wheel_joints]].copy(),
         )
@@ -228,27 +245,23 @@ class Simulator:
         if self._gt_blocks:
             g = np.concatenate(self._gt_blocks, axis=0)[::decimate]
         else:
-            g = np.zeros((0, self.gt_width + 1))
+            g = np.zeros((0, self.gt_width))
         c = self._gt_cols
-        t = np.round(g[:, self.gt_width], 9)  # MuJoCo sums timesteps: drop the float dust
-        base = c["bed_net"].stop
-        wheel = np.stack(
-            [np.abs(g[:, c["wheel_left_load"]][:, 3]), np.abs(g[:, c["wheel_right_load"]][:, 3])],
-            axis=1,
-        )
-        ridge = g[:, c["ridge_net"]]
+        load = [
+            np.abs(g[:, c[n]][:, _CONTACT_NORMAL]) for n in ("wheel_left_load", "wheel_right_load")
+        ]
         return GroundTruthSeries(
-            t=t,
+            t=np.round(g[:, c["time"]][:, 0], 9),  # MuJoCo sums timesteps: drop the float dust
             pos=g[:, c["base_pos"]],
             quat=g[:, c["base_quat"]],
             linvel=g[:, c["base_linvel"]],
             angvel=g[:, c["base_angvel"]],
-            ridge_force=-ridge[:, 1:4],
-            ridge_normal=g[:, base],
-            buoyancy=g[:, base + 1 : base + 4],
-            drag=g[:, base + 4 : base + 7],
-            wheel_load=wheel,
-            motor=g[:, base + 7 : base + 9].mean(axis=1),
+            ridge_force=-g[:, c["ridge_net"]][:, _CONTACT_FORCE],
+            ridge_normal=g[:, c["ridge_normal"]][:, 0],
+            buoyancy=g[:, c["buoyancy"]],
+            drag=g[:, c["drag"]],
+            wheel_load=np.stack(load, axis=1),
+            motor=g[:, c["ctrl"]].mean(axis=1),
         )
 
     def ridge_deformation(self) -> tuple[FloatArray, FloatArray]:
@@ -298,22 +311,22 @@ class Simulator:
         if self._warning_count() > self._warn0 or not np.all(np.isfinite(d.qacc)):
             raise SimulationDiverged(self._divergence_reason())
         # Vectorised post-processing of the nb blocks.
-        n_imu = self._imu_idx.size
-        vel = raw[:, :3]
+        rc, gc = self._raw_cols, self._gt_cols
+        vel = raw[:, rc["imu_linvel"]]
         prev = np.vstack([self._prev_site_vel[None, :], vel[:-1]])
         a_world = (vel - prev) / block if not first else np.zeros((nb, 3))
         self._prev_site_vel = vel[-1].copy()
-        quat = raw[:, 6:10]
+        quat = raw[:, rc["imu_quat"]]
         acc = np.einsum("nji,nj->ni", rot9.reshape(nb, 3, 3), a_world - self._gravity)
-        gyr = raw[:, 3:6]
+        gyr = raw[:, rc["imu_gyro"]]
         rows = 1 if first else nb
-        gt = np.empty((rows, self.gt_width + 1))
-        w = self.gt_width
-        gt[:, : w - 9] = raw[:rows, n_imu : n_imu + self._gt_idx.size]
-        gt[:, w - 9] = np.abs(raw[:rows, n_imu + self._gt_idx.size :]).sum(axis=1)
-        gt[:, w - 8 : w - 2] = hydro[:rows]
-        gt[:, w - 2 : w] = u
-        gt[:, w] = times[:rows]
+        gt = np.empty((rows, self.gt_width))
+        gt[:, : gc["ridge_normal"].start] = raw[:rows, rc["gt"]]
+        gt[:, gc["ridge_normal"]] = np.abs(raw[:rows, rc["slots"]]).sum(axis=1, keepdims=True)
+        gt[:, gc["buoyancy"]] = hydro[:rows, :3]
+        gt[:, gc["drag"]] = hydro[:rows, 3:]
+        gt[:, gc["ctrl"]] = u
+        gt[:, gc["time"]] = times[:rows, None]
         sample = self.imu.push_block(acc, gyr, quat[-1])
         self._imu_rows.append((sample.accel, sample.gyro, sample.angles))
         self._motor_rows.append(float(np.mean(u)))

@@ -29,7 +29,6 @@ from __future__ import annotations
 import contextlib
 import dataclasses
 import importlib
-import importlib.util
 import json
 import math
 import multiprocessing
@@ -49,22 +48,21 @@ import paddysim
 from detector.fileio import atomic_path
 from paddysim.errors import UsageError
 from paddysim.manifest import ManifestError, ManifestRow, read_manifest, write_manifest
+from paddysim.params import MAX_RIDGE_HEIGHT_M, ORIENTATIONS, TRIAL_DURATION_S
 from paddysim.results import TrialSummary
 
 #: Trials per ridge height, mm -> count (paper sec. 2.1: 3 trials at 0 mm, 5 at the others).
 PAPER_PRESET: dict[float, int] = {0.0: 3, 30.0: 5, 40.0: 5, 50.0: 5, 55.0: 5, 60.0: 5}
-#: Named presets of ``--preset``.
+#: Named presets (the CLI's ``--preset``).
 PRESETS: dict[str, dict[float, int]] = {"paper": PAPER_PRESET}
-#: Allowed ridge heights, mm (the paper's mold is 100 mm wide; its heights reach 60 mm).
-MIN_HEIGHT_MM, MAX_HEIGHT_MM = 0.0, 100.0
+#: Allowed ridge heights, mm (``paddysim.params.MAX_RIDGE_HEIGHT_M``).
+MIN_HEIGHT_MM, MAX_HEIGHT_MM = 0.0, MAX_RIDGE_HEIGHT_M * 1000.0
 #: Heights are resolved to 0.1 mm in trial ids and seeds.
 HEIGHT_STEPS_PER_MM = 10
 #: Trials per height when heights are given without a count (paper: 5 per height).
 DEFAULT_TRIALS_PER_HEIGHT = 5
-#: Simulated duration of a trial, s (design notes: settle 2 s, motor 2-14 s, stop to 18 s).
-DEFAULT_DURATION_S = 18.0
-#: Ridge orientations (design notes sec. 1: 350 mm side across the path, or along it).
-ORIENTATIONS = ("across", "along")
+#: Simulated duration of a trial, s (``paddysim.params.TRIAL_DURATION_S``).
+DEFAULT_DURATION_S = TRIAL_DURATION_S
 #: Version of the ``sweep.json`` layout.
 SWEEP_FORMAT = "paddysim-sweep/1"
 
@@ -262,12 +260,12 @@ def spec_from_options(
     every count of the preset, and defaults to 5 per height for given heights.
     """
     if trials is not None and trials < 1:
-        raise UsageError(f"--trials must be >= 1, got {trials}")
+        raise UsageError(f"trials per height must be >= 1, got {trials}")
     if heights_mm is not None:
         if preset is not None:
-            raise UsageError("give either --preset or --heights, not both")
+            raise UsageError("give either a preset or heights, not both")
         if len(set(heights_mm)) != len(heights_mm):
-            raise UsageError("--heights lists a height twice")
+            raise UsageError("the heights list a height twice")
         count = DEFAULT_TRIALS_PER_HEIGHT if trials is None else trials
         per_height = {float(check_height_mm(h)): count for h in heights_mm}
     else:
@@ -299,8 +297,8 @@ def runner_config(plan: TrialPlan) -> Any:
     """The default config function: a :class:`paddysim.params.TrialConfig` for ``plan``."""
     from paddysim.params import Randomization, TrialConfig
 
-    config = TrialConfig(
-        height_m=plan.height_m, orientation=plan.orientation, duration_s=plan.duration_s
+    config = TrialConfig.for_duration(
+        plan.duration_s, height_m=plan.height_m, orientation=plan.orientation
     )
     if plan.perturb:
         config = dataclasses.replace(config, randomization=Randomization(perturb=True))
@@ -411,7 +409,7 @@ def _check_same_sweep(path: Path, record: dict) -> None:
     if differing:
         raise SweepMismatch(
             f"{path.parent} holds a sweep made with different parameters "
-            f"({', '.join(differing)} differ); use a new --out directory"
+            f"({', '.join(differing)} differ); use a new output directory"
         )
 
 
@@ -442,7 +440,9 @@ def prepare_directory(out_dir: Path, record: dict) -> dict[str, ManifestRow]:
     if sweep_file.exists():
         _check_same_sweep(sweep_file, record)
     elif manifest_file.exists():
-        raise SweepMismatch(f"{out_dir} has a {MANIFEST_FILE} but no {SWEEP_FILE}; use a new --out")
+        raise SweepMismatch(
+            f"{out_dir} has a {MANIFEST_FILE} but no {SWEEP_FILE}; use a new output directory"
+        )
     try:
         _remove_stale_parts(out_dir, out_dir / TRIALS_DIR)
         with atomic_path(sweep_file) as tmp:
@@ -512,7 +512,7 @@ def connect_scheduler(address: str) -> Any:
         from distributed import Client
     except ImportError:
         raise UsageError(
-            "--scheduler needs dask.distributed: pip install 'paddysim[cluster]'"
+            "a Dask scheduler needs dask.distributed: pip install 'paddysim[cluster]'"
         ) from None
     try:
         return Client(address, timeout=SCHEDULER_CONNECT_TIMEOUT_S)
@@ -569,14 +569,12 @@ def run_sweep(
     """
     started = time.perf_counter()
     if trial_fn is None:
-        if importlib.util.find_spec("paddysim.runner") is None:
-            raise UsageError("the simulator (paddysim.runner) is not available in this install")
         trial_fn = simulate_trial
         config_fn = runner_config if config_fn is None else config_fn
     config_fn = plan_as_config if config_fn is None else config_fn
     workers = (os.cpu_count() or 1) if workers is None else workers
     if workers < 1:
-        raise UsageError(f"--workers must be >= 1, got {workers}")
+        raise UsageError(f"worker count must be >= 1, got {workers}")
     out = Path(out_dir).absolute()
     plans = spec.plans()
     with contextlib.ExitStack() as stack:

@@ -28,10 +28,11 @@ from typing import Any
 import numpy as np
 from scipy.spatial.transform import Rotation
 
-from detector.trace import FloatArray, ImuTrace
+from detector.trace import STANDARD_GRAVITY, FloatArray, ImuTrace
 
-#: Standard gravity, m/s^2 (CGPM 1901); converts readings in g to SI.
-STANDARD_GRAVITY = 9.80665
+#: HWT905 measurement ranges (datasheet): accelerometer +-16 g, gyro +-2000 deg/s.
+HWT905_ACCEL_RANGE_G = 16.0
+HWT905_GYRO_RANGE_DPS = 2000.0
 
 
 class ReadError(ValueError):
@@ -45,8 +46,8 @@ class CheckLimits:
     max_gap_s: float = 0.5  # s; longest tolerated gap between samples (10 samples at 20 Hz)
     min_duration_s: float = 16.0  # s; 2 x the longest wavelet band period (8 s, paper sec. 4)
     jitter_tolerance: float = 0.02  # fraction of dt; larger deviations trigger resampling
-    accel_full_scale: float = 16.0 * STANDARD_GRAVITY  # m/s^2; HWT905 range (datasheet)
-    gyro_full_scale: float = math.radians(2000.0)  # rad/s; HWT905 range (datasheet)
+    accel_full_scale: float = HWT905_ACCEL_RANGE_G * STANDARD_GRAVITY  # m/s^2; HWT905 range
+    gyro_full_scale: float = math.radians(HWT905_GYRO_RANGE_DPS)  # rad/s; HWT905 range
     clip_fraction: float = 32767.0 / 32768.0  # of full scale; the largest int16 reading
 
 

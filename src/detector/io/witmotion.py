@@ -31,6 +31,8 @@ import numpy as np
 
 from detector.io.checks import (
     DEFAULT_LIMITS,
+    HWT905_ACCEL_RANGE_G,
+    HWT905_GYRO_RANGE_DPS,
     STANDARD_GRAVITY,
     CheckLimits,
     Mount,
@@ -67,8 +69,8 @@ _INT16_FULL = 32768.0  # counts per full scale
 class WitScales:
     """Full scales of the HWT905 registers (count / 32768 x full scale)."""
 
-    accel_g: float = 16.0  # g; HWT905 accelerometer range (datasheet)
-    gyro_dps: float = 2000.0  # deg/s; HWT905 gyro range (datasheet)
+    accel_g: float = HWT905_ACCEL_RANGE_G  # g; HWT905 accelerometer range (datasheet)
+    gyro_dps: float = HWT905_GYRO_RANGE_DPS  # deg/s; HWT905 gyro range (datasheet)
     angle_deg: float = 180.0  # deg; angle register scale (WitMotion protocol)
     temperature_per_count: float = 0.01  # degC per count (WitMotion protocol)
 

@@ -12,9 +12,10 @@ from pathlib import Path
 
 from paddysim.commands._output import check_output
 from paddysim.errors import UsageError
+from paddysim.params import MAX_RIDGE_HEIGHT_M, ORIENTATIONS, TRIAL_DURATION_S
 
-#: Largest ridge height accepted, mm (the robot is 340 mm tall; 100 mm is far past stranding).
-MAX_HEIGHT_MM = 100.0
+#: Largest ridge height accepted, mm (``paddysim.params.MAX_RIDGE_HEIGHT_M``).
+MAX_HEIGHT_MM = MAX_RIDGE_HEIGHT_M * 1e3
 #: Longest trial accepted, s (a guard against typing ms for s).
 MAX_DURATION_S = 600.0
 
@@ -32,12 +33,16 @@ def add_parser(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-ar
     p.add_argument("--seed", type=int, default=0, metavar="N", help="trial seed (default 0)")
     p.add_argument("--out", type=Path, required=True, metavar="FILE.mcap", help="output file")
     p.add_argument(
-        "--duration", type=float, default=18.0, metavar="S", help="trial length, s (default 18)"
+        "--duration",
+        type=float,
+        default=TRIAL_DURATION_S,
+        metavar="S",
+        help=f"trial length, s (default {TRIAL_DURATION_S:g})",
     )
     p.add_argument(
         "--orientation",
-        choices=("across", "along"),
-        default="across",
+        choices=ORIENTATIONS,
+        default=ORIENTATIONS[0],
         help="ridge orientation relative to the path (default across)",
     )
     p.add_argument(
@@ -75,13 +80,10 @@ def run(args: argparse.Namespace) -> int:
     from paddysim.params import Randomization, TrialConfig
     from paddysim.runner import simulate_to_file
 
-    motor_off = min(14.0, args.duration)
-    config = TrialConfig(
+    config = TrialConfig.for_duration(
+        args.duration,
         height_m=args.height * 1e-3,
         orientation=args.orientation,
-        duration_s=args.duration,
-        motor_on_s=min(2.0, motor_off),
-        motor_off_s=motor_off,
         randomization=Randomization(perturb=args.perturb),
     )
     try:

@@ -16,10 +16,7 @@ from typing import Any
 
 from detector.wavelets import get_wavelet
 from paddysim.outcome import OutcomeParams
-from paddysim.params import Orientation
-
-#: Highest ridge height the task accepts, m (the trial configuration's limit, params.py).
-MAX_RIDGE_HEIGHT_M = 0.10
+from paddysim.params import MAX_RIDGE_HEIGHT_M, ORIENTATIONS, Orientation
 
 
 def _doc(text: str) -> dict[str, str]:
@@ -101,7 +98,7 @@ class RidgeCrossingParams:
 
     def __post_init__(self) -> None:
         self._check_heights()
-        if self.orientation not in ("across", "along"):
+        if self.orientation not in ORIENTATIONS:
             raise ValueError(f"orientation must be 'across' or 'along', got {self.orientation!r}")
         for name in ("time_limit_s", "abort_window_s"):
             v = getattr(self, name)
