@@ -345,3 +345,20 @@ def test_bad_action_and_option() -> None:
         env.reset(seed=0, options={"ridge_height_m": 0.5})
     with pytest.raises(ValueError, match="unknown reset option"):
         env.reset(seed=0, options={"height": 0.02})
+
+
+def test_risk_estimate_after_a_detection() -> None:
+    """With a risk model, info["p_stranded"] appears at or after the first contact and is a
+    probability; before it, None."""
+    from detector.profiles import load_profile
+
+    if load_profile("paddysim").risk is None:
+        pytest.skip("the paddysim detector profile has no risk model")
+    env = RidgeCrossingEnv(ridge_height_m=0.06, detector_features=True)
+    _, _, infos, _ = _run(env, lambda o: FORWARD, seed=2)
+    made = [i for i in infos if i["p_stranded"] is not None]
+    assert made, "no risk estimate in a 60 mm full-forward episode"
+    first = made[0]
+    assert 0.0 <= first["p_stranded"] <= 1.0
+    assert first["t_risk"] <= first["t"] + 1e-9
+    assert infos[0]["p_stranded"] is None
