@@ -111,6 +111,22 @@ def physics_fingerprint() -> str:
     return fingerprint()
 
 
+def detector_signature(profile: Any, method: str) -> str:
+    """SHA-256 (16 hex) of the detector parameters the risk features are anchored on."""
+    from dataclasses import asdict
+
+    parts = {
+        "method": method,
+        "model": asdict(profile.model),
+        "use_gyro": profile.use_gyro,
+        "features": asdict(profile.features),
+        "logistic": asdict(profile.logistic),
+        "cusum": asdict(profile.cusum),
+    }
+    text = json.dumps(parts, sort_keys=True, default=str)
+    return hashlib.sha256(text.encode()).hexdigest()[:16]
+
+
 def trial_config(height_mm: float, perturbed: bool) -> Any:
     """The TrialConfig of one trial (PHYS's perturbation when ``perturbed``)."""
     from paddysim.params import Randomization, TrialConfig
@@ -453,6 +469,7 @@ def main(argv: list[str] | None = None) -> int:
         "git_head": git_head(),
         "physics_fingerprint": physics_fingerprint(),
         "detector_method": args.method,
+        "detector_signature": detector_signature(profile, args.method),
         "train": {
             "seeds": "10000-19999",
             "heights_mm": list(TRAIN_HEIGHTS_MM),

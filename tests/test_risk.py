@@ -185,13 +185,36 @@ def test_scores() -> None:
     assert rb.frequency[0] == 0.0 and rb.frequency[4] == 1.0
 
 
-def test_shipped_profile_risk_model_is_well_formed() -> None:
-    risk = load_profile("paddysim").risk
+def _train_script():
+    """experiments/train_risk.py as a module (fingerprint and detector signature)."""
+    import importlib.util
+    from pathlib import Path
+
+    path = Path(__file__).resolve().parents[1] / "experiments" / "train_risk.py"
+    spec = importlib.util.spec_from_file_location("train_risk", path)
+    assert spec is not None and spec.loader is not None
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module
+
+
+def test_shipped_risk_model_matches_the_physics_and_the_detector() -> None:
+    """Fails when the physics or the detector's parameters changed since the risk model was
+    trained (its features are anchored on that detector's contact-time estimates)."""
+    profile = load_profile("paddysim")
+    risk = profile.risk
     if risk is None:
         pytest.skip("the paddysim profile has no risk section yet")
     assert risk.horizon_s <= 1.0
-    assert risk.provenance.get("physics_fingerprint")
     assert set(risk.provenance.get("heldout", {})) >= {"nominal", "perturbed", "all"}
+    script = _train_script()
+    assert risk.provenance["physics_fingerprint"] == script.physics_fingerprint(), (
+        "the physics changed: re-run experiments/train_risk.py"
+    )
+    method = risk.provenance["detector_method"]
+    assert risk.provenance["detector_signature"] == script.detector_signature(profile, method), (
+        "the detector profile changed: re-run experiments/train_risk.py"
+    )
 
 
 #: Fresh trial seeds of the default-run MuJoCo test: outside the training (10000-19999),
