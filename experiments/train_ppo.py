@@ -220,9 +220,17 @@ def plot_curve(path: Path, episodes: list[tuple[int, float, str]], results: dict
         k = min(50, rets.size)
         roll = np.convolve(rets, np.ones(k) / k, mode="valid")
         ax.plot(steps[k - 1 :], roll, color="k", label=f"rolling mean ({k} episodes)")
-    for name, style in (("forward", "--"), ("avoid", ":"), ("oracle", "-."), ("ppo", "-")):
+    refs = (
+        ("forward", "--", "C0"),
+        ("avoid", ":", "C1"),
+        ("oracle", "-.", "C2"),
+        ("ppo", "-", "C3"),
+    )
+    for name, style, colour in refs:
         if name in results:
-            ax.axhline(results[name]["mean"], ls=style, lw=1.2, label=f"{name} (held-out eval)")
+            ax.axhline(
+                results[name]["mean"], ls=style, lw=1.2, color=colour, label=f"{name} (held-out)"
+            )
     ax.set_xlabel("training env steps")
     ax.set_ylabel("episode return")
     ax.set_title("PPO on paddysim/RidgeCrossing-v0 (heights 0-70 mm)")
@@ -251,8 +259,14 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--eval-episodes", type=int, default=50)
     ap.add_argument("--out", type=Path, default=Path("experiments/results/ppo"))
     ap.add_argument("--eval-only", action="store_true", help="skip PPO: scripted policies only")
+    ap.add_argument("--replot", action="store_true", help="redraw the figure from results.json")
     args = ap.parse_args(argv)
     args.out.mkdir(parents=True, exist_ok=True)
+    if args.replot:
+        saved = json.loads((args.out / "results.json").read_text())
+        episodes_saved = [tuple(e) for e in saved["training_episodes"]]
+        plot_curve(args.out / "learning_curve.png", episodes_saved, saved["results"])
+        return 0
     episodes: list[tuple[int, float, str]] = []
     ppo = None
     meta: dict[str, Any] = {"args": {k: str(v) for k, v in vars(args).items()}}
