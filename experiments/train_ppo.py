@@ -205,6 +205,28 @@ def table(results: dict[str, dict[str, Any]], n: int) -> str:
     return "\n".join(lines)
 
 
+#: Height bands of the breakdown, mm: crossable, mixed (the paper's 50 mm), strands.
+BANDS_MM = ((0.0, 45.0), (45.0, 55.0), (55.0, 70.0))
+
+
+def by_height(results: dict[str, dict[str, Any]], n: int) -> str:
+    """Mean return per height band of the held-out episodes (heights from their seeds)."""
+    env = gym.make(paddysim.RIDGE_CROSSING_ID, settle_s=0.0)
+    heights = np.array(
+        [1e3 * env.reset(seed=s)[1]["ridge_height"] for s in range(EVAL_SEED, EVAL_SEED + n)]
+    )
+    env.close()
+    head = " | ".join(f"{lo:g}-{hi:g} mm" for lo, hi in BANDS_MM)
+    lines = [f"| policy | {head} |", "|---" * (len(BANDS_MM) + 1) + "|"]
+    masks = [(heights >= lo) & (heights < hi + (hi == BANDS_MM[-1][1])) for lo, hi in BANDS_MM]
+    lines.append("| episodes | " + " | ".join(str(int(m.sum())) for m in masks) + " |")
+    for name, r in results.items():
+        ret = np.array(r["returns"])
+        cells = [f"{ret[m].mean():.1f}" if m.any() else "-" for m in masks]
+        lines.append(f"| {name} | " + " | ".join(cells) + " |")
+    return "\n".join(lines)
+
+
 def plot_curve(path: Path, episodes: list[tuple[int, float, str]], results: dict[str, Any]) -> None:
     """Learning curve: episode return over training steps, rolling mean, eval references."""
     import matplotlib
@@ -266,6 +288,9 @@ def main(argv: list[str] | None = None) -> int:
         saved = json.loads((args.out / "results.json").read_text())
         episodes_saved = [tuple(e) for e in saved["training_episodes"]]
         plot_curve(args.out / "learning_curve.png", episodes_saved, saved["results"])
+        md = by_height(saved["results"], args.eval_episodes)
+        print(md)
+        (args.out / "results_by_height.md").write_text(md + "\n")
         return 0
     episodes: list[tuple[int, float, str]] = []
     ppo = None
