@@ -21,7 +21,7 @@ from paddysim.envs.ridge_crossing import (
 )
 from paddysim.errors import SimulationDiverged
 from paddysim.imu import ImuParams
-from paddysim.outcome import OutcomeParams, window_progress
+from paddysim.outcome import OutcomeParams, StrandingWindow, is_stranded, window_progress
 from paddysim.params import SceneParams, TankParams
 
 FORWARD = np.ones(2)
@@ -362,3 +362,31 @@ def test_risk_estimate_after_a_detection() -> None:
     assert 0.0 <= first["p_stranded"] <= 1.0
     assert first["t_risk"] <= first["t"] + 1e-9
     assert infos[0]["p_stranded"] is None
+
+
+def test_streamed_stranding_rule_is_the_trial_outcome_rule() -> None:
+    """StrandingWindow (env) gives what window_progress + is_stranded (trial outcome) give
+    on the same samples: a robot rocking on its lobes is stuck, a driving one is not."""
+    dt = 0.05
+    t = np.round(np.arange(0, 121) * dt, 9)
+    rocking = 0.5 + 0.008 * np.sin(2 * np.pi * 1.33 * t)  # +-8 mm, no net progress
+    driving = 0.5 + 0.08 * t  # 80 mm/s
+    p = OutcomeParams()
+    for x, stuck in ((rocking, True), (driving, False)):
+        w = StrandingWindow(dt, p)
+        w.clear(float(t[0]), float(x[0]))
+        streamed = [
+            w.push(float(tk), float(xk), touching=k > 10)
+            for k, (tk, xk) in enumerate(zip(t[1:], x[1:], strict=True), start=1)
+        ]
+        for k in range(w.steps, len(t)):
+            prog = window_progress(t[: k + 1], x[: k + 1], t[k - w.steps], t[k], p)
+            assert streamed[k - 1] == is_stranded(k > 10, prog, p)
+        assert streamed[-1] == stuck
+        assert not any(streamed[: w.steps - 1])  # nothing before the window is full
+    # no contact, no stranding, however stuck
+    w = StrandingWindow(dt, p)
+    w.clear(0.0, 0.5)
+    assert not any(
+        w.push(float(tk), float(xk), False) for tk, xk in zip(t[1:], rocking[1:], strict=True)
+    )
