@@ -1,240 +1,823 @@
-"""Identify and tune the detector on simulated trials; write the "paddysim" profile.
+"""Identify and tune the detector on simulated trials; write the "paddysim" profile and the
+held-out tables of docs/detector.md.
 
-1. Simulate training trials (seeds disjoint from every sweep's): no-obstacle trials for the
-   model, and trials at the paper's heights for the rule's thresholds.
-2. Identify the drive and pitch model (tau, b, c, alpha_z, omega_p, zeta_p) by maximum
-   likelihood of the EKF innovations on the no-obstacle trials (``detector.identify``), with
-   the gyro's pitch rate (the accelerometers alone confound a_x and pitch: docs/detector.md).
-3. Grid-search the beta random-walk intensity q_beta and the rule's peak and drop thresholds
-   on the training trials; the objective is detection rate - false-alarm-trial rate -
-   0.5 x mean |timing error| (s); then re-centre ``decel_lag_s`` on the median timing error.
-   The same for the baselines' thresholds.
-4. Score the tuned profile on held-out trials (the paper preset with another sweep seed) and
-   write ``src/detector/profiles/paddysim.json`` with the values and this provenance.
+Seeds (disjoint, docs/detector.md "Tuning protocol"): training 10000-19999 (identification,
+every fitted or tuned value), validation 20000-29999 (choices between tuned candidates: the
+fast classifier's regularisation and alarm logic), test 30000-39999 (the held-out tables,
+looked at once).  Half of the training, validation and test trials use perturbed physics
+(``Randomization(perturb=True)``) when the simulator offers it.
 
-    python experiments/tune_detector.py [--workers 2] [--out src/detector/profiles/paddysim.json]
+1. Identify the drive and pitch model by maximum likelihood of the EKF innovations on
+   no-obstacle training trials (``detector.identify``), with the gyro's pitch rate.
+2. Tune the filter's process noise for the paper's rule, then per mother wavelet the rule's
+   peak and drop thresholds and its timing refinement (training trials).
+3. One threshold per baseline (training trials).
+4. Fit the logistic classifier (``detector.logistic``) on training trials; choose its L2
+   weight, alarm threshold, confirmation count and re-arm time on validation trials.
+5. Score every method on the test trials, nominal and perturbed, per height; write the
+   profile (with the physics fingerprint) and the tables into docs/detector.md.
+
+    python experiments/tune_detector.py [--workers 1] [--cache DIR] [--out PROFILE] [--docs MD]
 """
 
 from __future__ import annotations
 
 import argparse
 import hashlib
+import inspect
 import itertools
 import json
+import math
 import pickle
 import time
+from collections.abc import Callable, Sequence
 from concurrent.futures import ProcessPoolExecutor
-from dataclasses import replace
+from dataclasses import asdict, dataclass, fields, replace
 from pathlib import Path
 
 import numpy as np
+from scipy.signal import find_peaks
+from tqdm import tqdm
 
 from detector.baselines import AccelThresholdParams, BetaThresholdParams, CusumParams
-from detector.detect import DecisionParams
+from detector.detect import (
+    TIMING_FEATURES,
+    DecisionParams,
+    Detection,
+    apply_rule,
+    band_powers,
+    collision_time,
+    run_filter,
+)
+from detector.features import WindowFeatures, feature_names
 from detector.fileio import atomic_path
 from detector.identify import DEFAULT_FIT, identify
-from detector.pipeline import detect
-from detector.profiles import Profile, profile_to_dict, save_profile
+from detector.logistic import AlarmLogic, LogisticParams, fit_logistic, probability
+from detector.pipeline import METHODS, detect
+from detector.profiles import Profile, load_profile, profile_to_dict, save_profile
+from detector.trace import ImuTrace
+from detector.wavelets import WAVELET_NAMES
 from paddysim import __version__
+from paddysim import outcome as outcome_module
 from paddysim import ridge as ridge_module
-from paddysim.params import TrialConfig
+from paddysim.outcome import OutcomeParams
+from paddysim.params import Randomization, TrialConfig
 from paddysim.runner import run_trial
 from paddysim.scene import MODELS_DIR
-from paddysim.scoring import ScoringParams, aggregate, score_trial
+from paddysim.scoring import MethodScore, ScoringParams, aggregate, score_trial
 
-IDENT_SEEDS = range(900_000, 900_004)  # no-obstacle trials for identification
-TRAIN_HEIGHTS_MM = (0, 30, 40, 50, 55, 60)
-TRAIN_SEEDS = range(910_000, 910_004)
-HELDOUT_HEIGHTS_MM = (0, 30, 40, 50, 55, 60)
-HELDOUT_SEEDS = range(920_000, 920_005)
-WAVELETS = ("paul", "morlet", "mexhat")
+ROOT = Path(__file__).resolve().parents[1]
+SEED_RANGES = {
+    "training": (10_000, 19_999),
+    "validation": (20_000, 29_999),
+    "test": (30_000, 39_999),
+}
+HEIGHTS_MM = (0, 30, 40, 50, 55, 60)  # training and validation heights
+TEST_CONTACT_HEIGHTS_MM = (30, 40, 50, 55, 60)
+DOCS_BEGIN = "<!-- tune_detector: held-out tables (generated) -->"
+DOCS_END = "<!-- tune_detector: end -->"
 
 
-CACHE = Path(__file__).resolve().parent / "results" / "tune_cache"
+# -- physics fingerprint ------------------------------------------------------------------
 
 
-def _simulate(job: tuple[float, int]):
-    """One trial (cached on disk, keyed by the full trial configuration and the seed)."""
-    h_mm, seed = job
-    config = TrialConfig(height_m=h_mm * 1e-3)
-    models = sorted(MODELS_DIR.glob("*.xml"))  # the MJCF is part of the trial's definition
+def physics_fingerprint() -> str:
+    """SHA-256 (hex, 16 chars) of what defines a simulated trial's physics: the MJCF files,
+    the scene / trial / outcome dataclass defaults and the ridge and outcome code."""
+    h = hashlib.sha256()
+    for path in sorted(MODELS_DIR.glob("*.xml")):
+        h.update(path.name.encode() + path.read_bytes())
+    defaults = {
+        "trial": TrialConfig().to_dict(),
+        "outcome": asdict(OutcomeParams()),
+    }
+    h.update(json.dumps(defaults, sort_keys=True, default=str).encode())
+    for module in (ridge_module, outcome_module):
+        h.update(inspect.getsource(module).encode())
+    return h.hexdigest()[:16]
+
+
+# -- trials -------------------------------------------------------------------------------
+
+
+@dataclass(frozen=True, kw_only=True)
+class TrialSpec:
+    """One simulated trial: ridge height (mm), seed and whether the physics is perturbed."""
+
+    height_mm: float
+    seed: int
+    perturbed: bool = False
+
+    @property
+    def label(self) -> str:
+        """Short name for tables and scores."""
+        return f"h{self.height_mm:g}_s{self.seed}{'_p' if self.perturbed else ''}"
+
+
+@dataclass(frozen=True, kw_only=True)
+class Trial:
+    """A simulated trial's IMU trace and ground truth (times in s from trial start)."""
+
+    spec: TrialSpec
+    imu: ImuTrace
+    t_contact_s: float | None
+    stranded: bool
+    motor_on_s: float
+
+
+def perturbation_available() -> bool:
+    """True when the simulator offers perturbed physics (``Randomization.perturb``)."""
+    return "perturb" in {f.name for f in fields(Randomization)}
+
+
+def trial_config(spec: TrialSpec) -> TrialConfig:
+    """The TrialConfig of ``spec`` (perturbed physics via ``Randomization(perturb=True)``)."""
+    config = TrialConfig(height_m=spec.height_mm * 1e-3)
+    if spec.perturbed:
+        if not perturbation_available():
+            raise RuntimeError("perturbed trials need Randomization.perturb (paddysim.params)")
+        config = replace(config, randomization=replace(config.randomization, perturb=True))
+    return config
+
+
+def _simulate_one(job: tuple[TrialSpec, str]) -> Trial:
+    """One trial, cached on disk under the fingerprint, the configuration and the seed."""
+    spec, cache = job
+    config = trial_config(spec)
     key = hashlib.sha256(
-        json.dumps([config.to_dict(), seed], sort_keys=True).encode()
-        + b"".join(p.read_bytes() for p in models)
-        + Path(ridge_module.__file__).read_bytes()
-    ).hexdigest()
-    path = CACHE / f"{key[:24]}.pkl"
+        json.dumps(
+            [physics_fingerprint(), config.to_dict(), spec.seed], sort_keys=True, default=str
+        ).encode()
+    ).hexdigest()[:24]
+    path = Path(cache) / f"{spec.label}_{key}.pkl"
     if path.is_file():
-        return pickle.loads(path.read_bytes())
-    r = run_trial(config, seed)
-    out = (h_mm, seed, r.imu, r.summary.t_contact_s)
-    CACHE.mkdir(parents=True, exist_ok=True)
+        return _trial_from_record(spec, pickle.loads(path.read_bytes()))
+    r = run_trial(config, spec.seed)
+    record = {
+        "imu": r.imu,
+        "t_contact_s": r.summary.t_contact_s,
+        "stranded": r.summary.stranded,
+        "motor_on_s": config.motor_off_s - config.motor_on_s,
+    }
+    Path(cache).mkdir(parents=True, exist_ok=True)
     with atomic_path(path) as tmp:
-        tmp.write_bytes(pickle.dumps(out))
+        tmp.write_bytes(pickle.dumps(record))  # plain types: readable from any importer
+    return _trial_from_record(spec, record)
+
+
+def _trial_from_record(spec: TrialSpec, record: dict) -> Trial:
+    return Trial(
+        spec=spec,
+        imu=record["imu"],
+        t_contact_s=record["t_contact_s"],
+        stranded=record["stranded"],
+        motor_on_s=record["motor_on_s"],
+    )
+
+
+def simulate(specs: Sequence[TrialSpec], workers: int, cache: Path, desc: str) -> list[Trial]:
+    """Simulate (or load) the trials, with a progress bar."""
+    jobs = [(s, str(cache)) for s in specs]
+    if workers <= 1:
+        return [_simulate_one(j) for j in tqdm(jobs, desc=desc, unit="trial")]
+    with ProcessPoolExecutor(workers) as ex:
+        return list(tqdm(ex.map(_simulate_one, jobs), total=len(jobs), desc=desc, unit="trial"))
+
+
+def trial_set(first_seed: int, counts: dict[float, int], *, perturbed: bool) -> list[TrialSpec]:
+    """``counts[h]`` trials per height h (mm), consecutive seeds from ``first_seed``."""
+    specs, seed = [], first_seed
+    for h, n in counts.items():
+        for _ in range(n):
+            specs.append(TrialSpec(height_mm=h, seed=seed, perturbed=perturbed))
+            seed += 1
+    return specs
+
+
+def _split(name: str, counts: dict[float, int], perturb: bool) -> list[TrialSpec]:
+    """A set's nominal and (when available) perturbed trials, seeds inside its range."""
+    lo, hi = SEED_RANGES[name]
+    offset = 1000 if name == "training" else 0  # training 10000-10999: identification
+    specs = trial_set(lo + offset, counts, perturbed=False)
+    if perturb:
+        specs += trial_set(lo + offset + 5000, counts, perturbed=True)
+    assert all(lo <= s.seed <= hi for s in specs)
+    return specs
+
+
+IDENT_SPECS = [TrialSpec(height_mm=0, seed=s) for s in range(10_000, 10_004)]
+
+
+def plan_sets(perturb: bool) -> dict[str, list[TrialSpec]]:
+    """The training, validation and test trial sets (docs/detector.md, tuning protocol)."""
+    n_train, n_val = (6, 4) if perturb else (12, 8)
+    test_counts = {0.0: 10, **{float(h): 4 for h in TEST_CONTACT_HEIGHTS_MM}}
+    if not perturb:
+        test_counts = {0.0: 20, **{float(h): 8 for h in TEST_CONTACT_HEIGHTS_MM}}
+    return {
+        "training": _split("training", {float(h): n_train for h in HEIGHTS_MM}, perturb),
+        "validation": _split("validation", {float(h): n_val for h in HEIGHTS_MM}, perturb),
+        "test": _split("test", test_counts, perturb),
+    }
+
+
+# -- scoring ------------------------------------------------------------------------------
+
+
+def score(
+    trials: Sequence[Trial],
+    dets: Sequence[Sequence[Detection]],
+    method: str,
+    wavelet: str,
+    mode: str,
+) -> MethodScore:
+    """Aggregate scores (paddysim.scoring, default hit window) of detections per trial."""
+    params = ScoringParams()
+    scores = [
+        score_trial(
+            tr.spec.label, tr.spec.height_mm, tr.t_contact_s, d, params, motor_on_s=tr.motor_on_s
+        )
+        for tr, d in zip(trials, dets, strict=True)
+    ]
+    return aggregate(method, wavelet, mode, scores)
+
+
+#: (method, trial label) pairs whose detector raised (a diverged EKF: non-finite estimates)
+FAILURES: list[tuple[str, str]] = []
+
+
+def run_method(trials: Sequence[Trial], profile: Profile, method: str, wavelet: str, mode: str):
+    """Detections of ``method`` on every trial (none where the detector fails: the trial
+    is recorded in :data:`FAILURES` and scored as a miss)."""
+    out = []
+    for tr in trials:
+        try:
+            dets = detect(tr.imu, method=method, wavelet=wavelet, mode=mode, profile=profile)
+            out.append(dets.detections)
+        except ValueError:
+            FAILURES.append((f"{method}/{wavelet}/{mode}", tr.spec.label))
+            out.append(())
     return out
 
 
-def simulate(jobs, workers: int):
-    with ProcessPoolExecutor(workers) as ex:
-        return list(ex.map(_simulate, jobs))
+def objective(agg: MethodScore) -> float:
+    """Detection rate - false alarms per trial - 0.5 x mean |timing error| (s)."""
+    err = agg.timing_error_mean_abs_s if agg.timing_error_mean_abs_s is not None else 1.0
+    return (agg.detection_rate or 0.0) - (agg.false_alarms_per_trial or 0.0) - 0.5 * err
 
 
-def evaluate(trials, profile: Profile, method: str, wavelet: str, mode: str = "offline"):
-    scores = []
-    for h, seed, imu, t_c in trials:
-        res = detect(imu, method=method, wavelet=wavelet, mode=mode, profile=profile)
-        scores.append(score_trial(f"h{h:g}_s{seed}", h, t_c, res.detections, ScoringParams()))
-    return aggregate(method, wavelet, mode, scores), scores
+# -- paper's rule -------------------------------------------------------------------------
 
 
-def objective(agg) -> float:
-    err = agg.timing_error_mean_abs_s if agg.timing_error_mean_abs_s is not None else 3.0
-    fa = agg.false_alarm_trials / max(agg.trials, 1)
-    return (agg.detection_rate or 0.0) - fa - 0.5 * err
+def identify_model(trials: Sequence[Trial], cache: Path):
+    """Noise intensities at the default dynamics, then dynamics and noise together (cached
+    under the physics fingerprint)."""
+    path = cache / f"identification_{physics_fingerprint()}.pkl"
+    if path.is_file():
+        return pickle.loads(path.read_bytes())
+    fit = _identify([tr.imu for tr in trials])
+    with atomic_path(path) as tmp:
+        tmp.write_bytes(pickle.dumps(fit))
+    return fit
 
 
-def recentre_lag(profile: Profile, wavelet: str, scores) -> Profile:
-    errors = [s.timing_error_s for s in scores if s.hit]
-    if not errors:
-        return profile
-    d = profile.decision_for(wavelet)
-    d = replace(d, decel_lag_s=float(d.decel_lag_s + np.median(errors)))
-    return replace(profile, decision={**profile.decision, wavelet: d})
-
-
-def main() -> None:
-    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--workers", type=int, default=2)
-    ap.add_argument("--out", type=Path, default=Path("src/detector/profiles/paddysim.json"))
-    args = ap.parse_args()
-    t0 = time.perf_counter()
-
-    ident = simulate([(0, s) for s in IDENT_SEEDS], args.workers)
-    traces = [imu for *_, imu, _ in ident]
+def _identify(traces: list[ImuTrace]):
     noise = ("q_a", "q_z", "q_theta", "r_accel", "r_gyro")
-    first = identify(traces, use_gyro=True, fit=noise)  # noise intensities at the defaults
-    fit = identify(traces, use_gyro=True, initial=first.params, fit=DEFAULT_FIT + noise)
-    model = fit.params
+    first = identify(traces, use_gyro=True, fit=noise)
+    return identify(traces, use_gyro=True, initial=first.params, fit=DEFAULT_FIT + noise)
+
+
+def tune_filter(base: Profile, train: Sequence[Trial]) -> Profile:
+    """Process noise for detection (the identified q_a lets a_x follow every lobe impact)."""
+    model = base.model
+    best, best_obj = base, -np.inf
+    for qa, q_beta, r in itertools.product((1.0, 1e-2, 1e-4), (1.0, 10.0, 100.0), (1.0, 0.25)):
+        m = replace(model, q_a=model.q_a * qa, q_beta=q_beta, r_accel=model.r_accel * r)
+        prof = replace(base, model=m)
+        failed = len(FAILURES)
+        dets = run_method(train, prof, "paper", "paul", "offline")
+        if len(FAILURES) > failed:  # the filter diverged on a training trial: not a candidate
+            del FAILURES[failed:]
+            continue
+        agg = score(train, dets, "paper", "paul", "offline")
+        if objective(agg) > best_obj:
+            best, best_obj = prof, objective(agg)
+    m = best.model
     print(
-        f"identified on {len(ident)} no-obstacle trials: "
-        + ", ".join(f"{k}={getattr(model, k):.4g}" for k in fit.fitted)
-        + f" (NIS mean {fit.nis_mean:.2f}, success {fit.success})"
+        f"  filter: q_a {m.q_a:.3g}, q_beta {m.q_beta:g}, r_accel {m.r_accel:.3g} "
+        f"-> {best_obj:+.2f}"
     )
+    return best
 
-    train = simulate([(h, s) for h in TRAIN_HEIGHTS_MM for s in TRAIN_SEEDS], args.workers)
-    base = Profile(name="paddysim", model=model, use_gyro=True)
 
-    # The filter's process noise: the identified q_a lets a_x follow every lobe impact and
-    # leaves beta uninformative, so q_a (scaled down) and q_beta are tuned for detection.
-    best_q, best_score = None, -np.inf
-    grid = itertools.product((1.0, 1e-2, 1e-4), (1.0, 10.0, 100.0), (1.0, 0.25))
-    for qa_scale, q_beta, r_scale in grid:
-        trial_model = replace(
-            model, q_a=model.q_a * qa_scale, q_beta=q_beta, r_accel=model.r_accel * r_scale
+def _rule_detections(cache, d: DecisionParams) -> list[list[Detection]]:
+    """The paper's offline rule on precomputed estimates and band powers."""
+    out = []
+    for tr, est, powers in cache:
+        found = apply_rule(tr.imu.t, tr.imu.motor, powers, d)
+        t_end = float(tr.imu.t[-1])
+        out.append(
+            [
+                Detection(
+                    t_collision_s=collision_time(tr.imu.t, est.a_x, c.t_peak, d),
+                    t_decision_s=t_end,
+                    strength=c.height_db,
+                )
+                for c in found
+            ]
         )
-        prof = replace(base, model=trial_model)
-        agg, _ = evaluate(train, prof, "paper", "paul")
-        print(
-            f"  q_a x {qa_scale:g}, q_beta={q_beta:g}, r_accel x {r_scale:g}: paul default rule "
-            f"-> {objective(agg):+.2f} (rate {agg.detection_rate}, FA {agg.false_alarm_trials})"
+    return out
+
+
+def tune_rule(profile: Profile, train: Sequence[Trial], wavelet: str) -> DecisionParams:
+    """Peak and drop thresholds, then the timing refinement (smoothing, search window, lag)."""
+    cache = []
+    for tr in train:
+        est = run_filter(tr.imu, profile.model, use_gyro=profile.use_gyro)
+        cache.append((tr, est, band_powers(est.a_x, est.beta, tr.imu.dt, wavelet=wavelet)))
+    best, best_obj = profile.decision_for(wavelet), -np.inf
+    for peak_db, drop_db in itertools.product((-24.0, -18.0, -12.0, -6.0), (2.0, 4.0, 6.0)):
+        d = replace(
+            DecisionParams.for_wavelet(wavelet), accel_peak_db=peak_db, beta_drop_db=drop_db
         )
-        if objective(agg) > best_score:
-            best_q, best_score = (qa_scale, q_beta, r_scale), objective(agg)
-    decisions: dict[str, DecisionParams] = {}
-    model = replace(
-        model, q_a=model.q_a * best_q[0], q_beta=best_q[1], r_accel=model.r_accel * best_q[2]
+        d = _recentre(cache, d)
+        agg = score(train, _rule_detections(cache, d), "paper", wavelet, "offline")
+        if objective(agg) > best_obj:
+            best, best_obj = d, objective(agg)
+    lobe_s = 2.0 * np.pi / profile.model.omega_p  # s, the identified lobe period
+    for timing, smooth, search in itertools.product(
+        TIMING_FEATURES, (0.5, 0.75, lobe_s, 1.0), ((2.0, 0.5), (1.0, 0.5), (1.0, 1.0), (0.5, 1.5))
+    ):
+        d = replace(best, timing=timing, smooth_s=float(smooth), onset_search_s=search)
+        d = _recentre(cache, d)
+        agg = score(train, _rule_detections(cache, d), "paper", wavelet, "offline")
+        if objective(agg) > best_obj:
+            best, best_obj = d, objective(agg)
+    print(
+        f"  paper/{wavelet}: peak {best.accel_peak_db:g} dB, drop {best.beta_drop_db:g} dB, "
+        f"timing {best.timing}, smooth {best.smooth_s:.2f} s, search {best.onset_search_s}, "
+        f"lag {best.decel_lag_s:.2f} s -> {best_obj:+.2f}"
     )
-    profile = replace(base, model=model)
-    for wavelet in WAVELETS:
-        best, best_obj = profile.decision_for(wavelet), -np.inf
-        for peak_db, drop_db in itertools.product((-24.0, -18.0, -12.0, -6.0), (2.0, 4.0, 6.0)):
-            d = replace(
-                DecisionParams.for_wavelet(wavelet), accel_peak_db=peak_db, beta_drop_db=drop_db
-            )
-            prof = replace(profile, decision={**profile.decision, wavelet: d})
-            agg, scores = evaluate(train, prof, "paper", wavelet)
-            prof = recentre_lag(prof, wavelet, scores)
-            agg, _ = evaluate(train, prof, "paper", wavelet)
-            if objective(agg) > best_obj:
-                best, best_obj = prof.decision_for(wavelet), objective(agg)
-        decisions[wavelet] = best
-        print(
-            f"  {wavelet}: peak {best.accel_peak_db:g} dB, drop {best.beta_drop_db:g} dB, "
-            f"lag {best.decel_lag_s:.2f} s -> {best_obj:+.2f}"
-        )
-    profile = replace(profile, decision=decisions)
+    return best
 
-    # Baselines: one threshold each.
+
+def _recentre(cache, d: DecisionParams) -> DecisionParams:
+    """Shift ``decel_lag_s`` by the median timing error of the near hits (within 1.5 s)."""
+    errors = []
+    for (tr, _, _), dets in zip(cache, _rule_detections(cache, d), strict=True):
+        if tr.t_contact_s is None or not dets:
+            continue
+        e = min((x.t_collision_s - tr.t_contact_s for x in dets), key=abs)
+        if abs(e) <= 1.5:
+            errors.append(e)
+    return replace(d, decel_lag_s=float(d.decel_lag_s + np.median(errors))) if errors else d
+
+
+def tune_baselines(profile: Profile, train: Sequence[Trial]) -> Profile:
+    """One threshold per baseline (training trials)."""
     grids = {
-        "accel-threshold": (
-            "accel_threshold",
-            AccelThresholdParams(),
-            "threshold_mps2",
-            (0.1, 0.2, 0.3, 0.5, 0.8, 1.2),
-        ),
-        "beta-threshold": (
-            "beta_threshold",
-            BetaThresholdParams(),
-            "threshold_per_s",
-            (1.0, 2.0, 5.0, 10.0, 20.0, 40.0),
-        ),
-        "cusum": ("cusum", CusumParams(), "threshold", (5.0, 9.0, 15.0, 25.0, 40.0, 60.0)),
+        "accel-threshold": ("accel_threshold", "threshold_mps2", (0.1, 0.2, 0.3, 0.5, 0.8, 1.2)),
+        "beta-threshold": ("beta_threshold", "threshold_per_s", (1.0, 2.0, 5.0, 10.0, 20.0, 40.0)),
+        "cusum": ("cusum", "threshold", (5.0, 9.0, 15.0, 25.0, 40.0, 60.0)),
     }
-    for method, (attr, default, name, values) in grids.items():
-        best_v, best_obj = getattr(default, name), -np.inf
+    defaults = {
+        "accel_threshold": AccelThresholdParams(),
+        "beta_threshold": BetaThresholdParams(),
+        "cusum": CusumParams(),
+    }
+    for method, (attr, name, values) in grids.items():
+        best_v, best_obj = getattr(defaults[attr], name), -np.inf
         for v in values:
-            prof = replace(profile, **{attr: replace(default, **{name: v})})
-            agg, _ = evaluate(train, prof, method, "paul")
+            prof = replace(profile, **{attr: replace(defaults[attr], **{name: v})})
+            agg = score(
+                train, run_method(train, prof, method, "paul", "online"), method, "paul", "online"
+            )
             if objective(agg) > best_obj:
                 best_v, best_obj = v, objective(agg)
-        profile = replace(profile, **{attr: replace(default, **{name: best_v})})
+        profile = replace(profile, **{attr: replace(defaults[attr], **{name: best_v})})
         print(f"  {method}: {name} = {best_v:g} -> {best_obj:+.2f}")
+    return profile
 
-    held = simulate([(h, s) for h in HELDOUT_HEIGHTS_MM for s in HELDOUT_SEEDS], args.workers)
-    results = {}
-    print(
-        f"held-out: {len(held)} trials, heights {HELDOUT_HEIGHTS_MM} mm, "
-        f"{len(HELDOUT_SEEDS)} seeds each"
+
+# -- the fast classifier ------------------------------------------------------------------
+
+POSITIVE_S = (0.15, 1.0)  # s after contact: samples labelled "contact within the last second"
+NEGATIVE_BEFORE_S = 0.25  # s, samples this long before contact (and no-contact trials): 0
+
+
+def trial_features(trials: Sequence[Trial], profile: Profile) -> list[np.ndarray]:
+    """Causal features per sample, (N, d) per trial (NaN rows where there are none)."""
+    out = []
+    names = feature_names(profile.features)
+    for tr in trials:
+        wf = WindowFeatures(tr.imu.dt, profile.features)
+        F = np.full((tr.imu.n, len(names)), np.nan)
+        for k in range(tr.imu.n):
+            f = wf.push(tr.imu.accel[k], tr.imu.gyro[k], float(tr.imu.motor[k]))
+            if f is not None:
+                F[k] = f
+        out.append(F)
+    return out
+
+
+def sample_labels(tr: Trial, F: np.ndarray) -> np.ndarray:
+    """1 in [t_c + POSITIVE_S], 0 before t_c - NEGATIVE_BEFORE_S or without contact, -1 else."""
+    t = tr.imu.t
+    ok = ~np.isnan(F[:, 0])
+    y = np.full(t.size, -1)
+    if tr.t_contact_s is None:
+        y[ok] = 0
+        return y
+    y[ok & (t < tr.t_contact_s - NEGATIVE_BEFORE_S)] = 0
+    y[ok & (t >= tr.t_contact_s + POSITIVE_S[0]) & (t <= tr.t_contact_s + POSITIVE_S[1])] = 1
+    return y
+
+
+def logistic_detections(trials, Fs, params: LogisticParams) -> list[list[Detection]]:
+    """The classifier's alarms (the same :class:`AlarmLogic` as the online detector)."""
+    out = []
+    for tr, F in zip(trials, Fs, strict=True):
+        ok = ~np.isnan(F[:, 0])
+        p = np.full(F.shape[0], np.nan)
+        p[ok] = probability(F[ok], params)
+        alarm = AlarmLogic(tr.imu.dt, params)
+        dets = []
+        for t, pk, u in zip(tr.imu.t.tolist(), p.tolist(), tr.imu.motor.tolist(), strict=True):
+            d = alarm.update(t, None if np.isnan(pk) else pk, u)
+            if d is not None:
+                dets.append(d)
+        out.append(dets)
+    return out
+
+
+def choose_lag(trials, Fs, params: LogisticParams) -> float:
+    """The lag_s that puts most first alarms' estimates inside the hit window (training)."""
+    sp = ScoringParams()
+    lat = np.array(
+        [
+            d[0].t_decision_s - tr.t_contact_s
+            for tr, d in zip(
+                trials, logistic_detections(trials, Fs, replace(params, lag_s=0.0)), strict=True
+            )
+            if tr.t_contact_s is not None and d
+        ]
     )
-    print(
-        f"{'method':>16} {'wavelet':>7} {'mode':>7} {'rate':>5} {'FA':>3} {'med err':>8} "
-        f"{'|err|':>6} {'latency':>8}"
+    if lat.size == 0:
+        return params.lag_s
+    lags = np.arange(-0.3, 1.0, 0.05)
+    centre = np.median(lat) - 0.5 * (sp.late_tolerance_s - sp.early_tolerance_s)
+    hits = [
+        np.sum((lat - c >= -sp.early_tolerance_s) & (lat - c <= sp.late_tolerance_s))
+        - 1e-3 * abs(c - centre)
+        for c in lags
+    ]
+    return float(np.round(lags[int(np.argmax(hits))], 3))
+
+
+def target_objective(agg: MethodScore) -> float:
+    """Issue 8's targets as one number: rate - 3 x FA/trial - latency excess over 0.5 s
+    (median) and 1.0 s (p95) - 0.05 x median latency (s; prefers the faster of equals)."""
+    med = agg.latency_median_s if agg.latency_median_s is not None else 2.0
+    p95 = agg.latency_p95_s if agg.latency_p95_s is not None else 2.0
+    return (
+        (agg.detection_rate or 0.0)
+        - 3.0 * (agg.false_alarms_per_trial or 0.0)
+        - max(0.0, med - 0.5)
+        - max(0.0, p95 - 1.0)
+        - 0.05 * med
     )
-    for method in ("paper", "beta-threshold", "accel-threshold", "cusum"):
-        for wavelet in WAVELETS if method == "paper" else ("paul",):
-            for mode in ("offline", "online"):
-                agg, _ = evaluate(held, profile, method, wavelet, mode)
-                results[f"{method}/{wavelet}/{mode}"] = agg.to_dict()
-                f = lambda x: "-" if x is None else f"{x:.2f}"  # noqa: E731
-                print(
-                    f"{method:>16} {wavelet:>7} {mode:>7} {f(agg.detection_rate):>5} "
-                    f"{agg.false_alarm_trials:>3} {f(agg.timing_error_median_s):>8} "
-                    f"{f(agg.timing_error_mean_abs_s):>6} {f(agg.latency_median_s):>8}"
-                )
-    profile = replace(
-        profile,
-        provenance={
-            "method": "experiments/tune_detector.py",
-            "paddysim_version": __version__,
-            "identification": {
-                "seeds": list(IDENT_SEEDS),
-                "height_mm": 0,
-                "fitted": list(fit.fitted),
-                "nis_mean": fit.nis_mean,
-                "use_gyro": True,
-            },
-            "training": {"heights_mm": list(TRAIN_HEIGHTS_MM), "seeds": list(TRAIN_SEEDS)},
-            "held_out": {
-                "heights_mm": list(HELDOUT_HEIGHTS_MM),
-                "seeds": list(HELDOUT_SEEDS),
-                "scores": results,
-            },
-            "objective": "detection rate - false-alarm-trial rate - 0.5 * mean |timing error| (s)",
+
+
+def tune_logistic(
+    profile: Profile, train: Sequence[Trial], val: Sequence[Trial]
+) -> tuple[LogisticParams, dict]:
+    """Fit on training trials; choose L2 and the alarm logic on validation trials."""
+    names = feature_names(profile.features)
+    Ftr, Fva = trial_features(train, profile), trial_features(val, profile)
+    X = np.vstack(Ftr)
+    Y = np.concatenate([sample_labels(tr, F) for tr, F in zip(train, Ftr, strict=True)])
+    keep = Y >= 0
+    best, best_obj, record = None, -np.inf, {}
+    for l2 in (1e-4, 1e-3, 1e-2):
+        mean, std, w, b = fit_logistic(X[keep], Y[keep], l2=l2)
+        base = LogisticParams(
+            feature_names=names,
+            mean=tuple(mean.tolist()),
+            std=tuple(std.tolist()),
+            weights=tuple(w.tolist()),
+            bias=b,
+        )
+        for p_on, n_confirm, rearm in itertools.product(
+            (0.3, 0.4, 0.5, 0.6, 0.7), (1, 2, 3, 5), (3.0, 6.0, 12.0)
+        ):
+            prm = replace(base, p_on=p_on, n_confirm=n_confirm, p_off=min(0.2, p_on), rearm_s=rearm)
+            prm = replace(prm, lag_s=choose_lag(train, Ftr, prm))
+            agg = score(val, logistic_detections(val, Fva, prm), "logistic", "-", "online")
+            if target_objective(agg) > best_obj:
+                best, best_obj = prm, target_objective(agg)
+                record = {"l2": l2, "validation": agg.to_dict(), "objective": best_obj}
+    assert best is not None
+    print(
+        f"  logistic: l2 {record['l2']:g}, p_on {best.p_on:g}, n_confirm {best.n_confirm}, "
+        f"rearm {best.rearm_s:g} s, lag {best.lag_s:.2f} s -> validation {best_obj:+.3f}"
+    )
+    record.update(
+        training_samples=int(keep.sum()),
+        positive_samples=int((Y == 1).sum()),
+        label_window_s=list(POSITIVE_S),
+        negative_before_s=NEGATIVE_BEFORE_S,
+    )
+    return best, record
+
+
+# -- held-out tables ----------------------------------------------------------------------
+
+#: (method, wavelet, mode) rows of the held-out tables.
+TABLE_ROWS = (
+    [("paper", "paul", "offline")]
+    + [("paper", w, "online") for w in WAVELET_NAMES]
+    + [(m, "paul", "online") for m in METHODS if m != "paper"]
+)
+
+
+def held_out(profile: Profile, test: Sequence[Trial]) -> dict[str, MethodScore]:
+    """Every table row on the nominal and the perturbed test trials."""
+    results: dict[str, MethodScore] = {}
+    groups = {
+        "nominal": [t for t in test if not t.spec.perturbed],
+        "perturbed": [t for t in test if t.spec.perturbed],
+    }
+    for (method, wavelet, mode), (cond, trials) in tqdm(
+        list(itertools.product(TABLE_ROWS, groups.items())), desc="held-out", unit="row"
+    ):
+        if trials:
+            dets = run_method(trials, profile, method, wavelet, mode)
+            results[f"{method}/{wavelet}/{mode}/{cond}"] = score(
+                trials, dets, method, wavelet, mode
+            )
+    return results
+
+
+def _f(x: float | None, fmt: str = ".2f") -> str:
+    return "-" if x is None else format(x, fmt)
+
+
+def tables_markdown(results: dict[str, MethodScore], test: Sequence[Trial]) -> str:
+    """The held-out tables (overall, then detection rate and median latency per height)."""
+    n_nom = sum(not t.spec.perturbed for t in test)
+    lines = [
+        DOCS_BEGIN,
+        "",
+        f"Test seeds {SEED_RANGES['test'][0]}-{SEED_RANGES['test'][1]} ({len(test)} trials, "
+        f"{n_nom} nominal, {len(test) - n_nom} perturbed); hit = estimate within [-0.25, +1.0] s "
+        "of contact; latency = decision time - contact time of the hits (offline: the end of "
+        "the trace).",
+        "",
+        "| method | wavelet | mode | physics | trials | detection rate | FA / trial "
+        "| median \\|error\\| | latency median | latency p95 |",
+        "|---|---|---|---|---|---|---|---|---|---|",
+    ]
+    for key, s in results.items():
+        method, wavelet, mode, cond = key.split("/")
+        lines.append(
+            f"| {method} | {wavelet if method == 'paper' else '-'} | {mode} | {cond} "
+            f"| {s.n_trials} | {_f(s.detection_rate)} | {_f(s.false_alarms_per_trial)} "
+            f"| {_f(s.abs_error_median_s)} s | {_f(s.latency_median_s)} s "
+            f"| {_f(s.latency_p95_s)} s |"
+        )
+    heights = sorted({t.spec.height_mm for t in test if t.spec.height_mm > 0})
+    lines += [
+        "",
+        "Per height: detection rate / median latency (s); 0 mm: false alarms per trial.",
+        "",
+    ]
+    lines.append(
+        "| method | mode | physics | 0 mm FA | " + " | ".join(f"{h:g} mm" for h in heights) + " |"
+    )
+    lines.append("|---|---|---|---|" + "---|" * len(heights))
+    for key, s in results.items():
+        method, wavelet, mode, cond = key.split("/")
+        zero = s.heights.get(0.0)
+        cells = []
+        for h in heights:
+            hs = s.heights.get(float(h))
+            cells.append(
+                "-" if hs is None else f"{_f(hs.detection_rate)} / {_f(hs.latency_median_s, '.1f')}"
+            )
+        name = f"{method}/{wavelet}" if method == "paper" else method
+        lines.append(
+            f"| {name} | {mode} | {cond} | {_f(zero.false_alarms_per_trial) if zero else '-'} | "
+            + " | ".join(cells)
+            + " |"
+        )
+    if FAILURES:
+        lines += ["", "Detector failures on test trials (diverged EKF, scored as misses): "]
+        lines += [f"{m} on {t}" for m, t in sorted(set(FAILURES))]
+    lines += ["", DOCS_END]
+    return "\n".join(lines)
+
+
+def _nearest_band_peak(tr: Trial, profile: Profile) -> tuple[float, float]:
+    """Offset (s) of the 2-8 s a_x band-power peak nearest to contact, and its height (dB),
+    whatever the rule's thresholds (why the rule's timing cannot be better than this)."""
+    d = profile.decision_for("paul")
+    try:
+        est = run_filter(tr.imu, profile.model, use_gyro=profile.use_gyro)
+        db = band_powers(est.a_x, est.beta, tr.imu.dt, wavelet="paul", decision=d).accel_db
+    except ValueError:  # a diverged filter
+        return math.nan, math.nan
+    peaks, _ = find_peaks(db)
+    if peaks.size == 0:
+        return math.nan, math.nan
+    k = peaks[np.argmin(np.abs(tr.imu.t[peaks] - tr.t_contact_s))]
+    return float(tr.imu.t[k] - tr.t_contact_s), float(db[k])
+
+
+def offline_timing_markdown(profile: Profile, test: Sequence[Trial]) -> str:
+    """Issue 8 item 4: the paper's offline collision time against contact, per height.
+
+    Per trial with contact the detection nearest to contact within +-2 s (``found``);
+    error = estimate - contact time.  Beside it, where the 2-8 s band peak nearest to
+    contact lies (median and 10-90 % range) and how high it is, against the threshold."""
+    thr = profile.decision_for("paul").accel_peak_db
+    lines = [
+        "",
+        "The paper's rule offline (Paul), timing per height on the same test trials: found = a "
+        "detection within +-2 s of contact; error = estimate - contact; band peak = the 2-8 s "
+        f"a_x band-power peak nearest to contact (offset median [10 %, 90 %], height median; "
+        f"the rule's threshold is {thr:g} dB).",
+        "",
+        "| height | physics | found | median error | max \\|error\\| | within 0.25 s "
+        "| band peak offset | band peak height |",
+        "|---|---|---|---|---|---|---|---|",
+    ]
+    for perturbed in (False, True):
+        trials = [t for t in test if t.spec.perturbed == perturbed and t.t_contact_s is not None]
+        dets = run_method(trials, profile, "paper", "paul", "offline")
+        for h in sorted({t.spec.height_mm for t in trials}):
+            errs, peaks = [], []
+            for tr, d in zip(trials, dets, strict=True):
+                if tr.spec.height_mm != h:
+                    continue
+                peaks.append(_nearest_band_peak(tr, profile))
+                near = [x.t_collision_s - tr.t_contact_s for x in d]
+                near = [e for e in near if abs(e) <= 2.0]
+                if near:
+                    errs.append(min(near, key=abs))
+            e, pk = np.array(errs), np.array(peaks)
+            off = pk[:, 0][np.isfinite(pk[:, 0])]
+            lines.append(
+                f"| {h:g} mm | {'perturbed' if perturbed else 'nominal'} | {len(errs)}/{len(pk)} | "
+                f"{_f(float(np.median(e)) if e.size else None)} s | "
+                f"{_f(float(np.max(np.abs(e))) if e.size else None)} s | "
+                f"{int(np.sum(np.abs(e) <= 0.25))}/{len(pk)} | "
+                f"{_f(float(np.median(off)) if off.size else None, '+.2f')} "
+                f"[{_f(float(np.percentile(off, 10)) if off.size else None, '+.1f')}, "
+                f"{_f(float(np.percentile(off, 90)) if off.size else None, '+.1f')}] s | "
+                f"{_f(float(np.nanmedian(pk[:, 1])) if off.size else None, '.1f')} dB |"
+            )
+    return "\n".join(lines)
+
+
+def write_docs(path: Path, block: str) -> None:
+    """Replace the generated block in ``path`` (append it under a heading when absent)."""
+    text = path.read_text()
+    if DOCS_BEGIN in text and DOCS_END in text:
+        head, rest = text.split(DOCS_BEGIN, 1)
+        text = head + block + rest.split(DOCS_END, 1)[1]
+    else:
+        text = (
+            text.rstrip("\n")
+            + "\n\n## Held-out scores (generated by experiments/tune_detector.py)\n\n"
+            + block
+            + "\n"
+        )
+    with atomic_path(path) as tmp:
+        tmp.write_text(text)
+
+
+def provenance(sets, fit, record, results, fingerprint: str) -> dict:
+    """The profile's provenance record."""
+    return {
+        "method": "experiments/tune_detector.py",
+        "paddysim_version": __version__,
+        "physics_fingerprint": fingerprint,
+        "seed_ranges": {k: list(v) for k, v in SEED_RANGES.items()},
+        "identification": {
+            "seeds": [s.seed for s in IDENT_SPECS],
+            "height_mm": 0,
+            "fitted": list(fit.fitted),
+            "nis_mean": fit.nis_mean,
+            "use_gyro": True,
         },
+        "sets": {
+            name: {
+                "trials": len(specs),
+                "perturbed": sum(s.perturbed for s in specs),
+                "seeds": [min(s.seed for s in specs), max(s.seed for s in specs)],
+            }
+            for name, specs in sets.items()
+        },
+        "logistic": record,
+        "objective": "paper and baselines: detection rate - FA/trial - 0.5 x mean |timing "
+        "error| (training); logistic: rate - 3 FA/trial - latency excess over 0.5 s median "
+        "/ 1.0 s p95 (validation)",
+        "held_out": {"scores": {k: v.to_dict() for k, v in results.items()}},
+    }
+
+
+#: Trials whose traces are hashed into the profile (training seeds used nowhere else): a code
+#: change that keeps them byte-identical needs only a new fingerprint (``--refingerprint``).
+REFERENCE_SPECS = (
+    TrialSpec(height_mm=50, seed=10_004),
+    TrialSpec(height_mm=60, seed=10_005, perturbed=True),
+    TrialSpec(height_mm=0, seed=10_006, perturbed=True),
+)
+
+
+def trace_digest() -> str:
+    """SHA-256 (16 hex) of the reference trials' IMU arrays, contact time and outcome."""
+    h = hashlib.sha256()
+    for spec in REFERENCE_SPECS:
+        if spec.perturbed and not perturbation_available():
+            continue
+        r = run_trial(trial_config(spec), spec.seed)
+        for a in (r.imu.t, r.imu.accel, r.imu.gyro):
+            h.update(np.ascontiguousarray(a, dtype=np.float64).tobytes())
+        h.update(json.dumps([r.summary.t_contact_s, r.summary.stranded]).encode())
+    return h.hexdigest()[:16]
+
+
+def refingerprint(path: Path) -> None:
+    """After a behaviour-preserving change of the physics code: re-simulate the reference
+    trials; if their traces equal the profile's digest, store the new fingerprint only.
+    A profile without a digest gets one when its fingerprint is still current."""
+    profile = load_profile(path)
+    prov = dict(profile.provenance)
+    digest, fingerprint = trace_digest(), physics_fingerprint()
+    if "trace_digest" in prov:
+        if prov["trace_digest"] != digest:
+            raise SystemExit(f"traces changed ({digest} != {prov['trace_digest']}): re-tune")
+    elif prov.get("physics_fingerprint") != fingerprint:
+        raise SystemExit("profile has no trace digest and its physics is not current: re-tune")
+    prov.update(physics_fingerprint=fingerprint, trace_digest=digest)
+    save_profile(replace(profile, provenance=prov), path)
+    print(f"{path}: fingerprint {fingerprint}, trace digest {digest}")
+
+
+def main(argv: Sequence[str] | None = None) -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--workers", type=int, default=1)
+    ap.add_argument("--cache", type=Path, default=ROOT / "experiments" / "results" / "tune_cache")
+    ap.add_argument(
+        "--out", type=Path, default=ROOT / "src" / "detector" / "profiles" / "paddysim.json"
     )
+    ap.add_argument("--docs", type=Path, default=ROOT / "docs" / "detector.md")
+    ap.add_argument("--no-perturb", action="store_true", help="nominal physics only")
+    ap.add_argument(
+        "--refingerprint",
+        action="store_true",
+        help="only re-fingerprint --out after a change that keeps the reference traces identical",
+    )
+    args = ap.parse_args(argv)
+    if args.refingerprint:
+        refingerprint(args.out)
+        return
+    t0 = time.perf_counter()
+    fingerprint = physics_fingerprint()
+    perturb = perturbation_available() and not args.no_perturb
+    print(f"physics fingerprint {fingerprint}; perturbed trials: {perturb}")
+    sets = plan_sets(perturb)
+    run: Callable[[str, Sequence[TrialSpec]], list[Trial]] = lambda name, specs: simulate(  # noqa: E731
+        specs, args.workers, args.cache, name
+    )
+    fit = identify_model(run("identification", IDENT_SPECS), args.cache)
+    print(
+        "  identified: "
+        + ", ".join(f"{k}={getattr(fit.params, k):.4g}" for k in fit.fitted)
+        + f" (NIS {fit.nis_mean:.2f})"
+    )
+    train = run("training", sets["training"])
+    profile = tune_filter(Profile(name="paddysim", model=fit.params, use_gyro=True), train)
+    profile = replace(profile, decision={w: tune_rule(profile, train, w) for w in WAVELET_NAMES})
+    profile = tune_baselines(profile, train)
+    logistic, record = tune_logistic(profile, train, run("validation", sets["validation"]))
+    profile = replace(profile, logistic=logistic)
+    test = run("test", sets["test"])
+    FAILURES.clear()
+    results = held_out(profile, test)
+    block = tables_markdown(results, test).replace(
+        DOCS_END, offline_timing_markdown(profile, test) + "\n\n" + DOCS_END
+    )
+    print(block)
+    prov = provenance(sets, fit, record, results, fingerprint)
+    profile = replace(profile, provenance={**prov, "trace_digest": trace_digest()})
+    if args.out.is_file():  # the risk section is RISK's (experiments/train_risk.py): keep it
+        profile = replace(profile, risk=load_profile(args.out).risk)
     save_profile(profile, args.out)
-    print(f"wrote {args.out} ({time.perf_counter() - t0:.0f} s)")
+    write_docs(args.docs, block)
     assert profile_to_dict(profile)["name"] == "paddysim"
+    print(f"wrote {args.out} and {args.docs} ({time.perf_counter() - t0:.0f} s)")
 
 
 if __name__ == "__main__":

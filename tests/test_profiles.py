@@ -2,14 +2,19 @@
 
 from __future__ import annotations
 
+import importlib.util
 import json
+import sys
 from dataclasses import replace
+from pathlib import Path
 
 import numpy as np
 import pytest
+from scipy.stats import binom, poisson
 
 from _synthetic import collision_trace
-from detector.pipeline import detect
+from detector.detect import run_online
+from detector.pipeline import detect, make_detector
 from detector.profiles import (
     Profile,
     load_profile,
@@ -18,6 +23,8 @@ from detector.profiles import (
     save_profile,
 )
 from paddysim.cli import main
+from paddysim.runner import run_trial
+from paddysim.scoring import ScoringParams, match_detections
 
 
 def test_round_trip_through_json(tmp_path) -> None:
@@ -35,7 +42,8 @@ def test_shipped_profile_records_its_provenance() -> None:
     prov = prof.provenance
     assert prov["method"] == "experiments/tune_detector.py"
     assert prov["identification"]["nis_mean"] > 0
-    assert "paper/paul/online" in prov["held_out"]["scores"]
+    assert "paper/paul/online/nominal" in prov["held_out"]["scores"]
+    assert prov["logistic"]["training_samples"] > 0 and prof.logistic.weights
     # Identified, not the placeholders: the pitch frequency comes from the trials.
     assert prof.model.omega_p != load_profile("synthetic").model.omega_p
 
@@ -79,3 +87,91 @@ def test_cli_rejects_a_bad_profile(tmp_path, capsys) -> None:
     assert main(["detect", str(f), "--profile", "nope"]) == 2
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and "--profile" in err[0]
+
+
+# -- the shipped profile against the simulator ---------------------------------------------
+
+_ROOT = Path(__file__).resolve().parents[1]
+#: Seeds of the fresh-trial regression check: inside the test range (30000-39999), never
+#: used for tuning or choosing, and not among the held-out table's trials (30000-35999 used).
+REGRESSION_SEEDS = range(39_900, 39_999)
+
+
+def _tuning_script():
+    """experiments/tune_detector.py as a module (the physics fingerprint has one home)."""
+    spec = importlib.util.spec_from_file_location(
+        "tune_detector", _ROOT / "experiments" / "tune_detector.py"
+    )
+    assert spec is not None and spec.loader is not None
+    module = importlib.util.module_from_spec(spec)
+    sys.modules[spec.name] = module  # dataclasses resolve their module by name
+    spec.loader.exec_module(module)
+    return module
+
+
+def test_profile_was_tuned_on_the_current_physics() -> None:
+    """Fails when the MJCF, the ridge / scene / outcome defaults or the ridge / outcome code
+    changed since experiments/tune_detector.py wrote the shipped profile."""
+    tuned = load_profile("paddysim").provenance.get("physics_fingerprint")
+    now = _tuning_script().physics_fingerprint()
+    assert tuned == now, (
+        f"the physics changed (fingerprint {now}, profile tuned on {tuned}): re-run "
+        "experiments/tune_detector.py to re-tune src/detector/profiles/paddysim.json (or, "
+        "for a change that keeps the traces byte-identical, its --refingerprint)"
+    )
+
+
+def test_fingerprint_sees_a_physics_change(monkeypatch) -> None:
+    script = _tuning_script()
+    before = script.physics_fingerprint()
+    changed = replace(script.OutcomeParams(), contact_threshold=0.5)  # N, another contact rule
+    monkeypatch.setattr(script, "OutcomeParams", lambda: changed)
+    assert script.physics_fingerprint() != before
+
+
+def test_shipped_profile_detects_fresh_mujoco_trials() -> None:
+    """A handful of fresh simulated trials (nominal, and perturbed when available): the
+    fast online method must not fall below its documented held-out detection rate (the
+    binomial 1 % quantile for this many trials) nor raise more false alarms than its
+    documented rate allows (Poisson 99 % quantile), and it must stay causal."""
+    script = _tuning_script()
+    profile = load_profile("paddysim")
+    documented = profile.provenance["held_out"]["scores"]
+    heights = (40.0, 50.0, 60.0, 0.0, 0.0)
+    conditions = [False, True] if script.perturbation_available() else [False]
+    seeds = iter(REGRESSION_SEEDS)
+    for perturbed in conditions:
+        ref = documented[f"logistic/paul/online/{'perturbed' if perturbed else 'nominal'}"]
+        hits, n_contact, false_alarms = 0, 0, 0
+        for h in heights:
+            spec = script.TrialSpec(height_mm=h, seed=next(seeds), perturbed=perturbed)
+            r = run_trial(script.trial_config(spec), spec.seed)
+            dets = detect(r.imu, method="logistic", mode="online", profile=profile).detections
+            t_c = r.summary.t_contact_s
+            hit, fa = match_detections(dets, t_c, ScoringParams())
+            hits += hit is not None
+            n_contact += t_c is not None
+            false_alarms += fa
+            if h == 50.0:
+                _assert_causal(r.imu, profile, dets)
+        need = binom.ppf(0.01, n_contact, ref["detection_rate"])
+        allowed = poisson.ppf(0.99, len(heights) * ref["false_alarms_per_trial"])
+        assert hits >= need, (perturbed, hits, n_contact, ref["detection_rate"])
+        assert false_alarms <= allowed, (perturbed, false_alarms, ref["false_alarms_per_trial"])
+
+
+def _assert_causal(trace, profile, full) -> None:
+    """Truncated traces give the same online detections up to each cut."""
+    assert full, "the 50 mm trial should be detected"
+    for t_cut in (full[0].t_decision_s - trace.dt, full[0].t_decision_s, 8.0):
+        n = int(np.searchsorted(trace.t, t_cut, side="right"))
+        cut = replace(
+            trace,
+            t=trace.t[:n],
+            accel=trace.accel[:n],
+            gyro=trace.gyro[:n],
+            angles=None if trace.angles is None else trace.angles[:n],
+            motor=trace.motor[:n],
+        )
+        online = make_detector("logistic", profile=profile).online(trace.dt)
+        assert run_online(online, cut) == tuple(d for d in full if d.t_decision_s <= cut.t[-1])

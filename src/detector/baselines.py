@@ -182,7 +182,10 @@ class OnlineCusum:
         """Add one sample (t s; accel m/s^2 and gyro rad/s in the sensor frame, (3,))."""
         state = self._feed.push(accel, gyro, u_m)
         assert state.innovation is not None and state.S is not None
-        e = float(state.innovation[0]) / math.sqrt(float(state.S[0, 0]))  # whitened X'
+        s00 = float(state.S[0, 0])
+        # whitened X' innovation; a filter that lost positive definiteness (diverged) gives
+        # no evidence rather than a crash
+        e = float(state.innovation[0]) / math.sqrt(s00) if s00 > 0.0 else 0.0
         if not self._clock.allowed(t, u_m):
             self._g, self._t_zero = 0.0, t
             return []

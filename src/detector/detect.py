@@ -133,7 +133,7 @@ class DetectionResult:
     """What every detector returns (see :func:`detector.pipeline.detect`).
 
     Attributes:
-        method: "paper", "beta-threshold", "accel-threshold" or "cusum".
+        method: one of :data:`detector.pipeline.METHODS`.
         wavelet: mother wavelet name used for the series ("paul", ...).
         mode: "offline" or "online".
         detections: detected collisions in time order.
