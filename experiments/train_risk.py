@@ -66,7 +66,7 @@ PERTURBED_OFFSET = 5_000  # perturbed trials: seeds base + 5000 + i (same range)
 
 HIT_WINDOW_S = (-0.25, 1.0)  # s, detection vs true contact (paddysim score default)
 KNOWN_BY_S = 1.0  # s after the true contact (issue 9 target)
-HORIZONS_S = (0.6, 0.7, 0.8, 0.9, 1.0)
+HORIZONS_S = (0.5, 0.6, 0.7, 0.8, 0.9, 1.0, 1.1, 1.2, 1.3)  # s after the offset contact time
 L2_GRID = (0.1, 1.0, 10.0, 30.0)
 TRUTH_JITTER_S = 0.1  # s, std of the contact-time error of the "truth" pseudo-detector
 MIN_KNOWN = 0.90
@@ -221,11 +221,11 @@ def matched(trial: dict[str, Any], dets: tuple[Detection, ...]) -> Detection | N
     return None
 
 
-def _template(horizon_s: float) -> RiskModel:
+def _template(horizon_s: float, offset_s: float) -> RiskModel:
     """A neutral model carrying only the feature windows (to compute features)."""
     k = len(FEATURE_NAMES)
     return RiskModel(
-        features=RiskFeatureParams(horizon_s=horizon_s),
+        features=RiskFeatureParams(horizon_s=horizon_s, contact_offset_s=offset_s),
         names=FEATURE_NAMES,
         mean=(0.0,) * k,
         scale=(1.0,) * k,
@@ -247,9 +247,11 @@ class Rows:
     index: np.ndarray  # (n,) trial index within the split
 
 
-def rows(trials: list[dict[str, Any]], dets: list[Detection | None], horizon_s: float) -> Rows:
+def rows(
+    trials: list[dict[str, Any]], dets: list[Detection | None], horizon_s: float, offset_s: float
+) -> Rows:
     """Features at each matched detection (NaN rows dropped)."""
-    model = _template(horizon_s)
+    model = _template(horizon_s, offset_s)
     X, y, h, pert, lat, idx = [], [], [], [], [], []
     n_contact = 0
     for i, (tr, d) in enumerate(zip(trials, dets, strict=True)):
@@ -281,14 +283,20 @@ def rows(trials: list[dict[str, Any]], dets: list[Detection | None], horizon_s: 
     )
 
 
-def fit_model(train: Rows, horizon_s: float, l2: float) -> RiskModel:
+def contact_offset(trials: list[dict[str, Any]], dets: list[Detection | None]) -> float:
+    """Median of true minus detected contact time over the matched detections, s."""
+    err = [t["t_contact_s"] - d.t_collision_s for t, d in zip(trials, dets, strict=True) if d]
+    return float(np.median(err)) if err else 0.0
+
+
+def fit_model(train: Rows, horizon_s: float, offset_s: float, l2: float) -> RiskModel:
     """L2 logistic regression on standardised training features."""
     mean = train.X.mean(axis=0)
     scale = train.X.std(axis=0)
     scale = np.where(scale > 0.0, scale, 1.0)
     w, w0 = fit_logistic((train.X - mean) / scale, train.y, l2=l2)
     return RiskModel(
-        features=RiskFeatureParams(horizon_s=horizon_s),
+        features=RiskFeatureParams(horizon_s=horizon_s, contact_offset_s=offset_s),
         names=FEATURE_NAMES,
         mean=tuple(float(x) for x in mean),
         scale=tuple(float(x) for x in scale),
@@ -392,6 +400,24 @@ def table_md(res: dict[str, Any]) -> str:
     return "\n".join(lines) + "\n"
 
 
+def height_table_md(r: Rows, p: np.ndarray) -> str:
+    """Per height: estimates, stranded, mean and range of p_stranded (nominal / perturbed)."""
+    lines = [
+        "| height mm | physics | estimates | stranded | mean p_stranded | min-max |",
+        "|---|---|---|---|---|---|",
+    ]
+    for h in sorted(set(r.h.tolist())):
+        for name, pert in (("nominal", False), ("perturbed", True)):
+            sel = (r.h == h) & (r.perturbed == pert)
+            if not sel.any():
+                continue
+            lines.append(
+                f"| {h:g} | {name} | {int(sel.sum())} | {int(r.y[sel].sum())} | "
+                f"{p[sel].mean():.2f} | {p[sel].min():.2f}-{p[sel].max():.2f} |"
+            )
+    return "\n".join(lines) + "\n"
+
+
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--workers", type=int, default=2)
@@ -404,6 +430,7 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--cache", type=Path, default=DEFAULT_CACHE)
     ap.add_argument("--profile", default="paddysim")
     ap.add_argument("--no-write-profile", action="store_true")
+    ap.add_argument("--out-dir", type=Path, default=OUT_DIR, help="held-out table and figure")
     ap.add_argument(
         "--verify", action="store_true", help="re-simulate one cached trial per split and compare"
     )
@@ -433,13 +460,17 @@ def main(argv: list[str] | None = None) -> int:
     d_train, d_val = match(train, "detect train"), match(val, "detect val")
     best: tuple[float, RiskModel, Rows] | None = None
     grid: list[dict[str, Any]] = []
+    offset = round(contact_offset(train, d_train), 3)
+    print(f"contact offset (median true - detected contact, training): {offset:+.3f} s")
     for horizon in HORIZONS_S:
-        r_tr, r_va = rows(train, d_train, horizon), rows(val, d_val, horizon)
+        if horizon + offset > RiskFeatureParams().max_horizon_s:
+            continue
+        r_tr, r_va = rows(train, d_train, horizon, offset), rows(val, d_val, horizon, offset)
         known = float(np.mean(r_va.t_risk_after_contact <= KNOWN_BY_S + 1e-9)) * (
             len(r_va.y) / max(r_va.n_trials, 1)
         )
         for l2 in L2_GRID:
-            m = fit_model(r_tr, horizon, l2)
+            m = fit_model(r_tr, horizon, offset, l2)
             p = predict(m, r_va)
             s = scores(r_va, p)
             obj = s["auc"] - s["brier"]
@@ -458,7 +489,7 @@ def main(argv: list[str] | None = None) -> int:
     logits = np.array([model.logit(x) for x in r_va.X])
     a, b = fit_platt(logits, r_va.y)
     model = replace(model, platt_a=a, platt_b=b)
-    n_tr = rows(train, d_train, model.horizon_s)
+    n_tr = rows(train, d_train, model.horizon_s, offset)
     print(
         f"chosen: horizon {model.horizon_s} s, Platt a={a:.3f} b={b:.3f}; "
         f"coef {dict(zip(FEATURE_NAMES, np.round(model.coef, 3), strict=True))}"
@@ -491,7 +522,7 @@ def main(argv: list[str] | None = None) -> int:
     if not args.skip_test:
         test = load(args.report_on)
         d_te = match(test, "detect test")
-        r_te = rows(test, d_te, model.horizon_s)
+        r_te = rows(test, d_te, model.horizon_s, offset)
         p = predict(model, r_te)
         held: dict[str, Any] = {}
         for name, sel in (
@@ -511,15 +542,16 @@ def main(argv: list[str] | None = None) -> int:
         held["seeds"] = "30000-39999"
         held["heights_mm"] = list(TEST_HEIGHTS_MM)
         provenance["heldout"] = held
-        OUT_DIR.mkdir(parents=True, exist_ok=True)
-        md = table_md(held)
+        out_dir = args.out_dir
+        out_dir.mkdir(parents=True, exist_ok=True)
+        md = table_md(held) + "\n" + height_table_md(r_te, p)
         print(md)
-        with atomic_path(OUT_DIR / "heldout.md") as tmp:
+        with atomic_path(out_dir / "heldout.md") as tmp:
             tmp.write_text(md)
         figure(
             r_te,
             p,
-            OUT_DIR / "reliability.png",
+            out_dir / "reliability.png",
             f"stranding risk at t_c + {model.horizon_s:.1f} s, detector '{args.method}', "
             f"held-out seeds 30000-39999",
         )
@@ -535,9 +567,13 @@ def main(argv: list[str] | None = None) -> int:
                 r_te.h, r_te.perturbed, r_te.y, p, r_te.t_risk_after_contact, strict=True
             )
         ]
-        with atomic_path(OUT_DIR / "heldout.json") as tmp:
-            tmp.write_text(json.dumps({"summary": held, "trials": per_trial}, indent=1) + "\n")
+        with atomic_path(out_dir / "heldout.json") as tmp:
+            doc = {"summary": held, "validation_grid": grid, "trials": per_trial}
+            tmp.write_text(json.dumps(doc, indent=1) + "\n")
     model = replace(model, provenance={k: v for k, v in provenance.items() if k != "grid"})
+    args.out_dir.mkdir(parents=True, exist_ok=True)
+    with atomic_path(args.out_dir / "risk_model.json") as tmp:
+        tmp.write_text(json.dumps(model.to_dict(), indent=2, sort_keys=True) + "\n")
     if not args.no_write_profile:
         path = PROFILE_DIR / f"{args.profile}.json"
         data = json.loads(path.read_text())

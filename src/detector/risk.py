@@ -1,13 +1,15 @@
 """Stranding risk of a detected collision, from the first second of IMU data after it.
 
 After each online collision detection the estimator computes a few physically meaningful
-features of the IMU signals around the detection's estimated contact time ``t_c`` (all
+features of the IMU signals around the contact time ``t_c`` (the detection's estimate plus
+a calibrated ``contact_offset_s`` that removes the detector's timing bias; all
 from the sensor-frame specific force and the gyro's pitch rate, nothing from a simulator)
 and turns them into ``p_stranded`` with a logistic model (a Platt-calibrated linear score):
 ``p = 1 / (1 + exp(-(a * z + b)))`` with ``z = w . (f - mean) / scale + w0``.
 
-The estimate is made at ``t_c + horizon_s`` (``horizon_s`` <= 1.0 s), or at the detection's
-decision time when that is later, using only samples up to ``t_c + horizon_s``: it is
+The estimate is made at ``t_c + horizon_s`` (at most 1.0 s after the detection's estimated
+collision time), or at the detection's decision time when that is later, using only
+samples up to ``t_c + horizon_s``: it is
 causal (a truncation test checks it) and the offline helper gives identical numbers.
 
 Features (frames and signs as in docs/detector.md: X' forward, Z' up, gyro Y' > 0 is
@@ -79,7 +81,11 @@ class RiskFeatureParams:
     the lobe period is ~0.9 s (8 lobes at ~8 rpm under load).
     """
 
-    horizon_s: float = 0.8  # s, evaluation time after t_c (<= max_horizon_s); [cal] train_risk
+    horizon_s: float = 0.8  # s, evaluation time after t_c; [cal] chosen by train_risk
+    # s, added to the detection's t_collision_s to give the contact time t_c the windows are
+    # anchored on: corrects a detector's timing bias [cal: median of true minus detected
+    # contact time on the training trials, experiments/train_risk.py]
+    contact_offset_s: float = 0.0
     pre_s: float = 2.0  # s, data before t_c used (pre-contact lobe oscillation) [design]
     impact_lead_s: float = 0.25  # s, impact search starts this long before t_c [design]
     impact_search_s: float = 0.5  # s, impact search ends this long after t_c [design]
@@ -93,10 +99,13 @@ class RiskFeatureParams:
     max_horizon_s: float = 1.0  # s [issue 9]
 
     def __post_init__(self) -> None:
-        if not (0.0 < self.horizon_s <= self.max_horizon_s):
+        if not (
+            0.0 < self.horizon_s and self.horizon_s + self.contact_offset_s <= self.max_horizon_s
+        ):
             raise ValueError(
-                f"RiskFeatureParams.horizon_s must be in (0, {self.max_horizon_s}] s, "
-                f"got {self.horizon_s}"
+                "RiskFeatureParams.horizon_s must be > 0 and horizon_s + contact_offset_s <= "
+                f"{self.max_horizon_s} s (the estimate is due at most 1 s after the detection's "
+                f"collision time), got {self.horizon_s} + {self.contact_offset_s}"
             )
         for name in ("pre_s", "impact_lead_s", "impact_search_s", "lift_window_s"):
             if getattr(self, name) < 0.0:
@@ -217,8 +226,9 @@ class RiskEstimate:
 
     Attributes:
         t_collision_s: the detection's estimated contact time, s from the trace start.
-        t_risk_s: time at which the estimate was made, s (a sample time; the first
-            sample at or after max(t_collision_s + horizon_s, the detection's decision)).
+        t_risk_s: time at which the estimate was made, s (a sample time; the first sample
+            at or after max(t_collision_s + contact_offset_s + horizon_s, the detection's
+            decision)).
         p_stranded: probability that this collision strands the robot, in [0, 1].
         features: the feature values (FEATURE_NAMES, SI units).
     """
@@ -245,18 +255,19 @@ def risk_features(
 ) -> FloatArray:
     """The risk features (FEATURE_NAMES order, SI units) for a contact at ``t_collision_s``.
 
-    Uses only the samples with ``t_c - pre_s <= t <= t_c + horizon_s`` (so it may be given
-    more). NaN for a feature whose window holds no sample.
+    Uses only the samples with ``t_c - pre_s <= t <= t_c + horizon_s``, where ``t_c =
+    t_collision_s + contact_offset_s`` (so it may be given more). NaN for a feature whose
+    window holds no sample.
 
     Args:
         t: sample times, s, shape (N,), increasing.
         accel: specific force in the sensor frame (X', Y', Z'), m/s^2, shape (N, 3).
         gyro: angular rate in the sensor frame, rad/s, shape (N, 3); column 1 = pitch rate.
-        t_collision_s: estimated contact time, s.
+        t_collision_s: the detection's estimated contact time, s.
         params: the windows.
     """
     p = params
-    tc = float(t_collision_s)
+    tc = float(t_collision_s) + p.contact_offset_s
     t_end = tc + p.horizon_s
     t = np.asarray(t, dtype=float)
     sel = (t >= tc - p.pre_s - _TIME_TOL_S) & (t <= t_end + _TIME_TOL_S)
@@ -316,7 +327,8 @@ def _estimate(
 
 def _due(model: RiskModel, det: Detection) -> float:
     """Earliest time at which the estimate for ``det`` can be made, s."""
-    return max(det.t_collision_s + model.horizon_s, det.t_decision_s)
+    f = model.features
+    return max(det.t_collision_s + f.contact_offset_s + f.horizon_s, det.t_decision_s)
 
 
 class OnlineRisk:
