@@ -229,7 +229,8 @@ def figures_section(fig7: Sequence[Any], notes: Sequence[str]) -> str:
         contact = "no contact" if s.t_contact_s is None else f"contact {s.t_contact_s:.2f} s"
         parts.append(
             f"**{f.label}** ({f.case.row.trial_id}, {contact}, "
-            f"{'stranded' if s.stranded else 'not stranded'})"
+            f"{'stranded' if s.stranded else 'not stranded'}"
+            f"{', cleared the ridge' if s.cleared else ''})"
             + (f": {f.note}" if f.note else "")
             + f"\n\n![{f.label}]({f.file})\n"
         )
