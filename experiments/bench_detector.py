@@ -23,7 +23,7 @@ from _synthetic import collision_trace
 from detector.ekf import EkfConfig, estimate, initial_state, step
 from detector.model import ModelParams, measurements_from_arrays
 from detector.pipeline import detect
-from detector.wavelets import cwt, get_wavelet, scale_grid
+from detector.wavelets import WAVELET_NAMES, cwt, get_wavelet, scale_grid
 
 DT = 0.05  # s
 J = 168  # 169 scales (paper 4.1)
@@ -45,7 +45,7 @@ def bench_cwt(rng: np.random.Generator) -> None:
     print("CWT, 169 scales (s0 = 2 dt, dj = 1/24), median of", REPEATS)
     for n in (400, 2000):
         x = rng.standard_normal(n)
-        for name in ("paul", "morlet", "mexhat"):
+        for name in WAVELET_NAMES:
             mother = get_wavelet(name)
             ours = _median_time(lambda x=x, m=mother: cwt(x, DT, J=J, wavelet=m))
             scales = scale_grid(2.0 * DT, 1.0 / 24.0, J) / DT  # in samples for pywt
@@ -84,7 +84,7 @@ def bench_ekf(rng: np.random.Generator) -> None:
 
 def bench_pipeline(rng: np.random.Generator) -> None:
     trace = collision_trace(rng, t_c=8.0, beta_step=5.0).trace
-    for wavelet in ("paul", "morlet", "mexhat"):
+    for wavelet in WAVELET_NAMES:
         for use_gyro in (False, True):
             t = _median_time(
                 lambda w=wavelet, g=use_gyro: detect(trace, wavelet=w, use_gyro=g), repeats=10
