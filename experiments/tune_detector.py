@@ -679,6 +679,59 @@ def offline_timing_markdown(profile: Profile, test: Sequence[Trial]) -> str:
     return "\n".join(lines)
 
 
+FIGURE = ROOT / "docs" / "img" / "detector_heldout.png"
+FIGURE_ROWS = (
+    "logistic/paul/online",
+    "cusum/paul/online",
+    "paper/paul/online",
+    "paper/paul/offline",
+)
+
+
+def plot_held_out(scores: dict[str, dict], path: Path) -> Path:
+    """Detection rate and median latency per height of the main rows, nominal and
+    perturbed (from the profile's held-out scores, ``MethodScore.to_dict()`` form)."""
+    from matplotlib.figure import Figure
+
+    fig = Figure(figsize=(11.0, 6.5), layout="constrained")
+    axes = fig.subplots(2, 2, sharex=True)
+    width = 0.8 / len(FIGURE_ROWS)
+    for col, cond in enumerate(("nominal", "perturbed")):
+        for i, row in enumerate(FIGURE_ROWS):
+            sc = scores.get(f"{row}/{cond}")
+            if sc is None:
+                continue
+            hs = sorted((float(h), v) for h, v in sc["heights"].items() if float(h) > 0)
+            x = np.arange(len(hs)) + (i - (len(FIGURE_ROWS) - 1) / 2) * width
+            rate = [v["detection_rate"] or 0.0 for _, v in hs]
+            lat = [
+                np.nan if v["latency_median_s"] is None else v["latency_median_s"] for _, v in hs
+            ]
+            method, _, mode = row.split("/")
+            label = f"{method} {mode}"
+            axes[0, col].bar(x, rate, width, label=label)
+            axes[1, col].bar(x, lat, width, label=label)
+            axes[1, col].set_xticks(np.arange(len(hs)), [f"{h:g} mm" for h, _ in hs])
+        axes[0, col].axhline(0.95, color="k", lw=0.8, ls="--")
+        axes[1, col].axhline(0.5, color="k", lw=0.8, ls="--")
+        fa = ", ".join(
+            f"{r.split('/')[0]} {scores[f'{r}/{cond}']['false_alarms_per_trial']:.2f}"
+            for r in FIGURE_ROWS
+            if f"{r}/{cond}" in scores
+        )
+        axes[0, col].set_title(
+            f"held-out test trials, {cond} physics\nFA/trial: {fa}", fontsize="medium"
+        )
+        axes[0, col].set_ylabel("detection rate ([-0.25, +1.0] s)")
+        axes[1, col].set_ylabel("median decision latency after contact (s)")
+        axes[1, col].set_yscale("log")
+    handles, labels = axes[0, 0].get_legend_handles_labels()
+    fig.legend(handles, [lb.split(" (")[0] for lb in labels], loc="outside lower center", ncols=4)
+    with atomic_path(path) as tmp:
+        fig.savefig(tmp, format="png", dpi=90)
+    return path
+
+
 def write_docs(path: Path, block: str) -> None:
     """Replace the generated block in ``path`` (append it under a heading when absent)."""
     text = path.read_text()
@@ -779,9 +832,14 @@ def main(argv: Sequence[str] | None = None) -> None:
         action="store_true",
         help="only re-fingerprint --out after a change that keeps the reference traces identical",
     )
+    ap.add_argument("--plot-only", action="store_true", help=f"only redraw {FIGURE.name}")
     args = ap.parse_args(argv)
     if args.refingerprint:
         refingerprint(args.out)
+        return
+    if args.plot_only:
+        scores = load_profile(args.out).provenance["held_out"]["scores"]
+        print(f"wrote {plot_held_out(scores, FIGURE)}")
         return
     t0 = time.perf_counter()
     fingerprint = physics_fingerprint()
@@ -816,6 +874,7 @@ def main(argv: Sequence[str] | None = None) -> None:
         profile = replace(profile, risk=load_profile(args.out).risk)
     save_profile(profile, args.out)
     write_docs(args.docs, block)
+    plot_held_out(prov["held_out"]["scores"], FIGURE)
     assert profile_to_dict(profile)["name"] == "paddysim"
     print(f"wrote {args.out} and {args.docs} ({time.perf_counter() - t0:.0f} s)")
 
