@@ -140,17 +140,56 @@ def test_registered_and_the_online_default() -> None:
     assert LogisticDetector().params.weights == ()  # code defaults carry no trained weights
 
 
-def test_shipped_profile_is_causal() -> None:
+def _synthetic_detector() -> LogisticDetector:
+    """A classifier fitted on synthetic collisions (the shipped weights are fitted on MuJoCo
+    trials and stay quiet on the synthetic model's traces)."""
+    fp = FeatureParams()
+    rows, labels = [], []
+    for seed in (10, 11, 12):
+        trace = collision_trace(np.random.default_rng(seed), t_c=6.0, beta_step=10.0).trace
+        wf = WindowFeatures(trace.dt, fp)
+        for k in range(trace.n):
+            f = wf.push(trace.accel[k], trace.gyro[k], float(trace.motor[k]))
+            t = float(trace.t[k])
+            if f is not None and (t < 5.75 or 6.15 <= t <= 7.0):
+                rows.append(f)
+                labels.append(float(t >= 6.15))
+    mean, std, w, b = fit_logistic(np.array(rows), np.array(labels), l2=1e-3)
+    params = LogisticParams(
+        feature_names=feature_names(fp),
+        mean=tuple(mean),
+        std=tuple(std),
+        weights=tuple(w),
+        bias=b,
+        p_on=0.5,
+        n_confirm=2,
+    )
+    return LogisticDetector(params=params, features=fp)
+
+
+def test_online_detector_is_causal() -> None:
     """Truncating the trace at several times gives the same detections up to each cut."""
-    profile = load_profile("paddysim")
-    det = LogisticDetector(params=profile.logistic, features=profile.features)
+    det = _synthetic_detector()
     trace = collision_trace(np.random.default_rng(5), t_c=6.0, beta_step=10.0).trace
     full = run_online(det.online(trace.dt), trace)
+    assert full, "the synthetic collision should be detected"
+    assert all(d.t_decision_s >= 6.0 - 0.25 for d in full)
     cuts = [6.0, 6.5, 7.0, 10.0, 15.0] + [d.t_decision_s for d in full]
+    cuts += [d.t_decision_s - trace.dt for d in full]
     for t_cut in cuts:
         n = int(np.searchsorted(trace.t, t_cut, side="right"))
         truncated = run_online(det.online(trace.dt), _truncate(trace, n))
         assert truncated == tuple(d for d in full if d.t_decision_s <= trace.t[n - 1]), t_cut
+    assert det.detect(trace).detections == full  # offline = the causal detector
+
+
+def test_pipeline_uses_the_profile() -> None:
+    profile = load_profile("paddysim")
+    assert profile.logistic.weights and len(profile.logistic.weights) == len(
+        feature_names(profile.features)
+    )
+    trace = collision_trace(np.random.default_rng(5), t_c=6.0, beta_step=10.0).trace
     online = detect(trace, method="logistic", mode="online", profile=profile)
-    assert online.detections == full
-    assert detect(trace, method="logistic", mode="offline", profile=profile).detections == full
+    assert online.method == "logistic"
+    offline = detect(trace, method="logistic", mode="offline", profile=profile)
+    assert online.detections == offline.detections
