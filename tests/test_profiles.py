@@ -121,6 +121,18 @@ def test_profile_was_tuned_on_the_current_physics() -> None:
     )
 
 
+def test_reference_traces_match_the_tuned_physics() -> None:
+    """The fingerprint covers the files the physics is defined in; the trace digest catches
+    a change anywhere else (simulator, hydrodynamics, IMU model): three reference trials
+    must reproduce the traces the profile was tuned on, byte for byte."""
+    tuned = load_profile("paddysim").provenance.get("trace_digest")
+    now = _tuning_script().trace_digest()
+    assert tuned == now, (
+        f"simulated traces changed (digest {now}, profile tuned on {tuned}): re-run "
+        "experiments/tune_detector.py"
+    )
+
+
 def test_fingerprint_sees_a_physics_change(monkeypatch) -> None:
     script = _tuning_script()
     before = script.physics_fingerprint()
