@@ -46,7 +46,7 @@ def bench(height_m: float, seed: int = 1) -> dict[str, float]:
     t = defaultdict(float)
     real_step = mujoco.mj_step
     simmod.mujoco.mj_step = _timed(real_step, t, "mj_step")  # type: ignore[attr-defined]
-    sim.hydro.apply = _timed(sim.hydro.apply, t, "hydro")  # type: ignore[method-assign]
+    sim.hydro.apply_into = _timed(sim.hydro.apply_into, t, "hydro")  # type: ignore[method-assign]
     sim.ridge.update_hardening = _timed(sim.ridge.update_hardening, t, "ridge")  # type: ignore[method-assign]
     try:
         t0 = time.perf_counter()

@@ -77,6 +77,7 @@ class BoxSet:
         self._weights = np.column_stack([_SIGNS, _SIGNS[:, None] * _SUBSETS])  # (8, 4)
         # (3, 8): p_S = sum_i a_i h_i (1 - 2 [i in S]) + (z_w - z_c)
         self._corner_rise = 1.0 - 2.0 * _SUBSETS.T
+        self._work: dict[str, NDArray[np.generic]] | None = None  # see _buffers
 
     def submerged(self, center: FloatArray, rot9: FloatArray, water_z: float) -> SubmergedBoxes:
         """Submerged volume and centroid (see :func:`submerged_boxes`).
@@ -93,38 +94,81 @@ class BoxSet:
         self, center: FloatArray, rot9: FloatArray, water_z: float
     ) -> tuple[FloatArray, FloatArray]:
         """Submerged volume (m^3, (n,)) and its centroid (m, world, (n, 3)), no record built."""
+        volume, centroid = self.volume_and_centroid_into(center, rot9, water_z)
+        return volume.copy(), centroid.copy()
+
+    def volume_and_centroid_into(
+        self, center: FloatArray, rot9: FloatArray, water_z: float
+    ) -> tuple[FloatArray, FloatArray]:
+        """:meth:`volume_and_centroid` into this set's own buffers (no allocation).
+
+        The returned arrays are overwritten by the next call: the simulator's hot path
+        (one call per block), where the per-call numpy overhead on ~20 boxes dominates.
+        Every arithmetic operation and its order are those of the allocating form.
+        """
+        b = self._buffers(center.shape[0])
         half = self.half
         rz = rot9[:, 6:9]  # world z-component of each box axis
-        a = np.abs(rz)
+        a = np.abs(rz, out=b["a"])
         np.maximum(a, A_MIN, out=a)  # edge rises (clamped about the centre)
         # p_S = d - sum_{i in S} a_i L_i with d = (z_w - z_c) + sum_i a_i h_i, the depth of
         # the surface above the lowest corner (the clamped plane pivots about the centre).
-        p = (a * half) @ self._corner_rise
-        p += (water_z - center[:, 2])[:, None]
+        p = np.matmul(np.multiply(a, half, out=b["t3"]), self._corner_rise, out=b["p"])
+        p += np.subtract(water_z, center[:, 2], out=b["t1"])[:, None]
         np.maximum(p, 0.0, out=p)
-        p3 = p * p
+        p3 = np.multiply(p, p, out=b["p3"])
         p3 *= p
-        inv6a = 1.0 / (6.0 * a[:, 0] * a[:, 1] * a[:, 2])
-        sums = p3 @ self._weights  # (n, 4)
+        inv6a = np.multiply(6.0, a[:, 0], out=b["inv6a"])
+        inv6a *= a[:, 1]
+        inv6a *= a[:, 2]
+        np.divide(1.0, inv6a, out=inv6a)
+        sums = np.matmul(p3, self._weights, out=b["sums"])  # (n, 4)
         p3 *= p
-        g = (p3 @ _SIGNS) * (0.25 * inv6a)  # G = sum (-1)^|S| phi^4 / (24 prod a)
-        volume = sums[:, 0] * inv6a
+        g = np.matmul(p3, _SIGNS, out=b["g"])  # G = sum (-1)^|S| phi^4 / (24 prod a)
+        g *= np.multiply(0.25, inv6a, out=b["t1"])
+        volume = np.multiply(sums[:, 0], inv6a, out=b["volume"])
         # M_k = G / a_k + L_k / (6 prod a) * sum_{S containing k} (-1)^|S| phi^3, and the
         # mean of u_k over the submerged part is M_k / V.
-        inside = (volume > 0.0) & (volume < self._full_volume)
+        inside = np.greater(volume, 0.0, out=b["inside"])
+        inside &= np.less(volume, self._full_volume, out=b["below"])
         np.minimum(np.maximum(volume, 0.0, out=volume), self.volume, out=volume)
-        inv_v = np.where(inside, volume, 1.0)
-        np.reciprocal(inv_v, out=inv_v)
-        inv_v *= inside  # dry or full boxes: centroid at the centre
-        sums[:, 1:] *= self.length
-        sums[:, 1:] *= inv6a[:, None]
-        sums[:, 1:] += g[:, None] / a
+        inv_v = b["inv_v"]  # 1 / V inside, 0 for dry or full boxes (centroid at the centre)
+        inv_v.fill(0.0)
+        np.divide(1.0, volume, out=inv_v, where=inside)
+        m = sums[:, 1:]
+        m *= self.length
+        m *= inv6a[:, None]
+        m += np.divide(g[:, None], a, out=b["t3"])
         # The lowest corner lies at -sign_i h_i and u_i grows along sign_i * axis_i.
-        offset = sums[:, 1:] * inv_v[:, None]
-        offset -= half * inside[:, None]
-        offset *= np.copysign(1.0, rz)
-        centroid = center + np.einsum("nij,nj->ni", rot9.reshape(-1, 3, 3), offset)
+        offset = np.multiply(m, inv_v[:, None], out=b["offset"])
+        offset -= np.multiply(half, inside[:, None], out=b["t3"])
+        offset *= np.copysign(1.0, rz, out=b["t3"])
+        centroid = np.add(
+            center, np.einsum("nij,nj->ni", rot9.reshape(-1, 3, 3), offset), out=b["centroid"]
+        )
         return volume, centroid
+
+    def _buffers(self, n: int) -> dict[str, NDArray[np.generic]]:
+        """Work arrays for n boxes (allocated once; n is the set's size)."""
+        if self._work is None or self._work["a"].shape[0] != n:
+            f = np.float64
+            self._work = {
+                "a": np.empty((n, 3), f),
+                "t3": np.empty((n, 3), f),
+                "p": np.empty((n, 8), f),
+                "p3": np.empty((n, 8), f),
+                "t1": np.empty(n, f),
+                "inv6a": np.empty(n, f),
+                "sums": np.empty((n, 4), f),
+                "g": np.empty(n, f),
+                "volume": np.empty(n, f),
+                "inside": np.empty(n, bool),
+                "below": np.empty(n, bool),
+                "inv_v": np.empty(n, f),
+                "offset": np.empty((n, 3), f),
+                "centroid": np.empty((n, 3), f),
+            }
+        return self._work
 
 
 def submerged_boxes(

@@ -67,43 +67,94 @@ class Hydrodynamics:
         self._neg_face_area_per_volume = -self.face_area / self._boxes.volume[:, None]
         self._rho_g = water.density * gravity
         self._half_rho_cd = 0.5 * water.density * water.drag_coefficient
+        # Preallocated work arrays of the per-block update (n geoms, b bodies).
+        n, nb = self.geoms.size, self.bodies.size
+        self._rot9 = np.empty((n, 9))
+        self._rot = self._rot9.reshape(n, 3, 3)
+        self._center = np.empty((n, 3))
+        self._buoy_z = np.empty(n)
+        # Flat indices into cvel (nbody, 6) [rot, lin] giving rows [wx wy wz wx wy vx vy vz].
+        self._cvel_idx = self.bodies_of_geom[:, None] * 6 + np.array([0, 1, 2, 0, 1, 3, 4, 5])
+        self._cvel = np.empty((n, 8))
+        self._relx = np.empty((n, 5))  # lever arm, rows [x y z x y]
+        self._forcex = np.empty((n, 5))
+        self._xipos = np.empty((n, 3))
+        self._v = np.empty((n, 3))
+        self._t3 = np.empty((n, 3))
+        self._fw = np.empty((n, 6))  # [force, torque] per geom
+        self._wrench = np.empty((nb, 6))
+        self._cross_t = np.empty((n, 3))
+        self._cross_out = np.empty((n, 3))
+        # Rows of xfrc_applied written: a slice when the bodies are consecutive (a view).
+        lo, hi = int(self.bodies[0]), int(self.bodies[-1]) + 1
+        consecutive = hi - lo == nb
+        self._body_rows: slice | NDArray[np.int_] = slice(lo, hi) if consecutive else self.bodies
 
     def compute(self, data: mujoco.MjData) -> tuple[FloatArray, FloatArray, FloatArray]:
         """Per-body wrenches (n_bodies, 6) [force, torque] and net buoyancy and drag (3,), N."""
-        rot9 = data.geom_xmat[self.geoms]
-        volume, centroid = self._boxes.volume_and_centroid(
-            data.geom_xpos[self.geoms], rot9, self.water.depth
-        )
-        rot = rot9.reshape(-1, 3, 3)
-        buoy_z = self._rho_g * volume  # Archimedes, per box
+        net = np.zeros(6)
+        wrench = self._compute_into(data, net)
+        return wrench.copy(), net[:3], net[3:]
+
+    def apply(self, data: mujoco.MjData) -> HydroForces:
+        """Write the wrenches into ``data.xfrc_applied`` and return the net forces."""
+        net = np.zeros(6)
+        self.apply_into(data, net)
+        return HydroForces(buoyancy=net[:3], drag=net[3:])
+
+    def apply_into(self, data: mujoco.MjData, net: FloatArray) -> None:
+        """:meth:`apply` without allocation: net buoyancy and drag into ``net`` (6,), N.
+
+        ``net[0:3]`` = buoyancy, ``net[3:6]`` = drag (world); the simulator's per-block call.
+        """
+        data.xfrc_applied[self._body_rows] = self._compute_into(data, net)
+
+    def _compute_into(self, data: mujoco.MjData, net: FloatArray) -> FloatArray:
+        """Wrenches (a buffer, overwritten next call) and net buoyancy + drag into ``net``.
+
+        Same operations in the same order as the original allocating form (bit-identical
+        results); only the temporaries are preallocated and the cross products batched.
+        """
+        rot9 = np.take(data.geom_xmat, self.geoms, axis=0, out=self._rot9)
+        center = np.take(data.geom_xpos, self.geoms, axis=0, out=self._center)
+        volume, centroid = self._boxes.volume_and_centroid_into(center, rot9, self.water.depth)
+        rot = self._rot
+        buoy_z = np.multiply(self._rho_g, volume, out=self._buoy_z)  # Archimedes, per box
         # Velocity of each centre of buoyancy: cvel is [rot, lin] about the root subtree com.
-        cvel = data.cvel[self.bodies_of_geom]
-        v = cvel[:, 3:] + _cross(cvel[:, :3], centroid - data.subtree_com[self.root])
+        # Rows [w_x w_y w_z w_x w_y v_x v_y v_z]: the angular rate extended for _cross.
+        cvel = np.take(data.cvel.ravel(), self._cvel_idx, out=self._cvel)
+        rel = self._relx
+        np.subtract(centroid, data.subtree_com[self.root], out=rel[:, :3])
+        rel[:, 3:] = rel[:, :2]
+        v = np.add(cvel[:, 5:], self._cross(cvel, rel), out=self._v)
         v_local = np.einsum("nji,nj->ni", rot, v)  # R^T v, box frame
         # F_k = -(c_lin + 1/2 rho C_d |v_k|) A_k v_k, A_k scaled by the submerged fraction
         f_local = np.abs(v_local)
         f_local *= self._half_rho_cd
         f_local += self.water.linear_drag
         f_local *= v_local
-        f_local *= self._neg_face_area_per_volume * volume[:, None]
+        f_local *= np.multiply(self._neg_face_area_per_volume, volume[:, None], out=self._t3)
         force = np.einsum("nij,nj->ni", rot, f_local)  # drag, world
-        drag = force.sum(axis=0)
+        force.sum(axis=0, out=net[3:])
         force[:, 2] += buoy_z
-        torque = _cross(centroid - data.xipos[self.bodies_of_geom], force)
-        wrench = self._agg @ np.concatenate([force, torque], axis=1)
-        return wrench, np.array([0.0, 0.0, buoy_z.sum()]), drag
+        net[:2] = 0.0
+        net[2] = buoy_z.sum()
+        fw = self._fw
+        fw[:, :3] = force
+        fx = self._forcex
+        fx[:, :3] = force
+        fx[:, 3:] = force[:, :2]
+        xipos = np.take(data.xipos, self.bodies_of_geom, axis=0, out=self._xipos)
+        np.subtract(centroid, xipos, out=rel[:, :3])
+        rel[:, 3:] = rel[:, :2]
+        fw[:, 3:] = self._cross(rel, fx)  # torque
+        return np.matmul(self._agg, fw, out=self._wrench)
 
-    def apply(self, data: mujoco.MjData) -> HydroForces:
-        """Write the wrenches into ``data.xfrc_applied`` and return the net forces."""
-        wrench, buoy, drag = self.compute(data)
-        data.xfrc_applied[self.bodies] = wrench
-        return HydroForces(buoyancy=buoy, drag=drag)
+    def _cross(self, a: FloatArray, b: FloatArray) -> FloatArray:
+        """Row-wise cross product into a buffer; a and b are rows [x y z x y] (n, >= 5).
 
-
-def _cross(a: FloatArray, b: FloatArray) -> FloatArray:
-    """Row-wise cross product of (n, 3) arrays (np.cross is slow for small arrays)."""
-    out = np.empty_like(a)
-    out[:, 0] = a[:, 1] * b[:, 2] - a[:, 2] * b[:, 1]
-    out[:, 1] = a[:, 2] * b[:, 0] - a[:, 0] * b[:, 2]
-    out[:, 2] = a[:, 0] * b[:, 1] - a[:, 1] * b[:, 0]
-    return out
+        Per element exactly ``a_1 b_2 - a_2 b_1`` etc. (np.cross is slow for small arrays);
+        the extended rows make the cyclic shifts views, so it is 3 numpy calls.
+        """
+        t = np.multiply(a[:, 1:4], b[:, 2:5], out=self._cross_t)
+        return np.subtract(t, np.multiply(a[:, 2:5], b[:, 1:4], out=self._cross_out), out=t)

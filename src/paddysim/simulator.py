@@ -4,10 +4,11 @@ One :meth:`Simulator.step` advances one IMU period (``1 / imu.rate_hz`` s).  Ins
 every ``substeps`` physics steps (a *block*, 16.7 ms by default) the hydrodynamic forces are
 recomputed and applied, the ridge's hardening is updated, and the noiseless IMU inputs and
 the ground truth are read from MuJoCo's sensors in bulk (contact sums are done by MuJoCo's
-``contact`` sensors, not by a Python loop).  The accelerometer input of a block is the
-block-mean specific force (the velocity change of the sensor site over the block, a
-boxcar anti-alias filter before the IMU model's own band-limit); the gyro input is the
-instantaneous rate.
+``contact`` sensors, not by a Python loop; MuJoCo computes the sensors only in the block's
+last physics step, ``mjDSBL_SENSOR`` being set for the others).  The accelerometer input
+of a block is the block-mean specific force (the velocity change of the sensor site over
+the block, a boxcar anti-alias filter before the IMU model's own band-limit); the gyro
+input is the instantaneous rate.
 
 The trial runner (:mod:`paddysim.runner`), the Gymnasium environment and an online
 detector all drive this object.
@@ -187,6 +188,7 @@ class Simulator:
         self._motor_rows: list[float] = []
         self._gt_blocks: list[FloatArray] = []
         self._prev_site_vel = d.sensordata[self._imu_idx[:3]].copy()
+        self._prev_vel_buf = np.empty((self.blocks_per_sample, 3))
         self._warn0 = self._warning_count()
         self._reset_done = True
         self.seed = seed
@@ -290,17 +292,26 @@ class Simulator:
         hydro = np.empty((nb, 6))
         times = np.empty(nb)
         first = self.sample_index == 0
+        apply_hydro, raw_idx, site = self.hydro.apply_into, self._raw_idx, self._imu_site
+        flags = m.opt.disableflags
+        flags_nosensor = flags | int(mujoco.mjtDisableBit.mjDSBL_SENSOR)
         for b in range(nb):
-            hf = self.hydro.apply(d)
+            apply_hydro(d, hydro[b])  # buoyancy (0:3) and drag (3:6) of this block
             if first:  # the reset sample: the state at t = 0, no time advance
                 mujoco.mj_forward(m, d)
             else:
-                mujoco.mj_step(m, d, nstep)
+                # Sensors are only read after the block's last step, and no sensor feeds
+                # back into the dynamics: skip computing them in the steps before it.
+                if nstep > 1:
+                    m.opt.disableflags = flags_nosensor
+                    try:
+                        mujoco.mj_step(m, d, nstep - 1)
+                    finally:
+                        m.opt.disableflags = flags
+                mujoco.mj_step(m, d, 1)
                 self.ridge.update_hardening(m, d, self.ridge_scale)
-            raw[b] = d.sensordata[self._raw_idx]
-            rot9[b] = d.site_xmat[self._imu_site]
-            hydro[b, :3] = hf.buoyancy
-            hydro[b, 3:] = hf.drag
+            np.take(d.sensordata, raw_idx, out=raw[b])
+            rot9[b] = d.site_xmat[site]
             times[b] = d.time
             if first:  # one reading stands for the whole (zero-length) first block
                 raw[1:] = raw[0]
@@ -313,7 +324,9 @@ class Simulator:
         # Vectorised post-processing of the nb blocks.
         rc, gc = self._raw_cols, self._gt_cols
         vel = raw[:, rc["imu_linvel"]]
-        prev = np.vstack([self._prev_site_vel[None, :], vel[:-1]])
+        prev = self._prev_vel_buf  # the site velocity one block earlier, per block
+        prev[0] = self._prev_site_vel
+        prev[1:] = vel[:-1]
         a_world = (vel - prev) / block if not first else np.zeros((nb, 3))
         self._prev_site_vel = vel[-1].copy()
         quat = raw[:, rc["imu_quat"]]
@@ -329,7 +342,7 @@ class Simulator:
         gt[:, gc["time"]] = times[:rows, None]
         sample = self.imu.push_block(acc, gyr, quat[-1])
         self._imu_rows.append((sample.accel, sample.gyro, sample.angles))
-        self._motor_rows.append(float(np.mean(u)))
+        self._motor_rows.append(float(np.add.reduce(u)) / u.size)  # = np.mean(u), fewer calls
         self._gt_blocks.append(gt)
         self.sample_index += 1
         return sample
