@@ -135,6 +135,22 @@ def train(args: argparse.Namespace):
     return model, venv, budget.episodes, model.num_timesteps, time.perf_counter() - t0
 
 
+def _load(args: argparse.Namespace) -> tuple[Policy, dict[str, Any]]:
+    """The saved PPO policy of ``--out`` and the saved results (training episodes)."""
+    from stable_baselines3 import PPO
+    from stable_baselines3.common.vec_env import VecNormalize
+
+    venv = VecNormalize.load(
+        str(args.out / "vecnormalize.pkl"),
+        _make_train_env(args.history, 1, TRAIN_SEED, args.actions == "discrete"),
+    )
+    venv.training = False
+    model = PPO.load(args.out / "ppo.zip", device="cpu")
+    path = args.out / "results.json"
+    saved = json.loads(path.read_text()) if path.exists() else {}
+    return ppo_policy(model, venv, args.actions == "discrete"), saved
+
+
 def ppo_policy(model, venv, discrete: bool) -> Policy:
     """Deterministic PPO actions on VecNormalize-normalised observations."""
 
@@ -282,6 +298,11 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--out", type=Path, default=Path("experiments/results/ppo"))
     ap.add_argument("--eval-only", action="store_true", help="skip PPO: scripted policies only")
     ap.add_argument("--replot", action="store_true", help="redraw the figure from results.json")
+    ap.add_argument(
+        "--load",
+        action="store_true",
+        help="evaluate the saved ppo.zip + vecnormalize.pkl in --out instead of training",
+    )
     args = ap.parse_args(argv)
     args.out.mkdir(parents=True, exist_ok=True)
     if args.replot:
@@ -295,7 +316,13 @@ def main(argv: list[str] | None = None) -> int:
     episodes: list[tuple[int, float, str]] = []
     ppo = None
     meta: dict[str, Any] = {"args": {k: str(v) for k, v in vars(args).items()}}
-    if not args.eval_only:
+    if args.load:
+        ppo, saved = _load(args)
+        episodes = [tuple(e) for e in saved.get("training_episodes", [])]
+        meta.update(
+            {k: saved[k] for k in ("train_steps", "train_wall_s", "train_episodes") if k in saved}
+        )
+    elif not args.eval_only:
         model, venv, episodes, steps, wall = train(args)
         model.save(args.out / "ppo.zip")
         venv.save(str(args.out / "vecnormalize.pkl"))
