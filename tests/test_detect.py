@@ -33,17 +33,6 @@ def _trace(seed: int, t_c: float | None) -> ImuTrace:
     return collision_trace(np.random.default_rng(seed), t_c=t_c, beta_step=BETA_STEP).trace
 
 
-def _truncate(trace: ImuTrace, n: int) -> ImuTrace:
-    return replace(
-        trace,
-        t=trace.t[:n],
-        accel=trace.accel[:n],
-        gyro=trace.gyro[:n],
-        angles=None if trace.angles is None else trace.angles[:n],
-        motor=None if trace.motor is None else trace.motor[:n],
-    )
-
-
 def test_paper_detector_satisfies_protocols() -> None:
     det = PaperDetector()
     assert isinstance(det, Detector)
@@ -116,7 +105,7 @@ def test_online_never_uses_future_samples() -> None:
     cut_times = [full[0].t_decision_s - trace.dt, full[0].t_decision_s, 9.0, 15.0]
     for t_cut in cut_times:
         n = int(np.searchsorted(trace.t, t_cut, side="right"))
-        truncated = run_online(det.online(trace.dt), _truncate(trace, n))
+        truncated = run_online(det.online(trace.dt), trace.head(n))
         expected = tuple(d for d in full if d.t_decision_s <= trace.t[n - 1])
         assert truncated == expected, t_cut
 
@@ -194,7 +183,7 @@ def test_pipeline_rejects_bad_input() -> None:
     with pytest.raises(ValueError, match="uniformly sampled"):
         detect(replace(trace, t=t))
     with pytest.raises(ValueError, match="too short"):
-        detect(_truncate(trace, 60))
+        detect(trace.head(60))
 
 
 def test_pipeline_warns_about_inferred_motor_and_rate() -> None:

@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import math
-from dataclasses import replace
 
 import numpy as np
 import pytest
@@ -21,20 +20,8 @@ from detector.logistic import (
 )
 from detector.pipeline import DEFAULT_ONLINE_METHOD, METHODS, detect
 from detector.profiles import load_profile
-from detector.trace import ImuTrace
 
 DT = 0.05  # s
-
-
-def _truncate(trace: ImuTrace, n: int) -> ImuTrace:
-    return replace(
-        trace,
-        t=trace.t[:n],
-        accel=trace.accel[:n],
-        gyro=trace.gyro[:n],
-        angles=None if trace.angles is None else trace.angles[:n],
-        motor=None if trace.motor is None else trace.motor[:n],
-    )
 
 
 def _rocking(n: int, period_s: float, rng: np.random.Generator, step_at: int | None = None):
@@ -178,7 +165,7 @@ def test_online_detector_is_causal() -> None:
     cuts += [d.t_decision_s - trace.dt for d in full]
     for t_cut in cuts:
         n = int(np.searchsorted(trace.t, t_cut, side="right"))
-        truncated = run_online(det.online(trace.dt), _truncate(trace, n))
+        truncated = run_online(det.online(trace.dt), trace.head(n))
         assert truncated == tuple(d for d in full if d.t_decision_s <= trace.t[n - 1]), t_cut
     assert det.detect(trace).detections == full  # offline = the causal detector
 

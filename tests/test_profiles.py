@@ -177,13 +177,6 @@ def _assert_causal(trace, profile, full) -> None:
     assert full, "the 50 mm trial should be detected"
     for t_cut in (full[0].t_decision_s - trace.dt, full[0].t_decision_s, 8.0):
         n = int(np.searchsorted(trace.t, t_cut, side="right"))
-        cut = replace(
-            trace,
-            t=trace.t[:n],
-            accel=trace.accel[:n],
-            gyro=trace.gyro[:n],
-            angles=None if trace.angles is None else trace.angles[:n],
-            motor=trace.motor[:n],
-        )
+        cut = trace.head(n)
         online = make_detector("logistic", profile=profile).online(trace.dt)
         assert run_online(online, cut) == tuple(d for d in full if d.t_decision_s <= cut.t[-1])

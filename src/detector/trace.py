@@ -7,7 +7,7 @@ Units: SI throughout (s, m/s^2, rad/s, rad).
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from typing import Any
 
 import numpy as np
@@ -68,3 +68,20 @@ class ImuTrace:
         if self.n < 2:
             return float("nan")
         return float(np.median(np.diff(self.t)))
+
+    def head(self, n: int) -> ImuTrace:
+        """The first ``n`` samples (all of them when ``n`` >= N), same stamps and metadata.
+
+        What a causal detector had seen by sample ``n - 1``: truncation tests compare its
+        detections on ``head(n)`` with those it decided by then on the whole trace.
+        """
+        if n < 0:
+            raise ValueError(f"ImuTrace.head needs n >= 0, got {n}")
+        return replace(
+            self,
+            t=self.t[:n],
+            accel=self.accel[:n],
+            gyro=self.gyro[:n],
+            angles=None if self.angles is None else self.angles[:n],
+            motor=None if self.motor is None else self.motor[:n],
+        )
