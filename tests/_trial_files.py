@@ -32,3 +32,22 @@ def write_synthetic_trial(path, rng, t_c: float | None, height_mm: float) -> Non
     )
     summary = TrialSummary(height_mm=height_mm, seed=0, t_contact_s=t_c, file=str(path))
     write_trial_mcap(path, TrialResult(imu=imu, ground_truth=gt, summary=summary))
+
+
+#: The scored set of the budget and plug-in tests: two clear collisions and one trial
+#: without contact, (contact time s or None, height mm).
+CLEAR_SET = ((8.0, 50.0), (7.0, 40.0), (None, 0.0))
+
+
+def write_clear_set(directory, seed: int = 42) -> list[str]:
+    """Write :data:`CLEAR_SET` as ``trial<k>.mcap`` into ``directory``; return the paths.
+
+    With seed 42 both collisions are found by the synthetic profile (as in test_scoring).
+    """
+    rng = np.random.default_rng(seed)
+    files = []
+    for k, (t_c, h) in enumerate(CLEAR_SET):
+        path = directory / f"trial{k}.mcap"
+        write_synthetic_trial(path, rng, t_c, h)
+        files.append(str(path))
+    return files

@@ -4,10 +4,9 @@ from __future__ import annotations
 
 import json
 
-import numpy as np
 import pytest
 
-from _trial_files import write_synthetic_trial
+from _trial_files import write_clear_set
 from paddysim.budget import BudgetError, parse_budget
 from paddysim.cli import main
 
@@ -17,14 +16,7 @@ NAMES = {"methods": ("paper", "cusum"), "modes": ("offline", "online"), "wavelet
 @pytest.fixture(scope="module")
 def trials(tmp_path_factory):
     """Two clear synthetic collisions (40, 50 mm) and a trial without contact."""
-    rng = np.random.default_rng(42)  # as in test_scoring: both collisions found
-    d = tmp_path_factory.mktemp("budget")
-    files = []
-    for k, (t_c, h) in enumerate([(8.0, 50.0), (7.0, 40.0), (None, 0.0)]):
-        path = d / f"trial{k}.mcap"
-        write_synthetic_trial(path, rng, t_c, h)
-        files.append(str(path))
-    return files
+    return write_clear_set(tmp_path_factory.mktemp("budget"))
 
 
 @pytest.fixture(scope="module")

@@ -8,10 +8,9 @@ import sys
 import textwrap
 from pathlib import Path
 
-import numpy as np
 import pytest
 
-from _trial_files import write_synthetic_trial
+from _trial_files import write_clear_set
 from detector.io import read_trace
 from paddysim.cli import main
 
@@ -42,14 +41,7 @@ def make():
 
 @pytest.fixture(scope="module")
 def trials(tmp_path_factory):
-    rng = np.random.default_rng(42)
-    d = tmp_path_factory.mktemp("plugin")
-    files = []
-    for k, (t_c, h) in enumerate([(8.0, 50.0), (7.0, 40.0), (None, 0.0)]):
-        path = d / f"trial{k}.mcap"
-        write_synthetic_trial(path, rng, t_c, h)
-        files.append(str(path))
-    return files
+    return write_clear_set(tmp_path_factory.mktemp("plugin"))
 
 
 def _module(tmp_path: Path, monkeypatch, name: str, source: str) -> None:
