@@ -35,6 +35,9 @@ if TYPE_CHECKING:
 
 FrameArray = NDArray[np.uint8]
 
+#: Default rendered frame size, pixels (4:3; about 0.14 s a frame with EGL on llvmpipe).
+DEFAULT_WIDTH, DEFAULT_HEIGHT = 480, 360
+
 #: Geom groups drawn: 0 tank and bed, 1 water surface, 2 robot visuals, 3 robot collision
 #: shapes (floats, wheel lobes).  Group 4 (the massless displacement boxes) is hidden.
 VISIBLE_GEOM_GROUPS = (0, 1, 2, 3)
@@ -79,8 +82,8 @@ class TrialRenderer:
         self,
         model: mujoco.MjModel,
         *,
-        width: int = 480,
-        height: int = 360,
+        width: int = DEFAULT_WIDTH,
+        height: int = DEFAULT_HEIGHT,
         camera: CameraParams | None = None,
         body: str = "base_link",
     ) -> None:
@@ -212,8 +215,8 @@ def render_trial_video(
     seed: int,
     path: str | Path,
     *,
-    width: int = 480,
-    height: int = 360,
+    width: int = DEFAULT_WIDTH,
+    height: int = DEFAULT_HEIGHT,
     t_start_s: float = 0.0,
     t_end_s: float | None = None,
     camera: CameraParams | None = None,

@@ -17,6 +17,7 @@ from typing import Any
 from detector.wavelets import get_wavelet
 from paddysim.outcome import OutcomeParams
 from paddysim.params import MAX_RIDGE_HEIGHT_M, ORIENTATIONS, Orientation
+from paddysim.render import DEFAULT_HEIGHT, DEFAULT_WIDTH
 
 
 def _doc(text: str) -> dict[str, str]:
@@ -163,8 +164,8 @@ OTHER_ARGUMENTS = (
     ("imu", "ImuParams()", "IMU model (also sets the observation bounds)"),
     ("randomization", "Randomization()", "per-seed randomisation"),
     ("render_mode", "None", 'None, "rgb_array" or "human"'),
-    ("width", "480", "rendered frame width, pixels"),
-    ("height", "360", "rendered frame height, pixels"),
+    ("width", str(DEFAULT_WIDTH), "rendered frame width, pixels"),
+    ("height", str(DEFAULT_HEIGHT), "rendered frame height, pixels"),
 )
 
 

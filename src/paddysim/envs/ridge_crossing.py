@@ -34,6 +34,7 @@ from paddysim.errors import SimulationDiverged
 from paddysim.imu import ImuParams, ImuSample
 from paddysim.outcome import StrandingWindow
 from paddysim.params import Randomization, SceneParams
+from paddysim.render import DEFAULT_HEIGHT, DEFAULT_WIDTH
 from paddysim.scene import ROBOT_FRONT_OFFSET
 from paddysim.simulator import SimState, Simulator
 
@@ -68,8 +69,6 @@ N_OBS_DETECTOR = N_FEATURES
 #: m, distance to the side wall at which the robot counts as touching it (its float
 #: corners reach the wall first when it is yawed).
 WALL_CONTACT_MARGIN_M = 0.005
-#: Default rendered frame size, pixels (4:3; about 0.14 s a frame with EGL on llvmpipe).
-RENDER_WIDTH, RENDER_HEIGHT = 480, 360
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -285,8 +284,8 @@ class RidgeCrossingEnv(gym.Env[FloatArray, FloatArray]):
         imu: ImuParams | None = None,
         randomization: Randomization | None = None,
         render_mode: str | None = None,
-        width: int = RENDER_WIDTH,
-        height: int = RENDER_HEIGHT,
+        width: int = DEFAULT_WIDTH,
+        height: int = DEFAULT_HEIGHT,
         **task: Any,
     ) -> None:
         if render_mode == "human" and "human" not in self.metadata["render_modes"]:
