@@ -110,14 +110,19 @@ class RidgeParams:
     cell_size: float = 0.025  # m, cell pitch in both horizontal directions [design: 15-25 mm]
     # Vertical (compaction) spring of each cell: force per cell = stiffness * elastic part,
     # elastic part limited to +- yield_vertical (then it flows plastically).
-    stiffness_vertical: float = 1500.0  # N/m per cell [cal]
-    # m, elastic range (yield force = k * yield): 0.675 N per 25 mm cell = 1.08 kPa (a
-    # loose, freshly demolded top), hardening to 4.5 kPa; surface bearing capacity of loose
-    # submerged beads 0.9-4.4 kPa [cal: 0.45 mm at the 5.56 ms step, 0.4 mm at 2 ms]
-    yield_vertical: float = 0.00045
+    # N/m per cell: the elastic part is numerical (the flow is what matters); chosen so
+    # that timestep * k / damping = 1.53 < 2, the stability limit of the explicit spring
+    # with implicit damping at the 8.33 ms step (1500 N/m gave 2.08: the cells chattered
+    # at their yield force and the ridge flowed too easily) [cal]
+    stiffness_vertical: float = 1100.0
+    # m, elastic range (yield force = k * yield): 0.748 N per 25 mm cell = 1.20 kPa (a
+    # loose, freshly demolded top), hardening to 5.0 kPa; surface bearing capacity of loose
+    # submerged beads 0.9-4.4 kPa [cal: 0.68 mm at the 8.33 ms step (k 1100 N/m);
+    # 0.45 mm at 5.56 ms and 0.4 mm at 2 ms (k 1500 N/m); docs/calibration.md]
+    yield_vertical: float = 0.00068
     damping_vertical: float = 6.0  # N s/m per cell, viscous flow of saturated beads [cal]
-    stiffness_horizontal: float = 1500.0  # N/m per cell [cal]
-    yield_horizontal: float = 0.00045  # m [cal: as yield_vertical]
+    stiffness_horizontal: float = 1100.0  # N/m per cell [cal: as stiffness_vertical]
+    yield_horizontal: float = 0.00068  # m [cal: as yield_vertical]
     damping_horizontal: float = 6.0  # N s/m per cell [cal]
     # Hardening: yield force multiplied by (1 + hardening * plastic compaction / height)
     # (Bekker-type pressure-sinkage growth, as in Chrono's SCM terrain) [cal]
@@ -152,16 +157,17 @@ class TankParams:
 class SimParams:
     """Numerical settings."""
 
-    # s, physics step: 1/180 s = 5.56 ms, 9 steps per 50 ms IMU period.  Stable with margin:
+    # s, physics step: 1/120 s = 8.33 ms, 6 steps per 50 ms IMU period.  Stable with margin:
     # a ridge cell's spring is explicit but its damping implicit (``implicitfast``), which
-    # is stable for dt k / c < 2 (here 1.39 for any cell mass); every contact time constant
-    # (bed 30 ms, MuJoCo's default 20 ms) is above 2 dt.  Chosen for speed (2 ms before,
-    # issue 11); the ridge yield was re-calibrated for it, docs/calibration.md [cal]
-    timestep: float = 0.05 / 9
+    # is stable for dt k / c < 2 (here 1.53 for any cell mass, RidgeParams); every contact
+    # time constant (bed 30 ms, MuJoCo's default 20 ms) is above 2 dt.  Chosen for speed
+    # (issue 11: 2 ms, then 5.56 ms, then 8.33 ms); the ridge was re-calibrated at each
+    # step, docs/calibration.md [cal]
+    timestep: float = 0.05 / 6
     # physics steps per hydrodynamics/sensor update (16.7 ms, 60 Hz: 44x the pitch
     # frequency); the IMU model's oversample must equal 0.05 s / (timestep * substeps) = 3
-    # [est]
-    substeps: int = 3
+    # (its 20 Hz band-limit needs inputs above 40 Hz) [est]
+    substeps: int = 2
 
 
 @dataclass(frozen=True, kw_only=True)
