@@ -353,7 +353,8 @@ class RidgeCrossingEnv(gym.Env[FloatArray, FloatArray]):
 
     def control_cost(self, u: FloatArray) -> float:
         """Cost of the applied wheel commands ``u`` (2,), fraction of the no-load speed."""
-        return self.params.ctrl_cost_weight * float(np.sum(np.square(u)))
+        u_l, u_r = float(u[0]), float(u[1])
+        return self.params.ctrl_cost_weight * (u_l * u_l + u_r * u_r)  # = sum(u^2), bitwise
 
     def goal_reward(self, reached: bool) -> float:
         """Bonus when the robot's rear passes the goal line this step."""
@@ -521,13 +522,14 @@ class RidgeCrossingEnv(gym.Env[FloatArray, FloatArray]):
         touching = state.ridge_normal > p.outcome.contact_threshold
         if touching and self._t_contact is None:
             self._t_contact = t
-        self._u_hist.append(float(np.mean(u)))
+        u_l, u_r = float(u[0]), float(u[1])
+        self._u_hist.append((u_l + u_r) / 2.0)  # = np.mean(u), bitwise, without its overhead
         no_progress = self._strand.push(t, float(state.pos[0]), bool(touching))
         commanding = (
             len(self._u_hist) == self._strand_steps
             and float(np.mean(self._u_hist)) >= p.strand_min_command
         )
-        stopped = bool(np.all(np.abs(u) <= p.stop_command)) and not touching
+        stopped = abs(u_l) <= p.stop_command and abs(u_r) <= p.stop_command and not touching
         self._stopped_steps = self._stopped_steps + 1 if stopped else 0
         reached = float(state.pos[0]) - p.outcome.robot_rear_offset > self._goal_x
         stranded = not reached and no_progress and commanding
