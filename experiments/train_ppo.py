@@ -36,10 +36,12 @@ import numpy as np
 from tqdm import tqdm
 
 import paddysim
-from env_random_policy import Policy, run_episode, scripted_policies
+from env_random_policy import FORWARD, Policy, run_episode, scripted_policies
+from ppo_decision import BackOffMacro, decision_policy, set_forward_bias
 
 TRAIN_SEED = 60000  # env/PPO training seeds (docs/env.md)
 EVAL_SEED = 50000  # held-out evaluation seeds
+TRAIN_EVAL_SEED = 61000  # training-range seeds for comparing configurations
 #: ``--actions discrete``: the three commands a back-off policy needs (both wheels).
 COMMANDS = np.array([[1.0, 1.0], [-1.0, -1.0], [0.0, 0.0]])  # forward, reverse, stop
 
@@ -55,14 +57,21 @@ class ThreeCommands(gym.ActionWrapper):
         return COMMANDS[int(action)]
 
 
-def _make_train_env(history: int, n_envs: int, seed: int, discrete: bool):
+def _env_kwargs(args: argparse.Namespace) -> dict[str, Any]:
+    """The env's observation options of this configuration."""
+    return {"history": args.history, "detector_features": args.detector_features}
+
+
+def _make_train_env(args: argparse.Namespace, n_envs: int, seed: int):
     from stable_baselines3.common.monitor import Monitor
     from stable_baselines3.common.vec_env import DummyVecEnv
 
     def factory() -> gym.Env:
-        env = gym.make(paddysim.RIDGE_CROSSING_ID, history=history)
-        if discrete:
+        env = gym.make(paddysim.RIDGE_CROSSING_ID, **_env_kwargs(args))
+        if args.actions == "discrete":
             env = ThreeCommands(env)
+        elif args.actions == "decision":
+            env = BackOffMacro(env, every=args.every)
         return Monitor(env, info_keywords=("end_reason",))
 
     venv = DummyVecEnv([factory] * n_envs)
@@ -71,7 +80,8 @@ def _make_train_env(history: int, n_envs: int, seed: int, discrete: bool):
 
 
 class _Budget:
-    """SB3 callback: records finished episodes, shows progress, stops at the wall budget."""
+    """SB3 callback: records finished episodes, shows progress, stops at the wall budget
+    or after ``total_steps`` env steps (a decision-level action counts its env steps)."""
 
     def __init__(self, budget_s: float, total_steps: int) -> None:
         from stable_baselines3.common.callbacks import BaseCallback
@@ -85,32 +95,44 @@ class _Budget:
         self.callback = Callback()
         self.t0 = time.perf_counter()
         self.budget_s = budget_s
-        self.episodes: list[tuple[int, float, str]] = []  # (timesteps, return, end reason)
+        self.total_steps = total_steps
+        self.episodes: list[tuple[int, float, str]] = []  # (env steps, return, end reason)
         self.bar = tqdm(total=total_steps, unit="step", mininterval=10.0)
-        self._last = 0
+        self.lengths: list[int] = []
+        self.env_steps = 0  # env steps (= PPO timesteps unless actions are decisions)
+        self._calls = 0
 
     def on_step(self, steps: int, infos: list[dict[str, Any]]) -> bool:
+        n = sum(int(info.get("env_steps", 1)) for info in infos)
+        self.env_steps += n
+        self._calls += 1
         for info in infos:
             ep = info.get("episode")
             if ep is not None:
-                self.episodes.append((steps, float(ep["r"]), str(info.get("end_reason", ""))))
-        self.bar.update(steps - self._last)
-        self._last = steps
-        if self.episodes and steps % 2048 == 0:
+                self.episodes.append(
+                    (self.env_steps, float(ep["r"]), str(info.get("end_reason", "")))
+                )
+                self.lengths.append(int(ep["l"]))  # PPO steps (decisions) of the episode
+        self.bar.update(n)
+        if self.episodes and self._calls % 256 == 0:
             recent = [r for _, r, _ in self.episodes[-50:]]
             self.bar.set_postfix(ep=len(self.episodes), ret50=f"{np.mean(recent):.1f}")
-        return time.perf_counter() - self.t0 < self.budget_s
+        wall_ok = time.perf_counter() - self.t0 < self.budget_s
+        return wall_ok and self.env_steps < self.total_steps
 
 
 def train(args: argparse.Namespace):
-    """Train PPO within the budget; return (model, VecNormalize, episodes, steps, wall s)."""
+    """Train PPO within the budget.
+
+    Returns (model, VecNormalize, episodes, PPO timesteps, env steps, wall s, CPU s).
+    """
     import torch
     from stable_baselines3 import PPO
     from stable_baselines3.common.vec_env import VecNormalize
 
     torch.set_num_threads(1)
     venv = VecNormalize(
-        _make_train_env(args.history, args.n_envs, TRAIN_SEED, args.actions == "discrete"),
+        _make_train_env(args, args.n_envs, TRAIN_SEED),
         gamma=args.gamma,
         clip_obs=10.0,
     )
@@ -118,7 +140,7 @@ def train(args: argparse.Namespace):
         "MlpPolicy",
         venv,
         n_steps=args.n_steps,
-        batch_size=256,
+        batch_size=args.batch_size,
         gamma=args.gamma,
         gae_lambda=0.95,
         learning_rate=3e-4,
@@ -128,11 +150,15 @@ def train(args: argparse.Namespace):
         device="cpu",
         verbose=0,
     )
+    if args.actions == "decision" and args.p_back_off > 0.0:
+        set_forward_bias(model, args.p_back_off)
     budget = _Budget(args.budget_min * 60.0, args.max_steps)
-    t0 = time.perf_counter()
-    model.learn(total_timesteps=args.max_steps, callback=budget.callback)
+    t0, c0 = time.perf_counter(), time.process_time()
+    model.learn(total_timesteps=10 * args.max_steps, callback=budget.callback)
     budget.bar.close()
-    return model, venv, budget.episodes, model.num_timesteps, time.perf_counter() - t0
+    wall, cpu = time.perf_counter() - t0, time.process_time() - c0
+    model.episode_lengths = budget.lengths  # type: ignore[attr-defined]
+    return model, venv, budget.episodes, model.num_timesteps, budget.env_steps, wall, cpu
 
 
 def _load(args: argparse.Namespace) -> tuple[Policy, dict[str, Any]]:
@@ -141,18 +167,20 @@ def _load(args: argparse.Namespace) -> tuple[Policy, dict[str, Any]]:
     from stable_baselines3.common.vec_env import VecNormalize
 
     venv = VecNormalize.load(
-        str(args.out / "vecnormalize.pkl"),
-        _make_train_env(args.history, 1, TRAIN_SEED, args.actions == "discrete"),
+        str(args.out / "vecnormalize.pkl"), _make_train_env(args, 1, TRAIN_SEED)
     )
     venv.training = False
     model = PPO.load(args.out / "ppo.zip", device="cpu")
     path = args.out / "results.json"
     saved = json.loads(path.read_text()) if path.exists() else {}
-    return ppo_policy(model, venv, args.actions == "discrete"), saved
+    return ppo_policy(model, venv, args), saved
 
 
-def ppo_policy(model, venv, discrete: bool) -> Policy:
+def ppo_policy(model, venv, args: argparse.Namespace) -> Policy:
     """Deterministic PPO actions on VecNormalize-normalised observations."""
+    if args.actions == "decision":
+        return decision_policy(model, venv, args.every)
+    discrete = args.actions == "discrete"
 
     def policy(obs: np.ndarray, info: dict[str, Any]) -> np.ndarray:
         action, _ = model.predict(venv.normalize_obs(obs[None, :]), deterministic=True)
@@ -184,8 +212,14 @@ def evaluate_all(args: argparse.Namespace, ppo: Policy | None) -> dict[str, dict
     seeds = list(range(EVAL_SEED, EVAL_SEED + args.eval_episodes))
     out: dict[str, dict[str, Any]] = {}
     if ppo is not None:
-        env = gym.make(paddysim.RIDGE_CROSSING_ID, history=args.history)
+        env = gym.make(paddysim.RIDGE_CROSSING_ID, **_env_kwargs(args))
         out["ppo"] = _summary(evaluate(ppo, env, seeds, "ppo"))
+    if args.scripted_from is not None:  # the same seeds' scripted rows, evaluated once
+        saved = json.loads((args.scripted_from / "results.json").read_text())["results"]
+        out.update({k: v for k, v in saved.items() if k != "ppo"})
+        return out
+    if args.ppo_only:
+        return out
     env = gym.make(paddysim.RIDGE_CROSSING_ID, detector_features=True)
     policies = scripted_policies()
     try:
@@ -202,10 +236,24 @@ def evaluate_all(args: argparse.Namespace, ppo: Policy | None) -> dict[str, dict
             print(f"{name}: skipped ({exc})", file=sys.stderr)
             continue
         out[name] = _summary(raw[name])
+    if "forward" not in raw or "avoid" not in raw:
+        return out
     oracle = [
         max(f, a, key=lambda x: x[0]) for f, a in zip(raw["forward"], raw["avoid"], strict=True)
     ]
     out["oracle"] = _summary(oracle)
+    return out
+
+
+def evaluate_training_seeds(
+    args: argparse.Namespace, ppo: Policy | None
+) -> dict[str, dict[str, Any]]:
+    """PPO and full forward on training-range reset seeds (for choosing a configuration)."""
+    seeds = list(range(TRAIN_EVAL_SEED, TRAIN_EVAL_SEED + args.train_eval_episodes))
+    env = gym.make(paddysim.RIDGE_CROSSING_ID, **_env_kwargs(args))
+    out = {"forward": _summary(evaluate(lambda o, i: FORWARD, env, seeds, "forward (train)"))}
+    if ppo is not None:
+        out["ppo"] = _summary(evaluate(ppo, env, seeds, "ppo (train)"))
     return out
 
 
@@ -225,11 +273,11 @@ def table(results: dict[str, dict[str, Any]], n: int) -> str:
 BANDS_MM = ((0.0, 45.0), (45.0, 55.0), (55.0, 70.0))
 
 
-def by_height(results: dict[str, dict[str, Any]], n: int) -> str:
+def by_height(results: dict[str, dict[str, Any]], n: int, seed0: int = EVAL_SEED) -> str:
     """Mean return per height band of the held-out episodes (heights from their seeds)."""
     env = gym.make(paddysim.RIDGE_CROSSING_ID, settle_s=0.0)
     heights = np.array(
-        [1e3 * env.reset(seed=s)[1]["ridge_height"] for s in range(EVAL_SEED, EVAL_SEED + n)]
+        [1e3 * env.reset(seed=s)[1]["ridge_height"] for s in range(seed0, seed0 + n)]
     )
     env.close()
     head = " | ".join(f"{lo:g}-{hi:g} mm" for lo, hi in BANDS_MM)
@@ -238,7 +286,12 @@ def by_height(results: dict[str, dict[str, Any]], n: int) -> str:
     lines.append("| episodes | " + " | ".join(str(int(m.sum())) for m in masks) + " |")
     for name, r in results.items():
         ret = np.array(r["returns"])
-        cells = [f"{ret[m].mean():.1f}" if m.any() else "-" for m in masks]
+        cells = [
+            f"{ret[m].mean():.1f} +- {ret[m].std(ddof=1) / np.sqrt(m.sum()):.1f}"
+            if m.sum() > 1
+            else (f"{ret[m].mean():.1f}" if m.any() else "-")
+            for m in masks
+        ]
         lines.append(f"| {name} | " + " | ".join(cells) + " |")
     return "\n".join(lines)
 
@@ -286,17 +339,46 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--history", type=int, default=20, help="IMU samples per observation")
     ap.add_argument("--n-envs", type=int, default=4, help="envs in the (in-process) VecEnv")
     ap.add_argument("--n-steps", type=int, default=512, help="PPO rollout steps per env")
+    ap.add_argument("--batch-size", type=int, default=256, help="PPO minibatch")
     ap.add_argument("--gamma", type=float, default=0.995)
     ap.add_argument(
         "--actions",
-        choices=("discrete", "box"),
+        choices=("discrete", "box", "decision"),
         default="discrete",
-        help="discrete: forward/reverse/stop (ThreeCommands); box: the env's 2 wheel commands",
+        help="discrete: forward/reverse/stop (ThreeCommands); box: the env's 2 wheel commands; "
+        "decision: keep going / back off and stop (ppo_decision.BackOffMacro)",
+    )
+    ap.add_argument("--every", type=int, default=5, help="decision: env steps per decision")
+    ap.add_argument(
+        "--p-back-off",
+        type=float,
+        default=0.03,
+        help="decision: initial P(back off) per decision (0: SB3's default init, 0.5)",
+    )
+    ap.add_argument(
+        "--detector-features", action="store_true", help="env detector_features=True (PPO obs)"
+    )
+    ap.add_argument(
+        "--train-eval-episodes",
+        type=int,
+        default=0,
+        help="also evaluate PPO and full forward on training seeds 61000.. (to compare configs)",
+    )
+    ap.add_argument(
+        "--scripted-from",
+        type=Path,
+        default=None,
+        help="take the scripted/oracle rows from DIR/results.json (same held-out seeds)",
     )
     ap.add_argument("--seed", type=int, default=0, help="PPO's own seed (network, sampling)")
     ap.add_argument("--eval-episodes", type=int, default=50)
     ap.add_argument("--out", type=Path, default=Path("experiments/results/ppo"))
     ap.add_argument("--eval-only", action="store_true", help="skip PPO: scripted policies only")
+    ap.add_argument(
+        "--ppo-only",
+        action="store_true",
+        help="evaluate only PPO (the scripted policies later, e.g. with --load)",
+    )
     ap.add_argument("--replot", action="store_true", help="redraw the figure from results.json")
     ap.add_argument(
         "--load",
@@ -319,21 +401,49 @@ def main(argv: list[str] | None = None) -> int:
     if args.load:
         ppo, saved = _load(args)
         episodes = [tuple(e) for e in saved.get("training_episodes", [])]
-        meta.update(
-            {k: saved[k] for k in ("train_steps", "train_wall_s", "train_episodes") if k in saved}
+        keys = (
+            "train_steps",
+            "train_env_steps",
+            "train_wall_s",
+            "train_cpu_s",
+            "train_episodes",
+            "training_episode_lengths",
+            "training_seed_eval",
         )
+        meta.update({k: saved[k] for k in keys if k in saved})
     elif not args.eval_only:
-        model, venv, episodes, steps, wall = train(args)
+        model, venv, episodes, steps, env_steps, wall, cpu = train(args)
         model.save(args.out / "ppo.zip")
         venv.save(str(args.out / "vecnormalize.pkl"))
         venv.training = False
-        ppo = ppo_policy(model, venv, args.actions == "discrete")
-        meta.update(train_steps=steps, train_wall_s=wall, train_episodes=len(episodes))
-        print(f"PPO: {steps} steps, {len(episodes)} episodes in {wall / 60:.1f} min")
+        ppo = ppo_policy(model, venv, args)
+        meta.update(
+            train_steps=steps,
+            train_env_steps=env_steps,
+            train_wall_s=wall,
+            train_cpu_s=cpu,
+            train_episodes=len(episodes),
+            training_episode_lengths=model.episode_lengths,
+        )
+        print(
+            f"PPO: {steps} PPO steps ({env_steps} env steps), {len(episodes)} episodes in "
+            f"{wall / 60:.1f} min wall, {cpu / 60:.1f} min CPU"
+        )
+        # saved now, so that --load keeps the training record if the evaluation is cut off
+        (args.out / "results.json").write_text(
+            json.dumps({**meta, "results": {}, "training_episodes": episodes}, indent=1)
+        )
+    if args.train_eval_episodes:
+        meta["training_seed_eval"] = evaluate_training_seeds(args, ppo)
+        for k, v in meta["training_seed_eval"].items():
+            print(f"training seeds {TRAIN_EVAL_SEED}..: {k} {v['mean']:.1f} +- {v['sem']:.1f}")
     results = evaluate_all(args, ppo)
     md = table(results, args.eval_episodes)
     print(md)
     (args.out / "results.md").write_text(md + "\n")
+    md_h = by_height(results, args.eval_episodes)
+    print(md_h)
+    (args.out / "results_by_height.md").write_text(md_h + "\n")
     meta["results"] = results
     meta["training_episodes"] = episodes
     (args.out / "results.json").write_text(json.dumps(meta, indent=1))
