@@ -11,7 +11,9 @@ Also printed: the 2-env speed-up, the per-step cost of the detector features, an
 *lockstep bound*: a vector env waits for its slowest env at every step, and a step that
 touches the ridge costs about 3x one in free water, a reset about 40 steps (the settle).
 Pairing the one-env per-step CPU times of two halves of the run gives the speed-up two
-perfectly parallel workers could reach in lockstep: sum(a + b) / sum(max(a, b)).
+perfectly parallel workers could reach in lockstep: sum(a + b) / sum(max(a, b)), and the
+main process's own CPU time per vector step (sending actions, receiving the results,
+merging the infos), which a lockstep vector env adds to every step.
 Targets (issue 11): 2 async envs >= 1.6x one env, features on adding <= 1 ms per step.
 The machine's load average is printed too: on a shared 2-core machine the wall numbers
 of the async setting only mean something when the load is below about 1.
@@ -74,9 +76,11 @@ def bench_single(steps: int, seed: int, features: bool) -> tuple[float, np.ndarr
     return rate, cpu
 
 
-def bench_async(steps: int, seed: int, features: bool, num_envs: int = 2) -> tuple[float, float]:
-    """Wall steps/s (summed over the envs) of an async vector env, and the mean CPU s of
-    a step inside the workers."""
+def bench_async(
+    steps: int, seed: int, features: bool, num_envs: int = 2
+) -> tuple[float, float, float]:
+    """Wall steps/s (summed over the envs) of an async vector env, the mean CPU s of a step
+    inside the workers, and the main process's CPU s per vector step (pipes, info merge)."""
     envs = gym.make_vec(
         paddysim.RIDGE_CROSSING_ID,
         num_envs=num_envs,
@@ -87,13 +91,14 @@ def bench_async(steps: int, seed: int, features: bool, num_envs: int = 2) -> tup
     forward = np.ones((num_envs, 2))
     envs.reset(seed=seed)
     n = steps // num_envs
-    t0 = time.perf_counter()
+    t0, c0 = time.perf_counter(), time.process_time()
     for _ in range(n):
         envs.step(forward)
     rate = n * num_envs / (time.perf_counter() - t0)
+    main_cpu = (time.process_time() - c0) / n
     cpu = np.concatenate([np.array(c) for c in envs.call("cpu_times")])
     envs.close()
-    return rate, float(cpu.mean())
+    return rate, float(cpu.mean()), main_cpu
 
 
 def lockstep_bound(cpu: np.ndarray) -> float:
@@ -113,12 +118,14 @@ def main(argv: list[str] | None = None) -> int:
     rates: dict[tuple[str, bool], float] = {}
     cpu_ms: dict[tuple[str, bool], float] = {}
     bounds: dict[bool, float] = {}
+    main_ms: dict[bool, float] = {}
     print(f"{'setting':<26} {'steps/s':>8} {'CPU ms/step':>12}")
     for features in (False, True):
         rate, cpu = bench_single(args.steps, args.seed, features)
         rates["1 env", features], cpu_ms["1 env", features] = rate, 1e3 * cpu.mean()
         bounds[features] = lockstep_bound(cpu)
-        rate, mean_cpu = bench_async(args.steps, args.seed, features)
+        rate, mean_cpu, main_cpu = bench_async(args.steps, args.seed, features)
+        main_ms[features] = 1e3 * main_cpu
         rates["2 async", features], cpu_ms["2 async", features] = rate, 1e3 * mean_cpu
         for name in ("1 env", "2 async"):
             label = f"{name}, features {'on' if features else 'off'}"
@@ -128,7 +135,8 @@ def main(argv: list[str] | None = None) -> int:
         s = rates["2 async", features] / rates["1 env", features]
         print(
             f"features {'on ' if features else 'off'}: 2 async / 1 env = {s:.2f}x wall; "
-            f"lockstep bound {bounds[features]:.2f}x"
+            f"lockstep bound {bounds[features]:.2f}x; main process "
+            f"{main_ms[features]:.2f} ms CPU per vector step"
         )
     extra = cpu_ms["1 env", True] - cpu_ms["1 env", False]
     print(f"detector features: +{extra:.2f} ms CPU per step (1 env)")
