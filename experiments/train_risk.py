@@ -47,7 +47,7 @@ from detector.trace import ImuTrace
 
 REPO = Path(__file__).resolve().parents[1]
 OUT_DIR = REPO / "experiments" / "results" / "risk"
-DEFAULT_CACHE = Path("/work/team/cache_risk")
+CACHE_ROOT = Path("/work/team/cache_risk")
 # Trial sets: (heights mm, trials per height, nominal and perturbed each)
 TRAIN_HEIGHTS_MM = (30, 35, 40, 42.5, 45, 47.5, 50, 52.5, 55, 57.5, 60, 65, 70)
 TRAIN_PER_HEIGHT = 10
@@ -56,11 +56,14 @@ VAL_PER_HEIGHT = 8
 TEST_HEIGHTS_MM = (40, 42.5, 45, 47.5, 50, 52.5, 55, 57.5, 60)
 TEST_PER_HEIGHT = 6
 TEST_EXTRA_AT_50 = 6  # more trials where outcomes mix (AUC within 50 mm)
-#: The physics the cached trials belong to (PHYS's physics_final commit).  Later PHYS commits
-#: are behaviour-preserving (byte-identical traces) but change the sources and the config
-#: dict, so the cache is keyed on this tag, the trial's height, seed and perturbation flag;
-#: ``--verify`` re-simulates one cached trial per split and fails if it differs.
-PHYSICS_TAG = "57e0146"
+#: The physics the cached trials belong to (the commit of the last trace-changing physics
+#: change: 00afac2, 8.33 ms step, ridge re-calibrated).  Behaviour-preserving commits change
+#: the sources and the config dict but not the traces, so the cache is keyed on this tag,
+#: the trial's height, seed and perturbation flag; ``--verify`` re-simulates one cached
+#: trial per split and fails if it differs.
+PHYSICS_TAG = "00afac2"
+#: One cache subdirectory per physics tag (stale trials of earlier physics are never read).
+DEFAULT_CACHE = CACHE_ROOT / PHYSICS_TAG
 SEED_BASE = {"train": 10_000, "val": 20_000, "test": 30_000}
 PERTURBED_OFFSET = 5_000  # perturbed trials: seeds base + 5000 + i (same range)
 
@@ -157,12 +160,28 @@ def simulate(args: tuple[Job, str, bool]) -> dict[str, Any]:
     r = run_trial(config, job.seed)
     if not use_cache:
         return {"imu": r.imu, "stranded": bool(r.summary.stranded), "job": job}
+    gt = r.ground_truth
     out = {
         "imu": r.imu,
         "t_contact_s": r.summary.t_contact_s,
         "stranded": bool(r.summary.stranded),
         "cleared": bool(r.summary.cleared),
         "perturbation": r.parameters.get("perturbation"),
+        "ridge_scale": float(r.parameters["ridge_scale"]),
+        # ground truth for the information bound (experiments/risk_bound.py), 60 Hz:
+        # base position in W (m), orientation quaternion (w, x, y, z) W <- body, linear
+        # velocity in W (m/s), body angular velocity (rad/s), ridge normal force (N), net
+        # ridge force in W (N), wheel loads (N)
+        "gt": {
+            "t": np.asarray(gt.t, dtype=float),
+            "pos": np.asarray(gt.pos, dtype=np.float32),
+            "quat": np.asarray(gt.quat, dtype=np.float32),
+            "linvel": np.asarray(gt.linvel, dtype=np.float32),
+            "angvel": np.asarray(gt.angvel, dtype=np.float32),
+            "ridge_normal": np.asarray(gt.ridge_normal, dtype=np.float32),
+            "ridge_force": np.asarray(gt.ridge_force, dtype=np.float32),
+            "wheel_load": np.asarray(gt.wheel_load, dtype=np.float32),
+        },
     }
     path.parent.mkdir(parents=True, exist_ok=True)
     with atomic_path(path) as tmp:
@@ -442,8 +461,19 @@ def main(argv: list[str] | None = None) -> int:
         default="test",
         help="split of the final table ('val' to try the reporting without the test seeds)",
     )
+    ap.add_argument(
+        "--simulate-only",
+        action="store_true",
+        help="only fill the trial cache (training, validation, test); no detector, no fit",
+    )
     args = ap.parse_args(argv)
     t0 = time.perf_counter()
+    if args.simulate_only:
+        for split in ("train", "val", "test"):
+            jobs = [j for j in trial_jobs(split) if not (args.no_perturb and j.perturbed)]
+            run_trials(jobs, args.cache, args.workers, split)  # outcomes not looked at
+        print(f"cache {args.cache} filled in {time.perf_counter() - t0:.0f} s")
+        return 0
     profile = load_profile(args.profile)
 
     def load(split: str) -> list[dict[str, Any]]:

@@ -231,10 +231,11 @@ def test_shipped_risk_model_matches_the_physics_and_the_detector() -> None:
 #: validation (20000-29999), test (30000-39999), CI (40000-40099) and env ranges.
 FRESH_SEEDS = (41000, 41001)
 #: Required separation of the mean p_stranded of the 60 mm and the 40 mm trials.  Held-out
-#: (docs/risk.md, nominal): mean p 0.37 at 40 mm (range 0.26-0.48) and 0.53 at 60 mm
-#: (0.49-0.66), a gap of 0.16 between the means; the two-trial means of fresh seeds keep
-#: most of it, so 0.05 is required: the model must rank 60 mm above 40 mm by a margin
-#: larger than the last-digit noise of a calibrated probability, not by chance ties.
+#: (docs/risk.md, nominal, physics 00afac2): mean p 0.44 at 40 mm (range 0.36-0.51) and
+#: 0.57 at 60 mm (0.51-0.65), a gap of 0.13 between the means; the two-trial means of fresh
+#: seeds keep most of it (measured on these seeds: 0.30 and 0.45), so 0.05 is required: the
+#: model must rank 60 mm above 40 mm by a margin larger than the last-digit noise of a
+#: calibrated probability, not by chance ties.
 MIN_SEPARATION = 0.05
 
 
