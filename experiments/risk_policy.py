@@ -2,13 +2,15 @@
 
 The scripted policy drives full forward; when the env's newest stranding-risk estimate
 (``info["p_stranded"]``, detector features on) exceeds a threshold it reverses at full
-speed for 2 s and stops.  The threshold is chosen on training seeds (60000.., heights
-from the env's default range) from ``--thresholds`` by mean return, then the chosen
+speed for ``back_off_s`` (default 2 s) and stops.  The threshold and the reverse duration
+are chosen on training seeds (60000.., heights from the env's default range) from
+``--thresholds`` x ``--back-offs`` by mean return, then the chosen
 policy is scored once on held-out seeds (50000..) beside full forward, always-avoid
 (privileged: back off at the first true contact) and the oracle (per episode the better
 of those two).  Writes ``--out``/risk_policy.{md,json}.
 
     python experiments/risk_policy.py [--train-episodes 30] [--eval-episodes 50]
+        [--thresholds 0.45 0.5 ...] [--back-offs 2.0 ...]
 """
 
 from __future__ import annotations
@@ -23,7 +25,7 @@ import numpy as np
 from tqdm import tqdm
 
 import paddysim
-from env_random_policy import BACK_OFF_S, Policy, back_off_policy, run_episode, scripted_policies
+from env_random_policy import BACK_OFF_S, Policy, back_off_policy, scripted_policies
 
 TRAIN_SEED, EVAL_SEED = 60000, 50000
 THRESHOLDS = (0.3, 0.5, 0.7)
@@ -50,8 +52,26 @@ def risk_back_off(threshold: float = DEFAULT_THRESHOLD, back_off_s: float = BACK
     return back_off_policy(trigger, back_off_s)
 
 
+def _episode(env: gym.Env, policy: Policy, seed: int) -> tuple[float, str, float]:
+    """Return, end reason and ridge height (mm) of one episode (height from the env's range)."""
+    obs, info = env.reset(seed=seed)
+    height_mm = float(info["ridge_height"]) * 1e3
+    total = 0.0
+    while True:
+        obs, reward, terminated, truncated, info = env.step(policy(obs, info))
+        total += float(reward)
+        if terminated or truncated:
+            return total, info["end_reason"], height_mm
+
+
 def _returns(env: gym.Env, policy: Policy, seeds: range, desc: str) -> list[tuple[float, str]]:
-    return [run_episode(env, policy, s) for s in tqdm(seeds, desc=desc, mininterval=10.0)]
+    out = [_episode(env, policy, s) for s in tqdm(seeds, desc=desc, mininterval=10.0)]
+    _HEIGHTS.update({s: h for s, (_, _, h) in zip(seeds, out, strict=True)})
+    return [(r, e) for r, e, _ in out]
+
+
+_HEIGHTS: dict[int, float] = {}  # reset seed -> ridge height, mm (filled by _returns)
+BANDS_MM = ((0.0, 45.0), (45.0, 55.0), (55.0, 70.0))  # as docs/env.md's PPO table
 
 
 def _row(name: str, res: list[tuple[float, str]]) -> dict[str, Any]:
@@ -67,6 +87,9 @@ def main(argv: list[str] | None = None) -> int:
     """Tune the threshold on training seeds, score on held-out seeds, write the table."""
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--thresholds", type=float, nargs="+", default=list(THRESHOLDS))
+    ap.add_argument(
+        "--back-offs", type=float, nargs="+", default=[BACK_OFF_S], help="s of reverse (grid)"
+    )
     ap.add_argument("--train-episodes", type=int, default=30)
     ap.add_argument("--eval-episodes", type=int, default=50)
     ap.add_argument("--out", type=Path, default=Path("experiments/results/risk_policy"))
@@ -74,16 +97,21 @@ def main(argv: list[str] | None = None) -> int:
     args.out.mkdir(parents=True, exist_ok=True)
     env = gym.make(paddysim.RIDGE_CROSSING_ID, detector_features=True)
     train = range(TRAIN_SEED, TRAIN_SEED + args.train_episodes)
-    tuning = {
-        th: float(np.mean([r for r, _ in _returns(env, risk_back_off(th), train, f"p>{th:g}")]))
-        for th in args.thresholds
-    }
-    best = max(tuning, key=lambda th: tuning[th])
-    print("training seeds, mean return per threshold:", {k: round(v, 1) for k, v in tuning.items()})
+    tuning: dict[tuple[float, float], float] = {}
+    for bo in args.back_offs:
+        for th in args.thresholds:
+            res = _returns(env, risk_back_off(th, bo), train, f"p>{th:g}, {bo:g} s")
+            tuning[(th, bo)] = float(np.mean([r for r, _ in res]))
+            print(
+                f"training seeds: p > {th:g}, reverse {bo:g} s: mean return {tuning[(th, bo)]:.1f}"
+            )
+    best, best_bo = max(tuning, key=lambda k: tuning[k])
     held = range(EVAL_SEED, EVAL_SEED + args.eval_episodes)
     scripted = scripted_policies()
     raw = {
-        f"risk (p > {best:g})": _returns(env, risk_back_off(best), held, "risk"),
+        f"risk (p > {best:g}, reverse {best_bo:g} s)": _returns(
+            env, risk_back_off(best, best_bo), held, "risk"
+        ),
         "forward": _returns(env, scripted["forward"], held, "forward"),
         "avoid": _returns(env, scripted["avoid"], held, "avoid"),
     }
@@ -99,11 +127,43 @@ def main(argv: list[str] | None = None) -> int:
     for r in rows:
         ends = ", ".join(f"{k} {v}" for k, v in r["ends"].items())
         lines.append(f"| {r['policy']} | {r['mean']:.1f} | {r['sem']:.1f} | {ends} |")
+    heights = np.array([_HEIGHTS[s] for s in held])
+    lines += [
+        "",
+        "| policy | " + " | ".join(f"{a:g}-{b:g} mm" for a, b in BANDS_MM) + " |",
+        "|---|" + "---|" * len(BANDS_MM),
+    ]
+    band_sel = [(heights >= a) & ((heights < b) | (b == BANDS_MM[-1][1])) for a, b in BANDS_MM]
+    lines.append("| episodes | " + " | ".join(str(int(m.sum())) for m in band_sel) + " |")
+    for name, res in raw.items():
+        r = np.array([x for x, _ in res])
+        cells = [f"{r[m].mean():.1f}" if m.any() else "-" for m in band_sel]
+        lines.append(f"| {name} | " + " | ".join(cells) + " |")
     md = "\n".join(lines)
     print(md)
     (args.out / "risk_policy.md").write_text(md + "\n")
     (args.out / "risk_policy.json").write_text(
-        json.dumps({"tuning": tuning, "threshold": best, "rows": rows}, indent=1)
+        json.dumps(
+            {
+                "train_seeds": f"{TRAIN_SEED}-{TRAIN_SEED + args.train_episodes - 1}",
+                "eval_seeds": f"{EVAL_SEED}-{EVAL_SEED + args.eval_episodes - 1}",
+                "tuning": [
+                    {"threshold": th, "back_off_s": bo, "mean_return": v}
+                    for (th, bo), v in tuning.items()
+                ],
+                "threshold": best,
+                "back_off_s": best_bo,
+                "rows": rows,
+                "episodes": {
+                    k: [
+                        {"seed": sd, "height_mm": _HEIGHTS[sd], "return": r, "end": e}
+                        for sd, (r, e) in zip(held, v, strict=True)
+                    ]
+                    for k, v in raw.items()
+                },
+            },
+            indent=1,
+        )
     )
     env.close()
     return 0
