@@ -7,7 +7,12 @@ reward normalised by SB3's ``VecNormalize``, a wall-clock budget (``--budget-min
 torch on one thread.  ``--actions discrete`` (default) gives PPO the three commands the
 scripted policies use (forward, reverse, stop on both wheels; ``ThreeCommands``), so it
 explores the push-or-back-off decision instead of steering; ``box`` keeps the env's
-continuous wheel commands.  Evaluation: reset seeds 50000.. (held-out, never trained on), the
+continuous wheel commands; ``decision`` gives it one choice every ``--every`` env steps,
+keep going or back off and stop (``ppo_decision.BackOffMacro``, initialised near full
+forward by ``--p-back-off``); ``--detector-features`` adds the env's detector features and
+p_stranded to the observation.  Training is bounded by ``--max-steps`` env steps and the
+wall budget; both, and the CPU time, go into results.json.  Evaluation: reset seeds
+50000.. (held-out, never trained on), the
 same episodes for every policy (one seed = one episode, whatever the observation
 options): PPO (deterministic), full forward, always-avoid (privileged: back off at the
 first true contact), detector-triggered back-off, risk-triggered back-off (when the env
@@ -19,6 +24,9 @@ the evaluation means of the scripted policies), ``results.json``, ``results.md``
 table for docs/env.md), ``ppo.zip`` + ``vecnormalize.pkl``.
 
     python experiments/train_ppo.py [--budget-min 30] [--history 20] [--eval-episodes 50]
+    python experiments/train_ppo.py --actions decision --detector-features --out DIR
+    python experiments/train_ppo.py --eval-only --out experiments/results/ppo_scripted
+    python experiments/train_ppo.py --load --scripted-from experiments/results/ppo_scripted
 """
 
 from __future__ import annotations
