@@ -61,26 +61,20 @@ AUC_TARGET, BRIER_TARGET = 0.90, 0.12
 
 
 def scene_draws(seed: int) -> dict[str, float]:
-    """The per-seed scene draws of paddysim.simulator.Simulator.reset (default
-    Randomization), re-drawn from the same stream: ridge and damping scale, lateral offset
+    """The per-seed scene draws of the simulator's reset (default Randomization), from the
+    same stream (``paddysim.simulator.draw_scene``): ridge and damping scale, lateral offset
     (m), heading (rad), common wheel phase (rad) and left-right phase offset (rad)."""
     from paddysim.params import Randomization
+    from paddysim.simulator import draw_scene, seed_streams
 
-    r = Randomization()
-    rng = np.random.default_rng(np.random.SeedSequence(seed).spawn(2)[0])
-    ridge_scale = 1.0 + rng.uniform(-r.ridge_strength, r.ridge_strength)
-    damp_scale = 1.0 + rng.uniform(-r.ridge_strength, r.ridge_strength)
-    y0 = rng.normal(0.0, r.lateral_offset)
-    yaw = rng.normal(0.0, r.heading)
-    common = rng.uniform(0.0, 2 * np.pi / 8)
-    offset = rng.normal(0.0, r.wheel_phase_offset)
+    d = draw_scene(Randomization(), seed_streams(seed)[0])
     return {
-        "ridge_scale": float(ridge_scale),
-        "damp_scale": float(damp_scale),
-        "y0_m": float(y0),
-        "yaw_rad": float(yaw),
-        "wheel_phase_rad": float(common),
-        "phase_offset_rad": float(offset),
+        "ridge_scale": d.ridge_scale,
+        "damp_scale": d.damping_scale,
+        "y0_m": d.lateral_offset,
+        "yaw_rad": d.heading,
+        "wheel_phase_rad": d.wheel_phase,
+        "phase_offset_rad": d.wheel_phase_offset,
     }
 
 

@@ -81,6 +81,58 @@ class SimState:
     wheel_speed: FloatArray  # rad/s, left and right
 
 
+@dataclass(frozen=True, kw_only=True)
+class SceneDraws:
+    """One seed's scene randomisation (:class:`paddysim.params.Randomization`)."""
+
+    ridge_scale: float  # factor on the ridge cells' yield forces
+    damping_scale: float  # factor on the ridge cells' damping
+    lateral_offset: float  # m, initial world Y of the base link
+    heading: float  # rad, initial yaw
+    wheel_phase: float  # rad, common initial wheel angle
+    wheel_phase_offset: float  # rad, left minus right initial wheel angle
+
+    @property
+    def wheel_phases(self) -> FloatArray:
+        """Initial angle of the left and right wheel, rad."""
+        half = self.wheel_phase_offset / 2
+        return np.array([self.wheel_phase + half, self.wheel_phase - half])
+
+
+def seed_streams(seed: int) -> tuple[np.random.Generator, np.random.Generator]:
+    """The independent (scene, IMU) generators of a trial seed (``SeedSequence.spawn``)."""
+    scene, imu = np.random.SeedSequence(seed).spawn(2)
+    return np.random.default_rng(scene), np.random.default_rng(imu)
+
+
+def draw_scene(r: Randomization, rng: np.random.Generator) -> SceneDraws:
+    """The per-seed scene draws, in the order :meth:`Simulator.reset` has always made them
+    (the scene stream of :func:`seed_streams`); the nominal scene when ``r`` is disabled."""
+    if not r.enabled:
+        return SceneDraws(
+            ridge_scale=1.0,
+            damping_scale=1.0,
+            lateral_offset=0.0,
+            heading=0.0,
+            wheel_phase=0.0,
+            wheel_phase_offset=0.0,
+        )
+    ridge_scale = 1.0 + rng.uniform(-r.ridge_strength, r.ridge_strength)
+    damping_scale = 1.0 + rng.uniform(-r.ridge_strength, r.ridge_strength)
+    y0 = rng.normal(0.0, r.lateral_offset)
+    yaw = rng.normal(0.0, r.heading)
+    common = rng.uniform(0.0, 2 * np.pi / 8) if r.wheel_phase else 0.0
+    offset = rng.normal(0.0, r.wheel_phase_offset) if r.wheel_phase else 0.0
+    return SceneDraws(
+        ridge_scale=float(ridge_scale),
+        damping_scale=float(damping_scale),
+        lateral_offset=float(y0),
+        heading=float(yaw),
+        wheel_phase=float(common),
+        wheel_phase_offset=float(offset),
+    )
+
+
 class Simulator:
     """MuJoCo simulation of the float robot in the tank, with buoyancy, drag, ridge and IMU.
 
@@ -160,28 +212,19 @@ class Simulator:
         spawned from ``seed`` (scene randomisation and IMU noise are independent streams).
         """
         m, d = self.model, self.data
-        seq = np.random.SeedSequence(seed)
-        rng_scene, rng_imu = (np.random.default_rng(s) for s in seq.spawn(2))
+        rng_scene, rng_imu = seed_streams(seed)
         mujoco.mj_resetDataKeyframe(m, d, self._start_key)  # models/robot.xml: key "start"
-        r = self.randomization
-        if r.enabled:
-            self.ridge_scale = 1.0 + rng_scene.uniform(-r.ridge_strength, r.ridge_strength)
-            damp_scale = 1.0 + rng_scene.uniform(-r.ridge_strength, r.ridge_strength)
-            y0 = rng_scene.normal(0.0, r.lateral_offset)
-            yaw = rng_scene.normal(0.0, r.heading)
-            common = rng_scene.uniform(0.0, 2 * np.pi / 8) if r.wheel_phase else 0.0
-            offset = rng_scene.normal(0.0, r.wheel_phase_offset) if r.wheel_phase else 0.0
-            phases = np.array([common + offset / 2, common - offset / 2])
-        else:
-            self.ridge_scale, damp_scale, y0, yaw, phases = 1.0, 1.0, 0.0, 0.0, np.zeros(2)
+        draws = draw_scene(self.randomization, rng_scene)
+        self.ridge_scale = draws.ridge_scale
         m.dof_damping[:] = self._nominal_damping
         ridge_dofs = self._ridge_dofs()
-        m.dof_damping[ridge_dofs] = self._nominal_damping[ridge_dofs] * damp_scale
+        m.dof_damping[ridge_dofs] = self._nominal_damping[ridge_dofs] * draws.damping_scale
         self.ridge.update_hardening(m, d, self.ridge_scale)
-        d.qpos[1] = y0
+        d.qpos[1] = draws.lateral_offset
+        yaw = draws.heading
         d.qpos[3:7] = [np.cos(yaw / 2), 0.0, 0.0, np.sin(yaw / 2)]
         for k, j in enumerate(self.scene.wheel_joints):
-            d.qpos[m.jnt_qposadr[j]] = phases[k]
+            d.qpos[m.jnt_qposadr[j]] = draws.wheel_phases[k]
         mujoco.mj_forward(m, d)
         self.imu = ImuModel(self.imu_params, rng_imu)
         self._imu_rows: list[tuple[FloatArray, FloatArray, FloatArray]] = []
