@@ -11,7 +11,8 @@ Policies (actions are the two wheel commands in [-1, 1]):
   reference rather than a real policy).
 
 Prints, per policy and ridge height, the mean return and how the episodes ended.  The
-helpers here (``back_off_policy``, ``run_episode``, ``SCRIPTED``) are shared by
+helpers here (``back_off_policy``, ``run_episode``, ``scripted_policies``, ``summarize``,
+``episode_heights_mm``, ``band_table``) are shared by
 ``train_ppo.py``, ``risk_policy.py`` and ``reaction_budget.py``.  PPO: ``train_ppo.py``.
 
     python experiments/env_random_policy.py [--heights-mm 0 30 50 70] [--seeds 2]
@@ -22,7 +23,7 @@ from __future__ import annotations
 import argparse
 import time
 from collections import Counter
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from typing import Any
 
 import gymnasium as gym
@@ -79,6 +80,52 @@ def run_episode(
         total += float(reward)
         if terminated or truncated:
             return total, info["end_reason"]
+
+
+def summarize(results: list[tuple[float, str]]) -> dict[str, Any]:
+    """Mean return, its standard error, the end reasons and the returns of some episodes
+    (``run_episode`` results)."""
+    r = np.array([x for x, _ in results])
+    ends = Counter(e for _, e in results)
+    return {
+        "mean": float(r.mean()),
+        "sem": float(r.std(ddof=1) / np.sqrt(r.size)) if r.size > 1 else 0.0,
+        "ends": dict(sorted(ends.items())),
+        "returns": r.tolist(),
+    }
+
+
+#: Height bands of the per-band tables, mm: crossable, mixed (the paper's 50 mm), strands.
+BANDS_MM = ((0.0, 45.0), (45.0, 55.0), (55.0, 70.0))
+
+
+def episode_heights_mm(seeds: Sequence[int]) -> np.ndarray:
+    """The ridge height (mm) each reset seed draws from the env's default range (a reset
+    seed fixes the episode's height whatever the env's other options)."""
+    env = gym.make(paddysim.RIDGE_CROSSING_ID, settle_s=0.0)
+    heights = np.array([1e3 * env.reset(seed=s)[1]["ridge_height"] for s in seeds])
+    env.close()
+    return heights
+
+
+def band_table(returns: dict[str, Sequence[float]], heights_mm: np.ndarray) -> str:
+    """Markdown table of the mean return (+- s.e.) per ``BANDS_MM`` band and policy; the
+    last band includes its upper edge."""
+    head = " | ".join(f"{lo:g}-{hi:g} mm" for lo, hi in BANDS_MM)
+    lines = [f"| policy | {head} |", "|---" * (len(BANDS_MM) + 1) + "|"]
+    top = BANDS_MM[-1][1]
+    masks = [(heights_mm >= lo) & (heights_mm < hi + (hi == top)) for lo, hi in BANDS_MM]
+    lines.append("| episodes | " + " | ".join(str(int(m.sum())) for m in masks) + " |")
+    for name, r in returns.items():
+        ret = np.asarray(r, dtype=float)
+        cells = [
+            f"{ret[m].mean():.1f} +- {ret[m].std(ddof=1) / np.sqrt(m.sum()):.1f}"
+            if m.sum() > 1
+            else (f"{ret[m].mean():.1f}" if m.any() else "-")
+            for m in masks
+        ]
+        lines.append(f"| {name} | " + " | ".join(cells) + " |")
+    return "\n".join(lines)
 
 
 def main(argv: list[str] | None = None) -> int:

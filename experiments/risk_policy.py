@@ -25,7 +25,17 @@ import numpy as np
 from tqdm import tqdm
 
 import paddysim
-from env_random_policy import BACK_OFF_S, Policy, back_off_policy, scripted_policies
+from detector.fileio import atomic_path
+from env_random_policy import (
+    BACK_OFF_S,
+    Policy,
+    back_off_policy,
+    band_table,
+    episode_heights_mm,
+    run_episode,
+    scripted_policies,
+    summarize,
+)
 
 TRAIN_SEED, EVAL_SEED = 60000, 50000
 THRESHOLDS = (0.3, 0.5, 0.7)
@@ -52,35 +62,8 @@ def risk_back_off(threshold: float = DEFAULT_THRESHOLD, back_off_s: float = BACK
     return back_off_policy(trigger, back_off_s)
 
 
-def _episode(env: gym.Env, policy: Policy, seed: int) -> tuple[float, str, float]:
-    """Return, end reason and ridge height (mm) of one episode (height from the env's range)."""
-    obs, info = env.reset(seed=seed)
-    height_mm = float(info["ridge_height"]) * 1e3
-    total = 0.0
-    while True:
-        obs, reward, terminated, truncated, info = env.step(policy(obs, info))
-        total += float(reward)
-        if terminated or truncated:
-            return total, info["end_reason"], height_mm
-
-
 def _returns(env: gym.Env, policy: Policy, seeds: range, desc: str) -> list[tuple[float, str]]:
-    out = [_episode(env, policy, s) for s in tqdm(seeds, desc=desc, mininterval=10.0)]
-    _HEIGHTS.update({s: h for s, (_, _, h) in zip(seeds, out, strict=True)})
-    return [(r, e) for r, e, _ in out]
-
-
-_HEIGHTS: dict[int, float] = {}  # reset seed -> ridge height, mm (filled by _returns)
-BANDS_MM = ((0.0, 45.0), (45.0, 55.0), (55.0, 70.0))  # as docs/env.md's PPO table
-
-
-def _row(name: str, res: list[tuple[float, str]]) -> dict[str, Any]:
-    r = np.array([x for x, _ in res])
-    ends: dict[str, int] = {}
-    for _, e in res:
-        ends[e] = ends.get(e, 0) + 1
-    sem = float(r.std(ddof=1) / np.sqrt(r.size)) if r.size > 1 else 0.0
-    return {"policy": name, "mean": float(r.mean()), "sem": sem, "ends": dict(sorted(ends.items()))}
+    return [run_episode(env, policy, s) for s in tqdm(seeds, desc=desc, mininterval=10.0)]
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -118,7 +101,7 @@ def main(argv: list[str] | None = None) -> int:
     raw["oracle"] = [
         max(f, a, key=lambda x: x[0]) for f, a in zip(raw["forward"], raw["avoid"], strict=True)
     ]
-    rows = [_row(k, v) for k, v in raw.items()]
+    rows = [{"policy": k, **summarize(v)} for k, v in raw.items()]
     n = args.eval_episodes
     lines = [
         f"| policy | mean return ({n} held-out episodes) | +- s.e. | ends |",
@@ -127,44 +110,36 @@ def main(argv: list[str] | None = None) -> int:
     for r in rows:
         ends = ", ".join(f"{k} {v}" for k, v in r["ends"].items())
         lines.append(f"| {r['policy']} | {r['mean']:.1f} | {r['sem']:.1f} | {ends} |")
-    heights = np.array([_HEIGHTS[s] for s in held])
-    lines += [
-        "",
-        "| policy | " + " | ".join(f"{a:g}-{b:g} mm" for a, b in BANDS_MM) + " |",
-        "|---|" + "---|" * len(BANDS_MM),
-    ]
-    band_sel = [(heights >= a) & ((heights < b) | (b == BANDS_MM[-1][1])) for a, b in BANDS_MM]
-    lines.append("| episodes | " + " | ".join(str(int(m.sum())) for m in band_sel) + " |")
-    for name, res in raw.items():
-        r = np.array([x for x, _ in res])
-        cells = [f"{r[m].mean():.1f}" if m.any() else "-" for m in band_sel]
-        lines.append(f"| {name} | " + " | ".join(cells) + " |")
+    heights = episode_heights_mm(held)
+    lines += ["", band_table({r["policy"]: r["returns"] for r in rows}, heights)]
     md = "\n".join(lines)
     print(md)
-    (args.out / "risk_policy.md").write_text(md + "\n")
-    (args.out / "risk_policy.json").write_text(
-        json.dumps(
-            {
-                "train_seeds": f"{TRAIN_SEED}-{TRAIN_SEED + args.train_episodes - 1}",
-                "eval_seeds": f"{EVAL_SEED}-{EVAL_SEED + args.eval_episodes - 1}",
-                "tuning": [
-                    {"threshold": th, "back_off_s": bo, "mean_return": v}
-                    for (th, bo), v in tuning.items()
-                ],
-                "threshold": best,
-                "back_off_s": best_bo,
-                "rows": rows,
-                "episodes": {
-                    k: [
-                        {"seed": sd, "height_mm": _HEIGHTS[sd], "return": r, "end": e}
-                        for sd, (r, e) in zip(held, v, strict=True)
-                    ]
-                    for k, v in raw.items()
+    with atomic_path(args.out / "risk_policy.md") as tmp:
+        tmp.write_text(md + "\n")
+    with atomic_path(args.out / "risk_policy.json") as tmp:
+        tmp.write_text(
+            json.dumps(
+                {
+                    "train_seeds": f"{TRAIN_SEED}-{TRAIN_SEED + args.train_episodes - 1}",
+                    "eval_seeds": f"{EVAL_SEED}-{EVAL_SEED + args.eval_episodes - 1}",
+                    "tuning": [
+                        {"threshold": th, "back_off_s": bo, "mean_return": v}
+                        for (th, bo), v in tuning.items()
+                    ],
+                    "threshold": best,
+                    "back_off_s": best_bo,
+                    "rows": rows,
+                    "episodes": {
+                        k: [
+                            {"seed": sd, "height_mm": float(hh), "return": r, "end": e}
+                            for sd, hh, (r, e) in zip(held, heights, v, strict=True)
+                        ]
+                        for k, v in raw.items()
+                    },
                 },
-            },
-            indent=1,
+                indent=1,
+            )
         )
-    )
     env.close()
     return 0
 

@@ -35,7 +35,6 @@ import argparse
 import json
 import sys
 import time
-from collections import Counter
 from pathlib import Path
 from typing import Any
 
@@ -44,7 +43,15 @@ import numpy as np
 from tqdm import tqdm
 
 import paddysim
-from env_random_policy import FORWARD, Policy, run_episode, scripted_policies
+from env_random_policy import (
+    FORWARD,
+    Policy,
+    band_table,
+    episode_heights_mm,
+    run_episode,
+    scripted_policies,
+    summarize,
+)
 from ppo_decision import BackOffMacro, decision_policy, set_forward_bias
 
 TRAIN_SEED = 60000  # env/PPO training seeds (docs/env.md)
@@ -204,24 +211,13 @@ def evaluate(policy: Policy, env: gym.Env, seeds: list[int], name: str) -> list[
     return [run_episode(env, policy, s) for s in tqdm(seeds, desc=name, mininterval=10.0)]
 
 
-def _summary(results: list[tuple[float, str]]) -> dict[str, Any]:
-    r = np.array([x for x, _ in results])
-    ends = Counter(e for _, e in results)
-    return {
-        "mean": float(r.mean()),
-        "sem": float(r.std(ddof=1) / np.sqrt(r.size)) if r.size > 1 else 0.0,
-        "ends": dict(sorted(ends.items())),
-        "returns": r.tolist(),
-    }
-
-
 def evaluate_all(args: argparse.Namespace, ppo: Policy | None) -> dict[str, dict[str, Any]]:
     """Every policy on the same held-out seeds; the oracle from forward and avoid."""
     seeds = list(range(EVAL_SEED, EVAL_SEED + args.eval_episodes))
     out: dict[str, dict[str, Any]] = {}
     if ppo is not None:
         env = gym.make(paddysim.RIDGE_CROSSING_ID, **_env_kwargs(args))
-        out["ppo"] = _summary(evaluate(ppo, env, seeds, "ppo"))
+        out["ppo"] = summarize(evaluate(ppo, env, seeds, "ppo"))
     if args.scripted_from is not None:  # the same seeds' scripted rows, evaluated once
         saved = json.loads((args.scripted_from / "results.json").read_text())["results"]
         out.update({k: v for k, v in saved.items() if k != "ppo"})
@@ -243,13 +239,13 @@ def evaluate_all(args: argparse.Namespace, ppo: Policy | None) -> dict[str, dict
         except KeyError as exc:  # the env has no p_stranded (no risk estimator yet)
             print(f"{name}: skipped ({exc})", file=sys.stderr)
             continue
-        out[name] = _summary(raw[name])
+        out[name] = summarize(raw[name])
     if "forward" not in raw or "avoid" not in raw:
         return out
     oracle = [
         max(f, a, key=lambda x: x[0]) for f, a in zip(raw["forward"], raw["avoid"], strict=True)
     ]
-    out["oracle"] = _summary(oracle)
+    out["oracle"] = summarize(oracle)
     return out
 
 
@@ -259,9 +255,9 @@ def evaluate_training_seeds(
     """PPO and full forward on training-range reset seeds (for choosing a configuration)."""
     seeds = list(range(TRAIN_EVAL_SEED, TRAIN_EVAL_SEED + args.train_eval_episodes))
     env = gym.make(paddysim.RIDGE_CROSSING_ID, **_env_kwargs(args))
-    out = {"forward": _summary(evaluate(lambda o, i: FORWARD, env, seeds, "forward (train)"))}
+    out = {"forward": summarize(evaluate(lambda o, i: FORWARD, env, seeds, "forward (train)"))}
     if ppo is not None:
-        out["ppo"] = _summary(evaluate(ppo, env, seeds, "ppo (train)"))
+        out["ppo"] = summarize(evaluate(ppo, env, seeds, "ppo (train)"))
     return out
 
 
@@ -277,31 +273,10 @@ def table(results: dict[str, dict[str, Any]], n: int) -> str:
     return "\n".join(lines)
 
 
-#: Height bands of the breakdown, mm: crossable, mixed (the paper's 50 mm), strands.
-BANDS_MM = ((0.0, 45.0), (45.0, 55.0), (55.0, 70.0))
-
-
 def by_height(results: dict[str, dict[str, Any]], n: int, seed0: int = EVAL_SEED) -> str:
     """Mean return per height band of the held-out episodes (heights from their seeds)."""
-    env = gym.make(paddysim.RIDGE_CROSSING_ID, settle_s=0.0)
-    heights = np.array(
-        [1e3 * env.reset(seed=s)[1]["ridge_height"] for s in range(seed0, seed0 + n)]
-    )
-    env.close()
-    head = " | ".join(f"{lo:g}-{hi:g} mm" for lo, hi in BANDS_MM)
-    lines = [f"| policy | {head} |", "|---" * (len(BANDS_MM) + 1) + "|"]
-    masks = [(heights >= lo) & (heights < hi + (hi == BANDS_MM[-1][1])) for lo, hi in BANDS_MM]
-    lines.append("| episodes | " + " | ".join(str(int(m.sum())) for m in masks) + " |")
-    for name, r in results.items():
-        ret = np.array(r["returns"])
-        cells = [
-            f"{ret[m].mean():.1f} +- {ret[m].std(ddof=1) / np.sqrt(m.sum()):.1f}"
-            if m.sum() > 1
-            else (f"{ret[m].mean():.1f}" if m.any() else "-")
-            for m in masks
-        ]
-        lines.append(f"| {name} | " + " | ".join(cells) + " |")
-    return "\n".join(lines)
+    heights = episode_heights_mm(range(seed0, seed0 + n))
+    return band_table({name: r["returns"] for name, r in results.items()}, heights)
 
 
 def plot_curve(path: Path, episodes: list[tuple[int, float, str]], results: dict[str, Any]) -> None:
