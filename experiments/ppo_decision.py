@@ -21,7 +21,7 @@ from typing import Any
 import gymnasium as gym
 import numpy as np
 
-from env_random_policy import BACK_OFF_S, FORWARD, REVERSE, STOP, Policy
+from env_random_policy import BACK_OFF_S, FORWARD, REVERSE, STOP, Policy, back_off_policy
 
 KEEP, BACK_OFF = 0, 1
 
@@ -82,21 +82,19 @@ def set_forward_bias(model: Any, p_back_off: float) -> None:
 
 
 def decision_policy(model: Any, venv: Any, every: int, back_off_s: float = BACK_OFF_S) -> Policy:
-    """The trained stopping rule on the raw env (deterministic PPO decisions)."""
-    state: dict[str, Any] = {"k": 0, "t0": None}
+    """The trained stopping rule on the raw env (deterministic PPO decisions): the scripted
+    back-off policy, triggered when PPO chooses *back off* at a decision step (every
+    ``every`` env steps)."""
+    state = {"k": 0}  # env steps of this episode so far, while still driving forward
 
-    def policy(obs: np.ndarray, info: dict[str, Any]) -> np.ndarray:
+    def trigger(obs: np.ndarray, info: dict[str, Any]) -> bool:
         if info["t"] == 0.0:
-            state["k"], state["t0"] = 0, None  # a new episode
-        if state["t0"] is None:
-            if state["k"] % every == 0:
-                action, _ = model.predict(venv.normalize_obs(obs[None, :]), deterministic=True)
-                if int(action[0]) == BACK_OFF:
-                    state["t0"] = info["t"]
-            state["k"] += 1
-        t0 = state["t0"]
-        if t0 is None:
-            return FORWARD
-        return REVERSE if info["t"] < t0 + back_off_s - 1e-9 else STOP
+            state["k"] = 0  # a new episode
+        decide = state["k"] % every == 0
+        state["k"] += 1
+        if not decide:
+            return False
+        action, _ = model.predict(venv.normalize_obs(obs[None, :]), deterministic=True)
+        return int(action[0]) == BACK_OFF
 
-    return policy
+    return back_off_policy(trigger, back_off_s)
