@@ -223,3 +223,17 @@ def test_robot_half_length_is_the_models() -> None:
     x0 = d.xpos[base, 0]
     assert max(xs) - x0 == pytest.approx(ROBOT_FRONT_OFFSET, abs=1e-6)
     assert x0 - min(xs) == pytest.approx(ROBOT_REAR_OFFSET, abs=1e-6)
+
+
+def test_ridge_cell_springs_are_stable_at_the_default_step() -> None:
+    """A ridge cell is an explicit spring with implicit damping (``implicitfast``): stable
+    for any cell mass while dt k / c < 2, also with the per-seed damping draw at its lowest
+    (docs/model.md "Numerics"; 1500 N/m at the 8.33 ms step gave 2.08 and chattering)."""
+    scene, r = SceneParams(), Randomization()
+    dt = scene.sim.timestep
+    ridge = scene.ridge
+    for k, c in (
+        (ridge.stiffness_vertical, ridge.damping_vertical),
+        (ridge.stiffness_horizontal, ridge.damping_horizontal),
+    ):
+        assert dt * k / (c * (1.0 - r.ridge_strength)) < 2.0, (k, c, dt)
