@@ -30,11 +30,12 @@ from pathlib import Path
 
 import mujoco
 
-import paddysim.simulator as simmod
-from paddysim import kernels
-from paddysim.params import TRIAL_DURATION_S, TrialConfig
-from paddysim.runner import simulate_to_file
-from paddysim.simulator import Simulator
+import paddysim.physics.simulator as simmod
+from paddysim.physics import kernels
+from paddysim.physics.params import TRIAL_DURATION_S
+from paddysim.physics.simulator import Simulator
+from paddysim.physics.trial_config import TrialConfig
+from paddysim.trial.run import simulate_to_file
 
 
 def _timed(fn, bucket: dict[str, float], key: str):

@@ -18,7 +18,8 @@ import tempfile
 from pathlib import Path
 
 from paddysim.errors import UsageError
-from paddysim.sweep import DEFAULT_DURATION_S, run_sweep, spec_from_options
+from paddysim.sweep.plan import DEFAULT_DURATION_S, spec_from_options
+from paddysim.sweep.run import run_sweep
 
 
 def main(argv: list[str] | None = None) -> int:

@@ -4,11 +4,11 @@
     python3 experiments/calibrate.py --set '{"ridge": {"friction": 0.25}}' --heights 45,50
     python3 experiments/calibrate.py --models /tmp/variant_models   # a variant robot.xml
 
-Seeds are the sweep's (``paddysim.sweep.trial_seed(seed, height_mm, index)``), so the
+Seeds are the sweep's (``paddysim.sweep.plan.trial_seed(seed, height_mm, index)``), so the
 paper-preset probe reproduces ``paddysim sweep --preset paper`` exactly.  Per trial it
 prints the outcome, the final pitch, forward progress, which robot geoms touch the ridge at
 the end, the wheel loads over the last 2 s of motor-on time and the X'-visibility ratios
-(``stranding_curve.collision_visibility``).  Two worker processes.
+(:func:`paddysim.evaluation.visibility.collision_visibility`).  Two worker processes.
 """
 
 from __future__ import annotations
@@ -23,23 +23,21 @@ from pathlib import Path
 import mujoco
 import numpy as np
 
-HERE = Path(__file__).resolve().parent
-sys.path.insert(0, str(HERE))
-
-from paddysim import scene as scene_module  # noqa: E402
-from paddysim.outcome import OutcomeParams, trial_outcome  # noqa: E402
-from paddysim.params import (  # noqa: E402
+from paddysim.evaluation.visibility import collision_visibility
+from paddysim.paper import PAPER_PRESET
+from paddysim.physics import scene as scene_module
+from paddysim.physics.params import (
     BedParams,
     MotorParams,
     RidgeParams,
     RobotParams,
     SceneParams,
-    TrialConfig,
 )
-from paddysim.runner import drive_trial  # noqa: E402
-from paddysim.simulator import Simulator  # noqa: E402
-from paddysim.sweep import PAPER_PRESET, trial_seed  # noqa: E402
-from stranding_curve import collision_visibility  # noqa: E402
+from paddysim.physics.simulator import Simulator
+from paddysim.physics.trial_config import TrialConfig
+from paddysim.sweep.plan import trial_seed
+from paddysim.trial.outcome import OutcomeParams, trial_outcome
+from paddysim.trial.run import drive_trial
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -57,7 +55,7 @@ class Probe:
     touching: tuple[str, ...]  # robot geoms touching the ridge at the end of motor-on time
     wheel_load: float  # N, mean total wheel load over the last 2 s of motor-on time
     peak_force: float  # N
-    vis_x: float  # X' visibility ratio (see stranding_curve.collision_visibility)
+    vis_x: float  # X' visibility ratio (paddysim.evaluation.visibility)
     vis_other: float  # the largest of the other axes' ratios
     wall: float  # s
 

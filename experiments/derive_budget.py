@@ -38,11 +38,12 @@ from scipy.stats import binom, poisson
 
 from detector.fileio import atomic_path
 from detector.pipeline import default_method
-from paddysim.budget import ci_sweep_spec
-from paddysim.params import TrialConfig
-from paddysim.runup import resolve_run_up
+from paddysim.evaluation.budget import ci_sweep_spec
+from paddysim.physics.runup import resolve_run_up
+from paddysim.physics.trial_config import TrialConfig
 from paddysim.seeds import seed_range
-from paddysim.sweep import SweepSpec, runner_config
+from paddysim.sweep.plan import SweepSpec
+from paddysim.sweep.run import runner_config
 
 #: One-sided error of every limit.
 ALPHA = 0.05

@@ -25,7 +25,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-MOTOR_ON_LEVEL = 0.5  # u_m above this: the motor is on
+from detector.trace import MOTOR_ON_LEVEL  # u_m above this: the motor is on
 
 
 @dataclass(frozen=True, kw_only=True)

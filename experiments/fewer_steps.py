@@ -27,8 +27,10 @@ from typing import Any
 
 import numpy as np
 
-from paddysim.params import SimParams, TrialConfig
-from paddysim.sweep import PAPER_PRESET, trial_seed
+from paddysim.paper import PAPER_PRESET
+from paddysim.physics.params import SimParams
+from paddysim.physics.trial_config import TrialConfig
+from paddysim.sweep.plan import trial_seed
 
 #: Robot geoms that never meet the ridge in the paper trials (top of the robot).
 BODY_GEOMS = ("motor_box", "deck", "hull")
@@ -53,8 +55,8 @@ def _config(candidate: str, height_m: float) -> TrialConfig:
 
 def _patch_model(candidate: str) -> None:
     """Modify every compiled model of this process for a model-level candidate."""
-    import paddysim.simulator as simmod
-    from paddysim.scene import build_scene
+    import paddysim.physics.simulator as simmod
+    from paddysim.physics.scene import build_scene
 
     def build(params: Any) -> Any:
         scene = build_scene(params)
@@ -76,7 +78,7 @@ def _patch_model(candidate: str) -> None:
 
 def _run(task: tuple[str, float, int]) -> dict[str, Any]:
     from paddysim.errors import SimulationDiverged
-    from paddysim.runner import run_trial
+    from paddysim.trial.run import run_trial
 
     candidate, height_m, seed = task
     _patch_model(candidate)

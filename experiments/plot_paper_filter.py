@@ -27,9 +27,9 @@ from detector.paper_filter import follow_ratio
 from detector.pipeline import detect
 from detector.profiles import load_profile
 from detector.trace import STANDARD_GRAVITY
-from paddysim.imu import quat_to_rpy
-from paddysim.params import TrialConfig
-from paddysim.runner import run_trial
+from paddysim.physics.imu import quat_to_rpy
+from paddysim.physics.trial_config import TrialConfig
+from paddysim.trial.run import run_trial
 
 ROOT = Path(__file__).resolve().parents[1]
 FIGURE = ROOT / "docs" / "img" / "paper_filter_contact.png"

@@ -62,10 +62,10 @@ AUC_TARGET, BRIER_TARGET = 0.90, 0.12
 
 def scene_draws(seed: int) -> dict[str, float]:
     """The per-seed scene draws of the simulator's reset (default Randomization), from the
-    same stream (``paddysim.simulator.draw_scene``): ridge and damping scale, lateral offset
+    same stream (``paddysim.physics.simulator.draw_scene``): ridge and damping scale, lateral offset
     (m), heading (rad), common wheel phase (rad) and left-right phase offset (rad)."""
-    from paddysim.params import Randomization
-    from paddysim.simulator import draw_scene, seed_streams
+    from paddysim.physics.params import Randomization
+    from paddysim.physics.simulator import draw_scene, seed_streams
 
     d = draw_scene(Randomization(), seed_streams(seed)[0])
     return {

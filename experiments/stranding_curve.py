@@ -6,10 +6,9 @@
 Writes ``OUT/stranding_curve.csv`` (one row per height: trials, stranded, cleared, fraction,
 mean t_c, mean speed, mean X' visibility ratio) and ``OUT/stranding_curve.png`` (the curve
 with the paper's observations), both atomically, and prints the table.  Seeds are the
-sweep's (``paddysim.sweep.trial_seed(seed, height_mm, index)``); two worker processes.
+sweep's (``paddysim.sweep.plan.trial_seed(seed, height_mm, index)``); two worker processes.
 
-Also defines :func:`collision_visibility`, the measure of "the collision is visible most
-in X'" used by the calibration tests.
+The X' visibility ratio is :func:`paddysim.evaluation.visibility.collision_visibility`.
 """
 
 from __future__ import annotations
@@ -25,77 +24,8 @@ from pathlib import Path
 import numpy as np
 
 from detector.fileio import atomic_path
-from detector.trace import ImuTrace
-
-#: Paper's observations (sec. 2.1/4): height mm -> (trials, stranded).
-PAPER_OUTCOMES: dict[float, tuple[int, int]] = {
-    0.0: (3, 0),
-    30.0: (5, 0),
-    40.0: (5, 0),
-    50.0: (5, 3),
-    60.0: (5, 5),
-}
-
-
-@dataclass(frozen=True, kw_only=True)
-class VisibilityParams:
-    """Windows of :func:`collision_visibility`."""
-
-    window: float = 2.0  # s, length of the windows before and after t_c [issue 4]
-    gap: float = 0.25  # s, the 'before' window ends this long before t_c [est]
-
-
-@dataclass(frozen=True, kw_only=True)
-class Visibility:
-    """How much each IMU axis changes around the collision, on a per-sensor scale.
-
-    ``ratios[k]`` = |mean of axis k in [t_c, t_c + window] - its mean in
-    [t_c - gap - window, t_c - gap]| divided by the sensor's scale: the largest standard
-    deviation over the motor-on time among that sensor's axes (accelerometer: X', Z';
-    gyro: X', Y', Z').  So the two accelerometer axes share one scale (m/s^2) and the three
-    gyro axes another (rad/s), as when each sensor's axes are plotted on one common y
-    range (the paper's Figs. 4 and 5).  Axes: accel X', accel Z', gyro X', gyro Y', gyro Z'.
-    """
-
-    axes: tuple[str, ...]
-    ratios: tuple[float, ...]
-
-    @property
-    def x_dominant(self) -> bool:
-        """True when the X' acceleration changes more than every other axis."""
-        return all(self.ratios[0] > r for r in self.ratios[1:])
-
-
-AXES = ("accel_x", "accel_z", "gyro_x", "gyro_y", "gyro_z")
-
-
-def collision_visibility(
-    trace: ImuTrace, t_contact: float | None, params: VisibilityParams | None = None
-) -> Visibility | None:
-    """Per-axis level change around ``t_contact`` (s), in units of the sensor's scale.
-
-    Accelerations in m/s^2 and rates in rad/s in the sensor frame; the ratios are
-    unitless (see :class:`Visibility`).  Returns None without a contact, without a
-    recorded motor command, or when either window leaves the trace.
-    """
-    p = params if params is not None else VisibilityParams()
-    if t_contact is None or trace.motor is None:
-        return None
-    t = trace.t
-    if t_contact - p.gap - p.window < t[0] or t_contact + p.window > t[-1]:
-        return None
-    before = (t >= t_contact - p.gap - p.window) & (t < t_contact - p.gap)
-    after = (t >= t_contact) & (t < t_contact + p.window)
-    driving = trace.motor > 0.0
-    accel = trace.accel[:, [0, 2]]
-    gyro = trace.gyro
-    shift_a = np.abs(accel[after].mean(axis=0) - accel[before].mean(axis=0))
-    shift_g = np.abs(gyro[after].mean(axis=0) - gyro[before].mean(axis=0))
-    tiny = np.finfo(float).tiny
-    scale_a = max(float(accel[driving].std(axis=0).max()), tiny)
-    scale_g = max(float(gyro[driving].std(axis=0).max()), tiny)
-    ratios = np.concatenate([shift_a / scale_a, shift_g / scale_g])
-    return Visibility(axes=AXES, ratios=tuple(float(r) for r in ratios))
+from paddysim.evaluation.visibility import collision_visibility
+from paddysim.paper import PAPER_OUTCOMES
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -119,9 +49,9 @@ class CurveRow:
 def _one(
     job: tuple[float, int, float, str | None],
 ) -> tuple[float, bool, bool, float, float, float]:
-    from paddysim import scene as scene_module
-    from paddysim.params import TrialConfig
-    from paddysim.runner import run_trial
+    from paddysim.physics import scene as scene_module
+    from paddysim.physics.trial_config import TrialConfig
+    from paddysim.trial.run import run_trial
 
     height_mm, seed, duration, models = job
     if models:  # a variant scene.xml/robot.xml (calibration experiments only)
@@ -149,7 +79,7 @@ def stranding_curve(
     models: str | None = None,
 ) -> list[CurveRow]:
     """Run ``trials`` default-parameter trials per height (mm) and tabulate the outcomes."""
-    from paddysim.sweep import trial_seed
+    from paddysim.sweep.plan import trial_seed
 
     jobs = [
         (h, trial_seed(seed, h, i), duration_s, models)
@@ -223,8 +153,9 @@ def write_png(rows: list[CurveRow], path: Path) -> None:
     label = f"paddysim stranded ({rows[0].trials} seeds)"
     ax.plot(h, [r.fraction for r in rows], "o-", label=label)
     ax.plot(h, [r.cleared / r.trials for r in rows], "s--", alpha=0.6, label="paddysim cleared")
-    ph = list(PAPER_OUTCOMES)
-    ax.plot(ph, [s / n for n, s in PAPER_OUTCOMES.values()], "k^", ms=9, label="paper stranded")
+    observed = {h: obs for h, obs in PAPER_OUTCOMES.items() if obs is not None}
+    ph = list(observed)
+    ax.plot(ph, [s / n for s, n in observed.values()], "k^", ms=9, label="paper stranded")
     ax.set_xlabel("ridge height (mm)")
     ax.set_ylabel("fraction of trials")
     ax.set_ylim(-0.05, 1.05)

@@ -8,7 +8,7 @@
    10000-19999, validation 20000-29999, test 30000-39999, this round's seeds
    ``ROUND_OFFSET`` into each range (docs/risk.md).
 2. Run the online collision detector (``--method``, default the best online method) on
-   each trial and keep its hit (``paddysim.scoring.match_detections``: the detection
+   each trial and keep its hit (``paddysim.evaluation.scoring.match_detections``: the detection
    closest to the true contact within the scoring's hit window, [-0.25, +1.0] s); the
    risk features are computed at that detection.
 3. Fit an L2 logistic regression on the standardised features of the training trials
@@ -48,7 +48,7 @@ from detector.profiles import PROFILE_DIR, load_profile
 from detector.risk import FEATURE_NAMES, RiskFeatureParams, RiskModel, risk_for_trace
 from detector.risk_fit import brier, fit_logistic, fit_platt, reliability, roc_auc
 from detector.trace import ImuTrace
-from paddysim.runup import RUN_UP_BANDS_M
+from paddysim.physics.runup import RUN_UP_BANDS_M
 from paddysim.seeds import seed_range
 
 REPO = Path(__file__).resolve().parents[1]
@@ -140,7 +140,8 @@ def detector_signature(profile: Any, method: str) -> str:
 def trial_config(height_mm: float, perturbed: bool) -> Any:
     """The TrialConfig of one trial: the full schedule, the run-up drawn from
     ``RUN_UP_RANGE_M``, perturbed physics when ``perturbed``."""
-    from paddysim.params import RUN_UP_RANGE_M, Randomization, TrialConfig
+    from paddysim.physics.params import RUN_UP_RANGE_M, Randomization
+    from paddysim.physics.trial_config import TrialConfig
 
     randomization = Randomization(perturb=perturbed, run_up_range=RUN_UP_RANGE_M)
     return TrialConfig(height_m=height_mm * 1e-3, randomization=randomization)
@@ -158,7 +159,7 @@ def cache_path(cache: Path, job: Job) -> Path:
 def simulate(args: tuple[Job, str, bool]) -> dict[str, Any]:
     """One trial, cached: IMU trace and the ground-truth summary."""
     job, cache, use_cache = args
-    from paddysim.runner import run_trial
+    from paddysim.trial.run import run_trial
 
     config = trial_config(job.height_mm, job.perturbed)
     path = cache_path(Path(cache), job)
@@ -240,7 +241,7 @@ def detections(trial: dict[str, Any], method: str, profile: Any) -> tuple[Detect
 
 def matched(trial: dict[str, Any], dets: tuple[Detection, ...]) -> Detection | None:
     """The hit among ``dets`` (the scorer's rule and default window), or None."""
-    from paddysim.scoring import ScoringParams, match_detections
+    from paddysim.evaluation.scoring import ScoringParams, match_detections
 
     hit, _ = match_detections(dets, trial["t_contact_s"], ScoringParams())
     return hit

@@ -72,15 +72,16 @@ from detector.profiles import Profile, load_profile, profile_to_dict, save_profi
 from detector.trace import ImuTrace
 from detector.wavelets import WAVELET_NAMES
 from paddysim import __version__
-from paddysim import outcome as outcome_module
-from paddysim import ridge as ridge_module
-from paddysim.outcome import OutcomeParams
-from paddysim.params import RUN_UP_RANGE_M, Randomization, TrialConfig
-from paddysim.runner import run_trial
-from paddysim.runup import RUN_UP_BANDS_M, run_up_band
-from paddysim.scene import MODELS_DIR
-from paddysim.scoring import MethodScore, ScoringParams, aggregate, score_trial
+from paddysim.evaluation.scoring import MethodScore, ScoringParams, aggregate, score_trial
+from paddysim.physics import ridge as ridge_module
+from paddysim.physics.params import RUN_UP_RANGE_M, Randomization
+from paddysim.physics.runup import RUN_UP_BANDS_M, run_up_band
+from paddysim.physics.scene import MODELS_DIR
+from paddysim.physics.trial_config import TrialConfig
 from paddysim.seeds import seed_range
+from paddysim.trial import outcome as outcome_module
+from paddysim.trial.outcome import OutcomeParams
+from paddysim.trial.run import run_trial
 
 ROOT = Path(__file__).resolve().parents[1]
 SEED_RANGES = {
@@ -159,7 +160,9 @@ def trial_config(spec: TrialSpec) -> TrialConfig:
     )
     if spec.perturbed:
         if not perturbation_available():
-            raise RuntimeError("perturbed trials need Randomization.perturb (paddysim.params)")
+            raise RuntimeError(
+                "perturbed trials need Randomization.perturb (paddysim.physics.params)"
+            )
         config = replace(config, randomization=replace(config.randomization, perturb=True))
     return config
 
@@ -268,7 +271,7 @@ def score(
     wavelet: str,
     mode: str,
 ) -> MethodScore:
-    """Aggregate scores (paddysim.scoring, default hit window) of detections per trial."""
+    """Aggregate scores (the scorer's default hit window) of detections per trial."""
     params = ScoringParams()
     scores = [
         score_trial(

@@ -5,7 +5,7 @@
   floats at the front and rear, 20 mm clearance between the robot's bottom and the bed at 50 mm water.
 
   Frames (REP-103): X forward, Y left, Z up. The base_link origin is the midpoint of the wheel
-  axle. Nominal values only: paddysim's RobotParams (src/paddysim/params.py) is the source of truth
+  axle. Nominal values only: paddysim's RobotParams (src/paddysim/physics/params.py) is the source of truth
   and overrides masses, motor, friction and float geometry when a scene is built; this file
   compiles on its own for the MuJoCo viewer (with MuJoCo's default motor gains). Geometry of parts the paper does not give (float,
   deck and hull sizes, mass split) is a design estimate, documented in docs/model.md.
@@ -117,7 +117,7 @@
   <actuator>
     <!-- DC gear motor at constant voltage = velocity servo: torque = kv (w_ctrl - w), |torque| <= stall,
          kv = stall torque / no-load speed, ctrl = no-load speed x u_m (rad/s).  kv, forcerange and
-         ctrlrange come from paddysim's MotorParams (src/paddysim/params.py, the one source of these
+         ctrlrange come from paddysim's MotorParams (src/paddysim/physics/params.py, the one source of these
          numbers) when a scene is built; on its own this file has MuJoCo's kv = 1 and no limits. -->
     <velocity name="wheel_left_motor" joint="wheel_left_joint"/>
     <velocity name="wheel_right_motor" joint="wheel_right_joint"/>
@@ -134,7 +134,7 @@
     <gyro name="imu_gyro" site="imu_site"/>
     <framequat name="imu_quat" objtype="site" objname="imu_site"/>
     <!-- the wheels' true state for paddysim's encoder and current-sensor models
-         (src/paddysim/wheel_sensors.py): joint angle (rad), joint speed (rad/s) and the
+         (src/paddysim/physics/wheel_sensors.py): joint angle (rad), joint speed (rad/s) and the
          actuator's torque at the wheel (N m); read only, nothing feeds back -->
     <jointpos name="wheel_left_angle" joint="wheel_left_joint"/>
     <jointpos name="wheel_right_angle" joint="wheel_right_joint"/>

@@ -3,12 +3,16 @@
   surface is z = 0), 50 mm of water above it.  The bed is a soft contact plane; the water is a
   visual plane only: buoyancy and drag are computed by paddysim (MuJoCo's fluid model has no
   free surface).  The ridge is built procedurally into the empty body `ridge_link`
-  (src/paddysim/ridge.py).  Tank walls, lengths and contact softness are overridden from
+  (src/paddysim/physics/ridge.py).  Tank walls, lengths and contact softness are overridden from
   paddysim's SceneParams when a scene is built.
 -->
 <mujoco model="paddy_tank">
   <include file="robot.xml"/>
 
+  <!-- gravity 9.81 m/s^2: the tank's, rounded (local gravity in Japan is about 9.80).  The
+       detector's g, 9.80665 (detector.trace.STANDARD_GRAVITY), is the conventional value
+       that defines the sensor's unit "g"; the two differ by 0.34 mg, a third of the
+       simulated accelerometer's 1 mg turn-on bias (docs/model.md, "IMU") -->
   <option timestep="0.001" integrator="implicitfast" gravity="0 0 -9.81" cone="elliptic"
           impratio="1"/>
 

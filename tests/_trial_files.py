@@ -5,8 +5,9 @@ from __future__ import annotations
 import numpy as np
 
 from _synthetic import collision_trace
-from paddysim.recording import write_trial_mcap
-from paddysim.results import GroundTruthSeries, TrialResult, TrialSummary
+from paddysim.physics.ground_truth import GroundTruthSeries
+from paddysim.trial.mcap_file import write_trial_mcap
+from paddysim.trial.results import TrialResult, TrialSummary
 
 
 def write_synthetic_trial(path, rng, t_c: float | None, height_mm: float) -> None:

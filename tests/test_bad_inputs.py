@@ -17,11 +17,12 @@ import pytest
 import _corrupt
 from _trial_files import write_synthetic_trial
 from detector.fileio import new_directory
-from detector.io.mcap_reader import read_trial_metadata
-from paddysim import sweep
 from paddysim.cli import main
-from paddysim.manifest import ManifestRow, read_manifest, write_manifest
-from paddysim.results import TrialSummary
+from paddysim.sweep import plan as sweep_plan
+from paddysim.sweep import run as sweep
+from paddysim.sweep.manifest import ManifestRow, read_manifest, write_manifest
+from paddysim.trial.mcap_file import read_trial_metadata
+from paddysim.trial.results import TrialSummary
 
 ROOT = Path(__file__).resolve().parents[1]
 #: The scored set: (contact time s or None, height mm), as in test_scoring.
@@ -53,12 +54,12 @@ def _snapshot(directory: Path) -> dict[str, bytes]:
 def sweep_dir(tmp_path_factory) -> Path:
     """A sweep directory of three synthetic trials (manifest + trial MCAPs)."""
     d = tmp_path_factory.mktemp("bad") / "sweep"
-    (d / sweep.TRIALS_DIR).mkdir(parents=True)
+    (d / sweep_plan.TRIALS_DIR).mkdir(parents=True)
     rng = np.random.default_rng(42)
     rows = []
     for k, (t_c, h) in enumerate(TRIALS):
         tid = f"h{h:03.0f}_t{k + 1:02d}"
-        rel = f"{sweep.TRIALS_DIR}/{tid}.mcap"
+        rel = f"{sweep_plan.TRIALS_DIR}/{tid}.mcap"
         write_synthetic_trial(d / rel, rng, t_c, h)
         rows.append(
             ManifestRow(
@@ -77,7 +78,7 @@ def damaged_sweep(sweep_dir, tmp_path, request) -> tuple[Path, str]:
     for rel, data in _snapshot(sweep_dir).items():
         (d / rel).parent.mkdir(parents=True, exist_ok=True)
         (d / rel).write_bytes(data)
-    victim = sorted((d / sweep.TRIALS_DIR).iterdir())[1]
+    victim = sorted((d / sweep_plan.TRIALS_DIR).iterdir())[1]
     victim.write_bytes(DAMAGE[request.param](victim.read_bytes()))
     return d, victim.stem
 
@@ -246,7 +247,7 @@ def test_resume_checks_a_full_schedule_trial_against_its_own_length(tmp_path, ca
     rows = {r.trial_id: r for r in read_manifest(out / "manifest.csv")}
     victim = out / "trials" / "h050_t01.mcap"
     good = victim.read_bytes()
-    plan = next(p for p in sweep.SweepSpec(trials_per_height={50.0: 1}).plans())
+    plan = next(p for p in sweep_plan.SweepSpec(trials_per_height={50.0: 1}).plans())
     fake_trial(replace(plan, duration_s=1.0), 1, victim)  # a complete file of 1 s only
     capsys.readouterr()
     assert main(argv) == 0
@@ -258,7 +259,7 @@ def test_resume_checks_a_full_schedule_trial_against_its_own_length(tmp_path, ca
 def test_a_file_shorter_than_the_trial_is_not_finished(tmp_path) -> None:
     from test_sweep import fake_trial
 
-    plan = sweep.SweepSpec(trials_per_height={0.0: 1}, duration_s=4.0).plans()[0]
+    plan = sweep_plan.SweepSpec(trials_per_height={0.0: 1}, duration_s=4.0).plans()[0]
     path = tmp_path / "t.mcap"
     fake_trial(plan, plan.seed, path)
     assert sweep.file_is_complete(path, 4.0) == ""
@@ -424,7 +425,7 @@ def test_new_directory_removes_only_what_it_made(tmp_path) -> None:
 
 
 def test_video_without_imageio_fails_before_simulating(tmp_path, capsys, monkeypatch) -> None:
-    import paddysim.runner
+    import paddysim.trial.run
 
     out = tmp_path / "t.mcap"
     out.write_bytes(b"an earlier trial")
@@ -432,7 +433,7 @@ def test_video_without_imageio_fails_before_simulating(tmp_path, capsys, monkeyp
     def no_run(*_a, **_k):
         raise AssertionError("simulated although the video cannot be written")
 
-    monkeypatch.setattr(paddysim.runner, "simulate_to_file", no_run)
+    monkeypatch.setattr(paddysim.trial.run, "simulate_to_file", no_run)
     monkeypatch.setitem(sys.modules, "imageio", None)
     monkeypatch.setitem(sys.modules, "imageio.v2", None)
     argv = ["simulate", "--height", "30", "--out", str(out), "--video", str(tmp_path / "v.mp4")]
@@ -487,8 +488,8 @@ def test_replicate_skips_an_unreadable_trial_and_strict_fails(
 ) -> None:
     """The sweep step is replaced by the damaged sweep (as if a file were damaged after
     its resume check); the report covers the rest, and --strict exits 1."""
-    import paddysim.replicate as replicate
-    from paddysim.manifest import read_manifest
+    import paddysim.replicate.run as replicate
+    from paddysim.sweep.manifest import read_manifest
 
     d, victim = damaged_sweep
     out = tmp_path / "rep"

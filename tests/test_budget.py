@@ -7,8 +7,8 @@ import json
 import pytest
 
 from _trial_files import write_clear_set
-from paddysim.budget import BudgetError, parse_budget
 from paddysim.cli import main
+from paddysim.evaluation.budget import BudgetError, parse_budget
 
 NAMES = {"methods": ("paper", "cusum"), "modes": ("offline", "online"), "wavelets": ("paul",)}
 

@@ -7,10 +7,10 @@ import numpy as np
 import pytest
 from scipy.spatial.transform import Rotation
 
-from paddysim.buoyancy import submerged_boxes
-from paddysim.hydrodynamics import Hydrodynamics
-from paddysim.params import SceneParams, WaterParams
-from paddysim.scene import build_scene
+from paddysim.physics.buoyancy import submerged_boxes
+from paddysim.physics.hydrodynamics import Hydrodynamics
+from paddysim.physics.params import SceneParams, WaterParams
+from paddysim.physics.scene import build_scene
 
 HALF = np.array([0.036, 0.12, 0.03])  # a float's displacement box, m
 

@@ -7,31 +7,17 @@ the sweep's own trial seeds and asserts every band of the issue.
 
 from __future__ import annotations
 
-import importlib.util
-import sys
 from concurrent.futures import ProcessPoolExecutor
 from dataclasses import dataclass
-from pathlib import Path
 
 import numpy as np
 import pytest
 
-from paddysim.params import TrialConfig
-from paddysim.runner import run_trial
-from paddysim.sweep import runner_config, spec_from_options, trial_seed
-
-_CURVE = Path(__file__).resolve().parents[1] / "experiments" / "stranding_curve.py"
-
-
-def _load_curve_module():
-    spec = importlib.util.spec_from_file_location("stranding_curve", _CURVE)
-    module = importlib.util.module_from_spec(spec)
-    sys.modules.setdefault("stranding_curve", module)
-    spec.loader.exec_module(module)
-    return module
-
-
-curve = _load_curve_module()
+from paddysim.evaluation.visibility import collision_visibility
+from paddysim.physics.trial_config import TrialConfig
+from paddysim.sweep.plan import spec_from_options, trial_seed
+from paddysim.sweep.run import runner_config
+from paddysim.trial.run import run_trial
 
 
 def _pitch_nose_up(quat: np.ndarray) -> np.ndarray:
@@ -55,7 +41,7 @@ def _run(job: tuple[float, int, float]) -> _Row:
     config = TrialConfig(height_m=height_mm / 1e3, duration_s=duration)
     r = run_trial(config, seed)
     s = r.summary
-    vis = curve.collision_visibility(r.imu, s.t_contact_s)
+    vis = collision_visibility(r.imu, s.t_contact_s)
     return _Row(
         height_mm=height_mm,
         stranded=s.stranded,
@@ -114,12 +100,10 @@ def test_visibility_measure_picks_the_changing_axis() -> None:
         a = accel.copy()
         a[t >= 6.0, column] += 1.0  # a step of the level at t_c = 6 s
         trace = ImuTrace(t=t, accel=a, gyro=gyro, motor=motor)
-        vis = curve.collision_visibility(trace, 6.0)
+        vis = collision_visibility(trace, 6.0)
         assert int(np.argmax(vis.ratios)) == axis
         assert vis.x_dominant == (axis == 0)
-    assert (
-        curve.collision_visibility(ImuTrace(t=t, accel=accel, gyro=gyro, motor=motor), None) is None
-    )
+    assert collision_visibility(ImuTrace(t=t, accel=accel, gyro=gyro, motor=motor), None) is None
 
 
 # -- the full calibration (slow) -------------------------------------------------------

@@ -8,9 +8,9 @@ from mcap_ros2._dynamic import serialize_dynamic
 from detector.io import ros2_msgs
 from detector.io.cdr_fixed import ENCODERS
 from detector.io.mcap_writer import imu_records
-from paddysim.params import TrialConfig
-from paddysim.recording import _ground_truth_records, _motor_records, imu_covariances
-from paddysim.runner import run_trial
+from paddysim.physics.trial_config import TrialConfig
+from paddysim.trial.mcap_file import _ground_truth_records, _motor_records, imu_covariances
+from paddysim.trial.run import run_trial
 
 
 @pytest.fixture(scope="module")

@@ -1,6 +1,6 @@
 """The project's own detection budget on a fresh seeded MuJoCo sweep (issue 10 items 2, 3).
 
-Simulates the CI sweep (``paddysim.budget.ci_sweep_spec``: 16 trials, 0, 40, 50, 60 mm x
+Simulates the CI sweep (``paddysim.evaluation.budget.ci_sweep_spec``: 16 trials, 0, 40, 50, 60 mm x
 4, sweep seed 40000 of the CI budget range 40000-40099, run-ups drawn in 0.10-0.80 m so
 that the contact time is no clue), scores it with ``paddysim score --budget
 experiments/budget.toml`` and requires every limit to hold.  A change that makes detection
@@ -18,9 +18,9 @@ import pytest
 
 from detector.pipeline import METHODS, MODES, default_method
 from detector.wavelets import WAVELET_NAMES
-from paddysim.budget import CI_TRIALS_PER_HEIGHT, ci_sweep_spec, load_budget, tomllib
 from paddysim.cli import main
-from paddysim.sweep import run_sweep
+from paddysim.evaluation.budget import CI_TRIALS_PER_HEIGHT, ci_sweep_spec, load_budget, tomllib
+from paddysim.sweep.run import run_sweep
 
 BUDGET = Path(__file__).resolve().parents[1] / "experiments" / "budget.toml"
 

@@ -189,7 +189,7 @@ def test_write_mcap_holds_input_estimates_and_detections(mcap_file, tmp_path, fa
 def test_trial_file_ground_truth_reaches_the_plot_and_the_output(
     tmp_path, rng, fake_pipeline, capsys
 ):
-    from paddysim.recording import write_trial_mcap
+    from paddysim.trial.mcap_file import write_trial_mcap
     from test_recording import synthetic_trial
 
     path = tmp_path / "trial.mcap"

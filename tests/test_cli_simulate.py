@@ -130,9 +130,9 @@ def test_same_seed_gives_identical_imu_payloads(tmp_path) -> None:
 
 
 def test_simulate_perturb_records_the_draws(tmp_path, capsys) -> None:
-    from detector.io.mcap_reader import read_trial_metadata
-    from paddysim.params import PerturbationRanges
-    from paddysim.perturbation import draw_perturbation
+    from paddysim.physics.params import PerturbationRanges
+    from paddysim.physics.perturbation import draw_perturbation
+    from paddysim.trial.mcap_file import read_trial_metadata
 
     out = tmp_path / "p.mcap"
     argv = ["simulate", "--height", "0", "--seed", "4", "--duration", "1", "--out", str(out)]

@@ -20,9 +20,9 @@ from paddysim.envs.ridge_crossing import (
     OBS_DETECTOR,
 )
 from paddysim.errors import SimulationDiverged
-from paddysim.imu import ImuParams
-from paddysim.outcome import OutcomeParams, StrandingWindow, is_stranded, window_progress
-from paddysim.params import DRIVE_SPEED_MPS, PAPER_RUN_UP_M, SceneParams, TankParams
+from paddysim.physics.imu import ImuParams
+from paddysim.physics.params import DRIVE_SPEED_MPS, PAPER_RUN_UP_M, SceneParams, TankParams
+from paddysim.trial.outcome import OutcomeParams, StrandingWindow, is_stranded, window_progress
 
 FORWARD = np.ones(2)
 STOP = np.zeros(2)
@@ -138,7 +138,7 @@ def test_full_forward_70mm_ridge_strands() -> None:
     assert not last["reached_goal"]
     assert last["reward_strand"] == -100.0
     assert last["t_contact"] is not None and last["t"] > last["t_contact"]
-    # the rule of paddysim.outcome on the episode's x(t): true now, false one step before
+    # the rule of paddysim.trial.outcome on the episode's x(t): true now, false one step before
     t = np.array([i["t"] for i in infos])
     x = np.array([i["x_position"] for i in infos])
     window = OutcomeParams().strand_window

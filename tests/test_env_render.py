@@ -15,9 +15,9 @@ from gymnasium.utils.env_checker import check_env
 import paddysim
 from paddysim.envs import RidgeCrossingEnv
 from paddysim.envs.ridge_crossing import N_OBS_DETECTOR, N_OBS_IMU
-from paddysim.params import TrialConfig
-from paddysim.render import RenderUnavailable, TrialRenderer
-from paddysim.simulator import Simulator
+from paddysim.physics.render import RenderUnavailable, TrialRenderer
+from paddysim.physics.simulator import Simulator
+from paddysim.physics.trial_config import TrialConfig
 
 FORWARD = np.ones(2)
 W, H = 160, 120  # small frames: rendering runs on the CPU (llvmpipe) here
@@ -121,7 +121,7 @@ def test_robot_moves_against_the_ridge_in_the_picture() -> None:
 def test_video_of_a_short_trial(tmp_path) -> None:
     pytest.importorskip("imageio")
     imageio_ffmpeg = pytest.importorskip("imageio_ffmpeg")
-    from paddysim.render import render_trial_video
+    from paddysim.physics.render import render_trial_video
 
     config = TrialConfig(height_m=0.03, duration_s=1.0, motor_on_s=0.2, motor_off_s=1.0)
     out = tmp_path / "trial.mp4"

@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 from detector.model import IBETA, IV
-from paddysim.estimation import (
+from paddysim.evaluation.force_quality import (
     force_quality,
     lagged_correlation,
     resisting_force,

@@ -21,12 +21,13 @@ from hypothesis import strategies as st
 import _corrupt
 from _trial_files import write_synthetic_trial
 from detector.io import ReadError
-from detector.io.mcap_reader import read_ground_truth, read_mcap, read_trial_metadata
+from detector.io.mcap_reader import read_mcap
 from detector.pipeline import METHODS, MODES
 from detector.profiles import PROFILE_DIR, Profile, ProfileError, load_profile
 from detector.wavelets import WAVELET_NAMES
-from paddysim.budget import BudgetError, load_budget, parse_budget
-from paddysim.scoring import Budget
+from paddysim.evaluation.budget import BudgetError, load_budget, parse_budget
+from paddysim.evaluation.scoring import Budget
+from paddysim.trial.mcap_file import read_ground_truth, read_trial_metadata
 
 FUZZ = settings(
     max_examples=100,

@@ -1,4 +1,4 @@
-"""Tests of the HWT905 IMU model (paddysim.imu)."""
+"""Tests of the HWT905 IMU model (paddysim.physics.imu)."""
 
 from __future__ import annotations
 
@@ -10,7 +10,7 @@ import pytest
 from scipy import signal
 from scipy.spatial.transform import Rotation
 
-from paddysim.imu import (
+from paddysim.physics.imu import (
     ADC_HALF_RANGE,
     STANDARD_GRAVITY_MPS2,
     ImuModel,

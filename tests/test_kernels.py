@@ -5,11 +5,11 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from paddysim import kernels
-from paddysim.hydrodynamics import Hydrodynamics
-from paddysim.params import TrialConfig
-from paddysim.runner import run_trial
-from paddysim.simulator import Simulator
+from paddysim.physics import kernels
+from paddysim.physics.hydrodynamics import Hydrodynamics
+from paddysim.physics.simulator import Simulator
+from paddysim.physics.trial_config import TrialConfig
+from paddysim.trial.run import run_trial
 
 needs_numba = pytest.mark.skipif(not kernels.AVAILABLE, reason="numba not available")
 
@@ -85,7 +85,7 @@ def test_compiled_request_without_numba_is_refused(monkeypatch) -> None:
 def test_compiled_imu_samples_equal_numpy_bit_for_bit(quantise: bool) -> None:
     """The compiled IMU sample (filter, bias walk, noise, angles, quantisation) equals the
     numpy form for the same generator seed, including angles that wrap and saturate."""
-    from paddysim.imu import ImuModel, ImuParams
+    from paddysim.physics.imu import ImuModel, ImuParams
 
     params = ImuParams(quantise=quantise)
     models = [ImuModel(params, np.random.default_rng(4), compiled=c) for c in (False, True)]

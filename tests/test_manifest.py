@@ -1,4 +1,4 @@
-"""Tests of the sweep manifest (paddysim.manifest)."""
+"""Tests of the sweep manifest (paddysim.sweep.manifest)."""
 
 from __future__ import annotations
 
@@ -8,7 +8,7 @@ from pathlib import Path
 
 import pytest
 
-from paddysim.manifest import (
+from paddysim.sweep.manifest import (
     COLUMNS,
     LEADING_COLUMNS,
     ManifestError,
@@ -16,7 +16,7 @@ from paddysim.manifest import (
     read_manifest,
     write_manifest,
 )
-from paddysim.results import TrialSummary
+from paddysim.trial.results import TrialSummary
 
 
 def _rows() -> list[ManifestRow]:

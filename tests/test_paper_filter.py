@@ -62,8 +62,8 @@ def test_the_paper_filter_uses_no_gyro(profile_name: str) -> None:
 @pytest.fixture(scope="module")
 def fresh_trial():
     """A fresh 10 s no-obstacle MuJoCo trial (the paper's layout)."""
-    from paddysim.params import TrialConfig
-    from paddysim.runner import run_trial
+    from paddysim.physics.trial_config import TrialConfig
+    from paddysim.trial.run import run_trial
 
     assert seed_range("default_run").first <= FRESH_SEED <= seed_range("default_run").last
     config = TrialConfig(height_m=0.0, duration_s=FRESH_DURATION_S, motor_off_s=FRESH_DURATION_S)

@@ -11,18 +11,20 @@ import mujoco
 import numpy as np
 import pytest
 
-from detector.io.mcap_reader import read_trial_metadata
-from paddysim.manifest import read_manifest
-from paddysim.params import PerturbationRanges, Randomization, TrialConfig
-from paddysim.perturbation import (
+from paddysim.physics.params import PerturbationRanges, Randomization
+from paddysim.physics.perturbation import (
     Perturbation,
     apply_perturbation,
     draw_perturbation,
     effective_config,
 )
-from paddysim.runner import run_trial, simulate_to_file
-from paddysim.simulator import Simulator
-from paddysim.sweep import SweepSpec, run_sweep
+from paddysim.physics.simulator import Simulator
+from paddysim.physics.trial_config import TrialConfig
+from paddysim.sweep.manifest import read_manifest
+from paddysim.sweep.plan import SweepSpec
+from paddysim.sweep.run import run_sweep
+from paddysim.trial.mcap_file import read_trial_metadata
+from paddysim.trial.run import run_trial, simulate_to_file
 
 #: A short trial with a ridge contact (motor 2-6 s, contact near 5.5 s).
 SHORT = TrialConfig(height_m=0.05, duration_s=6.0, motor_off_s=6.0)

@@ -23,8 +23,8 @@ from detector.profiles import (
     save_profile,
 )
 from paddysim.cli import main
-from paddysim.runner import run_trial
-from paddysim.scoring import ScoringParams, match_detections
+from paddysim.evaluation.scoring import ScoringParams, match_detections
+from paddysim.trial.run import run_trial
 
 
 def test_round_trip_through_json(tmp_path) -> None:

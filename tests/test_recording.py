@@ -1,4 +1,4 @@
-"""Simulated trial -> MCAP (paddysim.recording) and the detector's MCAP loader."""
+"""Simulated trial -> MCAP (paddysim.trial.mcap_file) and the detector's MCAP loader."""
 
 from __future__ import annotations
 
@@ -12,10 +12,11 @@ from mcap.writer import Writer as RawMcapWriter
 from mcap_ros2.decoder import DecoderFactory
 
 import paddysim
-from detector.io.mcap_reader import read_ground_truth, read_mcap, read_trial_metadata
+from detector.io.mcap_reader import read_mcap
 from detector.trace import ImuTrace
-from paddysim.recording import write_trial_mcap
-from paddysim.results import GroundTruthSeries, TrialResult, TrialSummary
+from paddysim.physics.ground_truth import GroundTruthSeries
+from paddysim.trial.mcap_file import read_ground_truth, read_trial_metadata, write_trial_mcap
+from paddysim.trial.results import TrialResult, TrialSummary
 
 DT = 0.05  # s, the paper's IMU interval
 DURATION = 20.0  # s, longer than the detector's minimum (16 s)

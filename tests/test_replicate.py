@@ -13,7 +13,9 @@ import pytest
 from detector.detect import DecisionParams
 from detector.profiles import load_profile
 from paddysim.cli import main
-from paddysim.replicate import (
+from paddysim.evaluation.scoring import RunSpec
+from paddysim.replicate.report import TABLE3_MAJORITY
+from paddysim.replicate.run import (
     EVENTS,
     FIG4,
     FIG5,
@@ -21,7 +23,6 @@ from paddysim.replicate import (
     REPORT,
     STRANDING,
     SWEEP_DIR,
-    TABLE3_MAJORITY,
     ReplicateParams,
     accel_peak_at,
     beta_change_at,
@@ -31,8 +32,7 @@ from paddysim.replicate import (
     paper_spec,
     run_replicate,
 )
-from paddysim.scoring import RunSpec
-from paddysim.sweep import run_sweep
+from paddysim.sweep.run import run_sweep
 
 FIG7 = ("fig7_case1_0mm.png", "fig7_case2_50mm.png", "fig7_case3_60mm.png")
 

@@ -243,8 +243,8 @@ def test_fresh_mujoco_trials_separate_40_from_60_mm() -> None:
     """Default-run: the shipped profile's detector + risk model on fresh simulated trials."""
     from detector.detect import run_online
     from detector.pipeline import DEFAULT_ONLINE_METHOD, make_detector
-    from paddysim.params import TrialConfig
-    from paddysim.runner import run_trial
+    from paddysim.physics.trial_config import TrialConfig
+    from paddysim.trial.run import run_trial
 
     profile = load_profile("paddysim")
     if profile.risk is None:

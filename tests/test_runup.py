@@ -10,20 +10,16 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from detector.io.mcap_reader import read_trial_metadata
 from paddysim.cli import main
-from paddysim.manifest import read_manifest
-from paddysim.params import (
+from paddysim.physics.params import (
     DRIVE_SPEED_MPS,
     MOTOR_OFF_S,
     PAPER_RUN_UP_M,
     RUN_UP_RANGE_M,
     TRIAL_DURATION_S,
     Randomization,
-    TrialConfig,
 )
-from paddysim.runner import run_trial
-from paddysim.runup import (
+from paddysim.physics.runup import (
     RUN_UP_BANDS_M,
     draw_run_up,
     drive_extension_s,
@@ -31,7 +27,12 @@ from paddysim.runup import (
     run_up_band,
     with_run_up,
 )
-from paddysim.sweep import SweepSpec, run_sweep, spec_from_options
+from paddysim.physics.trial_config import TrialConfig
+from paddysim.sweep.manifest import read_manifest
+from paddysim.sweep.plan import SweepSpec, spec_from_options
+from paddysim.sweep.run import run_sweep
+from paddysim.trial.mcap_file import read_trial_metadata
+from paddysim.trial.run import run_trial
 
 #: A short trial (fixed schedule, motor 2-5 s): enough to reach a ridge 0.10-0.15 m ahead.
 SHORT = TrialConfig.for_duration(5.0, height_m=0.05)

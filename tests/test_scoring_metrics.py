@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from detector.detect import Detection
-from paddysim.scoring import (
+from paddysim.evaluation.scoring import (
     METRICS,
     Limits,
     ScoringParams,

@@ -8,15 +8,10 @@ import numpy as np
 import pytest
 
 from paddysim.errors import SimulationDiverged
-from paddysim.params import (
-    TRIAL_DURATION_S,
-    Randomization,
-    RidgeParams,
-    SceneParams,
-    TrialConfig,
-)
-from paddysim.runner import run_trial
-from paddysim.simulator import Simulator
+from paddysim.physics.params import TRIAL_DURATION_S, Randomization, RidgeParams, SceneParams
+from paddysim.physics.simulator import Simulator
+from paddysim.physics.trial_config import TrialConfig
+from paddysim.trial.run import run_trial
 
 G = 9.81  # m/s^2, the scene's gravity (models/scene.xml)
 
@@ -178,7 +173,7 @@ def test_diverging_simulation_is_reported() -> None:
 
 
 def test_simulate_to_file_reports_divergence(tmp_path, monkeypatch) -> None:
-    from paddysim import runner
+    from paddysim.trial import run as runner
 
     def boom(config, seed):
         raise SimulationDiverged("simulation diverged at t = 1.000 s: mjWARN_BADQACC x1")
@@ -208,7 +203,7 @@ def test_robot_half_length_is_the_models() -> None:
     """ROBOT_FRONT/REAR_OFFSET (ridge layout, stranding rule) match the MJCF's collision geoms."""
     import mujoco
 
-    from paddysim.scene import ROBOT_FRONT_OFFSET, ROBOT_REAR_OFFSET
+    from paddysim.physics.scene import ROBOT_FRONT_OFFSET, ROBOT_REAR_OFFSET
 
     sim = Simulator(SceneParams(), randomization=Randomization(enabled=False))
     m, d = sim.model, sim.data

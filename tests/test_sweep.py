@@ -1,4 +1,4 @@
-"""Tests of the sweep machinery (paddysim.sweep, paddysim.report, ``paddysim sweep``).
+"""Tests of the sweep machinery (paddysim.sweep.run, paddysim.sweep.summary, ``paddysim sweep``).
 
 The fast fake trial functions below stand in for the simulator: they write a small
 valid MCAP whose ``/imu`` payloads are a deterministic function of the trial's seed.
@@ -21,13 +21,16 @@ from mcap.reader import make_reader
 from mcap.writer import Writer
 
 from detector.fileio import atomic_path
-from paddysim import sweep
 from paddysim.cli import main
 from paddysim.errors import UsageError
-from paddysim.manifest import ManifestRow, read_manifest
-from paddysim.report import PAPER_OUTCOMES, format_table, outcome_table
-from paddysim.results import TrialSummary
-from paddysim.sweep import SweepSpec, TrialPlan, run_sweep
+from paddysim.paper import PAPER_OUTCOMES
+from paddysim.sweep import plan as sweep_plan
+from paddysim.sweep import run as sweep
+from paddysim.sweep.manifest import ManifestRow, read_manifest
+from paddysim.sweep.plan import SweepSpec, TrialPlan
+from paddysim.sweep.run import run_sweep
+from paddysim.sweep.summary import format_table, outcome_table
+from paddysim.trial.results import TrialSummary
 
 TESTS_DIR = Path(__file__).resolve().parent
 #: Messages per simulated second in the fake files (the IMU rate).
@@ -110,10 +113,10 @@ def _part_files(directory: Path) -> list[Path]:
 
 
 def test_trial_ids_and_paper_preset() -> None:
-    assert sweep.trial_id(50.0, 3) == "h050_t03"
-    assert sweep.trial_id(0.0, 1) == "h000_t01"
-    assert sweep.trial_id(52.5, 1) == "h052p5_t01"
-    spec = sweep.spec_from_options(
+    assert sweep_plan.trial_id(50.0, 3) == "h050_t03"
+    assert sweep_plan.trial_id(0.0, 1) == "h000_t01"
+    assert sweep_plan.trial_id(52.5, 1) == "h052p5_t01"
+    spec = sweep_plan.spec_from_options(
         preset=None, heights_mm=None, trials=None, seed=0, orientation="across", duration_s=None
     )
     assert spec.preset == "paper"
@@ -134,7 +137,7 @@ def test_seeds_depend_on_identity_not_order() -> None:
     assert a == b
     assert all(a[k] != c[k] for k in a)
     # Stable across processes (no hash randomisation).
-    code = "from paddysim.sweep import trial_seed; print(trial_seed(0, 50.0, 3))"
+    code = "from paddysim.sweep.plan import trial_seed; print(trial_seed(0, 50.0, 3))"
     env = {**os.environ, "PYTHONHASHSEED": "12345"}
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, env=env)
     assert int(out.stdout) == a["h050_t03"]
@@ -204,6 +207,25 @@ def test_resume_refuses_a_different_sweep(tmp_path: Path) -> None:
         run_sweep(SMALL, out, workers=1, trial_fn=slow_fake_trial, progress=False)
 
 
+def test_a_sweep_recorded_under_the_former_module_names_resumes(tmp_path: Path) -> None:
+    """sweep.json of a sweep made before the modules moved into layer packages names the
+    default functions ``paddysim.sweep:...``: it is the same sweep and resumes."""
+    out = tmp_path / "s"
+    run_sweep(SMALL, out, workers=1, trial_fn=fake_trial, progress=False)
+    record_file = out / "sweep.json"
+    record = json.loads(record_file.read_text())
+    assert record["config_fn"] == "paddysim.sweep.run:plan_as_config"
+    record["config_fn"] = "paddysim.sweep:plan_as_config"
+    record_file.write_text(json.dumps(record))
+    again = run_sweep(SMALL, out, workers=1, trial_fn=fake_trial, progress=False)
+    assert (again.ran, again.skipped) == (0, 4)
+    assert sweep.resolve_callable("paddysim.sweep:simulate_trial") is sweep.simulate_trial
+    with pytest.raises(sweep.SweepMismatch, match="config_fn"):
+        record["config_fn"] = "paddysim.sweep:runner_config"
+        record_file.write_text(json.dumps(record))
+        run_sweep(SMALL, out, workers=1, trial_fn=fake_trial, progress=False)
+
+
 def test_killed_sweep_resumes_without_redoing_finished_trials(tmp_path: Path) -> None:
     out = tmp_path / "s"
     cmd = [
@@ -227,7 +249,8 @@ def test_killed_sweep_resumes_without_redoing_finished_trials(tmp_path: Path) ->
         "test_sweep:slow_fake_trial",
         "--no-progress",
     ]
-    env = {**os.environ, "PYTHONPATH": os.pathsep.join([str(TESTS_DIR), *sys.path])}
+    path = [str(TESTS_DIR), str(TESTS_DIR.parent / "src"), os.environ.get("PYTHONPATH", "")]
+    env = {**os.environ, "PYTHONPATH": os.pathsep.join(path)}
     proc = subprocess.Popen(
         cmd, env=env, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, start_new_session=True
     )
@@ -284,7 +307,7 @@ REAL = SweepSpec(trials_per_height={0.0: 1, 50.0: 2}, seed=11, duration_s=7.0)
 
 @pytest.fixture
 def simulator() -> None:
-    pytest.importorskip("paddysim.runner")
+    pytest.importorskip("paddysim.trial.run")
 
 
 @pytest.mark.usefixtures("simulator")

@@ -19,24 +19,25 @@ from detector.pipeline import detect
 from detector.profiles import load_profile
 from detector.trace import ImuTrace
 from detector.wheels import WHEEL_JOINT_NAMES
-from paddysim.params import MotorParams, PerturbationRanges, Randomization, TrialConfig
-from paddysim.perturbation import (
+from paddysim.evaluation.plugin import run_plugin
+from paddysim.evaluation.plugin_wheels import accepts_wheels
+from paddysim.physics.params import MotorParams, PerturbationRanges, Randomization
+from paddysim.physics.perturbation import (
     PERTURBATION_STREAM,
     apply_perturbation,
     draw_perturbation,
 )
-from paddysim.plugin import run_plugin
-from paddysim.plugin_wheels import accepts_wheels
-from paddysim.recording import write_trial_mcap
-from paddysim.results import TrialResult, TrialSummary
-from paddysim.runner import drive_trial, run_trial
-from paddysim.simulator import Simulator
-from paddysim.wheel_sensors import (
+from paddysim.physics.simulator import Simulator
+from paddysim.physics.trial_config import TrialConfig
+from paddysim.physics.wheel_sensors import (
     WheelSensorParams,
     draw_current_errors,
     measure_wheels,
     noise_rng,
 )
+from paddysim.trial.mcap_file import write_trial_mcap
+from paddysim.trial.results import TrialResult, TrialSummary
+from paddysim.trial.run import drive_trial, run_trial
 
 with warnings.catch_warnings():  # the independent reader: mcap-ros2-support's own
     warnings.simplefilter("ignore", DeprecationWarning)  # (deprecated, still shipped)

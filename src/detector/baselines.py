@@ -37,7 +37,8 @@ from detector.detect import (
 )
 from detector.ekf import EkfConfig, EkfState, initial_state, step
 from detector.model import IBETA, FloatArray, ModelParams, measurements_from_arrays
-from detector.trace import ImuTrace
+from detector.trace import MOTOR_ON_LEVEL, ImuTrace
+from detector.wavelets import DEFAULT_WAVELET
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -75,8 +76,6 @@ class BetaThresholdParams:
         )
 
 
-#: Motor command above which the motor counts as on (u_m is 0 or 1).
-MOTOR_ON_LEVEL = 0.5
 #: The clock's code default delay, s: the median of (first contact - motor start) over the
 #: 60 training trials with contact of experiments/tune_detector.py (seeds 11006-11035 and
 #: 16006-16035, the fixed 0.3 m run-up; 10-90 %: 3.09-3.68 s); its ``tune_clock`` re-measures it.
@@ -335,7 +334,7 @@ class AccelThresholdDetector(CausalDetectorBase):
         *,
         params: AccelThresholdParams | None = None,
         model: ModelParams | None = None,
-        wavelet: str = "paul",
+        wavelet: str = DEFAULT_WAVELET,
         use_gyro: bool = False,
     ) -> None:
         super().__init__(model=model, wavelet=wavelet, use_gyro=use_gyro)
@@ -356,7 +355,7 @@ class BetaThresholdDetector(CausalDetectorBase):
         *,
         params: BetaThresholdParams | None = None,
         model: ModelParams | None = None,
-        wavelet: str = "paul",
+        wavelet: str = DEFAULT_WAVELET,
         use_gyro: bool = False,
     ) -> None:
         super().__init__(model=model, wavelet=wavelet, use_gyro=use_gyro)
@@ -377,7 +376,7 @@ class CusumDetector(CausalDetectorBase):
         *,
         params: CusumParams | None = None,
         model: ModelParams | None = None,
-        wavelet: str = "paul",
+        wavelet: str = DEFAULT_WAVELET,
         use_gyro: bool = False,
     ) -> None:
         super().__init__(model=model, wavelet=wavelet, use_gyro=use_gyro)
@@ -398,7 +397,7 @@ class ClockDetector(CausalDetectorBase):
         *,
         params: ClockParams | None = None,
         model: ModelParams | None = None,
-        wavelet: str = "paul",
+        wavelet: str = DEFAULT_WAVELET,
         use_gyro: bool = False,
     ) -> None:
         super().__init__(model=model, wavelet=wavelet, use_gyro=use_gyro)

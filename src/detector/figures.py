@@ -28,6 +28,7 @@ from detector.significance import (
     scale_average_significance,
 )
 from detector.wavelets import (
+    DEFAULT_WAVELET,
     J_MAX,
     CWTResult,
     MexicanHat,
@@ -231,7 +232,7 @@ def plot_collision_analysis(
     a_x_meas: ArrayLike,
     a_x_hat: ArrayLike,
     beta_hat: ArrayLike,
-    wavelet: str | MotherWavelet = "paul",
+    wavelet: str | MotherWavelet = DEFAULT_WAVELET,
     out_path: str | os.PathLike[str],
     motor_on_s: float | None = None,
     motor_off_s: float | None = None,
@@ -281,8 +282,6 @@ def plot_collision_analysis(
         ValueError: mismatched or non-finite inputs, non-uniform t, a trace shorter
             than the largest scale, an empty band, an unknown wavelet, a non-.png path.
         FileNotFoundError: the output directory does not exist.
-
-    Length: 53 lines of code under this documentation (one sequential job, kept whole).
     """
     path = _check_png(out_path)
     times, dt = _check_time(t)

@@ -141,8 +141,6 @@ def identify(
     Raises:
         ValueError: an unknown field name, a trace without motor command, or a
             likelihood that cannot be evaluated at the initial parameters.
-
-    Length: 56 lines of code under this documentation (one sequential job, kept whole).
     """
     seq = [traces] if isinstance(traces, ImuTrace) else list(traces)
     if not seq:

@@ -33,6 +33,8 @@ from detector.baselines import CausalDetectorBase, check_ranges
 from detector.detect import Detection
 from detector.features import FeatureParams, WindowFeatures, feature_names
 from detector.model import FloatArray, ModelParams
+from detector.trace import MOTOR_ON_LEVEL
+from detector.wavelets import DEFAULT_WAVELET
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -116,7 +118,7 @@ class AlarmLogic:
     def update(self, t: float, probability: float | None, u_m: float) -> Detection | None:
         """The detection decided at ``t`` (s) given p (None: no features yet), or None."""
         p = self.params
-        if u_m <= 0.5:
+        if u_m <= MOTOR_ON_LEVEL:
             self._armed = True  # a new motor-on run: a new approach
         if probability is None:
             self._above = 0
@@ -179,7 +181,7 @@ class LogisticDetector(CausalDetectorBase):
         params: LogisticParams | None = None,
         features: FeatureParams | None = None,
         model: ModelParams | None = None,
-        wavelet: str = "paul",
+        wavelet: str = DEFAULT_WAVELET,
         use_gyro: bool = False,
     ) -> None:
         super().__init__(model=model, wavelet=wavelet, use_gyro=use_gyro)

@@ -282,8 +282,6 @@ def observability(
         use_gyro, use_angle: which optional measurement rows to include.
         window_s: Gramian window, s.
         stride: evaluate every ``stride``-th sample.
-
-    Length: 41 lines of code under this documentation (one sequential job, kept whole).
     """
     import scipy.linalg  # local: only this analysis needs the matrix exponential
 

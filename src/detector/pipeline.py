@@ -39,8 +39,9 @@ from detector.logistic import LogisticDetector
 from detector.model import ModelParams
 from detector.paper_filter import PaperFilter
 from detector.profiles import Profile
-from detector.trace import ImuTrace
-from detector.wavelets import WAVELET_NAMES, get_wavelet
+from detector.sensor import IMU_RATE_HZ
+from detector.trace import MOTOR_ON_LEVEL, ImuTrace
+from detector.wavelets import DEFAULT_WAVELET, WAVELET_NAMES, get_wavelet
 
 METHODS = (
     "paper",
@@ -61,7 +62,7 @@ DEFAULT_OFFLINE_METHOD = "paper"
 #: The negative control every method's score is compared with (``detector.baselines``).
 CLOCK_METHOD = "clock"
 MODES = ("offline", "online")
-PAPER_DT_S = 0.05  # s, the paper's sample interval (thresholds were tuned at 20 Hz)
+PAPER_DT_S = 1.0 / IMU_RATE_HZ  # s, the paper's sample interval (the thresholds' rate)
 _UNIFORM_RTOL = 0.01  # 1, largest relative deviation of a sample interval from dt
 
 
@@ -76,7 +77,7 @@ def default_method(mode: str) -> str:
 def make_detector(
     method: str,
     *,
-    wavelet: str = "paul",
+    wavelet: str = DEFAULT_WAVELET,
     model: ModelParams | None = None,
     decision: DecisionParams | None = None,
     use_gyro: bool | None = None,
@@ -157,10 +158,10 @@ def _check_trace(trace: ImuTrace) -> list[str]:
         )
     if trace.motor_inferred:
         warnings.append("the motor command was inferred, not recorded: edges may be off")
-    if not np.any(trace.motor > 0.5):
+    if not np.any(trace.motor > MOTOR_ON_LEVEL):
         warnings.append("the motor is never on: no collision can be decided")
     edges = motor_edges(trace.t, trace.motor)
-    if edges.size == 0 and np.all(trace.motor > 0.5):
+    if edges.size == 0 and np.all(trace.motor > MOTOR_ON_LEVEL):
         warnings.append("the motor is on for the whole trace: its start is not in the data")
     return warnings
 
@@ -169,7 +170,7 @@ def detect(
     trace: ImuTrace,
     *,
     method: str = "paper",
-    wavelet: str = "paul",
+    wavelet: str = DEFAULT_WAVELET,
     mode: str = "offline",
     model: ModelParams | None = None,
     decision: DecisionParams | None = None,
@@ -234,8 +235,8 @@ def plot(
 
     s = result.series
     edges = motor_edges(s["t"], s["motor"]) if "motor" in s else np.array([])
-    on = [e for e in edges if s["motor"][np.searchsorted(s["t"], e)] > 0.5]
-    off = [e for e in edges if s["motor"][np.searchsorted(s["t"], e)] <= 0.5]
+    on = [e for e in edges if s["motor"][np.searchsorted(s["t"], e)] > MOTOR_ON_LEVEL]
+    off = [e for e in edges if s["motor"][np.searchsorted(s["t"], e)] <= MOTOR_ON_LEVEL]
     return plot_collision_analysis(
         s["t"],
         a_x_meas=s.get("a_x_meas", np.asarray(trace.accel[:, 0], dtype=float)),

@@ -19,6 +19,8 @@ FloatArray = NDArray[np.float64]
 
 #: Standard gravity, m/s^2 (CGPM 1901; the unit "g" of the datasheets).
 STANDARD_GRAVITY = 9.80665
+#: Motor command above which the motor counts as on (``ImuTrace.motor``, u_m is 0 or 1).
+MOTOR_ON_LEVEL = 0.5
 
 
 @dataclass(frozen=True, kw_only=True)

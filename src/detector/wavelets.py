@@ -274,6 +274,9 @@ _WAVELETS: dict[str, type[Paul] | type[Morlet] | type[MexicanHat]] = {
 
 #: Names accepted by :func:`get_wavelet` (the one list of mother-wavelet names).
 WAVELET_NAMES: tuple[str, ...] = tuple(_WAVELETS)
+#: The mother wavelet used when none is named: the paper's choice (sec. 4.2, "the Paul
+#: wavelet was selected"), the default of every command, profile section and detector.
+DEFAULT_WAVELET = "paul"
 
 #: The paper's scale grid (section 4.1; T&C sec. 3f), the defaults of :func:`cwt`:
 S0_IN_DT = 2.0  # smallest scale s0 in sample intervals, 1
@@ -429,8 +432,6 @@ def cwt(
     Raises:
         ValueError: non-1-D or non-finite input, dt <= 0, bad s0/dj/J, or a series
             whose duration N dt is shorter than the largest scale s_J.
-
-    Length: 45 lines of code under this documentation (one sequential job, kept whole).
     """
     x = _validate_signal(signal)
     if not (math.isfinite(dt) and dt > 0.0):

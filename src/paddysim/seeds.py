@@ -4,10 +4,10 @@ Evaluation discipline: tune on training seeds, choose on validation seeds, repor
 seeds looked at once; CI and the default test run use seeds of their own.  Three kinds of
 seed are used, and a number means different things in each:
 
-* ``trial``: a trial's own seed, given to :func:`paddysim.runner.run_trial` (its scene,
+* ``trial``: a trial's own seed, given to :func:`paddysim.trial.run.run_trial` (its scene,
   IMU, perturbation and run-up streams are spawned from it);
 * ``sweep``: a sweep's seed; its trials' seeds are derived from it by
-  :func:`paddysim.sweep.trial_seed` (so a sweep seed and a trial seed of the same number
+  :func:`paddysim.sweep.plan.trial_seed` (so a sweep seed and a trial seed of the same number
   give unrelated trials);
 * ``env``: a Gymnasium ``reset(seed=...)`` seed (the env draws the height, the
   simulator's seed and the run-up from it).

@@ -28,11 +28,8 @@ from typing import Any
 import numpy as np
 from scipy.spatial.transform import Rotation
 
+from detector.sensor import HWT905_ACCEL_RANGE_G, HWT905_GYRO_RANGE_DPS
 from detector.trace import STANDARD_GRAVITY, FloatArray, ImuTrace
-
-#: HWT905 measurement ranges (datasheet): accelerometer +-16 g, gyro +-2000 deg/s.
-HWT905_ACCEL_RANGE_G = 16.0
-HWT905_GYRO_RANGE_DPS = 2000.0
 
 
 class ReadError(ValueError):

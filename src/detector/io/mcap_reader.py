@@ -1,8 +1,10 @@
-"""Read IMU traces, trial metadata and ground truth from ROS 2 MCAP files.
+"""Read IMU traces from ROS 2 MCAP files.
 
 Reads any MCAP with a ``sensor_msgs/msg/Imu`` channel in ROS 2 CDR (``ros2msg`` schema,
 ``cdr`` message encoding), as ``ros2 bag record --storage mcap`` and
-:func:`paddysim.recording.write_trial_mcap` write it.
+:func:`paddysim.trial.mcap_file.write_trial_mcap` write it (a simulated trial's
+metadata and ground truth are read by :mod:`paddysim.trial.mcap_file`, with
+:func:`open_mcap`).
 
 Time base: ``ImuTrace.t`` is the IMU header stamp in s from the first IMU sample;
 ``t0_stamp_s`` is that first stamp (epoch for real bags, 0 for simulated trials).  When
@@ -19,9 +21,9 @@ from __future__ import annotations
 import contextlib
 import functools
 import io
-import json
 import os
 import struct
+from collections.abc import Iterator
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import IO, Any
@@ -50,10 +52,8 @@ from detector.trace import FloatArray, ImuTrace
 #: The MCAP file magic (MCAP spec, "Magic").
 MCAP_MAGIC = b"\x89MCAP0\r\n"
 
-#: Topic of the motor command written by paddysim (std_msgs/msg/Float64, u_m).
+#: Topic of the motor command (std_msgs/msg/Float64, u_m), as paddysim writes it.
 MOTOR_TOPIC = "/motor/command"
-#: Name of the metadata record written by paddysim.
-TRIAL_METADATA = "paddysim.trial"
 #: The IMU topic preferred when a file has several IMU channels.
 DEFAULT_IMU_TOPIC = "/imu"
 
@@ -252,6 +252,53 @@ def _stamp_ns(header: Any) -> int:
     return int(header.stamp.sec) * 1_000_000_000 + int(header.stamp.nanosec)
 
 
+def header_stamp_ns(header: Any) -> int:
+    """A ROS 2 ``std_msgs/Header``'s stamp, ns."""
+    return _stamp_ns(header)
+
+
+@dataclass(frozen=True, kw_only=True)
+class McapFile:
+    """An open MCAP file whose integrity was checked (:func:`open_mcap`); every method
+    raises :class:`ReadError` (one line) on a corrupt file."""
+
+    path: Path
+    reader: McapReader
+
+    @property
+    def name(self) -> str:
+        """The file's name (for messages)."""
+        return self.path.name
+
+    def channels(self) -> list[ChannelInfo]:
+        """The channels of the file's summary."""
+        return _summary_channels(self.reader, self.path)
+
+    def imu_topic(self, topic: str | None = None) -> str:
+        """The IMU topic (as :func:`read_mcap` picks it)."""
+        return _pick_imu_topic(self.channels(), topic, self.name)
+
+    def metadata(self, name: str) -> list[dict[str, str]]:
+        """The file's metadata records called ``name``, in file order."""
+        try:
+            return [dict(m.metadata) for m in self.reader.iter_metadata() if m.name == name]
+        except CORRUPT_MCAP_ERRORS as exc:
+            raise _corrupt(self.name, exc) from exc
+
+    def messages(self, topics: list[str]) -> Iterator[tuple[str, int, Any]]:
+        """``(topic, log time in ns, decoded message)`` of ``topics``, in log-time order."""
+        for _schema, channel, message, msg in _decoded(self.reader, topics, self.name):
+            yield channel.topic, message.log_time, msg
+
+
+@contextlib.contextmanager
+def open_mcap(path: str | os.PathLike[str]) -> Iterator[McapFile]:
+    """Open ``path`` as an MCAP file after checking its integrity (:func:`verify_mcap`)."""
+    p = Path(path)
+    with _open_file(p) as f:
+        yield McapFile(path=p, reader=_open_reader(f, p))
+
+
 def read_mcap(
     path: str | os.PathLike[str],
     *,
@@ -372,139 +419,3 @@ def _angles(quat_xyzw: FloatArray) -> FloatArray | None:
     if not np.all(np.abs(norms - 1.0) < 1e-3):
         return None
     return Rotation.from_quat(quat_xyzw).as_euler("ZYX")[:, ::-1].copy()
-
-
-def read_trial_metadata(path: str | os.PathLike[str]) -> dict[str, Any]:
-    """Return the ``paddysim.trial`` metadata record, parsed, or {} when absent.
-
-    Keys: ``parameters`` (dict), ``summary`` (dict), ``seed`` (int), ``version`` (str),
-    ``t_contact_s`` (float or None), ``stranded`` and ``cleared`` (bool); any other key
-    is returned as its string.
-    """
-    p = Path(path)
-    with _open_file(p) as f:
-        reader = _open_reader(f, p)
-        try:
-            records = [m for m in reader.iter_metadata() if m.name == TRIAL_METADATA]
-        except CORRUPT_MCAP_ERRORS as exc:
-            raise _corrupt(p.name, exc) from exc
-    if not records:
-        return {}
-    raw = dict(records[0].metadata)
-    out: dict[str, Any] = dict(raw)
-    try:
-        for key in ("parameters", "summary"):
-            if key in raw:
-                out[key] = json.loads(raw[key])
-        if "seed" in raw:
-            out["seed"] = int(raw["seed"])
-        if "t_contact_s" in raw:
-            out["t_contact_s"] = (
-                None if raw["t_contact_s"] in ("", "none") else float(raw["t_contact_s"])
-            )
-        for key in ("stranded", "cleared"):
-            if key in raw:
-                out[key] = raw[key] == "true"
-    except ValueError as exc:
-        raise ReadError(f"{p.name}: bad {TRIAL_METADATA} metadata: {exc}") from exc
-    return out
-
-
-#: Ground-truth topics and how each decodes: key -> (topic, kind).
-GROUND_TRUTH_TOPICS: dict[str, tuple[str, str]] = {
-    "odom": ("/ground_truth/odom", "odom"),
-    "ridge_force": ("/ground_truth/ridge_wrench", "force"),
-    "buoyancy": ("/ground_truth/buoyancy", "force"),
-    "drag": ("/ground_truth/drag", "force"),
-    "wheel_load_left": ("/ground_truth/wheel_load/left", "force_z"),
-    "wheel_load_right": ("/ground_truth/wheel_load/right", "force_z"),
-    "ridge_normal": ("/ground_truth/ridge_normal", "float"),
-    "motor": (MOTOR_TOPIC, "float"),
-}
-
-
-def read_ground_truth(path: str | os.PathLike[str]) -> dict[str, FloatArray]:
-    """Read the ground-truth topics of a paddysim trial file for scoring.
-
-    Returns numpy arrays (SI, world frame W unless stated), each series with its own
-    time key, s on the IMU time base (stamp - first IMU stamp; log time for Float64):
-    ``t`` (odometry times), ``pos`` (M, 3), ``quat`` (w, x, y, z, W <- body, (M, 4)),
-    ``linvel`` (W, (M, 3); converted back from the body-frame twist), ``angvel`` (body,
-    (M, 3)); ``ridge_force``, ``buoyancy``, ``drag`` (M, 3) with ``<key>_t``;
-    ``wheel_load`` (M, 2, left/right, N) with ``wheel_load_t``; ``ridge_normal`` (M,)
-    with ``ridge_normal_t``; ``motor`` (u_m as written, every change included) with
-    ``motor_t``.  Topics absent from the file are absent from the dict.
-    """
-    p = Path(path)
-    with _open_file(p) as f:
-        reader = _open_reader(f, p)
-        channels = _summary_channels(reader, p)
-        present = {c.topic for c in channels}
-        try:
-            imu_topic: str | None = _pick_imu_topic(channels, None, p.name)
-        except ReadError:
-            imu_topic = None
-        wanted = {topic: key for key, (topic, _kind) in GROUND_TRUTH_TOPICS.items()}
-        topics = [t for t in wanted if t in present]
-        t_first: int | None = None
-        if imu_topic is not None:
-            for _s, _c, _m, msg in _decoded(reader, [imu_topic], p.name):
-                t_first = _stamp_ns(msg.header)
-                break
-        series = _collect_ground_truth(_decoded(reader, topics, p.name), wanted)
-    return _ground_truth_arrays(series, wanted, t_first if t_first is not None else 0)
-
-
-def _ground_truth_row(kind: str, msg: Any) -> list[float]:
-    """The values of one ground-truth message of ``kind`` (see GROUND_TRUTH_TOPICS)."""
-    if kind == "float":
-        return [float(msg.data)]
-    if kind == "odom":
-        pos, q = msg.pose.pose.position, msg.pose.pose.orientation
-        lin, ang = msg.twist.twist.linear, msg.twist.twist.angular
-        return [pos.x, pos.y, pos.z, q.w, q.x, q.y, q.z, lin.x, lin.y, lin.z, ang.x, ang.y, ang.z]
-    if kind == "force":
-        return [msg.wrench.force.x, msg.wrench.force.y, msg.wrench.force.z]
-    return [msg.wrench.force.z]
-
-
-def _collect_ground_truth(
-    decoded: Any, wanted: dict[str, str]
-) -> dict[str, tuple[list[int], list[list[float]]]]:
-    """topic -> (times in ns: log time for Float64, else header stamp; value rows)."""
-    series: dict[str, tuple[list[int], list[list[float]]]] = {t: ([], []) for t in wanted}
-    for _s, channel, message, msg in decoded:
-        kind = GROUND_TRUTH_TOPICS[wanted[channel.topic]][1]
-        times, values = series[channel.topic]
-        times.append(message.log_time if kind == "float" else _stamp_ns(msg.header))
-        values.append(_ground_truth_row(kind, msg))
-    return series
-
-
-def _ground_truth_arrays(
-    series: dict[str, tuple[list[int], list[list[float]]]], wanted: dict[str, str], base: int
-) -> dict[str, FloatArray]:
-    """The dict of :func:`read_ground_truth` from the collected series (base: first IMU ns)."""
-    out: dict[str, FloatArray] = {}
-    for topic, (times, values) in series.items():
-        if not times:
-            continue
-        key = wanted[topic]
-        t = (np.asarray(times, dtype=np.int64) - base) * _NS
-        v = np.asarray(values, dtype=float)
-        if key == "odom":
-            out["t"] = t
-            out["pos"] = v[:, 0:3]
-            out["quat"] = v[:, 3:7]
-            rot = Rotation.from_quat(v[:, [4, 5, 6, 3]])
-            out["linvel"] = rot.apply(v[:, 7:10])
-            out["angvel"] = v[:, 10:13]
-        else:
-            out[key] = v[:, 0] if v.shape[1] == 1 else v
-            out[f"{key}_t"] = t
-    if "wheel_load_left" in out and "wheel_load_right" in out:
-        left, right = out.pop("wheel_load_left"), out.pop("wheel_load_right")
-        out["wheel_load_t"] = out.pop("wheel_load_left_t")
-        out.pop("wheel_load_right_t")
-        out["wheel_load"] = np.column_stack([left, right])
-    return out

@@ -4,7 +4,7 @@ Each complete definition is the top-level ``.msg`` text followed by every depend
 definition, each preceded by a line of 80 ``=`` and a ``MSG: pkg/msg/Type`` line: the
 form rosbag2 stores (ros2/rosbag2 ``docs/message_definition_encoding.md``).  Field
 layouts follow the ROS 2 Humble interface packages; comments are left out (they do not
-change the CDR layout).  Both writers (:mod:`paddysim.recording` and
+change the CDR layout).  Both writers (:mod:`paddysim.trial.mcap_file` and
 :mod:`detector.io.mcap_writer`) register their schemas from :data:`DEFINITIONS`.
 """
 

@@ -25,6 +25,7 @@ import numpy as np
 
 from detector.io.checks import Mount, RawSamples, ReadError, apply_mount
 from detector.io.witmotion import DEFAULT_SCALES, ParserStats, WitFrameParser, WitScales
+from detector.sensor import IMU_RATE_HZ
 from detector.trace import FloatArray
 
 #: Bytes asked for per read; a read returns earlier with what arrived (port timeout).
@@ -82,7 +83,7 @@ class SampleStream:
         self,
         read: Callable[[], bytes | None],
         *,
-        rate_hz: float = 20.0,
+        rate_hz: float = IMU_RATE_HZ,
         stamp: str = "rate",
         mount: Mount | None = None,
         scales: WitScales = DEFAULT_SCALES,

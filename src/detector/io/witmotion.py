@@ -31,8 +31,6 @@ import numpy as np
 
 from detector.io.checks import (
     DEFAULT_LIMITS,
-    HWT905_ACCEL_RANGE_G,
-    HWT905_GYRO_RANGE_DPS,
     MAX_QUOTED_CHARS,
     STANDARD_GRAVITY,
     CheckLimits,
@@ -51,6 +49,7 @@ from detector.io.csv_reader import (
     split_line,
     to_float,
 )
+from detector.sensor import HWT905_ACCEL_RANGE_G, HWT905_GYRO_RANGE_DPS, IMU_RATE_HZ
 from detector.trace import FloatArray, ImuTrace
 
 # --- binary protocol -------------------------------------------------------------------
@@ -373,7 +372,7 @@ def stats_warning(stats: ParserStats) -> str | None:
 def read_witmotion_bin(
     path: str | os.PathLike[str],
     *,
-    rate_hz: float = 20.0,
+    rate_hz: float = IMU_RATE_HZ,
     motor_on_s: float | None = None,
     motor_off_s: float | None = None,
     mount: Mount | None = None,

@@ -32,18 +32,18 @@ from typing import Any
 from detector import pipeline
 from detector.fileio import atomic_path
 from detector.io import FORMATS, ReadError, ReadOptions, parse_mount, read_trace
-from detector.io.mcap_reader import TRIAL_METADATA
+from detector.sensor import IMU_RATE_HZ
 from detector.trace import ImuTrace
-from detector.wavelets import WAVELET_NAMES
+from detector.wavelets import DEFAULT_WAVELET, WAVELET_NAMES
 from paddysim.commands._bounds import MAX_RATE_HZ, MIN_RATE_HZ, bounded_int
 from paddysim.commands._output import check_not_input, check_output
 from paddysim.errors import UsageError
+from paddysim.trial.mcap_file import TRIAL_METADATA
 
 METHODS = pipeline.METHODS
 MODES = pipeline.MODES
 DEFAULT_BAUD = 9600  # HWT905-TTL factory baud rate (WitMotion manual)
 MIN_BAUD, MAX_BAUD = 2400, 921600  # the HWT905's baud rate settings (WitMotion manual)
-DEFAULT_RATE_HZ = 20.0  # Hz; the paper's IMU rate (dt = 0.05 s)
 
 
 def add_parser(subparsers: Any) -> None:
@@ -72,7 +72,7 @@ def add_parser(subparsers: Any) -> None:
         choices=METHODS,
         help="detector (default: paper offline, the best online method online)",
     )
-    p.add_argument("--wavelet", choices=WAVELET_NAMES, default="paul")
+    p.add_argument("--wavelet", choices=WAVELET_NAMES, default=DEFAULT_WAVELET)
     p.add_argument("--mode", choices=MODES, default="offline")
     p.add_argument(
         "--profile",
@@ -256,7 +256,7 @@ def _true_contact(trace: ImuTrace) -> float | None:
     """The simulated contact time (s) when the input is a paddysim trial MCAP, else None."""
     if trace.meta.get("format") != "mcap":
         return None
-    from detector.io.mcap_reader import read_trial_metadata
+    from paddysim.trial.mcap_file import read_trial_metadata
 
     value = read_trial_metadata(trace.meta["path"]).get("t_contact_s")
     return float(value) if isinstance(value, float) else None
@@ -355,7 +355,7 @@ def _run_serial(args: argparse.Namespace, options: ReadOptions, mcap_out: Path |
     from detector.io.serial_stream import SampleStream, open_serial, serial_reader
     from detector.io.streaming import run_stream
 
-    rate = options.rate_hz or DEFAULT_RATE_HZ
+    rate = options.rate_hz or IMU_RATE_HZ
     try:
         port = open_serial(args.serial, args.baud)
     except ReadError as exc:

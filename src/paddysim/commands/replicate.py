@@ -5,7 +5,7 @@
 
 Resumable (rerun the same command: finished trials are kept).  Exit codes: 0 report
 written, 1 some trials failed (the report covers the rest; rerun to retry), 2 bad input.
-See :mod:`paddysim.replicate` for what is written.
+See :mod:`paddysim.replicate.run` for what is written.
 """
 
 from __future__ import annotations
@@ -57,7 +57,7 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:  # type: ignore[
 def run(args: argparse.Namespace) -> int:
     """Run the replication; print where the report is."""
     from detector.profiles import load_profile
-    from paddysim.replicate import run_replicate
+    from paddysim.replicate.run import run_replicate
 
     if args.out.exists() and not args.out.is_dir():
         raise UsageError(f"--out {args.out} is a file; give a directory")

@@ -1,12 +1,12 @@
 """``paddysim score``: detection rate, timing error and latency of detectors on simulated trials.
 
-CI-friendly: ``--budget FILE.toml`` (see :mod:`paddysim.budget`) or the threshold flags
+CI-friendly: ``--budget FILE.toml`` (see :mod:`paddysim.evaluation.budget`) or the threshold flags
 ``--min-detection-rate``, ``--max-latency`` and ``--max-false-alarm-rate`` turn the scores
 into an exit code: 0 every limit holds, 1 a limit is missed (one ``FAIL:`` line each),
 2 bad input.  ``--detector MODULE:FACTORY`` scores a user's own detector
-(:mod:`paddysim.plugin`; the scorer stamps its decisions).  Every row carries its margin
+(:mod:`paddysim.evaluation.plugin`; the scorer stamps its decisions).  Every row carries its margin
 over the clock baseline on the same trials (detection rate and false alarms per trial
-minus the clock's).  The rules live in :mod:`paddysim.scoring`; this module parses, runs
+minus the clock's).  The rules live in :mod:`paddysim.evaluation.scoring`; this module parses, runs
 and prints.
 """
 
@@ -23,13 +23,14 @@ from typing import Any
 from detector.io import ReadError
 from detector.io.mcap_reader import MCAP_MAGIC
 from detector.pipeline import METHODS, MODES, default_method
-from detector.wavelets import WAVELET_NAMES
+from detector.wavelets import DEFAULT_WAVELET, WAVELET_NAMES
 from paddysim.commands._bounds import MAX_WORKERS, bounded_int
 from paddysim.commands._output import check_not_input, check_output
 from paddysim.errors import UsageError
-from paddysim.scoring import ScoringParams
+from paddysim.evaluation.scoring import ScoringParams
 
-#: ``--early`` / ``--late`` defaults, s: those of :class:`paddysim.scoring.ScoringParams`.
+#: ``--early`` / ``--late`` defaults, s: those of
+#: :class:`paddysim.evaluation.scoring.ScoringParams`.
 _DEFAULT_WINDOW = ScoringParams()
 DEFAULT_EARLY_S = _DEFAULT_WINDOW.early_tolerance_s
 DEFAULT_LATE_S = _DEFAULT_WINDOW.late_tolerance_s
@@ -57,7 +58,7 @@ def add_parser(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-ar
         "budget's methods, else that of paddysim detect in --mode: paper offline, "
         f"{default_method('online')} online)",
     )
-    p.add_argument("--wavelet", choices=WAVELET_NAMES, default="paul")
+    p.add_argument("--wavelet", choices=WAVELET_NAMES, default=DEFAULT_WAVELET)
     p.add_argument("--mode", choices=MODES, default="offline")
     p.add_argument(
         "--profile",
@@ -138,8 +139,8 @@ def _methods(text: str) -> list[str]:
 def _trial_files(inputs: list[Path]) -> list[Any]:
     """The trials of the inputs, each file once (a sweep or file given twice is scored
     once, with a warning)."""
-    from paddysim.manifest import ManifestError, read_manifest
-    from paddysim.scoring import TrialFile, trial_file
+    from paddysim.evaluation.scoring import TrialFile, trial_file
+    from paddysim.sweep.manifest import ManifestError, read_manifest
 
     files: list[TrialFile] = []
     for path in _unique_inputs(inputs):
@@ -225,13 +226,14 @@ def _unique_files(files: list[Any]) -> list[Any]:
 def _protected(inputs: list[Path]) -> list[Path]:
     """The files an output must not replace: each input file, and each sweep
     directory's manifest, sweep record and trial files."""
-    from paddysim import sweep
+    from paddysim.sweep import plan as sweep_plan
+    from paddysim.sweep import run as sweep
 
     out: list[Path] = []
     for path in inputs:
         if path.is_dir():
             out += [path / sweep.MANIFEST_FILE, path / sweep.SWEEP_FILE]
-            trials = path / sweep.TRIALS_DIR
+            trials = path / sweep_plan.TRIALS_DIR
             if trials.is_dir():
                 out += sorted(trials.iterdir())
         else:
@@ -240,8 +242,8 @@ def _protected(inputs: list[Path]) -> list[Path]:
 
 
 def _flag_limits(args: argparse.Namespace) -> Any:
-    """The threshold flags as :class:`paddysim.scoring.Limits` (range-checked)."""
-    from paddysim.scoring import Limits, check_limit_value
+    """The threshold flags as :class:`paddysim.evaluation.scoring.Limits` (range-checked)."""
+    from paddysim.evaluation.scoring import Limits, check_limit_value
 
     flags = {
         "min_detection_rate": ("--min-detection-rate", args.min_detection_rate),
@@ -260,7 +262,7 @@ def _flag_limits(args: argparse.Namespace) -> Any:
 
 
 def _window(args: argparse.Namespace, budget: Any) -> Any:
-    from paddysim.scoring import ScoringParams
+    from paddysim.evaluation.scoring import ScoringParams
 
     flags = args.early is not None or args.late is not None
     if budget is not None and budget.window is not None:
@@ -277,8 +279,8 @@ def _window(args: argparse.Namespace, budget: Any) -> Any:
 
 def _runs(args: argparse.Namespace, budget: Any) -> list[Any]:
     """What to score: --method's methods, the budget's tables, then each --detector."""
-    from paddysim.plugin import PluginError, load_factory
-    from paddysim.scoring import RunSpec
+    from paddysim.evaluation.plugin import PluginError, load_factory
+    from paddysim.evaluation.scoring import RunSpec
 
     default = default_method(args.mode)  # the same default as paddysim detect
     names = _methods(args.method or default) if args.method or budget is None else []
@@ -307,7 +309,7 @@ def _runs(args: argparse.Namespace, budget: Any) -> list[Any]:
 def _load_budget(path: Path | None) -> Any:
     if path is None:
         return None
-    from paddysim.budget import BudgetError, load_budget
+    from paddysim.evaluation.budget import BudgetError, load_budget
 
     if not path.is_file():
         raise UsageError(f"--budget {path}: no such file")
@@ -320,8 +322,8 @@ def _load_budget(path: Path | None) -> Any:
 def run(args: argparse.Namespace) -> int:
     """Score; print a table (or JSON); apply the limits; return the exit code."""
     from detector.profiles import load_profile
-    from paddysim.plugin import PluginError
-    from paddysim.scoring import check_budget, check_limits, score_files
+    from paddysim.evaluation.plugin import PluginError
+    from paddysim.evaluation.scoring import check_budget, check_limits, score_files
 
     for opt, suffix in (("plot", ".png"), ("csv", ".csv")):
         if getattr(args, opt) is not None:
@@ -380,7 +382,7 @@ def run(args: argparse.Namespace) -> int:
 def _write_outputs(args: argparse.Namespace, report: Any) -> None:
     if args.csv is not None:
         from detector.fileio import atomic_path
-        from paddysim.scoring import trial_rows
+        from paddysim.evaluation.scoring import trial_rows
 
         rows = trial_rows(report.per_trial)
         with atomic_path(args.csv) as tmp, tmp.open("w", newline="") as f:
@@ -388,7 +390,7 @@ def _write_outputs(args: argparse.Namespace, report: Any) -> None:
             writer.writeheader()
             writer.writerows(rows)
     if args.plot is not None:
-        from paddysim.score_plot import plot_scores
+        from paddysim.evaluation.plots import plot_scores
 
         plot_scores(report.per_trial, args.plot, title=f"{args.wavelet}, {args.mode}")
 
@@ -396,7 +398,7 @@ def _write_outputs(args: argparse.Namespace, report: Any) -> None:
 def _json(
     report: Any, params: Any, misses: list[Any], failures: list[str], profile: Any
 ) -> dict[str, Any]:
-    from paddysim.estimation import summarise
+    from paddysim.evaluation.force_quality import summarise
 
     estimation = None
     if report.estimation is not None:
@@ -436,7 +438,7 @@ def _signed(x: float | None, digits: int = 2) -> str:
 
 
 def _print_table(args: argparse.Namespace, report: Any, params: Any, profile: Any) -> None:
-    from paddysim.estimation import summarise
+    from paddysim.evaluation.force_quality import summarise
 
     first = report.methods[0]
     print(

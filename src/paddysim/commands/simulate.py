@@ -14,7 +14,7 @@ from paddysim.commands._bounds import MAX_DURATION_S
 from paddysim.commands._options import run_up_mm
 from paddysim.commands._output import check_output
 from paddysim.errors import UsageError
-from paddysim.params import (
+from paddysim.physics.params import (
     MAX_RIDGE_HEIGHT_M,
     ORIENTATIONS,
     PAPER_RUN_UP_M,
@@ -22,7 +22,7 @@ from paddysim.params import (
     TRIAL_DURATION_S,
 )
 
-#: Largest ridge height accepted, mm (``paddysim.params.MAX_RIDGE_HEIGHT_M``).
+#: Largest ridge height accepted, mm (``paddysim.physics.params.MAX_RIDGE_HEIGHT_M``).
 MAX_HEIGHT_MM = MAX_RIDGE_HEIGHT_M * 1e3
 
 
@@ -87,7 +87,7 @@ def _check(args: argparse.Namespace) -> None:
     check_output(args.out, "--out")
     if args.video is not None:
         check_output(args.video, "--video", suffix=".mp4")
-        from paddysim.render import require_video_support
+        from paddysim.physics.render import require_video_support
 
         try:  # before the run: nothing is simulated or written without it
             require_video_support()
@@ -98,9 +98,10 @@ def _check(args: argparse.Namespace) -> None:
 def run(args: argparse.Namespace) -> int:
     """Run the trial; print a summary (or JSON); return the exit code."""
     _check(args)
-    from paddysim.params import Randomization, TrialConfig
-    from paddysim.runner import simulate_to_file
-    from paddysim.sweep import run_up_range_m
+    from paddysim.physics.params import Randomization
+    from paddysim.physics.trial_config import TrialConfig
+    from paddysim.sweep.plan import run_up_range_m
+    from paddysim.trial.run import simulate_to_file
 
     run_up = RUN_UP_RANGE_M if args.run_up is None else run_up_range_m(args.run_up)
     config = TrialConfig.for_duration(
@@ -114,7 +115,7 @@ def run(args: argparse.Namespace) -> int:
     except OSError as exc:
         raise UsageError(f"--out {args.out}: cannot write: {exc.strerror or exc}") from None
     if args.video is not None and summary.status == "ok":
-        from paddysim.render import video_or_usage_error
+        from paddysim.physics.render import video_or_usage_error
 
         video_or_usage_error(config, args.seed, args.video)
     record = summary.to_dict()

@@ -17,13 +17,14 @@ import argparse
 import math
 from pathlib import Path
 
-from paddysim import sweep
 from paddysim.commands._bounds import MAX_DURATION_S, MAX_TRIALS_PER_HEIGHT, MAX_WORKERS
 from paddysim.commands._options import run_up_mm
 from paddysim.errors import UsageError
-from paddysim.manifest import ManifestError, read_manifest
-from paddysim.params import PAPER_RUN_UP_M, RUN_UP_RANGE_M
-from paddysim.report import format_table, outcome_table, plot_outcomes
+from paddysim.physics.params import ORIENTATIONS, PAPER_RUN_UP_M, RUN_UP_RANGE_M
+from paddysim.sweep import plan as sweep_plan
+from paddysim.sweep import run as sweep
+from paddysim.sweep.manifest import ManifestError, read_manifest
+from paddysim.sweep.summary import format_table, outcome_table, plot_outcomes
 
 #: Name of the outcome figure written into the sweep directory.
 OUTCOMES_PNG = "outcomes.png"
@@ -55,7 +56,9 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
         type=Path,
         help="print the outcome table of DIR, write its figure",
     )
-    p.add_argument("--preset", choices=sorted(sweep.PRESETS), help="trial set (default: paper)")
+    p.add_argument(
+        "--preset", choices=sorted(sweep_plan.PRESETS), help="trial set (default: paper)"
+    )
     p.add_argument("--heights", type=_heights, help="ridge heights, mm, e.g. 0,30,40,50,55,60")
     p.add_argument(
         "--trials",
@@ -74,7 +77,7 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
         type=float,
         help=f"simulated seconds per trial, (0, {MAX_DURATION_S:g}], the motor schedule cut to "
         "fit (default: the full "
-        f"schedule, {sweep.DEFAULT_DURATION_S:g} s at the paper's run-up, stretched by the "
+        f"schedule, {sweep_plan.DEFAULT_DURATION_S:g} s at the paper's run-up, stretched by the "
         "run-up)",
     )
     p.add_argument(
@@ -85,7 +88,7 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
         f"trial (default with --heights: {RUN_UP_RANGE_M[0] * 1e3:g},"
         f"{RUN_UP_RANGE_M[1] * 1e3:g}; a preset keeps the paper's {PAPER_RUN_UP_M * 1e3:g})",
     )
-    p.add_argument("--orientation", choices=sweep.ORIENTATIONS, default="across")
+    p.add_argument("--orientation", choices=ORIENTATIONS, default="across")
     p.add_argument(
         "--perturb",
         action="store_true",
@@ -143,7 +146,7 @@ def run(args: argparse.Namespace) -> int:
     if args.summary is not None:
         return _summarise(args.summary)
     _check_bounds(args)
-    spec = sweep.spec_from_options(
+    spec = sweep_plan.spec_from_options(
         preset=args.preset,
         heights_mm=args.heights,
         trials=args.trials,

@@ -5,7 +5,7 @@ Every field of :class:`RidgeCrossingParams` is a keyword of
 field's ``doc`` metadata is its line in the env's argument table, which
 :func:`arguments_table` builds, so a parameter is written once.  Sources: [task] a choice
 of this environment (reason in docs/env.md); [paper] and [design] as in
-:mod:`paddysim.params`; [outcome] :class:`paddysim.outcome.OutcomeParams`.
+:mod:`paddysim.physics.params`; [outcome] :class:`paddysim.trial.outcome.OutcomeParams`.
 """
 
 from __future__ import annotations
@@ -15,15 +15,15 @@ from dataclasses import MISSING, dataclass, field, fields
 from typing import Any
 
 from detector.wavelets import get_wavelet
-from paddysim.outcome import OutcomeParams
-from paddysim.params import (
+from paddysim.physics.params import (
     MAX_RIDGE_HEIGHT_M,
     ORIENTATIONS,
     RUN_UP_RANGE_M,
     Orientation,
     check_run_up_range,
 )
-from paddysim.render import DEFAULT_HEIGHT, DEFAULT_WIDTH
+from paddysim.physics.render import DEFAULT_HEIGHT, DEFAULT_WIDTH
+from paddysim.trial.outcome import OutcomeParams
 
 
 def _doc(text: str) -> dict[str, str]:
@@ -60,7 +60,7 @@ class RidgeCrossingParams:
         metadata=_doc("s of control before truncation (at the paper's 0.30 m run-up)"),
         default=20.0,
     )  # [task]
-    # move each episode's limit by its run-up's extra drive time (paddysim.runup), so that
+    # move each episode's limit by its run-up's extra drive time (paddysim.physics.runup), so that
     # every run-up leaves the same time after contact (a long run-up would otherwise time
     # out mid-crossing, on the ridge, and count as stranded) [task, issue 19]
     stretch_time_limit: bool = field(

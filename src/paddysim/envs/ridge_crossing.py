@@ -1,10 +1,10 @@
 """Gymnasium task: drive the float robot across (or away from) a soft ridge of unknown height.
 
-The physics is :class:`paddysim.simulator.Simulator`; this module holds only the task
+The physics is :class:`paddysim.physics.simulator.Simulator`; this module holds only the task
 (observation, reward, episode start and end).  Its parameters are
 :class:`paddysim.envs.params.RidgeCrossingParams`, the detector features
-:mod:`paddysim.envs.features`, the stranding rule :mod:`paddysim.outcome` and the pictures
-:mod:`paddysim.render`.  Frames: world W (REP-103: X along the tank, Y left, Z up) for the
+:mod:`paddysim.envs.features`, the stranding rule :mod:`paddysim.trial.outcome` and the pictures
+:mod:`paddysim.physics.render`.  Frames: world W (REP-103: X along the tank, Y left, Z up) for the
 ground truth in ``info``; the IMU's sensor frame X'-Y'-Z' for the observation.  Units SI
 (m, s, rad, m/s^2, rad/s, N).
 """
@@ -31,13 +31,13 @@ from paddysim.envs.features import (
 )
 from paddysim.envs.params import MAX_RIDGE_HEIGHT_M, RidgeCrossingParams, arguments_table
 from paddysim.errors import SimulationDiverged
-from paddysim.imu import ImuParams, ImuSample
-from paddysim.outcome import StrandingWindow
-from paddysim.params import Randomization, SceneParams
-from paddysim.render import DEFAULT_HEIGHT, DEFAULT_WIDTH
-from paddysim.runup import drive_extension_s
-from paddysim.scene import ROBOT_FRONT_OFFSET
-from paddysim.simulator import SimState, Simulator
+from paddysim.physics.imu import ImuParams, ImuSample
+from paddysim.physics.params import Randomization, SceneParams
+from paddysim.physics.render import DEFAULT_HEIGHT, DEFAULT_WIDTH
+from paddysim.physics.runup import drive_extension_s
+from paddysim.physics.scene import ROBOT_FRONT_OFFSET
+from paddysim.physics.simulator import SimState, Simulator
+from paddysim.trial.outcome import StrandingWindow
 
 #: The keys of ``reset(options=...)``: this episode's ridge height and run-up, m.
 RESET_OPTIONS = ("ridge_height_m", "run_up_m")
@@ -175,7 +175,7 @@ class RidgeCrossingEnv(gym.Env[FloatArray, FloatArray]):
     episode ends when the robot's side reaches the tank's side wall.
 
     The physics (MuJoCo, buoyancy, drag, elastic-plastic ridge cells, IMU model) is
-    :class:`paddysim.simulator.Simulator`; one step is one IMU period, ``dt = 0.05 s``.
+    :class:`paddysim.physics.simulator.Simulator`; one step is one IMU period, ``dt = 0.05 s``.
 
     ## Action Space
 
@@ -273,7 +273,7 @@ class RidgeCrossingEnv(gym.Env[FloatArray, FloatArray]):
 
     1. *goal*: the robot's rear (base link x - 0.1825 m) passes the goal line,
        ``goal_offset_m`` beyond the ridge's far face (``info["reached_goal"]``).
-    2. *stranded*: the rule of :mod:`paddysim.outcome` (:class:`~paddysim.outcome.
+    2. *stranded*: the rule of :mod:`paddysim.trial.outcome` (:class:`~paddysim.trial.outcome.
        StrandingWindow`, the same functions as the trial outcome), applied at every
        step: the robot has touched the ridge (normal force above 0.05 N) at some time
        in the episode, and over the last ``strand_window`` (2 s) of control it moved
@@ -318,7 +318,7 @@ class RidgeCrossingEnv(gym.Env[FloatArray, FloatArray]):
 
     ``render_mode="rgb_array"``: :meth:`render` returns an RGB frame (``height`` x
     ``width`` x 3, uint8) from a side camera that tracks the robot and shows the ridge
-    and the water line (:mod:`paddysim.render`; MuJoCo's offscreen renderer, EGL by
+    and the water line (:mod:`paddysim.physics.render`; MuJoCo's offscreen renderer, EGL by
     default on a machine without a display).  ``"human"`` (listed in
     ``metadata["render_modes"]`` only when ``DISPLAY`` or ``WAYLAND_DISPLAY`` is set): a
     MuJoCo viewer window, refreshed by each :meth:`render`.  ``metadata["render_fps"]`` is
@@ -378,7 +378,9 @@ class RidgeCrossingEnv(gym.Env[FloatArray, FloatArray]):
         )
         self._sim: Simulator | None = None
         self._features: DetectorFeatures | None = None
-        self._renderer: Any = None  # paddysim.render.TrialRenderer, made at the first render()
+        self._renderer: Any = (
+            None  # paddysim.physics.render.TrialRenderer, made at the first render()
+        )
         self._viewer: Any = None  # mujoco.viewer handle ("human")
 
     def _check_info_keys(
@@ -559,7 +561,7 @@ class RidgeCrossingEnv(gym.Env[FloatArray, FloatArray]):
         if self.render_mode == "human":
             self._show(sim)
             return None
-        from paddysim.render import TrialRenderer
+        from paddysim.physics.render import TrialRenderer
 
         if self._renderer is None or self._renderer.model is not sim.model:
             if self._renderer is not None:

@@ -1,0 +1,152 @@
+"""Simulated wheel sensors: a quadrature encoder and a motor-current sensor per wheel.
+
+Sampled with the IMU (20 Hz, the same time stamps): the simulator keeps the wheels' true
+state at every IMU sample and :func:`measure_wheels` turns it into the readings, per
+sample and wheel:
+
+* **encoder**: an incremental quadrature encoder on the motor shaft behind the gearbox
+  (``counts_per_rev`` counts per motor revolution, ``gear_ratio`` motor revolutions per
+  wheel revolution).  The count is the number of encoder edges the shaft has crossed
+  since the first sample: ``floor(theta / r) - floor(theta_0 / r)`` with the wheel
+  angle ``theta`` (rad, MuJoCo's joint angle) and the resolution at the wheel
+  ``r = 2 pi / (counts_per_rev * gear_ratio)``.  Position = count x r (rad); speed =
+  count difference x r / sample interval (rad/s; 0 at the first sample).
+* **current**: the motor current that carries the wheel's load torque (MuJoCo's actuator
+  torque at the wheel, which includes the gearbox's friction and damping):
+  ``i = gain * tau / k_t + offset * i_stall + noise`` with ``k_t = stall_torque /
+  stall_current`` (N m/A at the wheel) and white Gaussian noise of ``current_noise *
+  i_stall`` standard deviation.  The effort reported is ``i * k_t`` (N m): what a driver
+  that knows the nominal torque constant computes.  ``gain`` and ``offset`` are 1 and 0
+  in the nominal physics; the perturbed physics draws them per trial and wheel
+  (:func:`draw_current_errors`).
+
+Seeds: the sensors' random quantities come from streams of their own, beside the scene
+(spawn key 0), IMU (1), perturbation (2) and run-up (3) streams:
+``SeedSequence(seed, spawn_key=(WHEEL_SENSOR_STREAM, 0))`` for the per-trial offset and
+gain errors, ``(WHEEL_SENSOR_STREAM, 1)`` for the per-sample current noise.  The IMU
+traces and the ground truth of a trial do not depend on them.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import NDArray
+
+from detector.wheels import WHEEL_JOINT_NAMES, WheelChannels
+from paddysim.physics.params import MotorParams
+
+FloatArray = NDArray[np.float64]
+
+#: Spawn key of the wheel-sensor streams (scene 0, IMU 1, perturbation 2, run-up 3).
+WHEEL_SENSOR_STREAM = 4
+#: Sub-keys: the per-trial calibration errors and the per-sample noise.
+_CALIBRATION, _NOISE = 0, 1
+
+
+@dataclass(frozen=True, kw_only=True)
+class WheelSensorParams:
+    """The wheel encoders and current sensors (one of each per wheel); sources in
+    docs/model.md ("Wheel sensors")."""
+
+    # counts per motor-shaft revolution, both edges of both channels of a magnetic
+    # quadrature encoder on a micro gear motor's rear shaft [sheet]
+    counts_per_rev: int = 12
+    # motor revolutions per wheel revolution: a 12.9 rpm output (MotorParams.no_load_speed)
+    # from a small DC motor's ~13000 rpm no-load speed [est]
+    gear_ratio: float = 1000.0
+    # A, stall current of the motor at its supply voltage (sets k_t = stall torque /
+    # stall current; the effort's noise in N m does not depend on it) [est]
+    stall_current: float = 1.5
+    # std of the current noise as a fraction of the stall current (shunt amplifier noise,
+    # PWM ripple after the driver's filter) [issue 18]
+    current_noise: float = 0.05
+    # per-trial sensor errors, left and right: offset as a fraction of the stall current
+    # and gain factor; (0, 0) and (1, 1) nominally, set by the perturbed physics
+    # (PerturbationRanges.current_offset / current_gain) [issue 18]
+    current_offset: tuple[float, float] = (0.0, 0.0)
+    current_gain: tuple[float, float] = (1.0, 1.0)
+
+    def __post_init__(self) -> None:
+        if int(self.counts_per_rev) != self.counts_per_rev or self.counts_per_rev < 1:
+            raise ValueError(
+                f"counts_per_rev must be a whole number >= 1, got {self.counts_per_rev}"
+            )
+        for name in ("gear_ratio", "stall_current"):
+            value = getattr(self, name)
+            if not (math.isfinite(value) and value > 0.0):
+                raise ValueError(f"{name} must be finite and > 0, got {value}")
+        if not (math.isfinite(self.current_noise) and self.current_noise >= 0.0):
+            raise ValueError(f"current_noise must be finite and >= 0, got {self.current_noise}")
+
+    @property
+    def resolution(self) -> float:
+        """Encoder resolution at the wheel, rad per count."""
+        return 2.0 * math.pi / (self.counts_per_rev * self.gear_ratio)
+
+
+def _sensor_rng(seed: int, which: int) -> np.random.Generator:
+    seq = np.random.SeedSequence(seed, spawn_key=(WHEEL_SENSOR_STREAM, which))
+    return np.random.default_rng(seq)
+
+
+def noise_rng(seed: int) -> np.random.Generator:
+    """The per-sample current-noise generator of a trial seed (its own stream)."""
+    return _sensor_rng(seed, _NOISE)
+
+
+def draw_current_errors(
+    offset_range: float, gain_range: float, seed: int
+) -> tuple[tuple[float, float], tuple[float, float]]:
+    """Per-trial current-sensor errors of ``seed``: ((offset_left, offset_right),
+    (gain_left, gain_right)); offsets uniform in +-``offset_range`` (fraction of the
+    stall current), gains uniform in 1 +- ``gain_range``; from the calibration stream."""
+    rng = _sensor_rng(seed, _CALIBRATION)
+    offset = rng.uniform(-offset_range, offset_range, size=2)
+    gain = 1.0 + rng.uniform(-gain_range, gain_range, size=2)
+    return (float(offset[0]), float(offset[1])), (float(gain[0]), float(gain[1]))
+
+
+def measure_wheels(
+    params: WheelSensorParams,
+    motor: MotorParams,
+    dt: float,
+    angle: FloatArray,
+    torque: FloatArray,
+    rng: np.random.Generator,
+) -> WheelChannels:
+    """What the encoders and current sensors read, from the true state at each sample.
+
+    Args:
+        params: the sensors.
+        motor: the motors (their stall torque sets the torque constant).
+        dt: sample interval, s (the IMU's).
+        angle: true wheel angles, rad, (N, 2) left and right (MuJoCo's joint angles).
+        torque: true motor torques at the wheels, N m, (N, 2).
+        rng: a fresh noise generator (:func:`noise_rng` of the trial seed); its draws go
+            to the samples in order, so the first k samples read the same whatever N is.
+
+    Returns the channels (position rad, velocity rad/s, effort N m; see the module
+    docstring), vectorised over the samples.
+    """
+    angle = np.asarray(angle, dtype=float).reshape(-1, 2)
+    torque = np.asarray(torque, dtype=float).reshape(-1, 2)
+    res = params.resolution
+    edges = np.floor(angle / res)
+    counts = edges - edges[:1] if edges.shape[0] else edges
+    step = np.zeros_like(counts)
+    step[1:] = np.diff(counts, axis=0)
+    i_stall = params.stall_current
+    k_t = motor.stall_torque / i_stall  # N m / A at the wheel
+    gain = np.asarray(params.current_gain, dtype=float)
+    offset = np.asarray(params.current_offset, dtype=float) * i_stall
+    noise = rng.normal(0.0, params.current_noise * i_stall, size=counts.shape)
+    current = gain * torque / k_t + offset + noise  # A
+    return WheelChannels(
+        position=counts * res,
+        velocity=step * (res / dt),
+        effort=current * k_t,
+        names=WHEEL_JOINT_NAMES,
+    )

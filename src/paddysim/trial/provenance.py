@@ -1,0 +1,126 @@
+"""What a tuned detector profile was tuned on: the physics fingerprint, the trace digest of
+the reference trials, and the re-fingerprint after a change that keeps the traces.
+
+The **physics fingerprint** (16 hex) hashes what defines a simulated trial's physics: the
+MJCF files, the trial and outcome dataclass defaults and the ridge and outcome code.  It
+keys the trial cache (:mod:`paddysim.trial.cache`) and is stored in the detector profile
+(``provenance.physics_fingerprint``, and the risk section's): a test fails when it moves,
+so a tuned profile is never shipped on other physics unknowingly.
+
+The **trace digest** (16 hex) hashes the IMU arrays, contact time and outcome of three
+reference trials (training seeds used nowhere else).  A code change that moves the
+fingerprint but keeps these traces byte-identical (a refactor, a comment) needs no re-tune:
+:func:`refingerprint` stores the new fingerprint and keeps the former one as an
+*equivalent* fingerprint (``provenance.equivalent_fingerprints``), under which the trial
+cache still finds the trials it holds.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import inspect
+import json
+import os
+from dataclasses import asdict, dataclass, replace
+from pathlib import Path
+
+import numpy as np
+
+from detector.profiles import Profile, load_profile, save_profile
+from paddysim.physics import ridge as ridge_module
+from paddysim.physics.params import RUN_UP_RANGE_M, Randomization
+from paddysim.physics.scene import MODELS_DIR
+from paddysim.physics.trial_config import TrialConfig
+from paddysim.trial import outcome as outcome_module
+from paddysim.trial.outcome import OutcomeParams
+from paddysim.trial.run import run_trial
+
+
+def physics_fingerprint() -> str:
+    """SHA-256 (hex, 16 chars) of what defines a simulated trial's physics: the MJCF files,
+    the scene / trial / outcome dataclass defaults and the ridge and outcome code."""
+    h = hashlib.sha256()
+    for path in sorted(MODELS_DIR.glob("*.xml")):
+        h.update(path.name.encode() + path.read_bytes())
+    defaults = {
+        "trial": TrialConfig().to_dict(),
+        "outcome": asdict(OutcomeParams()),
+    }
+    h.update(json.dumps(defaults, sort_keys=True, default=str).encode())
+    for module in (ridge_module, outcome_module):
+        h.update(inspect.getsource(module).encode())
+    return h.hexdigest()[:16]
+
+
+@dataclass(frozen=True, kw_only=True)
+class ReferenceTrial:
+    """One reference trial: ridge height (mm), seed and whether the physics is perturbed."""
+
+    height_mm: float
+    seed: int
+    perturbed: bool = False
+
+    def config(self) -> TrialConfig:
+        """The trial's configuration: the full schedule, the run-up drawn from
+        ``RUN_UP_RANGE_M`` (as every tuning trial's), perturbed physics when set."""
+        randomization = Randomization(run_up_range=RUN_UP_RANGE_M, perturb=self.perturbed)
+        return TrialConfig(height_m=self.height_mm * 1e-3, randomization=randomization)
+
+
+#: The trials whose traces are hashed into the profile (training seeds used nowhere else).
+REFERENCE_TRIALS = (
+    ReferenceTrial(height_mm=50, seed=10_004),
+    ReferenceTrial(height_mm=60, seed=10_005, perturbed=True),
+    ReferenceTrial(height_mm=0, seed=10_006, perturbed=True),
+)
+
+
+def trace_digest(trials: tuple[ReferenceTrial, ...] = REFERENCE_TRIALS) -> str:
+    """SHA-256 (16 hex) of the reference trials' IMU arrays, contact time and outcome."""
+    h = hashlib.sha256()
+    for trial in trials:
+        r = run_trial(trial.config(), trial.seed)
+        for a in (r.imu.t, r.imu.accel, r.imu.gyro):
+            h.update(np.ascontiguousarray(a, dtype=np.float64).tobytes())
+        h.update(json.dumps([r.summary.t_contact_s, r.summary.stranded]).encode())
+    return h.hexdigest()[:16]
+
+
+def equivalent_fingerprints(profile: Profile) -> tuple[str, ...]:
+    """The fingerprints a profile's trials are valid under: its own, then the equivalent
+    ones a re-fingerprint kept (the same reference traces, byte for byte)."""
+    prov = profile.provenance
+    own = [prov["physics_fingerprint"]] if "physics_fingerprint" in prov else []
+    return tuple(dict.fromkeys([*own, *prov.get("equivalent_fingerprints", [])]))
+
+
+class TracesChanged(RuntimeError):
+    """The reference traces differ from the profile's digest: the profile needs a re-tune."""
+
+
+def refingerprint(path: str | os.PathLike[str]) -> tuple[str, str]:
+    """After a behaviour-preserving change of the physics code: re-simulate the reference
+    trials; if their traces equal the profile's digest, store the new fingerprint (at the
+    top and in the risk section) and keep the former one as equivalent.  A profile without a
+    digest gets one when its fingerprint is still current.
+
+    Returns ``(fingerprint, digest)``; raises :class:`TracesChanged` otherwise.
+    """
+    profile = load_profile(Path(path))
+    prov = dict(profile.provenance)
+    digest, fingerprint = trace_digest(), physics_fingerprint()
+    former = prov.get("physics_fingerprint")
+    if "trace_digest" in prov:
+        if prov["trace_digest"] != digest:
+            raise TracesChanged(f"traces changed ({digest} != {prov['trace_digest']}): re-tune")
+    elif former != fingerprint:
+        raise TracesChanged("profile has no trace digest and its physics is not current: re-tune")
+    kept = [f for f in equivalent_fingerprints(profile) if f != fingerprint]
+    prov.update(physics_fingerprint=fingerprint, trace_digest=digest)
+    if kept:
+        prov["equivalent_fingerprints"] = kept
+    risk = profile.risk
+    if risk is not None and risk.provenance.get("physics_fingerprint") in (former, fingerprint):
+        risk = replace(risk, provenance={**risk.provenance, "physics_fingerprint": fingerprint})
+    save_profile(replace(profile, provenance=prov, risk=risk), Path(path))
+    return fingerprint, digest

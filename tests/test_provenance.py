@@ -1,0 +1,99 @@
+"""Provenance of a tuned profile and the trial cache keyed on it (fast: no simulation)."""
+
+from __future__ import annotations
+
+import json
+import pickle
+import shutil
+from dataclasses import replace
+from pathlib import Path
+
+import pytest
+
+from detector.profiles import load_profile
+from paddysim.physics.trial_config import TrialConfig
+from paddysim.trial import provenance
+from paddysim.trial.cache import TrialCache, trial_key
+
+PROFILE = Path(__file__).resolve().parents[1] / "src" / "detector" / "profiles" / "paddysim.json"
+
+
+def test_fingerprint_sees_a_physics_change(monkeypatch) -> None:
+    before = provenance.physics_fingerprint()
+    assert len(before) == 16 and before == provenance.physics_fingerprint()
+    changed = replace(provenance.OutcomeParams(), contact_threshold=0.5)  # another contact rule
+    monkeypatch.setattr(provenance, "OutcomeParams", lambda: changed)
+    assert provenance.physics_fingerprint() != before
+
+
+def test_reference_trials_are_training_seeds_in_the_tuning_layout() -> None:
+    from paddysim.physics.params import RUN_UP_RANGE_M
+    from paddysim.seeds import seed_range
+
+    training = seed_range("training")
+    for trial in provenance.REFERENCE_TRIALS:
+        assert training.first <= trial.seed <= training.last
+        config = trial.config()
+        assert config.randomization.run_up_range == RUN_UP_RANGE_M
+        assert config.randomization.perturb == trial.perturbed
+
+
+def _record(tag: str) -> dict:
+    return {"imu": tag, "stranded": False}
+
+
+def test_cache_round_trip_and_one_identity(tmp_path: Path) -> None:
+    config, other = TrialConfig(height_m=0.05), TrialConfig(height_m=0.06)
+    cache = TrialCache(tmp_path / "c", ("f1",))
+    assert cache.load(config, 7) is None
+    path = cache.store(config, 7, _record("a"))
+    assert path.name == f"{trial_key('f1', config, 7)}.pkl"
+    assert cache.load(config, 7) == _record("a")
+    assert cache.load(config, 8) is None and cache.load(other, 7) is None
+    assert cache.load(config, 7, needs=("imu", "gt")) is None  # a record without them
+    # the key is the one both tuning scripts used: [fingerprint, config, seed] as JSON
+    text = json.dumps(["f1", config.to_dict(), 7], sort_keys=True, default=str)
+    import hashlib
+
+    assert trial_key("f1", config, 7) == hashlib.sha256(text.encode()).hexdigest()[:24]
+
+
+def test_cache_finds_trials_under_an_equivalent_fingerprint_and_the_former_naming(
+    tmp_path: Path,
+) -> None:
+    config = TrialConfig(height_m=0.03)
+    old = tmp_path / "old"
+    old.mkdir()
+    (old / f"h30_s5_{trial_key('former', config, 5)}.pkl").write_bytes(pickle.dumps(_record("old")))
+    assert TrialCache(tmp_path / "new", ("current",), also=(old,)).load(config, 5) is None
+    cache = TrialCache(tmp_path / "new", ("current", "former"), also=(old,))
+    assert cache.load(config, 5) == _record("old")
+    cache.store(config, 5, _record("new"))  # written under the current fingerprint, first
+    assert cache.load(config, 5) == _record("new")
+    assert not any(p.name.startswith(trial_key("current", config, 5)) for p in old.iterdir())
+
+
+def test_a_cache_needs_a_fingerprint(tmp_path: Path) -> None:
+    with pytest.raises(ValueError, match="fingerprint"):
+        TrialCache(tmp_path, ())
+
+
+def test_refingerprint_keeps_the_former_fingerprint_when_the_traces_are_the_same(
+    tmp_path: Path, monkeypatch
+) -> None:
+    path = tmp_path / "p.json"
+    shutil.copy(PROFILE, path)
+    before = load_profile(path)
+    digest = before.provenance["trace_digest"]
+    monkeypatch.setattr(provenance, "trace_digest", lambda: digest)
+    monkeypatch.setattr(provenance, "physics_fingerprint", lambda: "0123456789abcdef")
+    assert provenance.refingerprint(path) == ("0123456789abcdef", digest)
+    after = load_profile(path)
+    assert after.provenance["physics_fingerprint"] == "0123456789abcdef"
+    assert before.provenance["physics_fingerprint"] in after.provenance["equivalent_fingerprints"]
+    assert provenance.equivalent_fingerprints(after)[0] == "0123456789abcdef"
+    if after.risk is not None:
+        assert after.risk.provenance["physics_fingerprint"] == "0123456789abcdef"
+    monkeypatch.setattr(provenance, "trace_digest", lambda: "ffffffffffffffff")
+    with pytest.raises(provenance.TracesChanged, match="re-tune"):
+        provenance.refingerprint(path)
