@@ -80,7 +80,7 @@ from paddysim.runner import run_trial
 from paddysim.runup import RUN_UP_BANDS_M, run_up_band
 from paddysim.scene import MODELS_DIR
 from paddysim.scoring import MethodScore, ScoringParams, aggregate, score_trial
-from paddysim.seeds import seed_range
+from paddysim.seeds import BLOCK_PERTURBED_OFFSET, seed_range
 
 ROOT = Path(__file__).resolve().parents[1]
 SEED_RANGES = {
@@ -600,6 +600,162 @@ def tune_paper_filter(
     )
 
 
+# -- issue 20: the two levers on the paper's rule (guard and per-event thresholds) -------
+
+#: Lever A: multiples of the wavelet's e-folding time the "coi" guard keeps off an edge.
+LEVER_COI_MARGINS = (0.25, 0.5, 0.75, 1.0, 1.5)
+#: Lever B: the motor-edge windows (s) with their own thresholds, the fixed guards (s)
+#: tried with them, and the edge windows' beta-drop grid (dB; the motor edges change beta
+#: by 13-21 dB, the collision by about 6 dB: docs/replicate/report.md, Table 3).
+LEVER_EDGE_WINDOWS_S = (4.0, 5.0, 6.0)
+LEVER_GUARDS_S = (1.0, 2.0, 3.0)
+LEVER_EDGE_DROP_DB = (2.0, 4.0, 6.0, 9.0, 12.0)
+
+
+def lever_cache(model: ModelParams, trials: Sequence[Trial], d: DecisionParams, wavelet: str):
+    """(trial, estimates, band powers) of the paper filter ``model`` on each trial, the
+    powers computed for ``d``'s guard (the "coi" guard's power depends on the motor edges
+    and ``coi_margin``)."""
+    out = []
+    for tr in trials:
+        est = run_filter(tr.imu, model, use_gyro=False)
+        powers = band_powers(
+            est.a_x, est.beta, tr.imu.dt, wavelet=wavelet, decision=d, u=tr.imu.motor
+        )
+        out.append((tr, est, powers))
+    return out
+
+
+def _search(cache, start: DecisionParams, grids: Sequence[Sequence[dict]], lobe_s: float):
+    """Coordinate search of the rule on precomputed ``cache``: each grid a list of field
+    overrides tried on the best so far (``_recentre`` on the lag); returns (best, obj)."""
+    best, best_obj = start, -math.inf
+
+    def consider(d: DecisionParams) -> None:
+        nonlocal best, best_obj
+        d = _recentre(cache, d)
+        obj = objective(
+            score([c[0] for c in cache], _rule_detections(cache, d), "paper", "paul", "offline")
+        )
+        if obj > best_obj:
+            best, best_obj = d, obj
+
+    consider(start)
+    for grid in grids:
+        base = best
+        for over in grid:
+            consider(replace(base, **over))
+    return best, best_obj
+
+
+def _threshold_grid() -> list[dict]:
+    return [
+        {"accel_peak_db": p, "beta_drop_db": q}
+        for p, q in itertools.product(RULE_PEAK_DB, RULE_DROP_DB)
+    ]
+
+
+def _timing_grid(lobe_s: float) -> list[dict]:
+    return [
+        {"timing": tm, "smooth_s": float(sm), "onset_search_s": se}
+        for tm, sm, se in itertools.product(
+            TIMING_FEATURES, (0.5, 0.75, lobe_s, 1.0), RULE_SEARCH_WINDOWS_S
+        )
+    ]
+
+
+def _edge_grid(guards_s: Sequence[float]) -> list[dict]:
+    return [
+        {"guard_s": g, "edge_window_s": w, "edge_peak_db": p, "edge_drop_db": q}
+        for g, w, p, q in itertools.product(
+            guards_s, LEVER_EDGE_WINDOWS_S, RULE_PEAK_DB, LEVER_EDGE_DROP_DB
+        )
+    ]
+
+
+def lever_scores(
+    model: ModelParams, d: DecisionParams, trials: Sequence[Trial], wavelet: str = "paul"
+) -> dict:
+    """Offline scores of the paper's rule ``d`` on ``trials``: objective, detection rate,
+    FA/trial, median |error| (s)."""
+    cache = lever_cache(model, trials, d, wavelet)
+    agg = score(trials, _rule_detections(cache, d), "paper", wavelet, "offline")
+    return {
+        "objective": objective(agg),
+        "detection_rate": agg.detection_rate,
+        "false_alarms_per_trial": agg.false_alarms_per_trial,
+        "abs_error_median_s": agg.abs_error_median_s,
+    }
+
+
+def tune_paper_levers(
+    pf: PaperFilter, train: Sequence[Trial], val: Sequence[Trial]
+) -> tuple[DecisionParams, dict]:
+    """Issue 20's two levers on the paper's rule (Paul), tuned on ``train``, chosen on
+    ``val`` by :func:`objective` against the current rule:
+
+    * A: the "coi" guard (``DecisionParams.guard``) per margin of
+      :data:`LEVER_COI_MARGINS`, thresholds, timing and thresholds again;
+    * B: the fixed guard with per-event thresholds (motor-edge windows of
+      :data:`LEVER_EDGE_WINDOWS_S`, guards of :data:`LEVER_GUARDS_S`), then the free
+      thresholds and timing;
+    * A+B: the best A with per-event thresholds, then the free thresholds.
+
+    Returns the chosen rule (the current one when no lever beats it on validation) and a
+    record of every candidate's training and validation scores."""
+    model = pf.model
+    cur = pf.decision_for("paul")
+    lobe_s = 2.0 * np.pi / model.omega_p
+    thr, tim = _threshold_grid(), _timing_grid(lobe_s)
+    cands: dict[str, tuple[DecisionParams, float]] = {}
+    fixed = lever_cache(model, train, cur, "paul")
+    cands["current"] = (cur, _search(fixed, cur, [], lobe_s)[1])
+    best_a: tuple[DecisionParams, float] | None = None
+    coi_caches = {}
+    for m in LEVER_COI_MARGINS:
+        start = replace(cur, guard="coi", coi_margin=m)
+        coi_caches[m] = lever_cache(model, train, start, "paul")
+        d, obj = _search(coi_caches[m], start, [thr, tim, thr], lobe_s)
+        print(f"  lever A, margin {m:g}: training {obj:+.3f}")
+        if best_a is None or obj > best_a[1]:
+            best_a = (d, obj)
+    assert best_a is not None
+    cands["A: coi guard"] = best_a
+    d_b, obj_b = _search(fixed, cur, [_edge_grid(LEVER_GUARDS_S), thr, tim, thr], lobe_s)
+    cands["B: per-event thresholds"] = (d_b, obj_b)
+    print(f"  lever B: training {obj_b:+.3f}")
+    a = best_a[0]
+    d_ab, obj_ab = _search(
+        coi_caches[a.coi_margin], a, [_edge_grid((a.guard_s,)), thr, tim], lobe_s
+    )
+    cands["A+B"] = (d_ab, obj_ab)
+    print(f"  lever A+B: training {obj_ab:+.3f}")
+    record: dict = {"candidates": {}}
+    for name, (d, obj) in cands.items():
+        v = lever_scores(model, d, val)
+        tr = lever_scores(model, d, train)
+        record["candidates"][name] = {
+            "training": tr,
+            "validation": v,
+            "rule": {k: getattr(d, k) for k in (
+                "guard", "guard_s", "coi_margin", "edge_window_s", "edge_peak_db",
+                "edge_drop_db", "accel_peak_db", "beta_drop_db", "timing", "smooth_s",
+                "onset_search_s", "decel_lag_s")},
+        }  # fmt: skip
+        print(
+            f"  {name}: training {tr['objective']:+.3f}, validation {v['objective']:+.3f} "
+            f"(rate {v['detection_rate']:.2f}, FA {v['false_alarms_per_trial']:.2f}, "
+            f"median |err| {_f(v['abs_error_median_s'])} s)"
+        )
+    chosen = max(
+        cands, key=lambda k: (record["candidates"][k]["validation"]["objective"], k == "current")
+    )
+    record["chosen"] = chosen
+    record["chosen_on"] = "validation (objective: rate - FA/trial - 0.5 mean |error|)"
+    record["training_trials"], record["validation_trials"] = len(train), len(val)
+    return cands[chosen][0], record
+
+
 def tune_baselines(profile: Profile, train: Sequence[Trial]) -> Profile:
     """One threshold per baseline (training trials)."""
     grids = {
@@ -805,9 +961,11 @@ TABLE_ROWS = (
 BAND_RESULTS: dict[str, MethodScore] = {}
 
 
-def held_out(profile: Profile, test: Sequence[Trial]) -> dict[str, MethodScore]:
-    """Every table row on the nominal and the perturbed test trials (per run-up band in
-    :data:`BAND_RESULTS`)."""
+def held_out(
+    profile: Profile, test: Sequence[Trial], rows: Sequence[tuple[str, str, str]] = TABLE_ROWS
+) -> dict[str, MethodScore]:
+    """Every table row (``rows``: method, wavelet, mode) on the nominal and the perturbed
+    test trials (per run-up band in :data:`BAND_RESULTS`)."""
     results: dict[str, MethodScore] = {}
     BAND_RESULTS.clear()
     groups = {
@@ -815,7 +973,7 @@ def held_out(profile: Profile, test: Sequence[Trial]) -> dict[str, MethodScore]:
         "perturbed": [t for t in test if t.spec.perturbed],
     }
     for (method, wavelet, mode), (cond, trials) in tqdm(
-        list(itertools.product(TABLE_ROWS, groups.items())), desc="held-out", unit="row"
+        list(itertools.product(rows, groups.items())), desc="held-out", unit="row"
     ):
         if trials:
             dets = run_method(trials, profile, method, wavelet, mode)
@@ -834,11 +992,16 @@ def _f(x: float | None, fmt: str = ".2f") -> str:
     return "-" if x is None else format(x, fmt)
 
 
-def tables_markdown(results: dict[str, MethodScore], test: Sequence[Trial]) -> str:
-    """The held-out tables (overall, then detection rate and median latency per height)."""
+def tables_markdown(
+    results: dict[str, MethodScore],
+    test: Sequence[Trial],
+    markers: tuple[str, str] = (DOCS_BEGIN, DOCS_END),
+) -> str:
+    """The held-out tables (overall, then detection rate and median latency per height),
+    between the docs ``markers`` (begin, end)."""
     n_nom = sum(not t.spec.perturbed for t in test)
     lines = [
-        DOCS_BEGIN,
+        markers[0],
         "",
         f"Test seeds {min(t.spec.seed for t in test)}-{max(t.spec.seed for t in test)} "
         f"({len(test)} trials, {n_nom} nominal, {len(test) - n_nom} perturbed; run-ups drawn "
@@ -897,7 +1060,7 @@ def tables_markdown(results: dict[str, MethodScore], test: Sequence[Trial]) -> s
     if FAILURES:
         lines += ["", "Detector failures on test trials (diverged EKF, scored as misses): "]
         lines += [f"{m} on {t}" for m, t in sorted(set(FAILURES))]
-    lines += ["", DOCS_END]
+    lines += ["", markers[1]]
     return "\n".join(lines)
 
 
@@ -1047,19 +1210,21 @@ def plot_held_out(scores: dict[str, dict], path: Path) -> Path:
     return path
 
 
-def write_docs(path: Path, block: str) -> None:
-    """Replace the generated block in ``path`` (append it under a heading when absent)."""
+def write_docs(
+    path: Path,
+    block: str,
+    markers: tuple[str, str] = (DOCS_BEGIN, DOCS_END),
+    heading: str = "Held-out scores (generated by experiments/tune_detector.py)",
+) -> None:
+    """Replace the generated block between ``markers`` in ``path`` (append it under
+    ``heading`` when absent)."""
+    begin, end = markers
     text = path.read_text()
-    if DOCS_BEGIN in text and DOCS_END in text:
-        head, rest = text.split(DOCS_BEGIN, 1)
-        text = head + block + rest.split(DOCS_END, 1)[1]
+    if begin in text and end in text:
+        head, rest = text.split(begin, 1)
+        text = head + block + rest.split(end, 1)[1]
     else:
-        text = (
-            text.rstrip("\n")
-            + "\n\n## Held-out scores (generated by experiments/tune_detector.py)\n\n"
-            + block
-            + "\n"
-        )
+        text = text.rstrip("\n") + f"\n\n## {heading}\n\n" + block + "\n"
     with atomic_path(path) as tmp:
         tmp.write_text(text)
 
@@ -1133,6 +1298,100 @@ def refingerprint(path: Path) -> None:
     print(f"{path}: fingerprint {fingerprint}, trace digest {digest}")
 
 
+LEVER_DOCS = (
+    "<!-- tune_detector: paper levers (generated) -->",
+    "<!-- tune_detector: paper levers end -->",
+)
+#: Rows scored on the levers' fresh test block: the chosen paper rule offline and online,
+#: the gyro-aided variant and the clock (the null baseline).
+LEVER_ROWS = (
+    ("paper", "paul", "offline"),
+    ("paper", "paul", "online"),
+    ("paper-gyro", "paul", "offline"),
+    ("clock", "paul", "online"),
+)
+
+
+def lever_test_specs() -> list[TrialSpec]:
+    """The levers' fresh test block (seed registry ``test_paper_levers``): the test set's
+    height counts, nominal from its first seed, perturbed 5000 later."""
+    block = seed_range("test_paper_levers")
+    counts = {0.0: 20, **{float(h): 8 for h in TEST_CONTACT_HEIGHTS_MM}}
+    specs = trial_set(block.first, counts, perturbed=False)
+    if perturbation_available():
+        specs += trial_set(block.first + BLOCK_PERTURBED_OFFSET, counts, perturbed=True)
+    assert all(s.seed in seed_range("test") for s in specs)
+    return specs
+
+
+def levers_markdown(record: dict, results: dict[str, MethodScore], profile, test) -> str:
+    """The levers' generated block: training / validation scores of every candidate, the
+    choice, then the held-out tables of the chosen rule on the fresh test block."""
+    lines = [
+        LEVER_DOCS[0],
+        "",
+        f"Candidates tuned on the {record['training_trials']} training trials, chosen on the "
+        f"{record['validation_trials']} validation trials by the tuner's objective (detection "
+        "rate - FA/trial - 0.5 x mean |error|); the paper's rule offline, Paul.",
+        "",
+        "| candidate | guard | edge thresholds | free thresholds | training objective "
+        "| validation objective | validation rate | validation FA / trial "
+        "| validation median \\|error\\| |",
+        "|---|---|---|---|---|---|---|---|---|",
+    ]
+    for name, c in record["candidates"].items():
+        r, v = c["rule"], c["validation"]
+        guard = f"coi x {r['coi_margin']:g}" if r["guard"] == "coi" else f"fixed {r['guard_s']:g} s"
+        edge = (
+            f"{r['edge_peak_db']:g} dB / {r['edge_drop_db']:g} dB within {r['edge_window_s']:g} s"
+            if r["edge_window_s"] > 0
+            else "-"
+        )
+        lines.append(
+            f"| {name}{' (chosen)' if name == record['chosen'] else ''} | {guard} | {edge} "
+            f"| {r['accel_peak_db']:g} dB / {r['beta_drop_db']:g} dB "
+            f"| {c['training']['objective']:+.3f} | {v['objective']:+.3f} "
+            f"| {_f(v['detection_rate'])} | {_f(v['false_alarms_per_trial'])} "
+            f"| {_f(v['abs_error_median_s'])} s |"
+        )
+    block = tables_markdown(results, test, markers=("", ""))
+    timing = offline_timing_markdown(profile, test)
+    lines += ["", block.strip(), timing, "", LEVER_DOCS[1]]
+    return "\n".join(lines)
+
+
+def run_paper_levers(args) -> None:
+    """``--paper-levers``: tune the two levers (:func:`tune_paper_levers`) on the cached
+    training trials, choose on validation, write the profile's ``paper_filter`` section
+    only (every other section as it was), score the chosen rule once on the fresh test
+    block and write its generated block into the docs."""
+    profile = load_profile(args.out)
+    before = profile_to_dict(profile)
+    sets = plan_sets(perturbation_available() and not args.no_perturb)
+    run: Callable[[str, Sequence[TrialSpec]], list[Trial]] = lambda name, specs: simulate(  # noqa: E731
+        specs, args.workers, args.cache, name
+    )
+    train, val = run("training", sets["training"]), run("validation", sets["validation"])
+    chosen, record = tune_paper_levers(profile.paper_filter, train, val)
+    test = run("test (levers)", lever_test_specs())
+    record["test_seeds"] = [min(s.spec.seed for s in test), max(s.spec.seed for s in test)]
+    pf = profile.paper_filter.with_decision("paul", chosen)
+    new = replace(profile, paper_filter=pf)
+    FAILURES.clear()
+    results = held_out(new, test, LEVER_ROWS)
+    record["held_out"] = {k: v.to_dict() for k, v in results.items()}
+    pf = replace(pf, provenance={**profile.paper_filter.provenance, "levers": record})
+    new = replace(profile, paper_filter=pf)
+    after = profile_to_dict(new)
+    changed = sorted(k for k in after if after[k] != before.get(k))
+    assert set(changed) <= {"paper_filter", "decision"}, changed  # decision: new fields only
+    save_profile(new, args.out)
+    block = levers_markdown(record, results, new, test)
+    print(block)
+    write_docs(args.docs, block, LEVER_DOCS, "The paper's rule: guard and per-event thresholds")
+    print(f"wrote {args.out} and {args.docs}")
+
+
 def main(argv: Sequence[str] | None = None) -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--workers", type=int, default=1)
@@ -1148,7 +1407,16 @@ def main(argv: Sequence[str] | None = None) -> None:
         help="only re-fingerprint --out after a change that keeps the reference traces identical",
     )
     ap.add_argument("--plot-only", action="store_true", help=f"only redraw {FIGURE.name}")
+    ap.add_argument(
+        "--paper-levers",
+        action="store_true",
+        help="only tune the paper rule's guard and per-event thresholds (issue 20), score them "
+        "on their test block and rewrite the profile's paper_filter section",
+    )
     args = ap.parse_args(argv)
+    if args.paper_levers:
+        run_paper_levers(args)
+        return
     if args.refingerprint:
         refingerprint(args.out)
         return

@@ -25,3 +25,17 @@ def test_lookup_and_membership() -> None:
         seed_range("nope")
     table = registry_markdown()
     assert all(f"| {r.name} | {r.first}-{r.last} |" in table for r in REGISTRY)
+
+
+def test_blocks_lie_inside_a_range_and_never_overlap() -> None:
+    from paddysim.seeds import BLOCK_PERTURBED_OFFSET, BLOCKS
+
+    for b in BLOCKS:
+        inside = [r for r in REGISTRY if r.kind == b.kind and b.first in r and b.last in r]
+        assert inside, b.name
+        twin = (b.first + BLOCK_PERTURBED_OFFSET, b.last + BLOCK_PERTURBED_OFFSET)
+        assert all(s in inside[0] for s in twin), b.name
+    spans = [(b.first + k, b.last + k) for b in BLOCKS for k in (0, BLOCK_PERTURBED_OFFSET)]
+    for (a0, a1), (b0, b1) in itertools.combinations(spans, 2):
+        assert a1 < b0 or b1 < a0, ((a0, a1), (b0, b1))
+    assert seed_range("test_paper_levers").first == 31_500

@@ -35,6 +35,7 @@ from detector.wavelets import (
     S0_IN_DT,
     CWTResult,
     band_in_coi,
+    band_mask,
     cwt,
     get_wavelet,
     scale_average,
@@ -71,6 +72,31 @@ class DecisionParams:
     online_window_s: float = 16.0  # s, sliding past window of the online detector
     online_delay_s: float = 3.0  # s, data needed after a peak before it is accepted
     online_every: int = 1  # samples between re-evaluations of the online rule
+    # Lever A (issue 20): how peaks near a motor edge are kept out.  "fixed": no peak within
+    # guard_s of an edge.  "coi": the accel band's power is averaged, at each time, over the
+    # band's scales whose cone of influence (T&C sec. 3g: e-folding time coi_factor * s,
+    # times coi_margin) does not reach the nearest motor edge, and a peak is accepted once
+    # at least the band's shortest period is outside that cone (Paul: about 1 s after the
+    # edge for the 2 s period, 4 s for the 8 s one): the motor edge is treated as a series
+    # edge.  guard_s is then unused.
+    guard: str = "fixed"
+    coi_margin: float = 1.0  # 1, multiple of the e-folding time the "coi" guard keeps off
+    # Lever B (issue 20): peaks closer than edge_window_s to a motor edge are decided with
+    # their own thresholds (edge_peak_db, edge_drop_db; None: the free-driving ones); 0 s:
+    # one threshold pair everywhere
+    edge_window_s: float = 0.0  # s
+    edge_peak_db: float | None = None  # dB re var(a_x), peak threshold in the edge windows
+    edge_drop_db: float | None = None  # dB, beta drop threshold in the edge windows
+
+    def thresholds_at(self, edge_distance_s: float) -> tuple[float, float]:
+        """(peak threshold dB, beta drop threshold dB) for a peak ``edge_distance_s`` (s)
+        from the nearest motor edge: the edge-window pair (lever B) closer than
+        ``edge_window_s``, else the free-driving pair."""
+        if edge_distance_s < self.edge_window_s:
+            peak = self.accel_peak_db if self.edge_peak_db is None else self.edge_peak_db
+            drop = self.beta_drop_db if self.edge_drop_db is None else self.edge_drop_db
+            return peak, drop
+        return self.accel_peak_db, self.beta_drop_db
 
     @classmethod
     def for_wavelet(cls, wavelet: str) -> DecisionParams:
@@ -103,6 +129,15 @@ class DecisionParams:
             raise ValueError(
                 "DecisionParams needs smooth_s > 0, online_window_s > 0, min_separation_s >= 0"
             )
+        if self.guard not in GUARDS:
+            raise ValueError(
+                f"DecisionParams.guard must be one of {', '.join(GUARDS)}, got {self.guard!r}"
+            )
+        if not self.coi_margin > 0.0 or self.edge_window_s < 0.0:
+            raise ValueError(
+                "DecisionParams needs coi_margin > 0 and edge_window_s >= 0, "
+                f"got {self.coi_margin}, {self.edge_window_s}"
+            )
         if self.timing not in TIMING_FEATURES:
             raise ValueError(
                 f"DecisionParams.timing must be one of {', '.join(TIMING_FEATURES)}, "
@@ -111,6 +146,8 @@ class DecisionParams:
 
 
 TIMING_FEATURES = ("deepest_deceleration", "steepest_rise")
+#: How the rule keeps peaks off the motor edges (DecisionParams.guard).
+GUARDS = ("fixed", "coi")
 
 
 _WAVELET_OVERRIDES: dict[str, dict[str, float]] = {
@@ -195,12 +232,16 @@ class BandPowers:
         beta_db: beta power over the beta band, dB re var(beta), shape (N,).
         accel_in_coi: the accel band's largest period is edge-affected, (N,).
         beta_in_coi: the beta band's largest period is edge-affected, (N,).
+        accel_usable: with the "coi" guard, True where the accel band's shortest period
+            is outside the cone of influence of every motor edge (a peak may be accepted
+            there), (N,); None for the "fixed" guard.
     """
 
     accel_db: FloatArray
     beta_db: FloatArray
     accel_in_coi: np.ndarray
     beta_in_coi: np.ndarray
+    accel_usable: np.ndarray | None = None
 
 
 def _scales_needed(p_max: float, dt: float, fourier_factor: float, n: int) -> int:
@@ -225,6 +266,42 @@ def _relative_db(result: CWTResult, band: tuple[float, float]) -> FloatArray:
     return 10.0 * np.log10(np.maximum(power / variance, _DB_FLOOR))
 
 
+def edge_distance(u: FloatArray, dt: float) -> FloatArray:
+    """Time (s) from each sample to the nearest motor edge (:func:`motor_edges`: the first
+    sample after a change of the command ``u``), shape (N,); +inf without an edge."""
+    u = np.asarray(u, dtype=float)
+    idx = np.flatnonzero(np.diff(u) != 0.0) + 1
+    n = np.arange(len(u))
+    if idx.size == 0:
+        return np.full(len(u), np.inf)
+    return dt * np.min(np.abs(n[:, None] - idx[None, :]), axis=1).astype(float)
+
+
+def scale_average_off_edges(
+    result: CWTResult, band: tuple[float, float], distance_s: FloatArray, margin: float
+) -> tuple[FloatArray, np.ndarray]:
+    """Scale-averaged power over ``band`` (T&C eq. 24) from the scales whose cone of
+    influence does not reach a motor edge, and where the band's shortest period is usable.
+
+    At sample n the scales s_j of the band with ``margin * coi_factor * s_j <=
+    distance_s[n]`` (the e-folding time of the wavelet at s_j, T&C Table 1) are kept; their
+    sum is scaled by the band's total weight over the kept weight (sum of 1/s_j), so that
+    away from every edge it equals :func:`detector.wavelets.scale_average`.  Returns the
+    power (signal units^2; 0 where no scale is kept) and the usable mask, each shape (N,).
+    """
+    mask = band_mask(result, band)
+    W = result.W[mask]
+    power = np.square(W.real) + np.square(W.imag)
+    scales = result.scales[mask]
+    weights = 1.0 / scales
+    keep = (margin * result.wavelet.coi_factor * scales)[:, None] <= np.asarray(distance_s)[None, :]
+    kept_w = weights @ keep
+    total = (weights[:, None] * power * keep).sum(axis=0)
+    usable = kept_w > 0.0
+    scale = np.where(usable, weights.sum() / np.where(usable, kept_w, 1.0), 0.0)
+    return (result.dj * result.dt / result.wavelet.c_delta) * total * scale, usable
+
+
 def band_powers(
     a_x_hat: FloatArray,
     beta_hat: FloatArray,
@@ -232,11 +309,14 @@ def band_powers(
     *,
     wavelet: str = "paul",
     decision: DecisionParams | None = None,
+    u: FloatArray | None = None,
 ) -> BandPowers:
     """Scale-averaged powers of the estimated a_x (m/s^2) and beta (1/s), dB re variance.
 
     Scales as in the paper (:data:`detector.wavelets.S0_IN_DT`, ``DJ``), up to the largest
-    band period.
+    band period.  With the "coi" guard (``decision.guard``) the accel band keeps, at each
+    time, only the scales whose cone of influence does not reach a change of the motor
+    command ``u`` (shape (N,), required then): :func:`scale_average_off_edges`.
     """
     d = decision if decision is not None else DecisionParams()
     mother = get_wavelet(wavelet)
@@ -245,11 +325,23 @@ def band_powers(
     j_b = _scales_needed(d.beta_band[1], dt, mother.fourier_factor, n)
     ra = cwt(a_x_hat, dt, dj=DJ, J=j_a, wavelet=mother)
     rb = cwt(beta_hat, dt, dj=DJ, J=j_b, wavelet=mother)
+    usable = None
+    if d.guard == "coi":
+        if u is None:
+            raise ValueError("the 'coi' guard needs the motor command u to find the edges")
+        power, usable = scale_average_off_edges(
+            ra, d.accel_band, edge_distance(u, dt), d.coi_margin
+        )
+        variance = ra.variance if ra.variance > 0.0 else 1.0
+        accel_db = 10.0 * np.log10(np.maximum(power / variance, _DB_FLOOR))
+    else:
+        accel_db = _relative_db(ra, d.accel_band)
     return BandPowers(
-        accel_db=_relative_db(ra, d.accel_band),
+        accel_db=accel_db,
         beta_db=_relative_db(rb, d.beta_band),
         accel_in_coi=band_in_coi(ra, d.accel_band),
         beta_in_coi=band_in_coi(rb, d.beta_band),
+        accel_usable=usable,
     )
 
 
@@ -305,7 +397,10 @@ def apply_rule(
     dt = float(t[1] - t[0]) if len(t) > 1 else 1.0
     edges = motor_edges(t, u)
     on = np.asarray(u) > 0.5
-    peaks, _ = find_peaks(powers.accel_db, height=d.accel_peak_db)
+    if d.guard == "coi" and powers.accel_usable is None:
+        raise ValueError("the 'coi' guard needs band powers computed with the motor command")
+    lowest = min(d.thresholds_at(0.0)[0], d.accel_peak_db)
+    peaks, _ = find_peaks(powers.accel_db, height=lowest)
     min_len = max(1, round(d.min_window_s / dt))
     out: list[Candidate] = []
     for i in peaks:
@@ -314,7 +409,16 @@ def apply_rule(
             continue
         if t_first_peak is not None and tp < t_first_peak:
             continue
-        if not on[i] or (edges.size and np.min(np.abs(edges - tp)) < d.guard_s):
+        to_edge = float(np.min(np.abs(edges - tp))) if edges.size else math.inf
+        if not on[i]:
+            continue
+        if d.guard == "coi":
+            if not powers.accel_usable[i]:  # type: ignore[index]
+                continue
+        elif to_edge < d.guard_s:
+            continue
+        peak_db, drop_db = d.thresholds_at(to_edge)
+        if powers.accel_db[i] < peak_db:
             continue
         # before/after windows, clipped to the motor-on run that holds the peak
         earlier, later = edges[edges <= tp], edges[edges > tp]
@@ -327,7 +431,7 @@ def apply_rule(
         if before is None or after is None:
             continue
         drop = before - after
-        if drop >= d.beta_drop_db:
+        if drop >= drop_db:
             out.append(Candidate(t_peak=tp, height_db=float(powers.accel_db[i]), drop_db=drop))
     # merge candidates closer than min_separation_s: keep the highest peak
     merged: list[Candidate] = []
@@ -383,7 +487,7 @@ def detect_offline(
         dt: sample interval, s.
     """
     d = decision if decision is not None else DecisionParams()
-    powers = band_powers(a_x_hat, beta_hat, dt, wavelet=wavelet, decision=d)
+    powers = band_powers(a_x_hat, beta_hat, dt, wavelet=wavelet, decision=d, u=u)
     t_end = float(t[-1])
     found = apply_rule(t, u, powers, d)
     dets = tuple(
@@ -496,7 +600,12 @@ class OnlineDetector:
         a_x = np.array(self._ax)
         try:
             powers = band_powers(
-                a_x, np.array(self._beta), self._dt, wavelet=self.wavelet, decision=d
+                a_x,
+                np.array(self._beta),
+                self._dt,
+                wavelet=self.wavelet,
+                decision=d,
+                u=np.array(self._u),
             )
         except ValueError:
             return []  # window still shorter than the accel band needs

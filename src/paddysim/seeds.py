@@ -114,12 +114,38 @@ REGISTRY: tuple[SeedRange, ...] = (
 )
 
 
+#: Blocks inside a range of :data:`REGISTRY` (same kind) that one round or issue uses on
+#: its own; blocks never overlap each other.  A block's ``first``/``last`` cover its nominal
+#: seeds; ``perturbed_offset`` says where its perturbed twin starts (0: none).
+BLOCKS: tuple[SeedRange, ...] = (
+    SeedRange(
+        name="test_round19",
+        first=33_000,
+        last=33_059,
+        kind="trial",
+        purpose="the drawn-run-up round's held-out tables (docs/detector.md); perturbed "
+        "38000-38059",
+    ),
+    SeedRange(
+        name="test_paper_levers",
+        first=31_500,
+        last=31_559,
+        kind="trial",
+        purpose="issue 20: the paper rule's guard and per-event thresholds, scored once; "
+        "perturbed 36500-36559",
+    ),
+)
+#: Perturbed twins of the blocks: seeds ``first + offset`` .. ``last + offset``.
+BLOCK_PERTURBED_OFFSET = 5_000
+
+
 def seed_range(name: str) -> SeedRange:
-    """The registry's range called ``name``; KeyError naming the known ranges."""
-    for r in REGISTRY:
+    """The range or block called ``name``; KeyError naming the known ones."""
+    for r in (*REGISTRY, *BLOCKS):
         if r.name == name:
             return r
-    raise KeyError(f"no seed range {name!r} (known: {', '.join(r.name for r in REGISTRY)})")
+    known = ", ".join(r.name for r in (*REGISTRY, *BLOCKS))
+    raise KeyError(f"no seed range {name!r} (known: {known})")
 
 
 def registry_markdown() -> str:
@@ -127,4 +153,6 @@ def registry_markdown() -> str:
     lines = ["| range | seeds | kind | purpose |", "|---|---|---|---|"]
     for r in REGISTRY:
         lines.append(f"| {r.name} | {r.first}-{r.last} | {r.kind} | {r.purpose} |")
+    for r in BLOCKS:
+        lines.append(f"| {r.name} (block) | {r.first}-{r.last} | {r.kind} | {r.purpose} |")
     return "\n".join(lines)
