@@ -731,7 +731,7 @@ def tune_paper_levers(
     cands["A+B"] = (d_ab, obj_ab)
     print(f"  lever A+B: training {obj_ab:+.3f}")
     record: dict = {"candidates": {}}
-    for name, (d, obj) in cands.items():
+    for name, (d, _obj) in cands.items():
         v = lever_scores(model, d, val)
         tr = lever_scores(model, d, train)
         record["candidates"][name] = {
