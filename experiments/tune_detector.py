@@ -1100,7 +1100,9 @@ def _nearest_band_peak(tr: Trial, profile: Profile) -> tuple[float, float]:
     d = profile.paper_filter.decision_for("paul")
     try:
         est = run_filter(tr.imu, profile.paper_filter.model, use_gyro=False)
-        db = band_powers(est.a_x, est.beta, tr.imu.dt, wavelet="paul", decision=d).accel_db
+        db = band_powers(
+            est.a_x, est.beta, tr.imu.dt, wavelet="paul", decision=d, u=tr.imu.motor
+        ).rule_db
     except ValueError:  # a diverged filter
         return math.nan, math.nan
     peaks, _ = find_peaks(db)

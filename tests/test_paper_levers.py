@@ -79,9 +79,20 @@ def test_coi_power_equals_the_band_power_without_motor_edges() -> None:
     a_x, beta = _series(0, 9.0)
     plain = band_powers(a_x, beta, DT, decision=BASE)
     no_edges = band_powers(a_x, beta, DT, decision=COI, u=np.ones(T.size))
-    np.testing.assert_allclose(no_edges.accel_db, plain.accel_db, rtol=0, atol=1e-9)
+    assert no_edges.accel_rule_db is not None and plain.accel_rule_db is None
+    np.testing.assert_allclose(no_edges.rule_db, plain.accel_db, rtol=0, atol=1e-9)
     assert no_edges.accel_usable is not None and no_edges.accel_usable.all()
     np.testing.assert_array_equal(no_edges.beta_db, plain.beta_db)
+    # with edges the rule's power differs near them; the paper's band power is kept as is
+    edged = band_powers(a_x, beta, DT, decision=COI, u=U)
+    np.testing.assert_array_equal(edged.accel_db, plain.accel_db)
+    near = edge_distance(U, DT) < 2.0
+    assert np.max(np.abs(edged.rule_db[near] - plain.accel_db[near])) > 1.0
+    np.testing.assert_allclose(
+        edged.rule_db[~near & (edge_distance(U, DT) > 4.5)],
+        plain.accel_db[~near & (edge_distance(U, DT) > 4.5)],
+        atol=1e-9,
+    )
 
 
 @pytest.mark.parametrize("margin", [0.5, 1.0])

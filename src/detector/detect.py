@@ -185,7 +185,9 @@ class DetectionResult:
         estimates: the EKF's estimates, or None when none were computed.
         series: named time series for plots and scoring, each shape (N,): at least
             "t" (s), "a_x_hat" (m/s^2), "beta_hat" (1/s), "accel_band_power" and
-            "beta_band_power" (dB re the series variance).
+            "beta_band_power" (dB re the series variance); the paper's rule adds
+            "accel_band_power_rule" (the accel power its peaks are found on: with the
+            "coi" guard, from the scales outside the motor edges' cone of influence).
         warnings: non-fatal problems found on the way.
     """
 
@@ -232,6 +234,11 @@ class BandPowers:
         beta_db: beta power over the beta band, dB re var(beta), shape (N,).
         accel_in_coi: the accel band's largest period is edge-affected, (N,).
         beta_in_coi: the beta band's largest period is edge-affected, (N,).
+        accel_rule_db: with the "coi" guard, the accel band's power from the scales whose
+            cone of influence does not reach a motor edge (:func:`scale_average_off_edges`),
+            dB re var(a_x), (N,): what the rule's peaks are found on; None for the "fixed"
+            guard (the rule uses ``accel_db``, the paper's band power, which is kept for
+            the figures and Table 3 in both cases).
         accel_usable: with the "coi" guard, True where the accel band's shortest period
             is outside the cone of influence of every motor edge (a peak may be accepted
             there), (N,); None for the "fixed" guard.
@@ -241,7 +248,13 @@ class BandPowers:
     beta_db: FloatArray
     accel_in_coi: np.ndarray
     beta_in_coi: np.ndarray
+    accel_rule_db: FloatArray | None = None
     accel_usable: np.ndarray | None = None
+
+    @property
+    def rule_db(self) -> FloatArray:
+        """The accel band power the rule thresholds, dB re var(a_x), shape (N,)."""
+        return self.accel_db if self.accel_rule_db is None else self.accel_rule_db
 
 
 def _scales_needed(p_max: float, dt: float, fourier_factor: float, n: int) -> int:
@@ -325,7 +338,7 @@ def band_powers(
     j_b = _scales_needed(d.beta_band[1], dt, mother.fourier_factor, n)
     ra = cwt(a_x_hat, dt, dj=DJ, J=j_a, wavelet=mother)
     rb = cwt(beta_hat, dt, dj=DJ, J=j_b, wavelet=mother)
-    usable = None
+    usable = rule_db = None
     if d.guard == "coi":
         if u is None:
             raise ValueError("the 'coi' guard needs the motor command u to find the edges")
@@ -333,14 +346,13 @@ def band_powers(
             ra, d.accel_band, edge_distance(u, dt), d.coi_margin
         )
         variance = ra.variance if ra.variance > 0.0 else 1.0
-        accel_db = 10.0 * np.log10(np.maximum(power / variance, _DB_FLOOR))
-    else:
-        accel_db = _relative_db(ra, d.accel_band)
+        rule_db = 10.0 * np.log10(np.maximum(power / variance, _DB_FLOOR))
     return BandPowers(
-        accel_db=accel_db,
+        accel_db=_relative_db(ra, d.accel_band),
         beta_db=_relative_db(rb, d.beta_band),
         accel_in_coi=band_in_coi(ra, d.accel_band),
         beta_in_coi=band_in_coi(rb, d.beta_band),
+        accel_rule_db=rule_db,
         accel_usable=usable,
     )
 
@@ -400,7 +412,8 @@ def apply_rule(
     if d.guard == "coi" and powers.accel_usable is None:
         raise ValueError("the 'coi' guard needs band powers computed with the motor command")
     lowest = min(d.thresholds_at(0.0)[0], d.accel_peak_db)
-    peaks, _ = find_peaks(powers.accel_db, height=lowest)
+    power = powers.rule_db
+    peaks, _ = find_peaks(power, height=lowest)
     min_len = max(1, round(d.min_window_s / dt))
     out: list[Candidate] = []
     for i in peaks:
@@ -418,7 +431,7 @@ def apply_rule(
         elif to_edge < d.guard_s:
             continue
         peak_db, drop_db = d.thresholds_at(to_edge)
-        if powers.accel_db[i] < peak_db:
+        if power[i] < peak_db:
             continue
         # before/after windows, clipped to the motor-on run that holds the peak
         earlier, later = edges[edges <= tp], edges[edges > tp]
@@ -432,7 +445,7 @@ def apply_rule(
             continue
         drop = before - after
         if drop >= drop_db:
-            out.append(Candidate(t_peak=tp, height_db=float(powers.accel_db[i]), drop_db=drop))
+            out.append(Candidate(t_peak=tp, height_db=float(power[i]), drop_db=drop))
     # merge candidates closer than min_separation_s: keep the highest peak
     merged: list[Candidate] = []
     for c in sorted(out, key=lambda c: -c.height_db):
@@ -520,6 +533,7 @@ def standard_series(trace: ImuTrace, est: Estimates, powers: BandPowers) -> dict
         "a_x_hat": est.a_x.copy(),
         "beta_hat": est.beta.copy(),
         "accel_band_power": powers.accel_db,
+        "accel_band_power_rule": powers.rule_db,
         "beta_band_power": powers.beta_db,
         "accel_in_coi": powers.accel_in_coi.astype(float),
         "motor": np.asarray(trace.motor, dtype=float),
