@@ -24,6 +24,11 @@ looked at once).  Half of the training, validation and test trials use perturbed
    profile (with the physics fingerprint) and the tables into docs/detector.md.
 
     python experiments/tune_detector.py [--workers 1] [--cache DIR] [--out PROFILE] [--docs MD]
+
+``--paper-levers`` (issue 20) runs only the paper rule's two levers on the cached training
+and validation trials (:func:`tune_paper_levers`: the guard that follows the cone of
+influence, per-event thresholds), rewrites only the profile's ``paper_filter`` section and
+scores the choice once on the fresh test block ``test_paper_levers`` (src/paddysim/seeds.py).
 """
 
 from __future__ import annotations
@@ -721,7 +726,10 @@ def tune_paper_levers(
             best_a = (d, obj)
     assert best_a is not None
     cands["A: coi guard"] = best_a
-    d_b, obj_b = _search(fixed, cur, [_edge_grid(LEVER_GUARDS_S), thr, tim, thr], lobe_s)
+    # B on the fixed guard (the shipped rule when this was first run; explicit for re-runs)
+    fixed_cur = replace(cur, guard="fixed")
+    fixed_b = fixed if cur.guard == "fixed" else lever_cache(model, train, fixed_cur, "paul")
+    d_b, obj_b = _search(fixed_b, fixed_cur, [_edge_grid(LEVER_GUARDS_S), thr, tim, thr], lobe_s)
     cands["B: per-event thresholds"] = (d_b, obj_b)
     print(f"  lever B: training {obj_b:+.3f}")
     a = best_a[0]

@@ -220,3 +220,30 @@ def test_profile_reads_the_lever_fields() -> None:
     data["paper_filter"]["decision"]["paul"]["guard"] = "cone"
     with pytest.raises(ProfileError, match="guard"):
         profile_from_dict(data)
+
+
+def test_the_levers_test_block_is_the_registered_fresh_block() -> None:
+    """experiments/tune_detector.py scores the levers on seed block ``test_paper_levers``
+    only: inside the test range, disjoint from the round's training, validation and test
+    sets and from the earlier test block."""
+    import importlib.util
+    import sys
+    from pathlib import Path
+
+    from paddysim.seeds import BLOCK_PERTURBED_OFFSET, seed_range
+
+    path = Path(__file__).resolve().parents[1] / "experiments" / "tune_detector.py"
+    spec = importlib.util.spec_from_file_location("tune_detector", path)
+    assert spec is not None and spec.loader is not None
+    script = importlib.util.module_from_spec(spec)
+    sys.modules[spec.name] = script
+    spec.loader.exec_module(script)
+    specs = script.lever_test_specs()
+    block = seed_range("test_paper_levers")
+    nominal = {s.seed for s in specs if not s.perturbed}
+    assert nominal == set(range(block.first, block.last + 1))
+    perturbed = {s.seed - BLOCK_PERTURBED_OFFSET for s in specs if s.perturbed}
+    assert perturbed in (set(), nominal)
+    others = {s.seed for specs_ in script.plan_sets(True).values() for s in specs_}
+    assert not others & {s.seed for s in specs}
+    assert sum(s.height_mm == 0 for s in specs if not s.perturbed) == 20
