@@ -59,8 +59,8 @@ TRAIN_PER_HEIGHT = 10
 VAL_HEIGHTS_MM = (40, 42.5, 45, 47.5, 50, 52.5, 55, 57.5, 60)
 VAL_PER_HEIGHT = 8
 TEST_HEIGHTS_MM = (40, 42.5, 45, 47.5, 50, 52.5, 55, 57.5, 60)
-TEST_PER_HEIGHT = 6
-TEST_EXTRA_AT_50 = 6  # more trials where outcomes mix (AUC within 50 mm)
+TEST_PER_HEIGHT = 10
+TEST_EXTRA_AT_50 = 10  # more trials where outcomes mix (AUC within 50 mm)
 #: Trial cache (git-ignored), keyed on the physics fingerprint, the configuration and the
 #: seed (stale trials of other physics are never read); ``--verify`` re-simulates the
 #: first cached trial of each split and fails if it differs.
@@ -72,6 +72,11 @@ SEED_BASE = {
     split: seed_range(name).first + ROUND_OFFSET
     for split, name in (("train", "training"), ("val", "validation"), ("test", "test"))
 }
+#: The test block of the wheel round (issue 18): the round's first test block
+#: (34000-34059 / 39000-39059, 6 per height) was looked at for the IMU-only model; the
+#: wheel models are reported on a fresh block (seed registry blocks
+#: ``risk_wheels_test_nominal`` / ``_perturbed``, 10 per height, 20 at 50 mm).
+SEED_BASE["test"] = seed_range("risk_wheels_test_nominal").first
 PERTURBED_OFFSET = 5_000  # perturbed trials: seeds base + 5000 + i (same range)
 
 KNOWN_BY_S = 1.0  # s after the true contact (issue 9 target)

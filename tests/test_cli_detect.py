@@ -31,9 +31,12 @@ from test_readers import (
 )
 
 JSON_KEYS = {"file", "method", "wavelet", "mode", "t0_stamp_s", "detections", "warnings"}
+#: Online runs on a file also carry the stranded-now output (issue 18).
+ONLINE_JSON_KEYS = JSON_KEYS | {"t_stranded_s"}
 DETECTION_KEYS = {"t_collision_s", "t_decision_s", "strength"}
-#: Online detections also carry the stranding risk (issue 9).
-ONLINE_DETECTION_KEYS = DETECTION_KEYS | {"p_stranded", "t_risk_s"}
+#: Online detections also carry the stranding risk (issue 9) and which model gave it
+#: (issue 18).
+ONLINE_DETECTION_KEYS = DETECTION_KEYS | {"p_stranded", "t_risk_s", "risk_uses_wheels"}
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -109,7 +112,8 @@ def test_json_output_has_exactly_the_documented_keys(mcap_file, fake_pipeline, c
     assert code == 0
     assert err == ""
     doc = json.loads(out)  # exactly one JSON object
-    assert set(doc) == JSON_KEYS
+    assert set(doc) == ONLINE_JSON_KEYS
+    assert doc["t_stranded_s"] is None  # no wheel channels in this recording
     assert doc["file"] == str(mcap_file)
     assert (doc["method"], doc["wavelet"], doc["mode"]) == ("paper", "morlet", "online")
     assert doc["t0_stamp_s"] == 0.0

@@ -67,6 +67,20 @@ FEATURE_NAMES = (
     "lobe_ratio",
 )
 FEATURE_UNITS = ("rad", "rad", "rad", "rad/s", "rad", "rad/s", "rad", "m/s^2", "1")
+#: Features of the wheel channels (:class:`detector.wheels.WheelChannels`), both wheels
+#: averaged; see :func:`wheel_risk_features`.
+WHEEL_FEATURE_NAMES = (
+    "effort_mean",
+    "effort_rise",
+    "effort_late",
+    "speed_mean",
+    "speed_ratio",
+    "speed_late_ratio",
+)
+WHEEL_FEATURE_UNITS = ("N m", "N m", "N m", "rad/s", "1", "1")
+#: Every feature a model may use: the IMU's, then the wheels'.
+ALL_FEATURE_NAMES = FEATURE_NAMES + WHEEL_FEATURE_NAMES
+_SPEED_FLOOR = 1e-3  # rad/s, floor of the pre-contact wheel speed in the speed ratios
 
 _TIME_TOL_S = 1e-9  # s, float tolerance when comparing sample times to window limits
 _STD_FLOOR = 1e-9  # rad/s, floor of the pre-contact pitch-rate std in lobe_ratio
@@ -125,7 +139,10 @@ class RiskFeatureParams:
 
 @dataclass(frozen=True, kw_only=True)
 class RiskModel:
-    """Logistic stranding model over a subset of :data:`FEATURE_NAMES`.
+    """Logistic stranding model over a subset of :data:`ALL_FEATURE_NAMES`.
+
+    A model that uses a wheel feature (:attr:`uses_wheels`) needs the wheel channels;
+    :func:`select_model` picks the IMU-only fallback for a recording without them.
 
     ``p = sigmoid(platt_a * (intercept + sum_i coef_i (f_i - mean_i) / scale_i) + platt_b)``.
 
@@ -150,7 +167,7 @@ class RiskModel:
     provenance: dict[str, Any] = field(default_factory=dict)
 
     def __post_init__(self) -> None:
-        unknown = [n for n in self.names if n not in FEATURE_NAMES]
+        unknown = [n for n in self.names if n not in ALL_FEATURE_NAMES]
         if unknown:
             raise ValueError(f"RiskModel: unknown feature(s) {', '.join(unknown)}")
         k = len(self.names)
@@ -167,17 +184,25 @@ class RiskModel:
         """Evaluation time after the estimated contact, s."""
         return self.features.horizon_s
 
+    @property
+    def uses_wheels(self) -> bool:
+        """True when a feature of the wheel channels is used."""
+        return any(n in WHEEL_FEATURE_NAMES for n in self.names)
+
     def logit(self, values: FloatArray) -> float:
-        """Calibrated log-odds of stranding for a full feature vector (FEATURE_NAMES order)."""
+        """Calibrated log-odds of stranding for a full feature vector (FEATURE_NAMES order,
+        optionally followed by WHEEL_FEATURE_NAMES: missing wheel features are NaN)."""
         v = np.asarray(values, dtype=float)
-        idx = [FEATURE_NAMES.index(n) for n in self.names]
+        if v.size < len(ALL_FEATURE_NAMES):
+            v = np.concatenate((v, np.full(len(ALL_FEATURE_NAMES) - v.size, np.nan)))
+        idx = [ALL_FEATURE_NAMES.index(n) for n in self.names]
         z = self.intercept + float(
             np.dot(self.coef, (v[idx] - np.array(self.mean)) / np.array(self.scale))
         )
         return self.platt_a * z + self.platt_b
 
     def probability(self, values: FloatArray) -> float:
-        """p_stranded in [0, 1] for a full feature vector (FEATURE_NAMES order)."""
+        """p_stranded in [0, 1] for a full feature vector (as :meth:`logit`)."""
         z = self.logit(values)
         if not math.isfinite(z):
             return 0.5  # undefined features (e.g. NaN): no information
@@ -230,13 +255,26 @@ class RiskEstimate:
             at or after max(t_collision_s + contact_offset_s + horizon_s, the detection's
             decision)).
         p_stranded: probability that this collision strands the robot, in [0, 1].
-        features: the feature values (FEATURE_NAMES, SI units).
+        features: the feature values (FEATURE_NAMES, then WHEEL_FEATURE_NAMES for a model
+            that uses the wheel channels; SI units).
+        uses_wheels: the estimate came from a model with wheel features.
     """
 
     t_collision_s: float
     t_risk_s: float
     p_stranded: float
     features: dict[str, float]
+    uses_wheels: bool = False
+
+
+def select_model(
+    imu_model: RiskModel | None, wheel_model: RiskModel | None, has_wheels: bool
+) -> RiskModel | None:
+    """The model to use: ``wheel_model`` when the recording has wheel channels and it
+    exists, else the IMU-only ``imu_model`` (which may be None: no risk estimate)."""
+    if has_wheels and wheel_model is not None:
+        return wheel_model
+    return imu_model
 
 
 def _sigmoid(z: float) -> float:
@@ -313,15 +351,90 @@ def risk_features(
     return out
 
 
+def wheel_risk_features(
+    t: FloatArray,
+    speed: FloatArray,
+    effort: FloatArray,
+    t_collision_s: float,
+    params: RiskFeatureParams,
+) -> FloatArray:
+    """The wheel features (WHEEL_FEATURE_NAMES order, SI units) for a contact at
+    ``t_collision_s``; the windows of :func:`risk_features` (``t_c = t_collision_s +
+    contact_offset_s``, evaluation at ``t_end = t_c + horizon_s``, samples up to it only).
+
+    Both wheels are averaged (a ridge across the path loads both). Pre-contact window:
+    [t_c - pre_s, t_c - impact_lead_s); contact window: (t_c, t_end]; late window: the
+    last ``late_window_s`` before ``t_end``.
+
+    * ``effort_mean``: mean effort (motor torque at the wheel from the current) over the
+      contact window, N m: the ridge's resistance the motors push against;
+    * ``effort_rise``: ``effort_mean`` minus the pre-contact mean, N m (immune to the
+      current sensor's offset and to the bed's rolling resistance);
+    * ``effort_late``: mean effort over the late window, N m (a high-centred robot's
+      wheels lose their load: the effort falls);
+    * ``speed_mean``: mean encoder speed over the contact window, rad/s;
+    * ``speed_ratio``: ``speed_mean`` over the pre-contact mean speed, 1 (the motor slows
+      under load; its speed-torque line);
+    * ``speed_late_ratio``: the same over the late window, 1.
+
+    NaN for a feature whose window holds no sample.
+
+    Args:
+        t: sample times, s, shape (N,), increasing.
+        speed: wheel speeds (left, right), rad/s, shape (N, 2).
+        effort: wheel efforts (left, right), N m, shape (N, 2).
+        t_collision_s: the detection's estimated contact time, s.
+        params: the windows.
+    """
+    p = params
+    tc = float(t_collision_s) + p.contact_offset_s
+    t_end = tc + p.horizon_s
+    t = np.asarray(t, dtype=float)
+    w = np.asarray(speed, dtype=float).mean(axis=1)
+    e = np.asarray(effort, dtype=float).mean(axis=1)
+    out = np.full(len(WHEEL_FEATURE_NAMES), np.nan)
+    pre = (t >= tc - p.pre_s - _TIME_TOL_S) & (t < tc - p.impact_lead_s - _TIME_TOL_S)
+    contact = (t > tc + _TIME_TOL_S) & (t <= t_end + _TIME_TOL_S)
+    late = (t > t_end - p.late_window_s + _TIME_TOL_S) & (t <= t_end + _TIME_TOL_S)
+    if contact.any():
+        out[0] = float(e[contact].mean())
+        out[3] = float(w[contact].mean())
+    if late.any():
+        out[2] = float(e[late].mean())
+    if pre.any():
+        w_pre = max(float(w[pre].mean()), _SPEED_FLOOR)
+        out[1] = out[0] - float(e[pre].mean())
+        out[4] = out[3] / w_pre
+        if late.any():
+            out[5] = float(w[late].mean()) / w_pre
+    return out
+
+
 def _estimate(
-    model: RiskModel, t: FloatArray, accel: FloatArray, gyro: FloatArray, tc: float, t_risk: float
+    model: RiskModel,
+    t: FloatArray,
+    accel: FloatArray,
+    gyro: FloatArray,
+    tc: float,
+    t_risk: float,
+    wheels: tuple[FloatArray, FloatArray] | None = None,
 ) -> RiskEstimate:
+    """The estimate of ``model`` (``wheels``: speed and effort arrays (N, 2), or None)."""
     values = risk_features(t, accel, gyro, tc, model.features)
+    names: tuple[str, ...] = FEATURE_NAMES
+    if model.uses_wheels:
+        if wheels is None:
+            extra = np.full(len(WHEEL_FEATURE_NAMES), np.nan)
+        else:
+            extra = wheel_risk_features(t, wheels[0], wheels[1], tc, model.features)
+        values = np.concatenate((values, extra))
+        names = ALL_FEATURE_NAMES
     return RiskEstimate(
         t_collision_s=tc,
         t_risk_s=t_risk,
         p_stranded=model.probability(values),
-        features={n: float(v) for n, v in zip(FEATURE_NAMES, values, strict=True)},
+        features={n: float(v) for n, v in zip(names, values, strict=True)},
+        uses_wheels=model.uses_wheels,
     )
 
 
@@ -357,6 +470,7 @@ class OnlineRisk:
         self._t: deque[float] = deque(maxlen=self._maxlen)
         self._a: deque[FloatArray] = deque(maxlen=self._maxlen)
         self._g: deque[FloatArray] = deque(maxlen=self._maxlen)
+        self._w: deque[tuple[float, float, float, float]] = deque(maxlen=self._maxlen)
         self._pending: list[Detection] = []
         self.latest: RiskEstimate | None = None
         self.estimates: list[RiskEstimate] = []
@@ -368,6 +482,8 @@ class OnlineRisk:
         gyro: FloatArray,
         u_m: float,
         detections: Sequence[Detection] = (),
+        *,
+        wheels: tuple[float, float, float, float] | None = None,
     ) -> list[RiskEstimate]:
         """Add one sample and the detections decided at it; return the estimates made now.
 
@@ -378,11 +494,16 @@ class OnlineRisk:
             u_m: motor command, 1 (not used by the current features; kept so the call
                 mirrors ``OnlineDetecting.push``).
             detections: detections returned by the detector for this sample.
+            wheels: ``(speed_left, speed_right, effort_left, effort_right)`` (rad/s, N m)
+                of this sample, or None without wheel channels (a wheel model's wheel
+                features are then NaN: use :func:`select_model`).
         """
         del u_m
         self._t.append(float(t))
         self._a.append(np.asarray(accel, dtype=float).copy())
         self._g.append(np.asarray(gyro, dtype=float).copy())
+        nan = math.nan
+        self._w.append(tuple(float(x) for x in wheels) if wheels is not None else (nan,) * 4)
         self._pending.extend(detections)
         made: list[RiskEstimate] = []
         keep: list[Detection] = []
@@ -399,8 +520,12 @@ class OnlineRisk:
 
     def _make(self, det: Detection, t_now: float) -> RiskEstimate:
         t = np.fromiter(self._t, dtype=float, count=len(self._t))
+        wheels = None
+        if self.model.uses_wheels:
+            w = np.array(self._w, dtype=float)
+            wheels = None if np.isnan(w).all() else (w[:, :2], w[:, 2:])
         return _estimate(
-            self.model, t, np.array(self._a), np.array(self._g), det.t_collision_s, t_now
+            self.model, t, np.array(self._a), np.array(self._g), det.t_collision_s, t_now, wheels
         )
 
 
@@ -414,6 +539,8 @@ def risk_for_trace(
     after its due time; None for a detection whose due time is after the trace's end.
     """
     t = np.asarray(trace.t, dtype=float)
+    w = trace.wheels
+    wheels = None if w is None else (np.asarray(w.velocity), np.asarray(w.effort))
     out: list[RiskEstimate | None] = []
     for det in detections:
         due = _due(model, det)
@@ -421,5 +548,6 @@ def risk_for_trace(
         if k >= t.size:
             out.append(None)
             continue
-        out.append(_estimate(model, t, trace.accel, trace.gyro, det.t_collision_s, float(t[k])))
+        est = _estimate(model, t, trace.accel, trace.gyro, det.t_collision_s, float(t[k]), wheels)
+        out.append(est)
     return tuple(out)

@@ -96,6 +96,10 @@ class TrialScore:
     t_risk_s: float | None = None  # when that estimate was made, s
     t_strand_s: float | None = None  # when the ground-truth stranding rule first fires, s
     risk_lead_s: float | None = None  # t_strand_s - t_risk_s, s (positive: risk known first)
+    t_stranded_now_s: float | None = None  # the stranded-now output (detector.stranded), s
+    # stranded trial: stranded-now within STRANDED_NOW_TOLERANCE_S of t_strand_s (1/0);
+    # crossing trial: 1 = a stranded-now false alarm; None: no stranded-now rule / wheels
+    stranded_now_hit: int | None = None
     hit_over_clock: int | None = None  # hit (1/0) - the clock's hit (None: no contact / clock)
     false_alarms_over_clock: int | None = None  # false_alarms - the clock's on this trial
 
@@ -193,6 +197,25 @@ def match_detections(
         return None, len(detections)
     hit = min(inside, key=lambda d: abs(d.t_collision_s - t_contact))
     return hit, len(detections) - 1
+
+
+#: s, a stranded-now output counts as detected within this of the ground-truth stranding
+#: time (issue 18)
+STRANDED_NOW_TOLERANCE_S = 4.0
+
+
+def stranded_now_hit(
+    stranded: bool | None, t_stranded_now: float | None, t_strand: float | None
+) -> int | None:
+    """Stranded trial: 1 when the stranded-now output is within STRANDED_NOW_TOLERANCE_S
+    of the ground-truth stranding time, else 0; crossing trial: 1 when there was an
+    output (a false alarm), else 0; None when the outcome is unknown."""
+    if stranded is None:
+        return None
+    if not stranded:
+        return int(t_stranded_now is not None)
+    ok = t_stranded_now is not None and t_strand is not None
+    return int(ok and abs(t_stranded_now - t_strand) <= STRANDED_NOW_TOLERANCE_S)  # type: ignore[operator]
 
 
 def score_trial(
@@ -636,12 +659,25 @@ def _estimation(tf: TrialFile, truth: _TrialTruth, result: Any) -> ForceQuality 
 
 def _risk_fn(profile: Profile | None, trace: Any) -> Callable[[Detection], Any] | None:
     """Detection -> its stranding-risk estimate (None: no risk model in the profile)."""
-    model = getattr(profile, "risk", None)
+    choose = getattr(profile, "risk_model", None)
+    has_wheels = getattr(trace, "wheels", None) is not None
+    model = choose(has_wheels) if choose is not None else getattr(profile, "risk", None)
     if model is None:
         return None
     from detector.risk import risk_for_trace
 
     return lambda det: risk_for_trace(trace, (det,), model)[0]
+
+
+def _stranded_now(profile: Profile | None, trace: Any) -> float | bool | None:
+    """The stranded-now time of the profile's rule on ``trace`` (s, None: never); False
+    when not judged (no rule in the profile, or no wheel channels)."""
+    params = getattr(profile, "stranded", None)
+    if params is None or getattr(trace, "wheels", None) is None:
+        return False
+    from detector.stranded import stranded_for_trace
+
+    return stranded_for_trace(trace, params)
 
 
 def clock_detections(trace: Any, profile: Profile | None) -> tuple[Detection, ...]:
@@ -661,7 +697,9 @@ def _score_one_trial(
     trace = read_trace(tf.path, "mcap", ReadOptions())
     truth = _TrialTruth(path=tf.path)
     risk = _risk_fn(profile, trace)
-    t_strand = truth.strand_time() if risk is not None and tf.stranded else None
+    t_now = _stranded_now(profile, trace)
+    judged = t_now is not False
+    t_strand = truth.strand_time() if (risk is not None or judged) and tf.stranded else None
     common = {"motor_on_s": motor_on_time_s(trace.motor, trace.dt), "stranded": tf.stranded}
     out: dict[str, TrialScore] = {}
     first_result = None
@@ -687,6 +725,13 @@ def _score_one_trial(
     clock = clock_detections(trace, profile)
     ref = score_trial(tf.trial, tf.height_mm, tf.t_contact_s, clock, params, **common)
     out = {key: with_clock_margin(s, ref) for key, s in out.items()}
+    if judged:
+        now = None if t_now is False else t_now
+        hit_now = stranded_now_hit(tf.stranded, now, t_strand)
+        out = {
+            key: replace(s, t_stranded_now_s=now, stranded_now_hit=hit_now)
+            for key, s in out.items()
+        }
     quality = None
     if estimation:
         if first_result is None:

@@ -114,9 +114,30 @@ REGISTRY: tuple[SeedRange, ...] = (
 )
 
 
+#: Blocks inside a range of :data:`REGISTRY` (same kind, nested in one range) that a round
+#: uses on its own, so a later round can tell which seeds of the range were looked at.
+BLOCKS: tuple[SeedRange, ...] = (
+    SeedRange(
+        name="risk_wheels_test_nominal",
+        first=34_500,
+        last=34_599,
+        kind="trial",
+        purpose="issue 18 wheel round's test block (range test), nominal physics, 40-60 mm: "
+        "the wheel and IMU-only risk models, stranded now, the speed-aided EKF",
+    ),
+    SeedRange(
+        name="risk_wheels_test_perturbed",
+        first=39_500,
+        last=39_599,
+        kind="trial",
+        purpose="the same block, perturbed physics (nominal seed + 5000)",
+    ),
+)
+
+
 def seed_range(name: str) -> SeedRange:
     """The registry's range called ``name``; KeyError naming the known ranges."""
-    for r in REGISTRY:
+    for r in REGISTRY + BLOCKS:
         if r.name == name:
             return r
     raise KeyError(f"no seed range {name!r} (known: {', '.join(r.name for r in REGISTRY)})")
@@ -127,4 +148,13 @@ def registry_markdown() -> str:
     lines = ["| range | seeds | kind | purpose |", "|---|---|---|---|"]
     for r in REGISTRY:
         lines.append(f"| {r.name} | {r.first}-{r.last} | {r.kind} | {r.purpose} |")
+    return "\n".join(lines)
+
+
+def blocks_markdown() -> str:
+    """The blocks inside the ranges as a Markdown table (docs/risk.md)."""
+    lines = ["| block | seeds | inside range | purpose |", "|---|---|---|---|"]
+    for b in BLOCKS:
+        parent = next(r.name for r in REGISTRY if r.kind == b.kind and b.first in r)
+        lines.append(f"| {b.name} | {b.first}-{b.last} | {parent} | {b.purpose} |")
     return "\n".join(lines)

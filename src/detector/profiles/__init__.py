@@ -44,6 +44,8 @@ from detector.model import ModelParams
 from detector.paper_filter import PaperFilter, legacy_paper_filter
 from detector.profiles.validate import ProfileError, build, check_value
 from detector.risk import RiskModel
+from detector.speed_ekf import SpeedAidParams
+from detector.stranded import StrandedParams
 from detector.wavelets import WAVELET_NAMES
 
 PROFILE_DIR = Path(__file__).resolve().parent
@@ -67,7 +69,12 @@ class Profile:
             without a ``clock`` section has the code default).
         features: windows of the causal features (:mod:`detector.features`).
         logistic: the fast online classifier (:mod:`detector.logistic`).
-        risk: the stranding-risk model (:mod:`detector.risk`, docs/risk.md), or None.
+        risk: the stranding-risk model (:mod:`detector.risk`, docs/risk.md), or None: the
+            IMU-only model (and the fallback for recordings without wheel channels).
+        risk_wheels: the risk model with wheel-channel features, or None (docs/risk.md).
+        stranded: the stranded-now rule (:mod:`detector.stranded`), or None.
+        speed_aid: the speed-aided EKF's wheel-speed row (:mod:`detector.speed_ekf`), or
+            None (docs/detector.md).
         provenance: how the values were obtained (free-form, JSON).
     """
 
@@ -85,7 +92,17 @@ class Profile:
     features: FeatureParams = field(default_factory=FeatureParams)
     logistic: LogisticParams = field(default_factory=LogisticParams)
     risk: RiskModel | None = None
+    risk_wheels: RiskModel | None = None
+    stranded: StrandedParams | None = None
+    speed_aid: SpeedAidParams | None = None
     provenance: dict[str, Any] = field(default_factory=dict)
+
+    def risk_model(self, has_wheels: bool) -> RiskModel | None:
+        """The risk model for a recording with (``has_wheels``) or without wheel channels:
+        ``risk_wheels`` when it applies, else the IMU-only ``risk``."""
+        if has_wheels and self.risk_wheels is not None:
+            return self.risk_wheels
+        return self.risk
 
     def decision_for(self, wavelet: str) -> DecisionParams:
         """The rule's parameters for ``wavelet`` (the wavelet defaults when not tuned)."""
@@ -103,7 +120,22 @@ SECTIONS: dict[str, type] = {
     "logistic": LogisticParams,
 }
 #: Every top-level key a profile may have.
-PROFILE_KEYS = ("name", "decision", "use_gyro", "paper_filter", "risk", "provenance", *SECTIONS)
+#: Optional sections (absent or null: None): key -> its dataclass.
+OPTIONAL_SECTIONS: dict[str, type] = {
+    "risk": RiskModel,
+    "risk_wheels": RiskModel,
+    "stranded": StrandedParams,
+    "speed_aid": SpeedAidParams,
+}
+PROFILE_KEYS = (
+    "name",
+    "decision",
+    "use_gyro",
+    "paper_filter",
+    *OPTIONAL_SECTIONS,
+    "provenance",
+    *SECTIONS,
+)
 
 
 def profile_from_dict(data: dict[str, Any]) -> Profile:
@@ -126,7 +158,16 @@ def profile_from_dict(data: dict[str, Any]) -> Profile:
         key: build(cls, data.get(key, {}), key, base=getattr(base, key))
         for key, cls in SECTIONS.items()
     }
-    risk = data.get("risk")
+    optional = {
+        key: None if data.get(key) is None else build(cls, data[key], key)
+        for key, cls in OPTIONAL_SECTIONS.items()
+    }
+    if optional["risk_wheels"] is not None and not optional["risk_wheels"].uses_wheels:
+        raise ProfileError("profile risk_wheels: the model uses no wheel feature")
+    if optional["risk"] is not None and optional["risk"].uses_wheels:
+        raise ProfileError(
+            "profile risk: the IMU-only model uses a wheel feature (put it in risk_wheels)"
+        )
     return replace(
         base,
         decision=decision,
@@ -134,7 +175,7 @@ def profile_from_dict(data: dict[str, Any]) -> Profile:
         paper_filter=paper_filter_from_dict(data["paper_filter"])
         if "paper_filter" in data
         else legacy_paper_filter(),
-        risk=None if risk is None else build(RiskModel, risk, "risk"),
+        **optional,
         provenance=check_value(dict, data.get("provenance", {}), "provenance"),
         **sections,
     )
@@ -199,6 +240,11 @@ def profile_to_dict(profile: Profile) -> dict[str, Any]:
         "features": asdict(profile.features),
         "logistic": asdict(profile.logistic),
         "risk": profile.risk.to_dict() if profile.risk is not None else None,
+        **{
+            key: getattr(profile, key).to_dict()
+            for key in ("risk_wheels", "stranded", "speed_aid")
+            if getattr(profile, key) is not None
+        },
         "provenance": profile.provenance,
     }
 

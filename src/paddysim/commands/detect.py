@@ -8,7 +8,12 @@ Output: the detections and a one-line verdict, or with ``--json`` exactly one JS
 object ``{"file", "method", "wavelet", "mode", "t0_stamp_s", "detections":
 [{"t_collision_s", "t_decision_s", "strength"}], "warnings"}``; online detections also
 carry ``p_stranded`` (probability that the collision strands the robot, from the
-profile's risk model; null without one) and ``t_risk_s`` (when that estimate was made).
+profile's risk model; null without one), ``t_risk_s`` (when that estimate was made) and
+``risk_uses_wheels`` (the estimate came from the profile's ``risk_wheels`` model: the
+recording has wheel channels; else the IMU-only ``risk`` model), and the summary carries
+``t_stranded_s`` (the stranded-now output, :mod:`detector.stranded`: the first time the
+robot was judged high-centred or blocked; null when never, or without wheel channels or
+the profile's ``stranded`` rule).
 With ``--serial --json`` the output is JSON Lines: ``{"event": "detection", ...}`` per
 detection as it is decided, ``{"event": "risk", ...}`` per risk estimate, then one
 ``{"event": "end", ...}`` object with the keys above.  Without ``--method`` the offline
@@ -134,6 +139,9 @@ def detection_dict(det: Any, risk: Any = None, *, online: bool = False) -> dict[
     if online:
         out["p_stranded"] = None if risk is None else _finite(risk.p_stranded)
         out["t_risk_s"] = None if risk is None else _finite(risk.t_risk_s)
+        out["risk_uses_wheels"] = (
+            None if risk is None else bool(getattr(risk, "uses_wheels", False))
+        )
     return out
 
 
@@ -230,21 +238,49 @@ def run(args: argparse.Namespace) -> int:
         detection_dict(d, r, online=online)
         for d, r in zip(result.detections, risks or [None] * len(result.detections), strict=True)
     ]
+    t_stranded = _stranded(args.loaded_profile, trace) if online else None
     if args.json:
-        print(json.dumps(_summary(args, float(trace.t0_stamp_s), detections, warnings)))
+        summary = _summary(args, float(trace.t0_stamp_s), detections, warnings)
+        if online:
+            summary["t_stranded_s"] = _finite(t_stranded)
+        print(json.dumps(summary))
     else:
         _print_human(args, trace, detections, warnings, t_contact_s)
+        if online:
+            print(_describe_stranded(trace, t_stranded))
     return 0
 
 
-def _risk_model(profile: Any) -> Any:
-    """The profile's stranding-risk model, or None (no ``risk`` section)."""
+def _stranded(profile: Any, trace: ImuTrace) -> float | None:
+    """The stranded-now time (s) of the profile's rule, or None (no rule, no wheels)."""
+    params = getattr(profile, "stranded", None)
+    if params is None or trace.wheels is None:
+        return None
+    from detector.stranded import stranded_for_trace
+
+    return stranded_for_trace(trace, params)
+
+
+def _describe_stranded(trace: ImuTrace, t_stranded: float | None) -> str:
+    if trace.wheels is None:
+        return "stranded now: not judged (no wheel channels)"
+    if t_stranded is None:
+        return "stranded now: never"
+    return f"stranded now: at {t_stranded:.2f} s"
+
+
+def _risk_model(profile: Any, has_wheels: bool = False) -> Any:
+    """The profile's stranding-risk model for a recording with or without wheel channels
+    (``risk_wheels`` or the IMU-only ``risk``), or None (no ``risk`` section)."""
+    choose = getattr(profile, "risk_model", None)
+    if choose is not None:
+        return choose(has_wheels)
     return getattr(profile, "risk", None)
 
 
 def _risks(profile: Any, trace: ImuTrace, detections: Any) -> list[Any]:
     """One risk estimate per detection (empty without a risk model)."""
-    model = _risk_model(profile)
+    model = _risk_model(profile, trace.wheels is not None)
     if model is None or not detections:
         return []
     from detector.risk import risk_for_trace

@@ -1,0 +1,230 @@
+"""The detector's wheel-channel outputs (issue 18 item 2): the wheel risk model and its
+IMU-only fallback, the stranded-now rule, the speed-aided EKF, the profile sections."""
+
+from __future__ import annotations
+
+import json
+import math
+from dataclasses import replace
+
+import numpy as np
+import pytest
+
+from detector.detect import Detection
+from detector.ekf import estimate
+from detector.model import IV, measurements_from_arrays
+from detector.profiles import ProfileError, load_profile, profile_from_dict, profile_to_dict
+from detector.risk import (
+    FEATURE_NAMES,
+    WHEEL_FEATURE_NAMES,
+    OnlineRisk,
+    risk_features,
+    risk_for_trace,
+)
+from detector.speed_ekf import SpeedAidParams, estimate_speed_aided
+from detector.stranded import (
+    OnlineStranded,
+    StrandedParams,
+    first_fire,
+    stranded_for_trace,
+    stranded_statistics,
+)
+from paddysim.seeds import seed_range
+
+#: Fresh default-run trial seeds (range default_run, 41000-41999; no other test uses them).
+FRESH_SEEDS = (41300, 41301)
+PROFILE = load_profile("paddysim")
+
+
+@pytest.fixture(scope="module")
+def trials() -> dict[tuple[int, int], object]:
+    """Two fresh trials at 40 mm (held-out: none of 20 nominal strands) and two at 60 mm
+    (held-out: all strand), fixed 0.30 m run-up, 14 s."""
+    from paddysim.params import TrialConfig
+    from paddysim.runner import run_trial
+
+    out = {}
+    for h_mm in (40, 60):
+        for seed in FRESH_SEEDS:
+            config = TrialConfig(height_m=h_mm * 1e-3, duration_s=14.0, motor_off_s=14.0)
+            out[(h_mm, seed)] = run_trial(config, seed)
+    return out
+
+
+def test_fresh_seeds_are_default_run_seeds() -> None:
+    r = seed_range("default_run")
+    assert all(s in r for s in FRESH_SEEDS)
+
+
+def _dets(imu) -> tuple[Detection, ...]:
+    from detector.detect import run_online
+    from detector.pipeline import DEFAULT_ONLINE_METHOD, make_detector
+
+    return run_online(make_detector(DEFAULT_ONLINE_METHOD, profile=PROFILE).online(imu.dt), imu)
+
+
+def test_without_wheels_the_imu_only_model_gives_the_old_estimate(trials) -> None:
+    """A trace without wheel channels: the IMU-only model, with exactly its old numbers."""
+    r = trials[(60, FRESH_SEEDS[0])]
+    imu = r.imu
+    assert imu.wheels is not None
+    bare = replace(imu, wheels=None)
+    dets = _dets(bare)[:1]
+    assert dets
+    assert PROFILE.risk_model(False) is PROFILE.risk
+    (old,) = risk_for_trace(bare, dets, PROFILE.risk)
+    (same,) = risk_for_trace(imu, dets, PROFILE.risk)  # the IMU model ignores the wheels
+    assert old == same and tuple(old.features) == FEATURE_NAMES and not old.uses_wheels
+    # the old formula on the nine IMU features, computed here independently
+    m = PROFILE.risk
+    f = risk_features(bare.t, bare.accel, bare.gyro, dets[0].t_collision_s, m.features)
+    z = m.intercept + float(np.dot(m.coef, (f - np.array(m.mean)) / np.array(m.scale)))
+    assert old.p_stranded == pytest.approx(
+        1.0 / (1.0 + math.exp(-(m.platt_a * z + m.platt_b))), abs=1e-15
+    )
+    online = OnlineRisk(bare.dt, PROFILE.risk_model(bare.wheels is not None))
+    made = []
+    for k in range(bare.n):
+        found = [d for d in dets if abs(d.t_decision_s - bare.t[k]) < 1e-9]
+        made += online.push(bare.t[k], bare.accel[k], bare.gyro[k], bare.motor[k], found)
+    assert made and made[0].p_stranded == old.p_stranded
+
+
+def test_wheel_model_ranks_60_above_40_mm_and_online_matches_offline(trials) -> None:
+    """Fresh trials: p_stranded of the wheel model at 60 mm above 40 mm on both seeds
+    (held-out, docs/risk.md: AUC about 0.85 over 40-60 mm; the 40 vs 60 mm extremes are
+    the easy pairs); the streaming estimator with wheels gives the offline numbers."""
+    model = PROFILE.risk_model(True)
+    assert model is PROFILE.risk_wheels and model.uses_wheels
+    p = {}
+    for (h_mm, seed), r in trials.items():
+        imu = r.imu
+        dets = _dets(imu)[:1]
+        assert dets, (h_mm, seed)
+        (est,) = risk_for_trace(imu, dets, model)
+        assert est.uses_wheels and set(WHEEL_FEATURE_NAMES) <= set(est.features)
+        p[(h_mm, seed)] = est.p_stranded
+        online = OnlineRisk(imu.dt, model)
+        made = []
+        for k in range(imu.n):
+            found = [d for d in dets if abs(d.t_decision_s - imu.t[k]) < 1e-9]
+            made += online.push(
+                imu.t[k],
+                imu.accel[k],
+                imu.gyro[k],
+                imu.motor[k],
+                found,
+                wheels=imu.wheels.sample(k),
+            )
+        assert made[0].p_stranded == pytest.approx(est.p_stranded, abs=1e-12)
+    for seed in FRESH_SEEDS:
+        assert p[(60, seed)] > p[(40, seed)], p
+
+
+def test_stranded_now_on_fresh_trials(trials) -> None:
+    """Stranded now fires on the 60 mm trials that strand (within 4 s of the ground-truth
+    stranding) and never on the 40 mm ones that cross.  Held-out (docs/risk.md) rates at
+    40-60 mm are about 0.6-0.7 detected and <= 0.05 false alarms per crossing trial; on
+    two crossing trials P(no false alarm) >= 0.95^2 = 0.90; at 60 mm (all held-out 60 mm
+    strandings high-centred) at least one of two detections is required
+    (P(miss both) <= 0.35^2 = 0.12 at the held-out detected rate)."""
+    from paddysim.outcome import StrandingWindow  # noqa: F401  (the rule scored against)
+    from paddysim.risk_scoring import stranding_fire_time
+
+    params = PROFILE.stranded
+    assert params is not None
+    detected = 0
+    for (h_mm, seed), r in trials.items():
+        t_now = stranded_for_trace(r.imu, params)
+        stats = stranded_statistics(r.imu, params)
+        assert t_now == first_fire(r.imu.t, stats, params, r.imu.dt)
+        if h_mm == 40:
+            assert not r.summary.stranded and t_now is None, (seed, t_now)
+        elif r.summary.stranded:
+            gt = r.ground_truth
+            g = {
+                "t": np.asarray(gt.t),
+                "pos": np.asarray(gt.pos),
+                "ridge_normal": np.asarray(gt.ridge_normal),
+                "ridge_normal_t": np.asarray(gt.t),
+            }
+            on = np.flatnonzero(r.imu.motor > 0.5)
+            t_gt = stranding_fire_time(g, r.imu.t[on[0]], r.imu.t[on[-1]])
+            detected += int(t_now is not None and t_gt is not None and abs(t_now - t_gt) <= 4.0)
+    assert detected >= 1
+    assert stranded_for_trace(replace(trials[(60, FRESH_SEEDS[0])].imu, wheels=None)) is None
+
+
+def test_stranded_rule_is_causal(trials) -> None:
+    imu = trials[(60, FRESH_SEEDS[0])].imu
+    params = PROFILE.stranded
+    t_full = stranded_for_trace(imu, params)
+    if t_full is None:
+        pytest.skip("no stranded-now output on this trial")
+    k = int(np.searchsorted(imu.t, t_full)) + 1
+    assert stranded_for_trace(imu.head(k), params) == t_full
+    rule = OnlineStranded(imu.dt, params)
+    assert rule.push(0.0, imu.accel[0], imu.gyro[0], 1.0, wheels=None) is None
+
+
+#: The speed-aided EKF's speed on flat driving follows the encoder speed: RMS error of
+#: v_hat against the true body speed before contact, m/s.  Measured on seed 41300 at
+#: 50 mm: see the test's assertion message; the bound is a quarter of the 0.09 m/s cruise
+#: speed (the gyro-aided filter without the speed row has v unobservable: its error is of
+#: the order of the speed itself).
+MAX_SPEED_RMS = 0.025
+
+
+def test_speed_aided_ekf_on_a_fresh_50_mm_trial() -> None:
+    from paddysim.estimation import force_quality, resisting_force
+    from paddysim.params import TrialConfig
+    from paddysim.runner import run_trial
+
+    r = run_trial(TrialConfig(height_m=0.05, duration_s=12.0, motor_off_s=12.0), FRESH_SEEDS[0])
+    imu, gt = r.imu, r.ground_truth
+    aid = PROFILE.speed_aid or SpeedAidParams()
+    est = estimate_speed_aided(imu, PROFILE.model, aid, use_gyro=PROFILE.use_gyro)
+    v_true = np.interp(imu.t, gt.t, np.gradient(np.asarray(gt.pos)[:, 0], gt.t))
+    on = np.flatnonzero(imu.motor > 0.5)
+    flat = (imu.t > imu.t[on[0]] + 1.0) & (imu.t < r.summary.t_contact_s - 0.5)
+    rms = float(np.sqrt(np.mean((est.x[flat, IV] - v_true[flat]) ** 2)))
+    assert rms <= MAX_SPEED_RMS, rms
+    g = {
+        "t": np.asarray(gt.t),
+        "quat": np.asarray(gt.quat),
+        "ridge_force": np.asarray(gt.ridge_force),
+        "ridge_force_t": np.asarray(gt.t),
+    }
+    assert resisting_force(g) is not None
+    q = force_quality(
+        trial="f", height_mm=50.0, t=imu.t, states=est.x, mass_kg=3.45, gt=g, had_contact=True
+    )
+    assert q.corr is not None and math.isfinite(q.corr)
+    # without wheel channels the option is the gyro-aided filter, bit for bit
+    bare = replace(imu, wheels=None)
+    plain = estimate_speed_aided(bare, PROFILE.model, aid, use_gyro=PROFILE.use_gyro)
+    y = measurements_from_arrays(imu.accel, imu.gyro, use_gyro=PROFILE.use_gyro)
+    ref = estimate(y, imu.motor, imu.dt, PROFILE.model, use_gyro=PROFILE.use_gyro)
+    np.testing.assert_allclose(plain.x, ref.x, rtol=1e-9, atol=1e-12)
+
+
+def test_profile_accepts_and_refuses_the_new_sections() -> None:
+    d = profile_to_dict(PROFILE)
+    assert {"risk_wheels", "stranded"} <= set(d)
+    assert profile_from_dict(json.loads(json.dumps(d))) == PROFILE
+    bad = dict(d, risk_wheels=d["risk"])  # an IMU-only model is no wheel model
+    with pytest.raises(ProfileError, match="risk_wheels"):
+        profile_from_dict(bad)
+    bad = dict(d, risk=d["risk_wheels"])
+    with pytest.raises(ProfileError, match="risk"):
+        profile_from_dict(bad)
+    bad = dict(d, stranded={**d["stranded"], "window_s": -1.0})
+    with pytest.raises(ValueError, match="window_s"):
+        profile_from_dict(bad)
+    bad = dict(d, stranded={**d["stranded"], "nope": 1})
+    with pytest.raises(ValueError, match="nope"):
+        profile_from_dict(bad)
+    bad = dict(d, speed_aid={"wheel_radius_m": 0.0})
+    with pytest.raises(ValueError, match="wheel_radius_m"):
+        profile_from_dict(bad)
+    assert StrandedParams().to_dict()["hold_s"] > 0.0
