@@ -21,7 +21,7 @@ from detector.risk import (
     risk_features,
     risk_for_trace,
 )
-from detector.speed_ekf import SpeedAidParams, estimate_speed_aided
+from detector.speed_ekf import estimate_speed_aided
 from detector.stranded import (
     OnlineStranded,
     StrandedParams,
@@ -92,8 +92,9 @@ def test_without_wheels_the_imu_only_model_gives_the_old_estimate(trials) -> Non
 
 def test_wheel_model_ranks_60_above_40_mm_and_online_matches_offline(trials) -> None:
     """Fresh trials: p_stranded of the wheel model at 60 mm above 40 mm on both seeds
-    (held-out, docs/risk.md: AUC about 0.85 over 40-60 mm; the 40 vs 60 mm extremes are
-    the easy pairs); the streaming estimator with wheels gives the offline numbers."""
+    (held-out, docs/risk.md: AUC 0.75 over 40-60 mm, higher for the 40 vs 60 mm extremes;
+    measured here 0.94 vs 0.42 and 0.76 vs 0.71, the IMU-only model 0.42 vs 0.48 and
+    0.68 vs 0.65); the streaming estimator with wheels gives the offline numbers."""
     model = PROFILE.risk_model(True)
     assert model is PROFILE.risk_wheels and model.uses_wheels
     p = {}
@@ -123,11 +124,13 @@ def test_wheel_model_ranks_60_above_40_mm_and_online_matches_offline(trials) -> 
 
 def test_stranded_now_on_fresh_trials(trials) -> None:
     """Stranded now fires on the 60 mm trials that strand (within 4 s of the ground-truth
-    stranding) and never on the 40 mm ones that cross.  Held-out (docs/risk.md) rates at
-    40-60 mm are about 0.6-0.7 detected and <= 0.05 false alarms per crossing trial; on
-    two crossing trials P(no false alarm) >= 0.95^2 = 0.90; at 60 mm (all held-out 60 mm
-    strandings high-centred) at least one of two detections is required
-    (P(miss both) <= 0.35^2 = 0.12 at the held-out detected rate)."""
+    stranding) and never on the 40 mm ones that cross.  Held-out (docs/risk.md, 40-60 mm):
+    0.89 detected (0.80-0.94), 0.12 false alarms per crossing trial (0.08-0.20), mostly
+    at 50-55 mm where robots hang on the ridge before crossing; at 40 mm with the fixed
+    0.30 m run-up the robot crosses without hanging.  At least one of the two 60 mm
+    strandings must be detected (P(miss both) = 0.11^2 ~ 0.01 at the held-out rate).
+    Measured on these seeds: outputs at 9.65 and 9.70 s, 1.95 and 1.85 s after the
+    ground-truth stranding; none at 40 mm."""
     from paddysim.outcome import StrandingWindow  # noqa: F401  (the rule scored against)
     from paddysim.risk_scoring import stranding_fire_time
 
@@ -167,44 +170,52 @@ def test_stranded_rule_is_causal(trials) -> None:
     assert rule.push(0.0, imu.accel[0], imu.gyro[0], 1.0, wheels=None) is None
 
 
-#: The speed-aided EKF's speed on flat driving follows the encoder speed: RMS error of
-#: v_hat against the true body speed before contact, m/s.  Measured on seed 41300 at
-#: 50 mm: see the test's assertion message; the bound is a quarter of the 0.09 m/s cruise
-#: speed (the gyro-aided filter without the speed row has v unobservable: its error is of
-#: the order of the speed itself).
-MAX_SPEED_RMS = 0.025
+#: The speed-aided EKF on a fresh 50 mm trial (seed 41300, fixed run-up, 12 s).  Held-out
+#: (docs/detector.md, 200 trials at 40-60 mm): the correlation of m beta v with the true
+#: resisting force has median 0.15 (0.29 at 50 mm) and is > 0 in 95 % of the 50 mm trials,
+#: and it beats the gyro-aided filter without the speed row on 96 % of the trials; measured
+#: here: 0.26 against 0.18.  The bound is 0 (no better than chance would fail).
+MIN_FORCE_CORR = 0.0
+#: Mean speed over flat driving against the true body speed: within 15 % (measured -6.7 %;
+#: the lobe gait makes the instantaneous body speed swing by +-0.05 m/s around 0.10 m/s,
+#: so the mean, not the RMS, is the filter's job).
+MAX_MEAN_SPEED_ERROR = 0.15
 
 
 def test_speed_aided_ekf_on_a_fresh_50_mm_trial() -> None:
-    from paddysim.estimation import force_quality, resisting_force
+    from paddysim.estimation import force_quality
     from paddysim.params import TrialConfig
     from paddysim.runner import run_trial
 
     r = run_trial(TrialConfig(height_m=0.05, duration_s=12.0, motor_off_s=12.0), FRESH_SEEDS[0])
     imu, gt = r.imu, r.ground_truth
-    aid = PROFILE.speed_aid or SpeedAidParams()
+    aid = PROFILE.speed_aid
+    assert aid is not None
     est = estimate_speed_aided(imu, PROFILE.model, aid, use_gyro=PROFILE.use_gyro)
     v_true = np.interp(imu.t, gt.t, np.gradient(np.asarray(gt.pos)[:, 0], gt.t))
     on = np.flatnonzero(imu.motor > 0.5)
     flat = (imu.t > imu.t[on[0]] + 1.0) & (imu.t < r.summary.t_contact_s - 0.5)
-    rms = float(np.sqrt(np.mean((est.x[flat, IV] - v_true[flat]) ** 2)))
-    assert rms <= MAX_SPEED_RMS, rms
+    err = float(est.x[flat, IV].mean() / v_true[flat].mean() - 1.0)
+    assert abs(err) <= MAX_MEAN_SPEED_ERROR, err
     g = {
         "t": np.asarray(gt.t),
         "quat": np.asarray(gt.quat),
         "ridge_force": np.asarray(gt.ridge_force),
         "ridge_force_t": np.asarray(gt.t),
     }
-    assert resisting_force(g) is not None
-    q = force_quality(
-        trial="f", height_mm=50.0, t=imu.t, states=est.x, mass_kg=3.45, gt=g, had_contact=True
-    )
-    assert q.corr is not None and math.isfinite(q.corr)
+    y = measurements_from_arrays(imu.accel, imu.gyro, use_gyro=PROFILE.use_gyro)
+    ref = estimate(y, imu.motor, imu.dt, PROFILE.model, use_gyro=PROFILE.use_gyro)
+    corr = {}
+    for name, e in (("aided", est), ("plain", ref)):
+        q = force_quality(
+            trial="f", height_mm=50.0, t=imu.t, states=e.x, mass_kg=3.45, gt=g, had_contact=True
+        )
+        corr[name] = q.corr
+    assert corr["aided"] is not None and corr["aided"] > MIN_FORCE_CORR, corr
+    assert corr["aided"] > corr["plain"], corr
     # without wheel channels the option is the gyro-aided filter, bit for bit
     bare = replace(imu, wheels=None)
     plain = estimate_speed_aided(bare, PROFILE.model, aid, use_gyro=PROFILE.use_gyro)
-    y = measurements_from_arrays(imu.accel, imu.gyro, use_gyro=PROFILE.use_gyro)
-    ref = estimate(y, imu.motor, imu.dt, PROFILE.model, use_gyro=PROFILE.use_gyro)
     np.testing.assert_allclose(plain.x, ref.x, rtol=1e-9, atol=1e-12)
 
 
