@@ -129,6 +129,9 @@ METRICS = (
     "risk_lead_min_s",
     "detection_rate_over_clock",
     "false_alarms_per_trial_over_clock",
+    "stranded_now_trials",
+    "stranded_now_detection_rate",
+    "stranded_now_false_alarms_per_crossing",
 )
 
 
@@ -164,6 +167,10 @@ class MethodScore:
     # margins over the clock baseline on the same trials (None: the clock was not scored)
     detection_rate_over_clock: float | None = None  # detection_rate - the clock's
     false_alarms_per_trial_over_clock: float | None = None  # false_alarms_per_trial - clock's
+    # the stranded-now output (detector.stranded; trials with wheel channels and a rule)
+    stranded_now_trials: int = 0  # trials judged
+    stranded_now_detection_rate: float | None = None  # stranded trials detected within 4 s
+    stranded_now_false_alarms_per_crossing: float | None = None  # outputs / crossing trials
     heights: dict[float, MethodScore] = field(default_factory=dict)
 
     @property
@@ -321,7 +328,19 @@ def _aggregate_one(method: str, wavelet: str, mode: str, scores: Sequence[TrialS
         latency_max_s=_stat(latencies, np.max),
         **_risk_metrics(scores),
         **_margins(scores),
+        **_stranded_now_metrics(scores),
     )
+
+
+def _stranded_now_metrics(scores: Sequence[TrialScore]) -> dict[str, Any]:
+    judged = [s for s in scores if s.stranded_now_hit is not None]
+    stranded = [s.stranded_now_hit for s in judged if s.stranded]
+    crossing = [s.stranded_now_hit for s in judged if not s.stranded]
+    return {
+        "stranded_now_trials": len(judged),
+        "stranded_now_detection_rate": float(np.mean(stranded)) if stranded else None,
+        "stranded_now_false_alarms_per_crossing": float(np.mean(crossing)) if crossing else None,
+    }
 
 
 def _risk_metrics(scores: Sequence[TrialScore]) -> dict[str, Any]:

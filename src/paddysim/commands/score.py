@@ -470,6 +470,12 @@ def _print_table(args: argparse.Namespace, report: Any, params: Any, profile: An
                 f"stranding rule fires: median {_fmt(s.risk_lead_median_s)} s, "
                 f"min {_fmt(s.risk_lead_min_s)} s"
             )
+        if s.stranded_now_trials:
+            print(
+                f"{s.method}: stranded now on {s.stranded_now_trials} trials: detected within "
+                f"4 s of the stranding rule {_fmt(s.stranded_now_detection_rate)}, false "
+                f"alarms per crossing trial {_fmt(s.stranded_now_false_alarms_per_crossing)}"
+            )
     if report.estimation:
         est = summarise(report.estimation)["all"]
         print(
