@@ -245,9 +245,8 @@ def run(args: argparse.Namespace) -> int:
             summary["t_stranded_s"] = _finite(t_stranded)
         print(json.dumps(summary))
     else:
-        _print_human(args, trace, detections, warnings, t_contact_s)
-        if online:
-            print(_describe_stranded(trace, t_stranded))
+        stranded_line = _describe_stranded(trace, t_stranded) if online else None
+        _print_human(args, trace, detections, warnings, t_contact_s, stranded_line)
     return 0
 
 
@@ -261,9 +260,11 @@ def _stranded(profile: Any, trace: ImuTrace) -> float | None:
     return stranded_for_trace(trace, params)
 
 
-def _describe_stranded(trace: ImuTrace, t_stranded: float | None) -> str:
+def _describe_stranded(trace: ImuTrace, t_stranded: float | None) -> str | None:
+    """The human line of the stranded-now output (None without wheel channels: the output
+    of recordings without them is unchanged)."""
     if trace.wheels is None:
-        return "stranded now: not judged (no wheel channels)"
+        return None
     if t_stranded is None:
         return "stranded now: never"
     return f"stranded now: at {t_stranded:.2f} s"
@@ -351,6 +352,7 @@ def _print_human(
     detections: list,
     warnings: list,
     t_contact_s: float | None,
+    stranded_line: str | None = None,
 ) -> None:
     for w in warnings:
         print(f"paddysim: warning: {w}", file=sys.stderr)
@@ -363,6 +365,8 @@ def _print_human(
         print(f"  {_describe(det, args.mode == 'online')}")
     if t_contact_s is not None:
         print(f"ground truth ({TRIAL_METADATA}): contact at {t_contact_s:.2f} s")
+    if stranded_line is not None:
+        print(stranded_line)
     print(_verdict(detections))
 
 
