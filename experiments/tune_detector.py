@@ -28,7 +28,8 @@ looked at once).  Half of the training, validation and test trials use perturbed
 ``--paper-levers`` (issue 20) runs only the paper rule's two levers on the cached training
 and validation trials (:func:`tune_paper_levers`: the guard that follows the cone of
 influence, per-event thresholds), rewrites only the profile's ``paper_filter`` section and
-scores the choice once on the fresh test block ``test_paper_levers`` (src/paddysim/seeds.py).
+scores the choice once on the fresh test block ``paper_levers_test_nominal`` / ``_perturbed``
+(src/paddysim/seeds.py).
 """
 
 from __future__ import annotations
@@ -85,7 +86,7 @@ from paddysim.runner import run_trial
 from paddysim.runup import RUN_UP_BANDS_M, run_up_band
 from paddysim.scene import MODELS_DIR
 from paddysim.scoring import MethodScore, ScoringParams, aggregate, score_trial
-from paddysim.seeds import BLOCK_PERTURBED_OFFSET, seed_range
+from paddysim.seeds import seed_range
 
 ROOT = Path(__file__).resolve().parents[1]
 SEED_RANGES = {
@@ -1323,13 +1324,16 @@ LEVER_ROWS = (
 
 
 def lever_test_specs() -> list[TrialSpec]:
-    """The levers' fresh test block (seed registry ``test_paper_levers``): the test set's
-    height counts, nominal from its first seed, perturbed 5000 later."""
-    block = seed_range("test_paper_levers")
+    """The levers' fresh test block (seed blocks ``paper_levers_test_nominal`` and
+    ``_perturbed``): the test set's height counts from each block's first seed."""
     counts = {0.0: 20, **{float(h): 8 for h in TEST_CONTACT_HEIGHTS_MM}}
-    specs = trial_set(block.first, counts, perturbed=False)
+    blocks = {False: seed_range("paper_levers_test_nominal")}
     if perturbation_available():
-        specs += trial_set(block.first + BLOCK_PERTURBED_OFFSET, counts, perturbed=True)
+        blocks[True] = seed_range("paper_levers_test_perturbed")
+    specs = []
+    for perturbed, block in blocks.items():
+        specs += trial_set(block.first, counts, perturbed=perturbed)
+        assert all(s.seed in block for s in specs if s.perturbed == perturbed)
     assert all(s.seed in seed_range("test") for s in specs)
     return specs
 

@@ -27,15 +27,28 @@ def test_lookup_and_membership() -> None:
     assert all(f"| {r.name} | {r.first}-{r.last} |" in table for r in REGISTRY)
 
 
-def test_blocks_lie_inside_a_range_and_never_overlap() -> None:
-    from paddysim.seeds import BLOCK_PERTURBED_OFFSET, BLOCKS
+def test_blocks_lie_inside_one_range_and_do_not_overlap() -> None:
+    from paddysim.seeds import BLOCKS, blocks_markdown
 
     for b in BLOCKS:
-        inside = [r for r in REGISTRY if r.kind == b.kind and b.first in r and b.last in r]
-        assert inside, b.name
-        twin = (b.first + BLOCK_PERTURBED_OFFSET, b.last + BLOCK_PERTURBED_OFFSET)
-        assert all(s in inside[0] for s in twin), b.name
-    spans = [(b.first + k, b.last + k) for b in BLOCKS for k in (0, BLOCK_PERTURBED_OFFSET)]
-    for (a0, a1), (b0, b1) in itertools.combinations(spans, 2):
-        assert a1 < b0 or b1 < a0, ((a0, a1), (b0, b1))
-    assert seed_range("test_paper_levers").first == 31_500
+        assert b.first <= b.last
+        parents = [r for r in REGISTRY if r.kind == b.kind and b.first in r and b.last in r]
+        assert len(parents) == 1, b.name
+        assert seed_range(b.name) == b
+    for a, b in itertools.combinations(BLOCKS, 2):
+        if a.kind == b.kind:
+            assert a.last < b.first or b.last < a.first, (a.name, b.name)
+    assert all(f"| {b.name} | {b.first}-{b.last} |" in blocks_markdown() for b in BLOCKS)
+    # the wheel round's test block: 100 nominal, 100 perturbed seeds, 5000 apart
+    nominal, perturbed = (
+        seed_range("risk_wheels_test_nominal"),
+        seed_range("risk_wheels_test_perturbed"),
+    )
+    assert perturbed.first - nominal.first == 5000 and nominal.last - nominal.first == 99
+    # the paper levers' test block (issue 20): 60 nominal, 60 perturbed seeds, 5000 apart
+    nominal, perturbed = (
+        seed_range("paper_levers_test_nominal"),
+        seed_range("paper_levers_test_perturbed"),
+    )
+    assert perturbed.first - nominal.first == 5000 and nominal.last - nominal.first == 59
+    assert perturbed.last - perturbed.first == 59

@@ -114,38 +114,48 @@ REGISTRY: tuple[SeedRange, ...] = (
 )
 
 
-#: Blocks inside a range of :data:`REGISTRY` (same kind) that one round or issue uses on
-#: its own; blocks never overlap each other.  A block's ``first``/``last`` cover its nominal
-#: seeds; ``perturbed_offset`` says where its perturbed twin starts (0: none).
+#: Blocks inside a range of :data:`REGISTRY` (same kind, nested in one range) that a round
+#: uses on its own, so a later round can tell which seeds of the range were looked at.
 BLOCKS: tuple[SeedRange, ...] = (
     SeedRange(
-        name="test_round19",
-        first=33_000,
-        last=33_059,
+        name="risk_wheels_test_nominal",
+        first=34_500,
+        last=34_599,
         kind="trial",
-        purpose="the drawn-run-up round's held-out tables (docs/detector.md); perturbed "
-        "38000-38059",
+        purpose="issue 18 wheel round's test block (range test), nominal physics, 40-60 mm: "
+        "the wheel and IMU-only risk models, stranded now, the speed-aided EKF",
     ),
     SeedRange(
-        name="test_paper_levers",
+        name="risk_wheels_test_perturbed",
+        first=39_500,
+        last=39_599,
+        kind="trial",
+        purpose="the same block, perturbed physics (nominal seed + 5000)",
+    ),
+    SeedRange(
+        name="paper_levers_test_nominal",
         first=31_500,
         last=31_559,
         kind="trial",
-        purpose="issue 20: the paper rule's guard and per-event thresholds, scored once; "
-        "perturbed 36500-36559",
+        purpose="issue 20: the paper rule's guard and per-event thresholds, scored once "
+        "(range test), nominal physics, 20 at 0 mm and 8 per height 30-60 mm",
+    ),
+    SeedRange(
+        name="paper_levers_test_perturbed",
+        first=36_500,
+        last=36_559,
+        kind="trial",
+        purpose="the same block, perturbed physics (nominal seed + 5000)",
     ),
 )
-#: Perturbed twins of the blocks: seeds ``first + offset`` .. ``last + offset``.
-BLOCK_PERTURBED_OFFSET = 5_000
 
 
 def seed_range(name: str) -> SeedRange:
-    """The range or block called ``name``; KeyError naming the known ones."""
-    for r in (*REGISTRY, *BLOCKS):
+    """The registry's range called ``name``; KeyError naming the known ranges."""
+    for r in REGISTRY + BLOCKS:
         if r.name == name:
             return r
-    known = ", ".join(r.name for r in (*REGISTRY, *BLOCKS))
-    raise KeyError(f"no seed range {name!r} (known: {known})")
+    raise KeyError(f"no seed range {name!r} (known: {', '.join(r.name for r in REGISTRY)})")
 
 
 def registry_markdown() -> str:
@@ -153,6 +163,13 @@ def registry_markdown() -> str:
     lines = ["| range | seeds | kind | purpose |", "|---|---|---|---|"]
     for r in REGISTRY:
         lines.append(f"| {r.name} | {r.first}-{r.last} | {r.kind} | {r.purpose} |")
-    for r in BLOCKS:
-        lines.append(f"| {r.name} (block) | {r.first}-{r.last} | {r.kind} | {r.purpose} |")
+    return "\n".join(lines)
+
+
+def blocks_markdown() -> str:
+    """The blocks inside the ranges as a Markdown table (docs/risk.md)."""
+    lines = ["| block | seeds | inside range | purpose |", "|---|---|---|---|"]
+    for b in BLOCKS:
+        parent = next(r.name for r in REGISTRY if r.kind == b.kind and b.first in r)
+        lines.append(f"| {b.name} | {b.first}-{b.last} | {parent} | {b.purpose} |")
     return "\n".join(lines)
