@@ -45,3 +45,10 @@ def test_blocks_lie_inside_one_range_and_do_not_overlap() -> None:
         seed_range("risk_wheels_test_perturbed"),
     )
     assert perturbed.first - nominal.first == 5000 and nominal.last - nominal.first == 99
+    # the paper levers' test block (issue 20): 60 nominal, 60 perturbed seeds, 5000 apart
+    nominal, perturbed = (
+        seed_range("paper_levers_test_nominal"),
+        seed_range("paper_levers_test_perturbed"),
+    )
+    assert perturbed.first - nominal.first == 5000 and nominal.last - nominal.first == 59
+    assert perturbed.last - perturbed.first == 59

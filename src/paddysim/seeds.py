@@ -132,6 +132,21 @@ BLOCKS: tuple[SeedRange, ...] = (
         kind="trial",
         purpose="the same block, perturbed physics (nominal seed + 5000)",
     ),
+    SeedRange(
+        name="paper_levers_test_nominal",
+        first=31_500,
+        last=31_559,
+        kind="trial",
+        purpose="issue 20: the paper rule's guard and per-event thresholds, scored once "
+        "(range test), nominal physics, 20 at 0 mm and 8 per height 30-60 mm",
+    ),
+    SeedRange(
+        name="paper_levers_test_perturbed",
+        first=36_500,
+        last=36_559,
+        kind="trial",
+        purpose="the same block, perturbed physics (nominal seed + 5000)",
+    ),
 )
 
 
