@@ -8,7 +8,7 @@
    third training trial at 30-60 mm (median correlation, the grid below).
 2. Score on the test block 34500-34599 / 39500-39599 (trials with contact): per trial
    the Pearson correlation of ``m beta v`` with the true resisting ridge force
-   (:func:`paddysim.estimation.force_quality`), for the gyro-aided EKF of the profile
+   (:func:`paddysim.evaluation.force_quality.force_quality`), for the gyro-aided EKF of the profile
    (no speed row) and the speed-aided one; median per physics.  References beside them:
    a constant force from the true contact while the motor is on (a "contact step" null:
    what knowing only *that* the robot touches gives) and the true force's own causal 1 s
@@ -38,17 +38,18 @@ from detector.fileio import atomic_path
 from detector.model import measurements_from_arrays
 from detector.profiles import PROFILE_DIR, load_profile
 from detector.speed_ekf import SpeedAidParams, estimate_speed_aided
-from paddysim.estimation import force_quality
+from paddysim.evaluation.force_quality import force_quality
 
 OUT_DIR = Path(__file__).resolve().parents[1] / "experiments" / "results" / "speed_ekf"
-MASS_KG = 3.45  # kg, the robot's mass (paddysim.params.RobotParams.mass)
+MASS_KG = 3.45  # kg, the robot's mass (paddysim.physics.params.RobotParams.mass)
 R_SPEED_GRID = (0.01, 0.03)  # m/s, speed-row noise without slip
 SLIP_GAIN_GRID = (0.0, 0.5, 3.0)  # m/s per N m of effort above free running
 HEIGHTS_MM = (30.0, 60.0)  # the issue's range of the force correlation
 
 
 def gt_dict(trial: dict[str, Any]) -> dict[str, np.ndarray]:
-    """The cached ground truth in :func:`paddysim.estimation.resisting_force`'s form."""
+    """The cached ground truth in the form of
+    :func:`paddysim.evaluation.force_quality.resisting_force`."""
     gt = trial["gt"]
     t = np.asarray(gt["t"], dtype=float)
     return {
@@ -100,7 +101,7 @@ def correlation(trial: dict[str, Any], states: np.ndarray) -> tuple[Any, Any]:
 
 def references(trial: dict[str, Any]) -> tuple[float, float]:
     """(contact-step null, 1 s causal moving average of the truth) correlations."""
-    from paddysim.estimation import resisting_force
+    from paddysim.evaluation.force_quality import resisting_force
 
     imu = trial["imu"]
     tf, f = resisting_force(gt_dict(trial))  # type: ignore[misc]

@@ -55,7 +55,7 @@ from detector.risk import (
 )
 from detector.risk_fit import brier, fit_logistic, fit_platt, roc_auc
 from detector.stranded import StrandedParams, first_fire, stranded_statistics
-from paddysim.risk_scoring import stranding_fire_time
+from paddysim.evaluation.risk_scoring import stranding_fire_time
 
 REPO = Path(__file__).resolve().parents[1]
 OUT_DIR = REPO / "experiments" / "results" / "risk_wheels"

@@ -40,8 +40,8 @@ PROFILE = load_profile("paddysim")
 def trials() -> dict[tuple[int, int], object]:
     """Two fresh trials at 40 mm (held-out: none of 20 nominal strands) and two at 60 mm
     (held-out: all strand), fixed 0.30 m run-up, 14 s."""
-    from paddysim.params import TrialConfig
-    from paddysim.runner import run_trial
+    from paddysim.physics.trial_config import TrialConfig
+    from paddysim.trial.run import run_trial
 
     out = {}
     for h_mm in (40, 60):
@@ -131,8 +131,8 @@ def test_stranded_now_on_fresh_trials(trials) -> None:
     strandings must be detected (P(miss both) = 0.11^2 ~ 0.01 at the held-out rate).
     Measured on these seeds: outputs at 9.65 and 9.70 s, 1.95 and 1.85 s after the
     ground-truth stranding; none at 40 mm."""
-    from paddysim.outcome import StrandingWindow  # noqa: F401  (the rule scored against)
-    from paddysim.risk_scoring import stranding_fire_time
+    from paddysim.evaluation.risk_scoring import stranding_fire_time
+    from paddysim.trial.outcome import StrandingWindow  # noqa: F401  (the rule scored against)
 
     params = PROFILE.stranded
     assert params is not None
@@ -183,9 +183,9 @@ MAX_MEAN_SPEED_ERROR = 0.15
 
 
 def test_speed_aided_ekf_on_a_fresh_50_mm_trial() -> None:
-    from paddysim.estimation import force_quality
-    from paddysim.params import TrialConfig
-    from paddysim.runner import run_trial
+    from paddysim.evaluation.force_quality import force_quality
+    from paddysim.physics.trial_config import TrialConfig
+    from paddysim.trial.run import run_trial
 
     r = run_trial(TrialConfig(height_m=0.05, duration_s=12.0, motor_off_s=12.0), FRESH_SEEDS[0])
     imu, gt = r.imu, r.ground_truth
