@@ -8,7 +8,7 @@
    10000-19999, validation 20000-29999, test 30000-39999, this round's seeds
    ``ROUND_OFFSET`` into each range (docs/risk.md).
 2. Run the online collision detector (``--method``, default the best online method) on
-   each trial and keep its hit (``paddysim.evaluation.scoring.match_detections``: the detection
+   each trial and keep its hit (``paddysim.evaluation.metrics.match_detections``: the detection
    closest to the true contact within the scoring's hit window, [-0.25, +1.0] s); the
    risk features are computed at that detection.
 3. Fit an L2 logistic regression on the standardised features of the training trials
@@ -246,7 +246,7 @@ def detections(trial: dict[str, Any], method: str, profile: Any) -> tuple[Detect
 
 def matched(trial: dict[str, Any], dets: tuple[Detection, ...]) -> Detection | None:
     """The hit among ``dets`` (the scorer's rule and default window), or None."""
-    from paddysim.evaluation.scoring import ScoringParams, match_detections
+    from paddysim.evaluation.metrics import ScoringParams, match_detections
 
     hit, _ = match_detections(dets, trial["t_contact_s"], ScoringParams())
     return hit

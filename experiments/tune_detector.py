@@ -78,7 +78,7 @@ from detector.profiles import Profile, load_profile, profile_to_dict, save_profi
 from detector.trace import ImuTrace
 from detector.wavelets import WAVELET_NAMES
 from paddysim import __version__
-from paddysim.evaluation.scoring import MethodScore, ScoringParams, aggregate, score_trial
+from paddysim.evaluation.metrics import MethodScore, ScoringParams, aggregate, score_trial
 from paddysim.physics import ridge as ridge_module
 from paddysim.physics.params import RUN_UP_RANGE_M, Randomization
 from paddysim.physics.runup import RUN_UP_BANDS_M, run_up_band

@@ -297,7 +297,7 @@ def test_workers_score_a_plugin_in_processes_with_the_same_numbers(
 
 def test_workers_need_a_plugin_spec(trials) -> None:
     """The API: a plug-in given only as a loaded factory cannot go to worker processes."""
-    from paddysim.evaluation.scoring import RunSpec, score_files, trial_file
+    from paddysim.evaluation.runs import RunSpec, score_files, trial_file
 
     files = [trial_file(f) for f in trials]
     run = RunSpec(method="mine", mode="online", factory=lambda: None)

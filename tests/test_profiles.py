@@ -23,7 +23,7 @@ from detector.profiles import (
     save_profile,
 )
 from paddysim.cli import main
-from paddysim.evaluation.scoring import ScoringParams, match_detections
+from paddysim.evaluation.metrics import ScoringParams, match_detections
 from paddysim.trial.run import run_trial
 
 

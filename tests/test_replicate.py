@@ -13,7 +13,7 @@ import pytest
 from detector.detect import DecisionParams
 from detector.profiles import load_profile
 from paddysim.cli import main
-from paddysim.evaluation.scoring import RunSpec
+from paddysim.evaluation.runs import RunSpec
 from paddysim.replicate.report import TABLE3_MAJORITY
 from paddysim.replicate.run import (
     EVENTS,

@@ -9,8 +9,8 @@ import numpy as np
 import pytest
 
 from detector.detect import Detection
+from paddysim.evaluation.metrics import ScoringParams, aggregate, score_trial
 from paddysim.evaluation.risk_scoring import brier_score, reliability, roc_auc, stranding_fire_time
-from paddysim.evaluation.scoring import ScoringParams, aggregate, score_trial
 
 W = ScoringParams()
 

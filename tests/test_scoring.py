@@ -12,7 +12,7 @@ from _trial_files import write_synthetic_trial
 from detector.detect import Detection
 from detector.pipeline import DEFAULT_ONLINE_METHOD, METHODS, default_method
 from paddysim.cli import main
-from paddysim.evaluation.scoring import (
+from paddysim.evaluation.metrics import (
     ScoringParams,
     aggregate,
     match_detections,

@@ -6,17 +6,15 @@ import numpy as np
 import pytest
 
 from detector.detect import Detection
-from paddysim.evaluation.scoring import (
+from paddysim.evaluation.limits import Limits, check_limit_value, check_limits
+from paddysim.evaluation.metrics import (
     METRICS,
-    Limits,
     ScoringParams,
     aggregate,
-    check_limit_value,
-    check_limits,
     match_detections,
-    motor_on_time_s,
     score_trial,
 )
+from paddysim.evaluation.runs import motor_on_time_s
 
 W = ScoringParams()  # the default window, [-0.25, +1.0] s
 

@@ -6,7 +6,8 @@ into an exit code: 0 every limit holds, 1 a limit is missed (one ``FAIL:`` line 
 2 bad input.  ``--detector MODULE:FACTORY`` scores a user's own detector
 (:mod:`paddysim.evaluation.plugin`; the scorer stamps its decisions).  Every row carries its margin
 over the clock baseline on the same trials (detection rate and false alarms per trial
-minus the clock's).  The rules live in :mod:`paddysim.evaluation.scoring`; this module parses, runs
+minus the clock's).  The rules live in :mod:`paddysim.evaluation.metrics` and
+:mod:`paddysim.evaluation.limits`; this module parses, runs
 and prints.
 """
 
@@ -27,10 +28,10 @@ from detector.wavelets import DEFAULT_WAVELET, WAVELET_NAMES
 from paddysim.commands._bounds import MAX_WORKERS, bounded_int
 from paddysim.commands._output import check_not_input, check_output
 from paddysim.errors import UsageError
-from paddysim.evaluation.scoring import ScoringParams
+from paddysim.evaluation.metrics import ScoringParams
 
 #: ``--early`` / ``--late`` defaults, s: those of
-#: :class:`paddysim.evaluation.scoring.ScoringParams`.
+#: :class:`paddysim.evaluation.metrics.ScoringParams`.
 _DEFAULT_WINDOW = ScoringParams()
 DEFAULT_EARLY_S = _DEFAULT_WINDOW.early_tolerance_s
 DEFAULT_LATE_S = _DEFAULT_WINDOW.late_tolerance_s
@@ -139,7 +140,7 @@ def _methods(text: str) -> list[str]:
 def _trial_files(inputs: list[Path]) -> list[Any]:
     """The trials of the inputs, each file once (a sweep or file given twice is scored
     once, with a warning)."""
-    from paddysim.evaluation.scoring import TrialFile, trial_file
+    from paddysim.evaluation.runs import TrialFile, trial_file
     from paddysim.sweep.manifest import ManifestError, read_manifest
 
     files: list[TrialFile] = []
@@ -242,8 +243,8 @@ def _protected(inputs: list[Path]) -> list[Path]:
 
 
 def _flag_limits(args: argparse.Namespace) -> Any:
-    """The threshold flags as :class:`paddysim.evaluation.scoring.Limits` (range-checked)."""
-    from paddysim.evaluation.scoring import Limits, check_limit_value
+    """The threshold flags as :class:`paddysim.evaluation.limits.Limits` (range-checked)."""
+    from paddysim.evaluation.limits import Limits, check_limit_value
 
     flags = {
         "min_detection_rate": ("--min-detection-rate", args.min_detection_rate),
@@ -262,7 +263,7 @@ def _flag_limits(args: argparse.Namespace) -> Any:
 
 
 def _window(args: argparse.Namespace, budget: Any) -> Any:
-    from paddysim.evaluation.scoring import ScoringParams
+    from paddysim.evaluation.metrics import ScoringParams
 
     flags = args.early is not None or args.late is not None
     if budget is not None and budget.window is not None:
@@ -280,7 +281,7 @@ def _window(args: argparse.Namespace, budget: Any) -> Any:
 def _runs(args: argparse.Namespace, budget: Any) -> list[Any]:
     """What to score: --method's methods, the budget's tables, then each --detector."""
     from paddysim.evaluation.plugin import PluginError, load_factory
-    from paddysim.evaluation.scoring import RunSpec
+    from paddysim.evaluation.runs import RunSpec
 
     default = default_method(args.mode)  # the same default as paddysim detect
     names = _methods(args.method or default) if args.method or budget is None else []
@@ -322,8 +323,9 @@ def _load_budget(path: Path | None) -> Any:
 def run(args: argparse.Namespace) -> int:
     """Score; print a table (or JSON); apply the limits; return the exit code."""
     from detector.profiles import load_profile
+    from paddysim.evaluation.limits import check_budget, check_limits
     from paddysim.evaluation.plugin import PluginError
-    from paddysim.evaluation.scoring import check_budget, check_limits, score_files
+    from paddysim.evaluation.runs import score_files
 
     for opt, suffix in (("plot", ".png"), ("csv", ".csv")):
         if getattr(args, opt) is not None:
@@ -382,7 +384,7 @@ def run(args: argparse.Namespace) -> int:
 def _write_outputs(args: argparse.Namespace, report: Any) -> None:
     if args.csv is not None:
         from detector.fileio import atomic_path
-        from paddysim.evaluation.scoring import trial_rows
+        from paddysim.evaluation.runs import trial_rows
 
         rows = trial_rows(report.per_trial)
         with atomic_path(args.csv) as tmp, tmp.open("w", newline="") as f:

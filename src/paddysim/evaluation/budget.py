@@ -24,7 +24,7 @@ Layout (every table and key optional except at least one method table)::
 Any unknown key, wrong type or impossible value (a rate outside [0, 1], a negative time
 or count), and a method or height table without a limit (it would always pass), raises
 :class:`BudgetError` with one line naming the key.  The pass/fail rule
-itself is :func:`paddysim.evaluation.scoring.check_budget`.
+itself is :func:`paddysim.evaluation.limits.check_budget`.
 """
 
 from __future__ import annotations
@@ -34,14 +34,14 @@ import os
 from pathlib import Path
 from typing import Any
 
-from paddysim.evaluation.scoring import (
+from paddysim.evaluation.limits import (
     BUDGET_LIMITS,
     Budget,
     Limits,
     MethodBudget,
-    ScoringParams,
     check_limit_value,
 )
+from paddysim.evaluation.metrics import ScoringParams
 from paddysim.physics.params import MAX_RIDGE_HEIGHT_M
 
 try:  # Python >= 3.11
@@ -150,7 +150,7 @@ def parse_budget(
     modes: tuple[str, ...],
     wavelets: tuple[str, ...],
 ) -> Budget:
-    """A :class:`paddysim.evaluation.scoring.Budget` from parsed TOML ``data``.
+    """A :class:`paddysim.evaluation.limits.Budget` from parsed TOML ``data``.
 
     ``methods``: the registered method names; a table named ``MODULE:FACTORY`` (quoted in
     TOML) is a plug-in detector.  ``source`` names the file in errors.

@@ -11,8 +11,8 @@ from matplotlib.axes import Axes
 from matplotlib.figure import Figure
 
 from detector.fileio import atomic_path
+from paddysim.evaluation.metrics import TrialScore
 from paddysim.evaluation.risk_scoring import reliability
-from paddysim.evaluation.scoring import TrialScore
 
 #: Width of one panel and the figure's height, inches; resolution, dots per inch.
 PANEL_WIDTH_IN, HEIGHT_IN, DPI = 5.0, 4.0, 100

@@ -1,7 +1,7 @@
 """How good the stranding-risk estimate is, against the simulator's stranded flag.
 
 Per trial, the risk estimate (``detector.risk``) of the detection that hit the contact
-(see :mod:`paddysim.evaluation.scoring`) gives ``p_stranded`` at ``t_risk_s``; the label is the
+(see :mod:`paddysim.evaluation.metrics`) gives ``p_stranded`` at ``t_risk_s``; the label is the
 trial's ``stranded`` outcome.  Over trials:
 
 * ROC AUC: the probability that a stranded trial gets a higher ``p_stranded`` than a

@@ -12,7 +12,7 @@ from detector.fileio import atomic_path
 from detector.paper_filter import follow_ratio
 from paddysim import __version__
 from paddysim.evaluation.force_quality import summarise
-from paddysim.evaluation.scoring import MethodScore, ScoringParams
+from paddysim.evaluation.metrics import MethodScore, ScoringParams
 from paddysim.paper import PAPER_OUTCOMES, PAPER_TABLE3
 from paddysim.sweep.summary import HeightOutcome, outcome_table
 

@@ -47,7 +47,7 @@ from detector.profiles import Profile
 from detector.trace import ImuTrace
 from detector.wavelets import DEFAULT_WAVELET
 from paddysim.errors import UsageError
-from paddysim.evaluation.scoring import RunSpec, ScoreReport, TrialFile, score_files
+from paddysim.evaluation.runs import RunSpec, ScoreReport, TrialFile, score_files
 from paddysim.paper import PAPER_OUTCOMES, PAPER_TABLE3
 from paddysim.replicate.figures import (
     FIG4_COLUMNS,

@@ -1,0 +1,353 @@
+"""Run detectors on trial files and score them (``paddysim score``, ``replicate``).
+
+Each detector runs on the recorded IMU trace, read back from the MCAP file exactly as a
+real recording would be, and is scored against the trial's ground truth
+(:mod:`paddysim.evaluation.metrics`); :func:`score_files` also runs the clock baseline on
+every trial, for every score's margin over it.  Trials are scored in worker processes
+when asked; a corrupt trial is skipped with a warning.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import functools
+from collections.abc import Callable, Iterable, Mapping, Sequence
+from concurrent.futures import ProcessPoolExecutor
+from dataclasses import asdict, dataclass, replace
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from detector.detect import Detection, run_online
+from detector.io import ReadOptions, read_trace
+from detector.pipeline import CLOCK_METHOD, detect, make_detector
+from detector.profiles import Profile
+from detector.trace import MOTOR_ON_LEVEL
+from detector.wavelets import DEFAULT_WAVELET
+from paddysim.evaluation.force_quality import ForceQuality, force_quality, robot_mass_kg
+from paddysim.evaluation.metrics import (
+    MethodScore,
+    ScoringParams,
+    TrialScore,
+    aggregate,
+    score_trial,
+    stranded_now_hit,
+    with_clock_margin,
+)
+from paddysim.evaluation.plugin import PluginError, cached_factory, run_plugin
+from paddysim.evaluation.risk_scoring import stranding_fire_time
+from paddysim.trial.mcap_file import read_ground_truth, read_trial_metadata
+
+# -- running detectors on trial files ---------------------------------------------------
+
+
+@dataclass(frozen=True, kw_only=True)
+class TrialFile:
+    """A trial recording with its ground truth."""
+
+    trial: str
+    path: Path
+    height_mm: float
+    t_contact_s: float | None
+    stranded: bool | None = None
+
+
+def trial_file(path: str | Path, trial: str | None = None) -> TrialFile:
+    """Read a trial's ground truth from its MCAP metadata (ValueError when absent)."""
+    p = Path(path)
+    meta = read_trial_metadata(p)
+    if "summary" not in meta:
+        raise ValueError(f"{p}: no paddysim.trial metadata (not a simulated trial?)")
+    summary = meta["summary"]
+    return TrialFile(
+        trial=trial or p.stem,
+        path=p,
+        height_mm=float(summary.get("height_mm", float("nan"))),
+        t_contact_s=summary.get("t_contact_s"),
+        stranded=summary.get("stranded"),
+    )
+
+
+@dataclass(frozen=True, kw_only=True)
+class RunSpec:
+    """One detector to score: a registered ``method`` with its wavelet and mode, or a
+    plug-in (see :mod:`paddysim.evaluation.plugin`; then ``method`` is its spec): its ``plugin``
+    spec ``MODULE:FACTORY`` (imported where the trial is scored, so worker processes can
+    run it) and/or an already loaded ``factory``."""
+
+    method: str
+    wavelet: str = DEFAULT_WAVELET
+    mode: str = "offline"
+    factory: Callable[[], Any] | None = None
+    plugin: str | None = None  # "MODULE:FACTORY" of a plug-in
+    name: str | None = None  # the name in the output (default: ``method``)
+
+    @property
+    def key(self) -> str:
+        """The name of this detector in the scores."""
+        return self.name or self.method
+
+    @property
+    def is_plugin(self) -> bool:
+        """Whether this is a plug-in detector (not a registered method)."""
+        return self.factory is not None or self.plugin is not None
+
+    def plugin_factory(self) -> Callable[[], Any]:
+        """The plug-in's factory: the loaded one, else imported (once per process)."""
+        if self.factory is not None:
+            return self.factory
+        assert self.plugin is not None, "not a plug-in"
+        return cached_factory(self.plugin)
+
+
+@dataclass(frozen=True, kw_only=True)
+class ScoreReport:
+    """Everything :func:`score_files` measured.
+
+    Attributes:
+        methods: one aggregate per run spec, in the given order.
+        per_trial: method -> its trial scores.
+        estimation: per trial, the estimated vs true collision force (None: not asked).
+        skipped: one line per trial that could not be scored.
+        n_files: trials given.
+    """
+
+    methods: list[MethodScore]
+    per_trial: dict[str, list[TrialScore]]
+    estimation: list[ForceQuality] | None
+    skipped: list[str]
+    n_files: int
+
+    def by_method(self) -> dict[str, MethodScore]:
+        """Method name -> aggregate."""
+        return {m.method: m for m in self.methods}
+
+
+def motor_on_time_s(motor: np.ndarray | None, dt: float) -> float | None:
+    """Motor-on time of a trace, s (samples with u_m > MOTOR_ON_LEVEL times the interval dt)."""
+    if motor is None:
+        return None
+    return float(np.count_nonzero(np.asarray(motor) > MOTOR_ON_LEVEL) * dt)
+
+
+@dataclass
+class _TrialTruth:
+    """A trial's metadata and ground truth, read once when first needed."""
+
+    path: Path
+    _meta: dict[str, Any] | None = None
+    _gt: dict[str, Any] | None = None
+
+    @property
+    def meta(self) -> dict[str, Any]:
+        if self._meta is None:
+            self._meta = read_trial_metadata(self.path)
+        return self._meta
+
+    @property
+    def gt(self) -> dict[str, Any]:
+        if self._gt is None:
+            self._gt = read_ground_truth(self.path)
+        return self._gt
+
+    def strand_time(self) -> float | None:
+        """When the ground-truth stranding rule first fires, s (None: never)."""
+        par = self.meta.get("parameters", {})
+        on, off = par.get("motor_on_s"), par.get("motor_off_s")
+        if on is None or off is None:
+            return None
+        return stranding_fire_time(self.gt, float(on), float(off))
+
+
+def _estimation(tf: TrialFile, truth: _TrialTruth, result: Any) -> ForceQuality | None:
+    mass = robot_mass_kg(truth.meta)
+    if mass is None or result is None or result.estimates is None:
+        return None
+    return force_quality(
+        trial=tf.trial,
+        height_mm=tf.height_mm,
+        t=result.estimates.t,
+        states=result.estimates.x,
+        mass_kg=mass,
+        gt=truth.gt,
+        had_contact=tf.t_contact_s is not None,
+    )
+
+
+def _risk_fn(profile: Profile | None, trace: Any) -> Callable[[Detection], Any] | None:
+    """Detection -> its stranding-risk estimate (None: no risk model in the profile)."""
+    choose = getattr(profile, "risk_model", None)
+    has_wheels = getattr(trace, "wheels", None) is not None
+    model = choose(has_wheels) if choose is not None else getattr(profile, "risk", None)
+    if model is None:
+        return None
+    from detector.risk import risk_for_trace
+
+    return lambda det: risk_for_trace(trace, (det,), model)[0]
+
+
+def _stranded_now(profile: Profile | None, trace: Any) -> float | bool | None:
+    """The stranded-now time of the profile's rule on ``trace`` (s, None: never); False
+    when not judged (no rule in the profile, or no wheel channels)."""
+    params = getattr(profile, "stranded", None)
+    if params is None or getattr(trace, "wheels", None) is None:
+        return False
+    from detector.stranded import stranded_for_trace
+
+    return stranded_for_trace(trace, params)
+
+
+def clock_detections(trace: Any, profile: Profile | None) -> tuple[Detection, ...]:
+    """The clock baseline's detections on ``trace`` (the profile's delay; online and
+    offline are the same: one alarm ``delay_s`` after motor start)."""
+    return run_online(make_detector(CLOCK_METHOD, profile=profile).online(trace.dt), trace)
+
+
+def _score_one_trial(
+    tf: TrialFile,
+    runs: Sequence[RunSpec],
+    params: ScoringParams,
+    profile: Profile | None,
+    estimation: bool,
+) -> tuple[dict[str, TrialScore], ForceQuality | None]:
+    """Every run spec on one trial; ValueError (not PluginError) = unusable trace."""
+    trace = read_trace(tf.path, "mcap", ReadOptions())
+    truth = _TrialTruth(path=tf.path)
+    risk = _risk_fn(profile, trace)
+    t_now = _stranded_now(profile, trace)
+    judged = t_now is not False
+    t_strand = truth.strand_time() if (risk is not None or judged) and tf.stranded else None
+    common = {"motor_on_s": motor_on_time_s(trace.motor, trace.dt), "stranded": tf.stranded}
+    out: dict[str, TrialScore] = {}
+    first_result = None
+    for run in runs:
+        if run.is_plugin:
+            detections = run_plugin(run.plugin_factory(), trace, spec=run.method, trial=tf.trial)
+        else:
+            result = detect(
+                trace, method=run.method, wavelet=run.wavelet, mode=run.mode, profile=profile
+            )
+            first_result = first_result or result
+            detections = result.detections
+        out[run.key] = score_trial(
+            tf.trial,
+            tf.height_mm,
+            tf.t_contact_s,
+            detections,
+            params,
+            t_strand_s=t_strand,
+            risk=risk if run.mode == "online" else None,
+            **common,
+        )
+    clock = clock_detections(trace, profile)
+    ref = score_trial(tf.trial, tf.height_mm, tf.t_contact_s, clock, params, **common)
+    out = {key: with_clock_margin(s, ref) for key, s in out.items()}
+    if judged:
+        now = None if t_now is False else t_now
+        hit_now = stranded_now_hit(tf.stranded, now, t_strand)
+        out = {
+            key: replace(s, t_stranded_now_s=now, stranded_now_hit=hit_now)
+            for key, s in out.items()
+        }
+    quality = None
+    if estimation:
+        if first_result is None:
+            first_result = detect(trace, method="paper", mode="offline", profile=profile)
+        quality = _estimation(tf, truth, first_result)
+    return out, quality
+
+
+def _score_or_skip(
+    tf: TrialFile,
+    *,
+    runs: Sequence[RunSpec],
+    params: ScoringParams,
+    profile: Profile | None,
+    estimation: bool,
+) -> tuple[dict[str, TrialScore], ForceQuality | None] | str:
+    """:func:`_score_one_trial`, or the reason (text) why the trial cannot be scored."""
+    try:
+        return _score_one_trial(tf, runs, params, profile, estimation)
+    except PluginError:
+        raise
+    except ValueError as exc:  # ReadError is a ValueError; so is the pipeline's refusal
+        return str(exc)
+
+
+def _for_worker(run: RunSpec) -> RunSpec:
+    """``run`` as sent to a worker process: a plug-in by its spec (imported there)."""
+    if not run.is_plugin:
+        return run
+    if run.plugin is None:
+        raise ValueError(
+            f"{run.key}: scoring in worker processes needs the plug-in's MODULE:FACTORY "
+            "spec (RunSpec.plugin), not only a loaded factory"
+        )
+    return replace(run, factory=None)
+
+
+def score_files(
+    files: Iterable[TrialFile],
+    runs: Sequence[RunSpec],
+    *,
+    params: ScoringParams | None = None,
+    profile: Profile | None = None,
+    estimation: bool = True,
+    progress: bool = False,
+    workers: int = 1,
+) -> ScoreReport:
+    """Run each detector of ``runs`` on each trial and score it.
+
+    ``estimation``: also compare the EKF's collision force with the true ridge force
+    (:mod:`paddysim.evaluation.force_quality`; the profile's EKF, as the paper's rule runs it).
+    Unreadable or unusable trials are skipped (one line each in ``skipped``); a plug-in
+    detector that fails raises :class:`paddysim.evaluation.plugin.PluginError`.  ``workers`` > 1
+    scores trials in parallel processes (same results); each worker imports a plug-in by
+    its ``plugin`` spec, so a plug-in run with only a ``factory`` is refused there
+    (ValueError).
+    """
+    p = params if params is not None else ScoringParams()
+    items = list(files)
+    parallel = workers > 1 and len(items) > 1
+    if parallel:
+        runs = [_for_worker(r) for r in runs]
+    per_method: dict[str, list[TrialScore]] = {r.key: [] for r in runs}
+    quality: list[ForceQuality] = []
+    skipped: list[str] = []
+    job = functools.partial(
+        _score_or_skip, runs=runs, params=p, profile=profile, estimation=estimation
+    )
+    with contextlib.ExitStack() as stack:
+        if parallel:
+            pool = stack.enter_context(ProcessPoolExecutor(min(workers, len(items))))
+            stack.callback(pool.shutdown, wait=True, cancel_futures=True)  # first error: stop
+            results: Iterable[Any] = pool.map(job, items)
+        else:
+            results = map(job, items)
+        if progress:
+            from tqdm import tqdm
+
+            results = tqdm(results, total=len(items), desc="scoring", unit="trial", leave=False)
+        for tf, outcome in zip(items, results, strict=True):
+            if isinstance(outcome, str):
+                skipped.append(f"{tf.trial}: {outcome}")
+                continue
+            scores, q = outcome
+            for method, s in scores.items():
+                per_method[method].append(s)
+            if q is not None:
+                quality.append(q)
+    aggregates = [aggregate(r.key, r.wavelet, r.mode, per_method[r.key]) for r in runs]
+    return ScoreReport(
+        methods=aggregates,
+        per_trial=per_method,
+        estimation=quality if estimation else None,
+        skipped=skipped,
+        n_files=len(items),
+    )
+
+
+def trial_rows(per_trial: Mapping[str, Sequence[TrialScore]]) -> list[dict[str, Any]]:
+    """Flat rows (method + every TrialScore field) for a CSV file."""
+    return [{"method": m, **asdict(s)} for m, scores in per_trial.items() for s in scores]
