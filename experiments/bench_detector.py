@@ -93,7 +93,7 @@ def bench_pipeline(rng: np.random.Generator) -> None:
                 f"pipeline offline, paper, {wavelet:6s}, gyro={use_gyro!s:5s}, "
                 f"18 s trace ({trace.n} samples): {t * 1e3:6.1f} ms"
             )
-    from detector.detect import PaperDetector
+    from detector.paper_rule import PaperDetector
 
     det = PaperDetector(use_gyro=True).online(trace.dt)
     per = np.empty(trace.n)

@@ -21,7 +21,7 @@ from pathlib import Path
 import numpy as np
 from matplotlib.figure import Figure
 
-from detector.detect import band_powers
+from detector.band_power import band_powers
 from detector.fileio import atomic_path
 from detector.paper_filter import follow_ratio
 from detector.pipeline import detect

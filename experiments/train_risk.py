@@ -41,7 +41,7 @@ from typing import Any
 import numpy as np
 from tqdm import tqdm
 
-from detector.detect import Detection, run_online
+from detector.decision import Detection, run_online
 from detector.fileio import atomic_path
 from detector.pipeline import DEFAULT_ONLINE_METHOD, make_detector
 from detector.profiles import PROFILE_DIR, load_profile

@@ -51,6 +51,7 @@ import numpy as np
 from scipy.signal import find_peaks
 from tqdm import tqdm
 
+from detector.band_power import band_powers
 from detector.baselines import (
     AccelThresholdParams,
     BetaThresholdParams,
@@ -58,21 +59,14 @@ from detector.baselines import (
     CusumParams,
     motor_start_s,
 )
-from detector.detect import (
-    TIMING_FEATURES,
-    DecisionParams,
-    Detection,
-    apply_rule,
-    band_powers,
-    collision_time,
-    run_filter,
-)
+from detector.decision import TIMING_FEATURES, DecisionParams, Detection
 from detector.features import WindowFeatures, feature_names
 from detector.fileio import atomic_path
 from detector.identify import DEFAULT_FIT, identify
 from detector.logistic import AlarmLogic, LogisticParams, fit_logistic, probability
 from detector.model import ModelParams
 from detector.paper_filter import FOLLOW_CRITERION, FollowCriterion, PaperFilter, follow_ratio
+from detector.paper_rule import apply_rule, collision_time, run_filter
 from detector.pipeline import METHODS, RULE_METHODS, detect
 from detector.profiles import Profile, load_profile, profile_to_dict, save_profile
 from detector.trace import ImuTrace

@@ -23,7 +23,7 @@ from detector.baselines import (
     CusumDetector,
     motor_start_s,
 )
-from detector.detect import Detector, OnlineDetecting, run_online
+from detector.decision import Detector, OnlineDetecting, run_online
 from detector.pipeline import detect
 from detector.profiles import load_profile
 

@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 from _synthetic import collision_trace
-from detector.detect import run_online
+from detector.decision import run_online
 from detector.features import FeatureParams, WindowFeatures, feature_names, lobe_period
 from detector.logistic import (
     AlarmLogic,

@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 
 from _synthetic import collision_trace
-from detector.detect import run_online
+from detector.decision import run_online
 from detector.paper_filter import (
     FOLLOW_CRITERION,
     SIMULATED_PAPER_FILTER_MODEL,

@@ -1,4 +1,4 @@
-"""Issue 20's two levers on the paper's rule (detector.detect): the guard that follows the
+"""Issue 20's two levers on the paper's rule (detector.paper_rule): the guard that follows the
 cone of influence of the motor edges, and per-event thresholds.
 
 Synthetic series at 20 Hz (the rule's inputs directly, no EKF): motor on 3-20 s of a
@@ -14,14 +14,9 @@ from dataclasses import replace
 import numpy as np
 import pytest
 
-from detector.detect import (
-    DecisionParams,
-    OnlineDetector,
-    apply_rule,
-    band_powers,
-    detect_offline,
-    edge_distance,
-)
+from detector.band_power import band_powers
+from detector.decision import DecisionParams, edge_distance
+from detector.paper_rule import OnlineDetector, apply_rule, detect_offline
 from detector.profiles import ProfileError, profile_from_dict
 from detector.wavelets import get_wavelet
 

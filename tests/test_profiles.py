@@ -13,7 +13,7 @@ import pytest
 from scipy.stats import binom, poisson
 
 from _synthetic import collision_trace
-from detector.detect import run_online
+from detector.decision import run_online
 from detector.pipeline import detect, make_detector
 from detector.profiles import (
     Profile,

@@ -237,7 +237,7 @@ def test_every_format_gives_the_same_detector_result(tmp_path, method):
 
 
 def test_every_format_gives_the_same_paper_detector_result(tmp_path):
-    from detector.detect import PaperDetector
+    from detector.paper_rule import PaperDetector
 
     traces = read_all_formats(tmp_path, quantised_collision_trace())
     results = {name: PaperDetector().detect(tr) for name, tr in traces.items()}

@@ -10,7 +10,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from detector.detect import DecisionParams
+from detector.decision import DecisionParams
 from detector.profiles import load_profile
 from paddysim.cli import main
 from paddysim.evaluation.runs import RunSpec

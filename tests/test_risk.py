@@ -8,7 +8,7 @@ from dataclasses import replace
 import numpy as np
 import pytest
 
-from detector.detect import Detection
+from detector.decision import Detection
 from detector.profiles import Profile, load_profile, profile_from_dict, profile_to_dict
 from detector.risk import (
     FEATURE_NAMES,
@@ -241,7 +241,7 @@ MIN_SEPARATION = 0.05
 
 def test_fresh_mujoco_trials_separate_40_from_60_mm() -> None:
     """Default-run: the shipped profile's detector + risk model on fresh simulated trials."""
-    from detector.detect import run_online
+    from detector.decision import run_online
     from detector.pipeline import DEFAULT_ONLINE_METHOD, make_detector
     from paddysim.physics.trial_config import TrialConfig
     from paddysim.trial.run import run_trial

@@ -8,7 +8,7 @@ import json
 import numpy as np
 import pytest
 
-from detector.detect import Detection
+from detector.decision import Detection
 from paddysim.evaluation.metrics import ScoringParams, aggregate, score_trial
 from paddysim.evaluation.risk_scoring import brier_score, reliability, roc_auc, stranding_fire_time
 

@@ -10,7 +10,7 @@ from dataclasses import replace
 import numpy as np
 import pytest
 
-from detector.detect import Detection
+from detector.decision import Detection
 from detector.ekf import estimate
 from detector.model import IV, measurements_from_arrays
 from detector.profiles import ProfileError, load_profile, profile_from_dict, profile_to_dict
@@ -57,7 +57,7 @@ def test_fresh_seeds_are_default_run_seeds() -> None:
 
 
 def _dets(imu) -> tuple[Detection, ...]:
-    from detector.detect import run_online
+    from detector.decision import run_online
     from detector.pipeline import DEFAULT_ONLINE_METHOD, make_detector
 
     return run_online(make_detector(DEFAULT_ONLINE_METHOD, profile=PROFILE).online(imu.dt), imu)

@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 
 from _trial_files import write_synthetic_trial
-from detector.detect import Detection
+from detector.decision import Detection
 from detector.pipeline import DEFAULT_ONLINE_METHOD, METHODS, default_method
 from paddysim.cli import main
 from paddysim.evaluation.metrics import (

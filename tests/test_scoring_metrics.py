@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from detector.detect import Detection
+from detector.decision import Detection
 from paddysim.evaluation.limits import Limits, check_limit_value, check_limits
 from paddysim.evaluation.metrics import (
     METRICS,

@@ -211,7 +211,7 @@ def test_missing_pyserial_is_a_one_line_usage_error(monkeypatch, capsys):
 def test_run_stream_gates_the_motor_and_reports_as_decided():
     from types import SimpleNamespace
 
-    from detector.detect import Detection
+    from detector.decision import Detection
     from detector.io.checks import motor_from_times
     from detector.io.streaming import run_stream
 

@@ -26,17 +26,11 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from detector.detect import (
-    Detection,
-    DetectionResult,
-    OnlineDetecting,
-    band_powers,
-    run_filter,
-    run_online,
-    standard_series,
-)
-from detector.ekf import EkfConfig, EkfState, initial_state, step
+from detector.band_power import band_powers
+from detector.decision import Detection, DetectionResult, OnlineDetecting, run_online
+from detector.ekf import EkfConfig, EkfState, Estimates, initial_state, step
 from detector.model import IBETA, FloatArray, ModelParams, measurements_from_arrays
+from detector.paper_rule import run_filter, standard_series
 from detector.trace import MOTOR_ON_LEVEL, ImuTrace
 from detector.wavelets import DEFAULT_WAVELET
 
@@ -164,14 +158,39 @@ class _MotorClock:
         self._t_last_alarm = t
 
 
+@dataclass(frozen=True)
+class _Posterior:
+    """The parts of an EKF state the baselines read: posterior x, innovation y, its S."""
+
+    x: FloatArray
+    innovation: FloatArray | None
+    S: FloatArray | None
+
+
 class _EkfFeed:
-    """The EKF run sample by sample (shared by the EKF-based baselines)."""
+    """The EKF run sample by sample (shared by the EKF-based baselines).
 
-    def __init__(self, dt: float, model: ModelParams, use_gyro: bool) -> None:
+    Given the whole trace's batch estimates (``replay``: :func:`detector.ekf.estimate`, whose
+    arithmetic is :func:`detector.ekf.step`'s), it hands them out sample by sample instead
+    of running the filter again: offline detection runs the EKF once.
+    """
+
+    def __init__(
+        self, dt: float, model: ModelParams, use_gyro: bool, replay: Estimates | None = None
+    ) -> None:
         self.use_gyro = use_gyro
-        self.state: EkfState = initial_state(EkfConfig(params=model, dt=dt, use_gyro=use_gyro))
+        self._replay = replay
+        self._k = 0
+        self.state: EkfState | _Posterior = initial_state(
+            EkfConfig(params=model, dt=dt, use_gyro=use_gyro)
+        )
 
-    def push(self, accel: FloatArray, gyro: FloatArray, u_m: float) -> EkfState:
+    def push(self, accel: FloatArray, gyro: FloatArray, u_m: float) -> EkfState | _Posterior:
+        if self._replay is not None:
+            est, k = self._replay, self._k
+            self._k += 1
+            self.state = _Posterior(x=est.x[k], innovation=est.innovations[k], S=est.S[k])
+            return self.state
         y = measurements_from_arrays(
             np.asarray(accel, dtype=float)[None, :],
             np.asarray(gyro, dtype=float)[None, :],
@@ -219,10 +238,15 @@ class OnlineBetaThreshold:
     """
 
     def __init__(
-        self, dt: float, params: BetaThresholdParams, model: ModelParams, use_gyro: bool
+        self,
+        dt: float,
+        params: BetaThresholdParams,
+        model: ModelParams,
+        use_gyro: bool,
+        replay: Estimates | None = None,
     ) -> None:
         self.params = params
-        self._feed = _EkfFeed(dt, model, use_gyro)
+        self._feed = _EkfFeed(dt, model, use_gyro, replay)
         self._clock = _MotorClock(params.guard_s, params.refractory_s)
         self._beta: deque[float] = deque(maxlen=max(1, round(params.smooth_s / dt)))
         self._t_below = 0.0  # last time the smoothed beta was below half the threshold
@@ -247,9 +271,16 @@ class OnlineBetaThreshold:
 class OnlineCusum:
     """Causal one-sided CUSUM on the normalised X' innovation; see :class:`CusumParams`."""
 
-    def __init__(self, dt: float, params: CusumParams, model: ModelParams, use_gyro: bool) -> None:
+    def __init__(
+        self,
+        dt: float,
+        params: CusumParams,
+        model: ModelParams,
+        use_gyro: bool,
+        replay: Estimates | None = None,
+    ) -> None:
         self.params = params
-        self._feed = _EkfFeed(dt, model, use_gyro)
+        self._feed = _EkfFeed(dt, model, use_gyro, replay)
         self._clock = _MotorClock(params.guard_s, params.refractory_s)
         self._g = 0.0
         self._t_zero = 0.0  # last time the statistic was zero: the change-time estimate
@@ -296,9 +327,16 @@ class OnlineClock:
 
 
 class CausalDetectorBase:
-    """Offline = the online detector run over the whole trace, plus standard series."""
+    """Offline = the online detector run over the whole trace, plus standard series.
+
+    Causal: its offline detections are its online ones (``causal``), so
+    :func:`detector.pipeline.detect` in online mode does not run it a second time; and an
+    EKF-based one replays the offline EKF's estimates instead of filtering again.
+    """
 
     name = ""
+    #: offline detections = online detections (the decision is causal)
+    causal = True
 
     def __init__(self, *, model: ModelParams | None, wavelet: str, use_gyro: bool) -> None:
         self.model = model if model is not None else ModelParams()
@@ -309,10 +347,15 @@ class CausalDetectorBase:
         """A fresh causal detector (each subclass returns its own)."""
         raise NotImplementedError
 
+    def replaying(self, dt: float, estimates: Estimates) -> OnlineDetecting:
+        """A fresh causal detector fed ``estimates`` (the trace's batch EKF) instead of
+        running its own filter; the same detections as :meth:`online` on that trace."""
+        return self.online(dt)
+
     def detect(self, trace: ImuTrace) -> DetectionResult:
         """Offline detection (decision times are the alarm times: the rule is causal)."""
         est = run_filter(trace, self.model, use_gyro=self.use_gyro)
-        dets = run_online(self.online(trace.dt), trace)
+        dets = run_online(self.replaying(trace.dt, est), trace)
         powers = band_powers(est.a_x, est.beta, trace.dt, wavelet=self.wavelet)
         return DetectionResult(
             method=self.name,
@@ -365,6 +408,10 @@ class BetaThresholdDetector(CausalDetectorBase):
         """A fresh causal detector."""
         return OnlineBetaThreshold(dt, self.params, self.model, self.use_gyro)
 
+    def replaying(self, dt: float, estimates: Estimates) -> OnlineBetaThreshold:
+        """A fresh causal detector on the batch EKF's estimates."""
+        return OnlineBetaThreshold(dt, self.params, self.model, self.use_gyro, estimates)
+
 
 class CusumDetector(CausalDetectorBase):
     """CUSUM on the EKF's normalised X' innovations."""
@@ -385,6 +432,10 @@ class CusumDetector(CausalDetectorBase):
     def online(self, dt: float) -> OnlineCusum:
         """A fresh causal detector."""
         return OnlineCusum(dt, self.params, self.model, self.use_gyro)
+
+    def replaying(self, dt: float, estimates: Estimates) -> OnlineCusum:
+        """A fresh causal detector on the batch EKF's estimates."""
+        return OnlineCusum(dt, self.params, self.model, self.use_gyro, estimates)
 
 
 class ClockDetector(CausalDetectorBase):

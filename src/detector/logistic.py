@@ -30,7 +30,7 @@ from scipy.optimize import minimize
 from scipy.special import expit
 
 from detector.baselines import CausalDetectorBase, check_ranges
-from detector.detect import Detection
+from detector.decision import Detection
 from detector.features import FeatureParams, WindowFeatures, feature_names
 from detector.model import FloatArray, ModelParams
 from detector.trace import MOTOR_ON_LEVEL

@@ -22,7 +22,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike
 
-from detector.detect import DecisionParams
+from detector.decision import DecisionParams
 from detector.model import ModelParams
 from detector.wavelets import WAVELET_NAMES
 

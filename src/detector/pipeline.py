@@ -27,17 +27,11 @@ from detector.baselines import (
     ClockDetector,
     CusumDetector,
 )
-from detector.detect import (
-    DecisionParams,
-    DetectionResult,
-    Detector,
-    PaperDetector,
-    motor_edges,
-    run_online,
-)
+from detector.decision import DecisionParams, DetectionResult, Detector, motor_edges, run_online
 from detector.logistic import LogisticDetector
 from detector.model import ModelParams
 from detector.paper_filter import PaperFilter
+from detector.paper_rule import PaperDetector
 from detector.profiles import Profile
 from detector.sensor import IMU_RATE_HZ
 from detector.trace import MOTOR_ON_LEVEL, ImuTrace
@@ -207,9 +201,9 @@ def detect(
     warnings = _check_trace(trace)
     if decision is not None and method not in RULE_METHODS:
         warnings.append(f"decision parameters apply to the paper's rule only, not to {method}")
-    offline = det.detect(trace)
-    if mode == "offline":
-        detections = offline.detections
+    offline = det.detect(trace)  # the estimates and series, computed once
+    if mode == "offline" or getattr(det, "causal", False):
+        detections = offline.detections  # a causal detector's offline run is its online one
     else:
         detections = run_online(det.online(trace.dt), trace)
     return DetectionResult(

@@ -51,7 +51,7 @@ from typing import Any
 
 import numpy as np
 
-from detector.detect import Detection
+from detector.decision import Detection
 from detector.model import FloatArray
 from detector.trace import ImuTrace
 

@@ -17,7 +17,7 @@ from typing import Any
 
 import numpy as np
 
-from detector.detect import Detection, OnlineDetecting
+from detector.decision import Detection, OnlineDetecting
 from detector.io.checks import motor_from_times
 from detector.trace import FloatArray, ImuTrace
 

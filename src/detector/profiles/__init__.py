@@ -36,7 +36,7 @@ from detector.baselines import (
     ClockParams,
     CusumParams,
 )
-from detector.detect import DecisionParams
+from detector.decision import DecisionParams
 from detector.features import FeatureParams
 from detector.fileio import atomic_path
 from detector.logistic import LogisticParams

@@ -1,6 +1,6 @@
 """The env's optional detector features: online detectors fed sample by sample.
 
-:class:`DetectorFeatures` wraps one :class:`detector.detect.OnlineDetector` (the paper's
+:class:`DetectorFeatures` wraps one :class:`detector.paper_rule.OnlineDetector` (the paper's
 rule) and turns its state after each sample into observation rows 0-4 of the features
 (EKF a_x_hat and beta_hat, the detector's own newest band powers, the latched detection
 flag).  The band powers are the ones the detector computed for its rule
@@ -20,8 +20,8 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from detector.detect import OnlineDetector
 from detector.model import IAX, IBETA
+from detector.paper_rule import OnlineDetector
 
 FloatArray = NDArray[np.float64]
 

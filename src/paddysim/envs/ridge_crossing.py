@@ -219,7 +219,7 @@ class RidgeCrossingEnv(gym.Env[FloatArray, FloatArray]):
     | 14  | collision detected by the paper's rule (*)    | 0       | 1      | -     |
     | 15  | stranding risk p_stranded, -1: none yet (*)   | -1      | 1      | -     |
 
-    (*) only with ``detector_features=True``: :class:`detector.detect.OnlineDetector`
+    (*) only with ``detector_features=True``: :class:`detector.paper_rule.OnlineDetector`
     (``detector_wavelet``) fed every sample from the simulator's reset on, with the mean
     wheel command as its motor input u_m.  (**) scale-averaged wavelet power (T&C eq. 24)
     over the detector's sliding window, dB re the window's variance; the newest sample is

@@ -34,7 +34,7 @@ from typing import Any
 
 import numpy as np
 
-from detector.detect import Detection
+from detector.decision import Detection
 from paddysim.evaluation.risk_scoring import brier_score, roc_auc
 
 SECONDS_PER_MINUTE = 60.0

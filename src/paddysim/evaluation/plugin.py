@@ -38,7 +38,7 @@ import sys
 from collections.abc import Callable, Iterable, Iterator, Mapping
 from typing import Any
 
-from detector.detect import Detection
+from detector.decision import Detection
 from detector.trace import ImuTrace
 from paddysim.evaluation.plugin_wheels import wheel_keyword
 

@@ -19,7 +19,7 @@ from typing import Any
 
 import numpy as np
 
-from detector.detect import Detection, run_online
+from detector.decision import Detection, run_online
 from detector.io import ReadOptions, read_trace
 from detector.pipeline import CLOCK_METHOD, detect, make_detector
 from detector.profiles import Profile

@@ -17,7 +17,7 @@ from pathlib import Path
 import numpy as np
 from matplotlib.figure import Figure
 
-from detector.detect import motor_edges
+from detector.decision import motor_edges
 from detector.fileio import atomic_path
 from detector.trace import MOTOR_ON_LEVEL, ImuTrace
 

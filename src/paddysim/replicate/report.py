@@ -7,7 +7,7 @@ import math
 from collections.abc import Sequence
 from typing import Any
 
-from detector.detect import DecisionParams
+from detector.decision import DecisionParams
 from detector.fileio import atomic_path
 from detector.paper_filter import follow_ratio
 from paddysim import __version__

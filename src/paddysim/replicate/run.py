@@ -40,7 +40,7 @@ from typing import Any
 import numpy as np
 from scipy.signal import find_peaks
 
-from detector.detect import DecisionParams, DetectionResult
+from detector.decision import DecisionParams, DetectionResult
 from detector.fileio import atomic_path, new_directory
 from detector.io import ReadOptions, read_trace
 from detector.profiles import Profile
