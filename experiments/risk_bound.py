@@ -41,7 +41,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 
 from detector.fileio import atomic_path
 from detector.risk import RiskFeatureParams, risk_features
-from detector.risk_fit import brier, fit_logistic, roc_auc
+from detector.stats import brier, fit_logistic, roc_auc
 from train_risk import DEFAULT_CACHE, run_trials, trial_jobs
 
 REPO = Path(__file__).resolve().parents[1]

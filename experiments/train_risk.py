@@ -46,7 +46,7 @@ from detector.fileio import atomic_path
 from detector.pipeline import DEFAULT_ONLINE_METHOD, make_detector
 from detector.profiles import PROFILE_DIR, load_profile
 from detector.risk import FEATURE_NAMES, RiskFeatureParams, RiskModel, risk_for_trace
-from detector.risk_fit import brier, fit_logistic, fit_platt, reliability, roc_auc
+from detector.stats import brier, fit_logistic, fit_platt, reliability, roc_auc
 from detector.trace import ImuTrace
 from paddysim.physics.runup import RUN_UP_BANDS_M
 from paddysim.seeds import seed_range

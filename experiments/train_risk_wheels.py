@@ -53,7 +53,7 @@ from detector.risk import (
     RiskModel,
     risk_for_trace,
 )
-from detector.risk_fit import brier, fit_logistic, fit_platt, roc_auc
+from detector.stats import brier, fit_logistic, fit_platt, roc_auc
 from detector.stranded import StrandedParams, first_fire, stranded_statistics
 from paddysim.evaluation.risk_scoring import stranding_fire_time
 

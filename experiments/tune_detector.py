@@ -63,7 +63,7 @@ from detector.decision import TIMING_FEATURES, DecisionParams, Detection
 from detector.features import WindowFeatures, feature_names
 from detector.fileio import atomic_path
 from detector.identify import DEFAULT_FIT, identify
-from detector.logistic import AlarmLogic, LogisticParams, fit_logistic, probability
+from detector.logistic import AlarmLogic, LogisticParams, fit_standardised_logistic, probability
 from detector.model import ModelParams
 from detector.paper_filter import FOLLOW_CRITERION, FollowCriterion, PaperFilter, follow_ratio
 from detector.paper_rule import apply_rule, collision_time, run_filter
@@ -922,7 +922,7 @@ def tune_logistic(
     keep = Y >= 0
     best, best_obj, record = None, -np.inf, {}
     for l2 in (1e-4, 1e-3, 1e-2):
-        mean, std, w, b = fit_logistic(X[keep], Y[keep], l2=l2)
+        mean, std, w, b = fit_standardised_logistic(X[keep], Y[keep], l2=l2)
         base = LogisticParams(
             feature_names=names,
             mean=tuple(mean.tolist()),

@@ -15,7 +15,7 @@ from detector.logistic import (
     LogisticDetector,
     LogisticParams,
     OnlineLogistic,
-    fit_logistic,
+    fit_standardised_logistic,
     probability,
 )
 from detector.pipeline import DEFAULT_ONLINE_METHOD, METHODS, detect
@@ -85,7 +85,7 @@ def test_fit_logistic_separates_and_gives_probabilities() -> None:
     rng = np.random.default_rng(3)
     x = rng.standard_normal((400, 2))
     y = (x[:, 0] - 0.5 * x[:, 1] > 0.0).astype(float)
-    mean, std, w, b = fit_logistic(x, y, l2=1e-3)
+    mean, std, w, b = fit_standardised_logistic(x, y, l2=1e-3)
     assert w[0] > 0.0 > w[1]
     params = LogisticParams(
         feature_names=("a", "b"), mean=tuple(mean), std=tuple(std), weights=tuple(w), bias=b
@@ -141,7 +141,7 @@ def _synthetic_detector() -> LogisticDetector:
             if f is not None and (t < 5.75 or 6.15 <= t <= 7.0):
                 rows.append(f)
                 labels.append(float(t >= 6.15))
-    mean, std, w, b = fit_logistic(np.array(rows), np.array(labels), l2=1e-3)
+    mean, std, w, b = fit_standardised_logistic(np.array(rows), np.array(labels), l2=1e-3)
     params = LogisticParams(
         feature_names=feature_names(fp),
         mean=tuple(mean),

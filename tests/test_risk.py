@@ -1,4 +1,4 @@
-"""Tests of the stranding-risk estimator (detector.risk, detector.risk_fit)."""
+"""Tests of the stranding-risk estimator (detector.risk, detector.stats)."""
 
 from __future__ import annotations
 
@@ -18,7 +18,7 @@ from detector.risk import (
     risk_features,
     risk_for_trace,
 )
-from detector.risk_fit import brier, fit_logistic, fit_platt, reliability, roc_auc
+from detector.stats import brier, fit_logistic, fit_platt, reliability, roc_auc
 from detector.trace import ImuTrace
 
 G = 9.80665  # m/s^2

@@ -14,7 +14,7 @@ alarm time minus ``lag_s`` (the median decision latency on the training trials).
 an alarm the detector re-arms only once p has stayed below ``p_off`` for ``rearm_s``
 (or the motor was switched off): a robot resting against the ridge is one collision.
 
-The weights are fitted by :func:`fit_logistic` (L2-regularised maximum likelihood,
+The weights are fitted by :func:`fit_standardised_logistic` (L2-regularised maximum likelihood,
 ``scipy.optimize.minimize``) on simulated training trials (``experiments/tune_detector.py``);
 the shipped values live in the detector profile.  Strictly causal: each decision uses
 samples up to the current one only.
@@ -73,10 +73,15 @@ class LogisticParams:
             raise ValueError("LogisticParams.std must be finite and > 0")
 
 
-def fit_logistic(
+def fit_standardised_logistic(
     features: FloatArray, labels: FloatArray, *, l2: float = 1e-2
 ) -> tuple[FloatArray, FloatArray, FloatArray, float]:
     """L2-regularised logistic regression on standardised features.
+
+    L2 convention: it minimises the *mean* log-loss plus ``l2 |w|^2`` (the profile's
+    logistic ``l2`` is in this convention); the toolkit's :func:`detector.stats.fit_logistic`
+    minimises the summed log-loss plus ``l2 / 2 |w|^2`` and is kept apart on purpose (the
+    reason in :mod:`detector.stats`).
 
     Args:
         features: (n, d) feature rows (SI units of :mod:`detector.features`).

@@ -17,12 +17,13 @@ trial's ``stranded`` outcome.  Over trials:
 
 from __future__ import annotations
 
+import math
 from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
-from scipy.stats import mannwhitneyu
 
+from detector import stats
 from detector.trace import FloatArray
 from paddysim.trial.outcome import OutcomeParams, StrandingWindow
 
@@ -58,23 +59,22 @@ def stranding_fire_time(
     return None
 
 
+def _finite_or_none(value: float) -> float | None:
+    return value if math.isfinite(value) else None
+
+
 def roc_auc(labels: Sequence[bool], scores: Sequence[float]) -> float | None:
-    """ROC AUC of ``scores`` for ``labels`` (None without both classes)."""
-    y = np.asarray(labels, dtype=bool)
-    s = np.asarray(scores, dtype=float)
-    pos, neg = s[y], s[~y]
-    if pos.size == 0 or neg.size == 0:
-        return None
-    u = mannwhitneyu(pos, neg, alternative="two-sided").statistic
-    return float(u / (pos.size * neg.size))
+    """ROC AUC of ``scores`` for ``labels`` (:func:`detector.stats.roc_auc`; None without
+    both classes)."""
+    y = np.asarray(labels, dtype=float)
+    return _finite_or_none(stats.roc_auc(y, np.asarray(scores, dtype=float)))
 
 
 def brier_score(labels: Sequence[bool], probabilities: Sequence[float]) -> float | None:
-    """Mean squared difference between probabilities and 0/1 outcomes (None if empty)."""
-    if len(labels) == 0:
-        return None
+    """Mean squared difference between probabilities and 0/1 outcomes
+    (:func:`detector.stats.brier`; None if empty)."""
     y = np.asarray(labels, dtype=float)
-    return float(np.mean((np.asarray(probabilities, dtype=float) - y) ** 2))
+    return _finite_or_none(stats.brier(y, np.asarray(probabilities, dtype=float)))
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -91,22 +91,18 @@ class ReliabilityBin:
 def reliability(
     labels: Sequence[bool], probabilities: Sequence[float], bins: int = RELIABILITY_BINS
 ) -> list[ReliabilityBin]:
-    """Equal-width bins of ``probabilities`` with the observed frequency of ``labels``."""
-    y = np.asarray(labels, dtype=float)
-    p = np.asarray(probabilities, dtype=float)
-    edges = np.linspace(0.0, 1.0, bins + 1)
-    idx = np.clip(np.digitize(p, edges[1:-1]), 0, bins - 1)
-    out = []
-    for b in range(bins):
-        sel = idx == b
-        n = int(sel.sum())
-        out.append(
-            ReliabilityBin(
-                lo=float(edges[b]),
-                hi=float(edges[b + 1]),
-                n=n,
-                mean_p=float(p[sel].mean()) if n else None,
-                observed=float(y[sel].mean()) if n else None,
-            )
+    """Equal-width bins of ``probabilities`` with the observed frequency of ``labels``
+    (:func:`detector.stats.reliability`, one bin per row)."""
+    rb = stats.reliability(
+        np.asarray(labels, dtype=float), np.asarray(probabilities, dtype=float), bins=bins
+    )
+    return [
+        ReliabilityBin(
+            lo=float(rb.edges[b]),
+            hi=float(rb.edges[b + 1]),
+            n=int(rb.count[b]),
+            mean_p=float(rb.mean_p[b]) if rb.count[b] else None,
+            observed=float(rb.frequency[b]) if rb.count[b] else None,
         )
-    return out
+        for b in range(bins)
+    ]

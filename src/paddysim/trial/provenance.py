@@ -21,12 +21,19 @@ import hashlib
 import inspect
 import json
 import os
-from dataclasses import asdict, dataclass, replace
+from dataclasses import asdict, dataclass
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
-from detector.profiles import Profile, load_profile, save_profile
+from detector.profiles import (
+    Profile,
+    load_profile,
+    profile_from_dict,
+    profile_to_dict,
+    save_profile,
+)
 from paddysim.physics import ridge as ridge_module
 from paddysim.physics.params import RUN_UP_RANGE_M, Randomization
 from paddysim.physics.scene import MODELS_DIR
@@ -98,29 +105,43 @@ class TracesChanged(RuntimeError):
     """The reference traces differ from the profile's digest: the profile needs a re-tune."""
 
 
+def _renamed(node: Any, old: set[str], new: str) -> Any:
+    """``node`` (parsed JSON) with every ``physics_fingerprint`` value in ``old`` set to
+    ``new`` (the top level's and each trained section's, e.g. the risk models')."""
+    if isinstance(node, dict):
+        return {
+            k: new if k == "physics_fingerprint" and v in old else _renamed(v, old, new)
+            for k, v in node.items()
+        }
+    if isinstance(node, list):
+        return [_renamed(v, old, new) for v in node]
+    return node
+
+
 def refingerprint(path: str | os.PathLike[str]) -> tuple[str, str]:
     """After a behaviour-preserving change of the physics code: re-simulate the reference
     trials; if their traces equal the profile's digest, store the new fingerprint (at the
-    top and in the risk section) and keep the former one as equivalent.  A profile without a
-    digest gets one when its fingerprint is still current.
+    top and in every section trained on those trials, e.g. the risk models) and keep the
+    former one as equivalent.  A profile without a digest gets one when its fingerprint is
+    still current.
 
     Returns ``(fingerprint, digest)``; raises :class:`TracesChanged` otherwise.
     """
     profile = load_profile(Path(path))
-    prov = dict(profile.provenance)
+    prov = profile.provenance
     digest, fingerprint = trace_digest(), physics_fingerprint()
-    former = prov.get("physics_fingerprint")
     if "trace_digest" in prov:
         if prov["trace_digest"] != digest:
             raise TracesChanged(f"traces changed ({digest} != {prov['trace_digest']}): re-tune")
-    elif former != fingerprint:
+    elif prov.get("physics_fingerprint") != fingerprint:
         raise TracesChanged("profile has no trace digest and its physics is not current: re-tune")
-    kept = [f for f in equivalent_fingerprints(profile) if f != fingerprint]
-    prov.update(physics_fingerprint=fingerprint, trace_digest=digest)
-    if kept:
-        prov["equivalent_fingerprints"] = kept
-    risk = profile.risk
-    if risk is not None and risk.provenance.get("physics_fingerprint") in (former, fingerprint):
-        risk = replace(risk, provenance={**risk.provenance, "physics_fingerprint": fingerprint})
-    save_profile(replace(profile, provenance=prov, risk=risk), Path(path))
+    former = set(equivalent_fingerprints(profile)) - {fingerprint}
+    data = _renamed(profile_to_dict(profile), former, fingerprint)
+    top = data["provenance"]
+    top.update(physics_fingerprint=fingerprint, trace_digest=digest)
+    if former:
+        top["equivalent_fingerprints"] = [
+            f for f in equivalent_fingerprints(profile) if f in former
+        ]
+    save_profile(profile_from_dict(data), Path(path))
     return fingerprint, digest

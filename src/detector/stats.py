@@ -1,7 +1,16 @@
-"""Fitting and scoring the stranding-risk model: L2 logistic regression, Platt scaling,
-ROC AUC, Brier score and reliability bins (numpy/scipy only).
+"""The project's statistics toolkit (numpy/scipy only): L2 logistic regression, Platt
+scaling, ROC AUC, Brier score and reliability bins, for every script and score that needs
+them (the stranding-risk model, its scores in ``paddysim score``, the training scripts).
 
-Used by ``experiments/train_risk.py``; the fitted model is a :class:`detector.risk.RiskModel`.
+L2 convention of :func:`fit_logistic`: it minimises the *summed* log-loss plus
+``l2 / 2 |w|^2`` (the intercept is not penalised); the risk model's ``l2`` in the profile
+is in this convention.  The logistic *collision* detector's own trainer,
+:func:`detector.logistic.fit_logistic`, keeps its per-sample convention (the *mean*
+log-loss plus ``l2 |w|^2``, on features it standardises itself), in which the profile's
+logistic ``l2`` was chosen: the two conventions are the same objective up to the factor
+n (``l2_sum = 2 n l2_mean``), but L-BFGS-B's stopping rule is not scale-invariant, and the
+summed form moves that fit's weights by up to 2e-5 (measured on three random problems),
+so the profile's numbers would no longer reproduce.
 """
 
 from __future__ import annotations
