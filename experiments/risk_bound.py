@@ -29,7 +29,6 @@ from __future__ import annotations
 import argparse
 import json
 import math
-import sys
 import time
 from pathlib import Path
 from typing import Any
@@ -37,12 +36,11 @@ from typing import Any
 import numpy as np
 from tqdm import tqdm
 
-sys.path.insert(0, str(Path(__file__).resolve().parent))
-
 from detector.fileio import atomic_path
 from detector.risk import RiskFeatureParams, risk_features
 from detector.stats import brier, fit_logistic, roc_auc
-from train_risk import DEFAULT_CACHE, run_trials, trial_jobs
+from paddysim.evaluation.risk_trials import run_trials, trial_jobs
+from paddysim.trial.cache import CACHE_DIR
 
 REPO = Path(__file__).resolve().parents[1]
 OUT_DIR = REPO / "experiments" / "results" / "risk_bound"
@@ -244,7 +242,7 @@ def bootstrap_ci(y: np.ndarray, s: np.ndarray, rng: np.random.Generator, n: int 
 
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--cache", type=Path, default=DEFAULT_CACHE)
+    ap.add_argument("--cache", type=Path, default=REPO / CACHE_DIR)
     ap.add_argument("--repeats", type=int, default=2, help="outer CV repetitions")
     ap.add_argument("--folds", type=int, default=10)
     ap.add_argument("--seed", type=int, default=7, help="seed of the fold assignment")

@@ -23,24 +23,24 @@ from __future__ import annotations
 
 import argparse
 import json
-import sys
 from dataclasses import replace
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
-sys.path.insert(0, str(Path(__file__).resolve().parent))
-
-import train_risk as tr
 from detector.ekf import estimate
 from detector.fileio import atomic_path
 from detector.model import measurements_from_arrays
 from detector.profiles import PROFILE_DIR, load_profile
 from detector.speed_ekf import SpeedAidParams, estimate_speed_aided
+from paddysim.evaluation import risk_trials as tr
 from paddysim.evaluation.force_quality import force_quality
+from paddysim.trial.cache import CACHE_DIR
+from paddysim.trial.provenance import git_head
 
-OUT_DIR = Path(__file__).resolve().parents[1] / "experiments" / "results" / "speed_ekf"
+REPO = Path(__file__).resolve().parents[1]
+OUT_DIR = REPO / "experiments" / "results" / "speed_ekf"
 MASS_KG = 3.45  # kg, the robot's mass (paddysim.physics.params.RobotParams.mass)
 R_SPEED_GRID = (0.01, 0.03)  # m/s, speed-row noise without slip
 SLIP_GAIN_GRID = (0.0, 0.5, 3.0)  # m/s per N m of effort above free running
@@ -58,30 +58,6 @@ def gt_dict(trial: dict[str, Any]) -> dict[str, np.ndarray]:
         "ridge_force": np.asarray(gt["ridge_force"], dtype=float),
         "ridge_force_t": t,
     }
-
-
-def calibrate(trials: list[dict[str, Any]]) -> tuple[float, float, float]:
-    """(effective rolling radius m, free-running effort N m, free-running wheel speed
-    rad/s) over flat driving."""
-    body, wheel, effort = [], [], []
-    for t in trials:
-        imu, tc = t["imu"], t["t_contact_s"]
-        if imu.wheels is None or tc is None:
-            continue
-        on = np.flatnonzero(imu.motor > 0.5)
-        sel = (imu.motor > 0.5) & (imu.t > imu.t[on[0]] + 1.0) & (imu.t < tc - 0.5)
-        if np.count_nonzero(sel) < 10:
-            continue
-        gt = t["gt"]
-        v = np.gradient(np.asarray(gt["pos"][:, 0], dtype=float), np.asarray(gt["t"], float))
-        body.append(float(np.median(np.interp(imu.t[sel], gt["t"], v))))
-        wheel.append(float(np.median(imu.wheels.velocity[sel].mean(axis=1))))
-        effort.append(float(np.median(imu.wheels.effort[sel].mean(axis=1))))
-    return (
-        float(np.median(body) / np.median(wheel)),
-        float(np.median(effort)),
-        float(np.median(wheel)),
-    )
 
 
 def correlation(trial: dict[str, Any], states: np.ndarray) -> tuple[Any, Any]:
@@ -114,14 +90,14 @@ def references(trial: dict[str, Any]) -> tuple[float, float]:
 
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--cache", type=Path, default=tr.DEFAULT_CACHE)
+    ap.add_argument("--cache", type=Path, default=REPO / CACHE_DIR)
     ap.add_argument("--profile", default="paddysim")
     ap.add_argument("--no-write-profile", action="store_true")
     ap.add_argument("--out-dir", type=Path, default=OUT_DIR)
     args = ap.parse_args(argv)
     profile = load_profile(args.profile)
     train = tr.run_trials(tr.trial_jobs("train"), args.cache, 1, "train")
-    radius, effort_free, wheel_speed = calibrate(train)
+    radius, effort_free, wheel_speed = tr.flat_drive_calibration(train)
     aid = SpeedAidParams(
         wheel_radius_m=round(radius, 4),
         effort_free=round(effort_free, 3),
@@ -202,7 +178,7 @@ def main(argv: list[str] | None = None) -> int:
             aid,
             provenance={
                 "script": "experiments/score_speed_ekf.py",
-                "git_head": tr.git_head(),
+                "git_head": git_head(REPO),
                 "calibration": "training 14000-14129 / 19000-19129, flat driving",
                 "grid": grid,
                 "heldout": {"seeds": "34500-34599 / 39500-39599", **summary},

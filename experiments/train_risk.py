@@ -1,12 +1,13 @@
 """Train, choose and score the stranding-risk model (issue 9 item 1); write the profile's
 ``risk`` section, the held-out table and the reliability diagram.
 
-1. Simulate (cached under ``--cache``, keyed like experiments/tune_detector.py's trials: the
-   physics fingerprint, the trial configuration and the seed) training, validation and
-   test trials at 30-70 mm, nominal and perturbed (``Randomization(perturb=True)``), each
-   with its run-up drawn from ``RUN_UP_RANGE_M`` (issue 19), one seed per trial: training
-   10000-19999, validation 20000-29999, test 30000-39999, this round's seeds
-   ``ROUND_OFFSET`` into each range (docs/risk.md).
+1. Simulate (cached under ``--cache``, :mod:`paddysim.trial.cache`, the tuning script's
+   cache: the physics fingerprint, the trial configuration and the seed) the splits of
+   :mod:`paddysim.evaluation.risk_trials`: training, validation and test trials at
+   30-70 mm, nominal and perturbed (``Randomization(perturb=True)``), each with its run-up
+   drawn from ``RUN_UP_RANGE_M`` (issue 19), one seed per trial: training 10000-19999,
+   validation 20000-29999, test 30000-39999, this round's seeds ``ROUND_OFFSET`` into each
+   range (docs/risk.md).
 2. Run the online collision detector (``--method``, default the best online method) on
    each trial and keep its hit (``paddysim.evaluation.metrics.match_detections``: the detection
    closest to the true contact within the scoring's hit window, [-0.25, +1.0] s); the
@@ -27,13 +28,8 @@ from __future__ import annotations
 
 import argparse
 import datetime as dt_module
-import functools
-import hashlib
 import json
-import pickle
-import subprocess
 import time
-from concurrent.futures import ProcessPoolExecutor
 from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import Any
@@ -41,215 +37,42 @@ from typing import Any
 import numpy as np
 from tqdm import tqdm
 
-from detector.decision import Detection, run_online
+from detector.decision import Detection
 from detector.fileio import atomic_path
-from detector.pipeline import DEFAULT_ONLINE_METHOD, make_detector
+from detector.pipeline import DEFAULT_ONLINE_METHOD
 from detector.profiles import PROFILE_DIR, load_profile
 from detector.risk import FEATURE_NAMES, RiskFeatureParams, RiskModel, risk_for_trace
 from detector.stats import brier, fit_logistic, fit_platt, reliability, roc_auc
-from detector.trace import ImuTrace
+from paddysim.evaluation.risk_trials import (
+    KNOWN_BY_S,
+    MIN_KNOWN,
+    PERTURBED_OFFSET,
+    SEED_BASE,
+    TEST_HEIGHTS_MM,
+    TRAIN_HEIGHTS_MM,
+    VAL_HEIGHTS_MM,
+    contact_offset,
+    detections,
+    detector_signature,
+    matched,
+    run_trials,
+    trial_jobs,
+    verify_cache,
+)
 from paddysim.physics.runup import RUN_UP_BANDS_M
-from paddysim.seeds import seed_range
+from paddysim.trial.cache import CACHE_DIR
+from paddysim.trial.provenance import git_head, physics_fingerprint
 
 REPO = Path(__file__).resolve().parents[1]
 OUT_DIR = REPO / "experiments" / "results" / "risk"
-# Trial sets: (heights mm, trials per height, nominal and perturbed each)
-TRAIN_HEIGHTS_MM = (30, 35, 40, 42.5, 45, 47.5, 50, 52.5, 55, 57.5, 60, 65, 70)
-TRAIN_PER_HEIGHT = 10
-VAL_HEIGHTS_MM = (40, 42.5, 45, 47.5, 50, 52.5, 55, 57.5, 60)
-VAL_PER_HEIGHT = 8
-TEST_HEIGHTS_MM = (40, 42.5, 45, 47.5, 50, 52.5, 55, 57.5, 60)
-TEST_PER_HEIGHT = 10
-TEST_EXTRA_AT_50 = 10  # more trials where outcomes mix (AUC within 50 mm)
-#: Trial cache (git-ignored), keyed on the physics fingerprint, the configuration and the
-#: seed (stale trials of other physics are never read); ``--verify`` re-simulates the
-#: first cached trial of each split and fails if it differs.
-DEFAULT_CACHE = REPO / "experiments" / "results" / "risk_cache"
-#: Seeds of this round start this far into each range: the drawn-run-up round (issue 19)
-#: uses seeds no earlier round, and no trial of experiments/tune_detector.py, simulated.
-ROUND_OFFSET = 4_000
-SEED_BASE = {
-    split: seed_range(name).first + ROUND_OFFSET
-    for split, name in (("train", "training"), ("val", "validation"), ("test", "test"))
-}
-#: The test block of the wheel round (issue 18): the round's first test block
-#: (34000-34059 / 39000-39059, 6 per height) was looked at for the IMU-only model; the
-#: wheel models are reported on a fresh block (seed registry blocks
-#: ``risk_wheels_test_nominal`` / ``_perturbed``, 10 per height, 20 at 50 mm).
-SEED_BASE["test"] = seed_range("risk_wheels_test_nominal").first
-PERTURBED_OFFSET = 5_000  # perturbed trials: seeds base + 5000 + i (same range)
+#: The trial cache (git-ignored; :mod:`paddysim.trial.cache`: keyed on the physics
+#: fingerprint, the configuration and the seed, so stale trials of other physics are never
+#: read); ``--verify`` re-simulates the first cached trial of each split and fails if it
+#: differs.
+DEFAULT_CACHE = REPO / CACHE_DIR
 
-KNOWN_BY_S = 1.0  # s after the true contact (issue 9 target)
 HORIZONS_S = (0.5, 0.6, 0.7, 0.8, 0.9, 1.0, 1.1, 1.2, 1.3)  # s after the offset contact time
 L2_GRID = (0.1, 1.0, 10.0, 30.0)
-TRUTH_JITTER_S = 0.1  # s, std of the contact-time error of the "truth" pseudo-detector
-MIN_KNOWN = 0.90
-
-
-@dataclass(frozen=True)
-class Job:
-    """One trial to simulate."""
-
-    split: str
-    height_mm: float
-    seed: int
-    perturbed: bool
-
-
-def trial_jobs(split: str) -> list[Job]:
-    """The trials of a split, each with its own seed."""
-    if split == "train":
-        heights, per = TRAIN_HEIGHTS_MM, TRAIN_PER_HEIGHT
-    elif split == "val":
-        heights, per = VAL_HEIGHTS_MM, VAL_PER_HEIGHT
-    else:
-        heights, per = TEST_HEIGHTS_MM, TEST_PER_HEIGHT
-    jobs: list[Job] = []
-    for perturbed in (False, True):
-        seed = SEED_BASE[split] + (PERTURBED_OFFSET if perturbed else 0)
-        for h in heights:
-            n = per + (TEST_EXTRA_AT_50 if split == "test" and h == 50 else 0)
-            for _ in range(n):
-                jobs.append(Job(split, float(h), seed, perturbed))
-                seed += 1
-    return jobs
-
-
-@functools.lru_cache(maxsize=1)
-def physics_fingerprint() -> str:
-    """The physics fingerprint of experiments/tune_detector.py (the detector profile's)."""
-    import sys
-
-    sys.path.insert(0, str(REPO / "experiments"))
-    from tune_detector import physics_fingerprint as fingerprint
-
-    return fingerprint()
-
-
-def detector_signature(profile: Any, method: str) -> str:
-    """SHA-256 (16 hex) of the detector parameters the risk features are anchored on."""
-    from dataclasses import asdict
-
-    parts = {
-        "method": method,
-        "model": asdict(profile.model),
-        "use_gyro": profile.use_gyro,
-        "features": asdict(profile.features),
-        "logistic": asdict(profile.logistic),
-        "cusum": asdict(profile.cusum),
-    }
-    text = json.dumps(parts, sort_keys=True, default=str)
-    return hashlib.sha256(text.encode()).hexdigest()[:16]
-
-
-def trial_config(height_mm: float, perturbed: bool) -> Any:
-    """The TrialConfig of one trial: the full schedule, the run-up drawn from
-    ``RUN_UP_RANGE_M``, perturbed physics when ``perturbed``."""
-    from paddysim.physics.params import RUN_UP_RANGE_M, Randomization
-    from paddysim.physics.trial_config import TrialConfig
-
-    randomization = Randomization(perturb=perturbed, run_up_range=RUN_UP_RANGE_M)
-    return TrialConfig(height_m=height_mm * 1e-3, randomization=randomization)
-
-
-def cache_path(cache: Path, job: Job) -> Path:
-    """Cache file of a trial: the physics fingerprint, the configuration and the seed."""
-    config = trial_config(job.height_mm, job.perturbed)
-    key = json.dumps(
-        [physics_fingerprint(), config.to_dict(), job.seed], sort_keys=True, default=str
-    )
-    return cache / f"{hashlib.sha256(key.encode()).hexdigest()[:24]}.pkl"
-
-
-def simulate(args: tuple[Job, str, bool]) -> dict[str, Any]:
-    """One trial, cached: IMU trace and the ground-truth summary."""
-    job, cache, use_cache = args
-    from paddysim.trial.run import run_trial
-
-    config = trial_config(job.height_mm, job.perturbed)
-    path = cache_path(Path(cache), job)
-    if use_cache and path.is_file():
-        return {**pickle.loads(path.read_bytes()), "job": job}
-    r = run_trial(config, job.seed)
-    if not use_cache:
-        return {"imu": r.imu, "stranded": bool(r.summary.stranded), "job": job}
-    gt = r.ground_truth
-    out = {
-        "imu": r.imu,
-        "t_contact_s": r.summary.t_contact_s,
-        "stranded": bool(r.summary.stranded),
-        "cleared": bool(r.summary.cleared),
-        "perturbation": r.parameters.get("perturbation"),
-        "ridge_scale": float(r.parameters["ridge_scale"]),
-        "run_up_m": float(r.parameters["run_up_m"]),
-        # ground truth for the information bound (experiments/risk_bound.py), 60 Hz:
-        # base position in W (m), orientation quaternion (w, x, y, z) W <- body, linear
-        # velocity in W (m/s), body angular velocity (rad/s), ridge normal force (N), net
-        # ridge force in W (N), wheel loads (N)
-        "gt": {
-            "t": np.asarray(gt.t, dtype=float),
-            "pos": np.asarray(gt.pos, dtype=np.float32),
-            "quat": np.asarray(gt.quat, dtype=np.float32),
-            "linvel": np.asarray(gt.linvel, dtype=np.float32),
-            "angvel": np.asarray(gt.angvel, dtype=np.float32),
-            "ridge_normal": np.asarray(gt.ridge_normal, dtype=np.float32),
-            "ridge_force": np.asarray(gt.ridge_force, dtype=np.float32),
-            "wheel_load": np.asarray(gt.wheel_load, dtype=np.float32),
-        },
-    }
-    path.parent.mkdir(parents=True, exist_ok=True)
-    with atomic_path(path) as tmp:
-        tmp.write_bytes(pickle.dumps(out))  # plain types only (no classes of __main__)
-    return {**out, "job": job}
-
-
-def run_trials(jobs: list[Job], cache: Path, workers: int, desc: str) -> list[dict[str, Any]]:
-    """Simulate (or load) every job, with progress."""
-    items = [(j, str(cache), True) for j in jobs]
-    if workers <= 1:
-        return [simulate(a) for a in tqdm(items, desc=desc)]
-    with ProcessPoolExecutor(workers) as ex:
-        return list(tqdm(ex.map(simulate, items), total=len(items), desc=desc))
-
-
-def verify_cache(trials: list[dict[str, Any]]) -> None:
-    """Re-simulate the first trial and require byte-identical IMU data and outcome."""
-    if not trials:
-        return
-    old = trials[0]
-    new = simulate((old["job"], "", False))
-    same = all(
-        np.array_equal(getattr(old["imu"], k), getattr(new["imu"], k))
-        for k in ("t", "accel", "gyro")
-    )
-    if not (same and old["stranded"] == new["stranded"]):
-        raise SystemExit(
-            f"train_risk: cached trial {old['job']} differs from a fresh simulation: the physics "
-            "changed without changing its fingerprint (experiments/tune_detector.py); clear "
-            "the cache"
-        )
-
-
-def detections(trial: dict[str, Any], method: str, profile: Any) -> tuple[Detection, ...]:
-    """Online detections of ``method``; "truth" = the true contact + seeded jitter."""
-    imu: ImuTrace = trial["imu"]
-    if method == "truth":
-        tc = trial["t_contact_s"]
-        if tc is None:
-            return ()
-        rng = np.random.default_rng(trial["job"].seed)
-        t = tc + float(rng.normal(0.0, TRUTH_JITTER_S))
-        return (Detection(t_collision_s=t, t_decision_s=t, strength=1.0),)
-    det = make_detector(method, profile=profile)
-    return run_online(det.online(imu.dt), imu)
-
-
-def matched(trial: dict[str, Any], dets: tuple[Detection, ...]) -> Detection | None:
-    """The hit among ``dets`` (the scorer's rule and default window), or None."""
-    from paddysim.evaluation.metrics import ScoringParams, match_detections
-
-    hit, _ = match_detections(dets, trial["t_contact_s"], ScoringParams())
-    return hit
 
 
 def _template(horizon_s: float, offset_s: float) -> RiskModel:
@@ -317,12 +140,6 @@ def rows(
     )
 
 
-def contact_offset(trials: list[dict[str, Any]], dets: list[Detection | None]) -> float:
-    """Median of true minus detected contact time over the matched detections, s."""
-    err = [t["t_contact_s"] - d.t_collision_s for t, d in zip(trials, dets, strict=True) if d]
-    return float(np.median(err)) if err else 0.0
-
-
 def fit_model(train: Rows, horizon_s: float, offset_s: float, l2: float) -> RiskModel:
     """L2 logistic regression on standardised training features."""
     mean = train.X.mean(axis=0)
@@ -360,15 +177,6 @@ def scores(r: Rows, p: np.ndarray, sel: np.ndarray | None = None) -> dict[str, A
         "stranded_50mm": int(y[at50].sum()),
         "known_by_1s": known,
     }
-
-
-def git_head() -> str:
-    try:
-        return subprocess.run(
-            ["git", "rev-parse", "HEAD"], cwd=REPO, capture_output=True, text=True, check=True
-        ).stdout.strip()
-    except (OSError, subprocess.CalledProcessError):
-        return "unknown"
 
 
 def figure(r: Rows, p: np.ndarray, path: Path, title: str) -> None:
@@ -560,7 +368,7 @@ def main(argv: list[str] | None = None) -> int:
     provenance: dict[str, Any] = {
         "script": "experiments/train_risk.py",
         "date": dt_module.datetime.now(dt_module.timezone.utc).strftime("%Y-%m-%d %H:%M UTC"),
-        "git_head": git_head(),
+        "git_head": git_head(REPO),
         "physics_fingerprint": physics_fingerprint(),
         "detector_method": args.method,
         "detector_signature": detector_signature(profile, args.method),

@@ -33,7 +33,6 @@ import itertools
 import json
 import math
 import pickle
-import sys
 import time
 from dataclasses import replace
 from pathlib import Path
@@ -41,9 +40,6 @@ from typing import Any
 
 import numpy as np
 
-sys.path.insert(0, str(Path(__file__).resolve().parent))
-
-import train_risk as tr
 from detector.fileio import atomic_path
 from detector.profiles import PROFILE_DIR, load_profile
 from detector.risk import (
@@ -55,7 +51,10 @@ from detector.risk import (
 )
 from detector.stats import brier, fit_logistic, fit_platt, roc_auc
 from detector.stranded import StrandedParams, first_fire, stranded_statistics
+from paddysim.evaluation import risk_trials as tr
 from paddysim.evaluation.risk_scoring import stranding_fire_time
+from paddysim.trial.cache import CACHE_DIR
+from paddysim.trial.provenance import git_head, physics_fingerprint
 
 REPO = Path(__file__).resolve().parents[1]
 OUT_DIR = REPO / "experiments" / "results" / "risk_wheels"
@@ -309,7 +308,7 @@ def stranded_table_md(res: dict[str, dict[str, Any]]) -> str:
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--workers", type=int, default=2)
-    ap.add_argument("--cache", type=Path, default=tr.DEFAULT_CACHE)
+    ap.add_argument("--cache", type=Path, default=REPO / CACHE_DIR)
     ap.add_argument("--profile", default="paddysim")
     ap.add_argument("--no-write-profile", action="store_true")
     ap.add_argument("--out-dir", type=Path, default=OUT_DIR)
@@ -359,9 +358,7 @@ def main(argv: list[str] | None = None) -> int:
     print(f"chosen risk_wheels: {set_name}, horizon {wmodel.horizon_s} s, Platt {a:.3f} {b:.3f}")
 
     # --- stranded now -------------------------------------------------------------------
-    from score_speed_ekf import calibrate
-
-    _, free_effort, free_speed = calibrate(train)
+    _, free_effort, free_speed = tr.flat_drive_calibration(train)
     base = StrandedParams(free_speed=round(free_speed, 3), free_effort=round(free_effort, 3))
 
     def prepare(trials: list[dict[str, Any]]) -> tuple[list, list]:
@@ -405,8 +402,8 @@ def main(argv: list[str] | None = None) -> int:
 
     provenance: dict[str, Any] = {
         "script": "experiments/train_risk_wheels.py",
-        "git_head": tr.git_head(),
-        "physics_fingerprint": tr.physics_fingerprint(),
+        "git_head": git_head(REPO),
+        "physics_fingerprint": physics_fingerprint(),
         "detector_method": "logistic",
         "detector_signature": tr.detector_signature(profile, "logistic"),
         "train_seeds": f"{tr.SEED_BASE['train']}.. (+{tr.PERTURBED_OFFSET} perturbed)",

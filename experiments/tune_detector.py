@@ -28,23 +28,18 @@ looked at once).  Half of the training, validation and test trials use perturbed
 ``--paper-levers`` (issue 20) runs only the paper rule's two levers on the cached training
 and validation trials (:func:`tune_paper_levers`: the guard that follows the cone of
 influence, per-event thresholds), rewrites only the profile's ``paper_filter`` section and
-scores the choice once on the fresh test block ``paper_levers_test_nominal`` / ``_perturbed``
-(src/paddysim/seeds.py).
+scores the choice once on the fresh test block ``test_paper_levers`` (src/paddysim/seeds.py).
 """
 
 from __future__ import annotations
 
 import argparse
-import hashlib
-import inspect
 import itertools
-import json
 import math
 import pickle
 import time
 from collections.abc import Callable, Sequence
-from concurrent.futures import ProcessPoolExecutor
-from dataclasses import asdict, dataclass, fields, replace
+from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
@@ -65,7 +60,7 @@ from detector.fileio import atomic_path
 from detector.identify import DEFAULT_FIT, identify
 from detector.logistic import AlarmLogic, LogisticParams, fit_standardised_logistic, probability
 from detector.model import ModelParams
-from detector.paper_filter import FOLLOW_CRITERION, FollowCriterion, PaperFilter, follow_ratio
+from detector.paper_filter import PaperFilter
 from detector.paper_rule import apply_rule, collision_time, run_filter
 from detector.pipeline import METHODS, RULE_METHODS, detect
 from detector.profiles import Profile, load_profile, profile_to_dict, save_profile
@@ -73,192 +68,32 @@ from detector.trace import ImuTrace
 from detector.wavelets import WAVELET_NAMES
 from paddysim import __version__
 from paddysim.evaluation.metrics import MethodScore, ScoringParams, aggregate, score_trial
-from paddysim.physics import ridge as ridge_module
-from paddysim.physics.params import RUN_UP_RANGE_M, Randomization
+from paddysim.evaluation.tuning import (
+    IDENT_SPECS,
+    SEED_RANGES,
+    Trial,
+    TrialSpec,
+    choose_paper_noise,
+    lever_test_specs,
+    plan_sets,
+    simulate,
+)
+from paddysim.physics.params import RUN_UP_RANGE_M
 from paddysim.physics.runup import RUN_UP_BANDS_M, run_up_band
-from paddysim.physics.scene import MODELS_DIR
-from paddysim.physics.trial_config import TrialConfig
-from paddysim.seeds import seed_range
-from paddysim.trial import outcome as outcome_module
-from paddysim.trial.outcome import OutcomeParams
-from paddysim.trial.run import run_trial
+from paddysim.trial.cache import CACHE_DIR
+from paddysim.trial.provenance import (
+    TracesChanged,
+    physics_fingerprint,
+    refingerprint,
+    trace_digest,
+)
 
 ROOT = Path(__file__).resolve().parents[1]
-SEED_RANGES = {
-    name: (seed_range(name).first, seed_range(name).last)
-    for name in ("training", "validation", "test")
-}
-#: Seeds of this tuning round start this far into each range: the drawn-run-up round
-#: (issue 19) uses seeds no earlier round simulated or looked at (earlier rounds: offset 0).
-ROUND_OFFSET = 2000
-HEIGHTS_MM = (0, 30, 40, 50, 55, 60)  # training and validation heights
-TEST_CONTACT_HEIGHTS_MM = (30, 40, 50, 55, 60)
 DOCS_BEGIN = "<!-- tune_detector: held-out tables (generated) -->"
 DOCS_END = "<!-- tune_detector: end -->"
 
 
-# -- physics fingerprint ------------------------------------------------------------------
-
-
-def physics_fingerprint() -> str:
-    """SHA-256 (hex, 16 chars) of what defines a simulated trial's physics: the MJCF files,
-    the scene / trial / outcome dataclass defaults and the ridge and outcome code."""
-    h = hashlib.sha256()
-    for path in sorted(MODELS_DIR.glob("*.xml")):
-        h.update(path.name.encode() + path.read_bytes())
-    defaults = {
-        "trial": TrialConfig().to_dict(),
-        "outcome": asdict(OutcomeParams()),
-    }
-    h.update(json.dumps(defaults, sort_keys=True, default=str).encode())
-    for module in (ridge_module, outcome_module):
-        h.update(inspect.getsource(module).encode())
-    return h.hexdigest()[:16]
-
-
 # -- trials -------------------------------------------------------------------------------
-
-
-@dataclass(frozen=True, kw_only=True)
-class TrialSpec:
-    """One simulated trial: ridge height (mm), seed and whether the physics is perturbed."""
-
-    height_mm: float
-    seed: int
-    perturbed: bool = False
-
-    @property
-    def label(self) -> str:
-        """Short name for tables and scores."""
-        return f"h{self.height_mm:g}_s{self.seed}{'_p' if self.perturbed else ''}"
-
-
-@dataclass(frozen=True, kw_only=True)
-class Trial:
-    """A simulated trial's IMU trace and ground truth (times in s from trial start)."""
-
-    spec: TrialSpec
-    imu: ImuTrace
-    t_contact_s: float | None
-    stranded: bool
-    motor_on_s: float  # s of motor-on time (motor off - motor on)
-    motor_start_s: float  # s, when the motor went on
-    run_up_m: float  # m, front of the robot to the ridge's near face
-
-
-def perturbation_available() -> bool:
-    """True when the simulator offers perturbed physics (``Randomization.perturb``)."""
-    return "perturb" in {f.name for f in fields(Randomization)}
-
-
-def trial_config(spec: TrialSpec) -> TrialConfig:
-    """The TrialConfig of ``spec``: the full schedule with the run-up drawn from
-    ``RUN_UP_RANGE_M`` (issue 19: a detector is tuned and scored on drawn run-ups), perturbed
-    physics via ``Randomization(perturb=True)``."""
-    config = TrialConfig(
-        height_m=spec.height_mm * 1e-3, randomization=Randomization(run_up_range=RUN_UP_RANGE_M)
-    )
-    if spec.perturbed:
-        if not perturbation_available():
-            raise RuntimeError(
-                "perturbed trials need Randomization.perturb (paddysim.physics.params)"
-            )
-        config = replace(config, randomization=replace(config.randomization, perturb=True))
-    return config
-
-
-def _simulate_one(job: tuple[TrialSpec, str]) -> Trial:
-    """One trial, cached on disk under the fingerprint, the configuration and the seed."""
-    spec, cache = job
-    config = trial_config(spec)
-    key = hashlib.sha256(
-        json.dumps(
-            [physics_fingerprint(), config.to_dict(), spec.seed], sort_keys=True, default=str
-        ).encode()
-    ).hexdigest()[:24]
-    path = Path(cache) / f"{spec.label}_{key}.pkl"
-    if path.is_file():
-        return _trial_from_record(spec, pickle.loads(path.read_bytes()))
-    r = run_trial(config, spec.seed)
-    record = {
-        "imu": r.imu,
-        "t_contact_s": r.summary.t_contact_s,
-        "stranded": r.summary.stranded,
-        # the schedule the trial really ran (stretched by its run-up)
-        "motor_on_s": r.parameters["motor_off_s"] - r.parameters["motor_on_s"],
-        "motor_start_s": r.parameters["motor_on_s"],
-        "run_up_m": r.parameters["run_up_m"],
-    }
-    Path(cache).mkdir(parents=True, exist_ok=True)
-    with atomic_path(path) as tmp:
-        tmp.write_bytes(pickle.dumps(record))  # plain types: readable from any importer
-    return _trial_from_record(spec, record)
-
-
-def _trial_from_record(spec: TrialSpec, record: dict) -> Trial:
-    return Trial(
-        spec=spec,
-        imu=record["imu"],
-        t_contact_s=record["t_contact_s"],
-        stranded=record["stranded"],
-        motor_on_s=record["motor_on_s"],
-        motor_start_s=record["motor_start_s"],
-        run_up_m=record["run_up_m"],
-    )
-
-
-def simulate(specs: Sequence[TrialSpec], workers: int, cache: Path, desc: str) -> list[Trial]:
-    """Simulate (or load) the trials, with a progress bar."""
-    jobs = [(s, str(cache)) for s in specs]
-    if workers <= 1:
-        return [_simulate_one(j) for j in tqdm(jobs, desc=desc, unit="trial")]
-    with ProcessPoolExecutor(workers) as ex:
-        return list(tqdm(ex.map(_simulate_one, jobs), total=len(jobs), desc=desc, unit="trial"))
-
-
-def trial_set(first_seed: int, counts: dict[float, int], *, perturbed: bool) -> list[TrialSpec]:
-    """``counts[h]`` trials per height h (mm), consecutive seeds from ``first_seed``."""
-    specs, seed = [], first_seed
-    for h, n in counts.items():
-        for _ in range(n):
-            specs.append(TrialSpec(height_mm=h, seed=seed, perturbed=perturbed))
-            seed += 1
-    return specs
-
-
-#: The test block of this round: 1000 past ROUND_OFFSET.  The first block (32000-32059,
-#: 37000-37059) was scored before the rule's search got its second pass (a local optimum
-#: found on training and validation trials), so the tables report a block not looked at.
-TEST_BLOCK_OFFSET = 1000
-
-
-def _split(name: str, counts: dict[float, int], perturb: bool) -> list[TrialSpec]:
-    """A set's nominal and (when available) perturbed trials, seeds inside its range."""
-    lo, hi = SEED_RANGES[name]
-    offset = ROUND_OFFSET + {"training": 1000, "test": TEST_BLOCK_OFFSET}.get(name, 0)
-    specs = trial_set(lo + offset, counts, perturbed=False)
-    if perturb:
-        specs += trial_set(lo + offset + 5000, counts, perturbed=True)
-    assert all(lo <= s.seed <= hi for s in specs)
-    return specs
-
-
-IDENT_SPECS = [
-    TrialSpec(height_mm=0, seed=s) for s in range(10_000 + ROUND_OFFSET, 10_004 + ROUND_OFFSET)
-]
-
-
-def plan_sets(perturb: bool) -> dict[str, list[TrialSpec]]:
-    """The training, validation and test trial sets (docs/detector.md, tuning protocol)."""
-    n_train, n_val = (10, 6) if perturb else (20, 12)
-    test_counts = {0.0: 20, **{float(h): 8 for h in TEST_CONTACT_HEIGHTS_MM}}
-    if not perturb:
-        test_counts = {0.0: 40, **{float(h): 16 for h in TEST_CONTACT_HEIGHTS_MM}}
-    return {
-        "training": _split("training", {float(h): n_train for h in HEIGHTS_MM}, perturb),
-        "validation": _split("validation", {float(h): n_val for h in HEIGHTS_MM}, perturb),
-        "test": _split("test", test_counts, perturb),
-    }
 
 
 # -- scoring ------------------------------------------------------------------------------
@@ -446,73 +281,8 @@ def _recentre(cache, d: DecisionParams) -> DecisionParams:
 
 # -- the paper's two-accelerometer filter (method "paper", issue 20) ---------------------
 
-#: Noise grid of the paper's filter (continuous intensities): q_a in m^2/s^5 (a_x's
-#: random walk: how fast the estimate may follow X'), q_theta in rad^2/s^3 (the pitch's
-#: forcing: small = a stiff pitch that leaves X' to a_x).  Ordered smoothest first.
-PAPER_NOISE_GRID = {"q_a": (0.03, 0.1, 0.3, 1.0, 3.0, 10.0), "q_theta": (1e-2, 1e-4, 1e-6)}
 #: Collision-force random-walk intensities q_beta (1/s^3) tried with the rule's tuning.
 PAPER_Q_BETA_GRID = (1.0, 10.0, 100.0)
-
-
-def follow_ratios(trials: Sequence[Trial], model: ModelParams) -> np.ndarray:
-    """RMS(a_x_hat - X') / RMS(X') (1) of the two-accelerometer filter ``model`` on each
-    trial (:func:`detector.paper_filter.follow_ratio`); NaN where the filter diverges."""
-    out = []
-    for tr in trials:
-        try:
-            est = run_filter(tr.imu, model, use_gyro=False)
-            out.append(follow_ratio(est.a_x, tr.imu.accel[:, 0]))
-        except ValueError:
-            out.append(math.nan)
-    return np.array(out)
-
-
-def choose_paper_noise(
-    zero: Sequence[Trial],
-    base: ModelParams | None = None,
-    criterion: FollowCriterion = FOLLOW_CRITERION,
-) -> tuple[ModelParams, dict]:
-    """The paper filter's noise by the paper's Fig. 7(a) criterion, on no-obstacle trials.
-
-    Over :data:`PAPER_NOISE_GRID` (smoothest first: q_a ascending, then q_theta
-    descending), the first candidate whose worst trial has RMS(a_x_hat - X') / RMS(X') <=
-    ``criterion.max_ratio``: the smoothest ``a_x`` estimate that still follows X'.  ``base``
-    holds the drive and pitch dynamics (default: the paper's placeholders, ModelParams()).
-
-    Raises:
-        ValueError: a trial has contact, or no candidate meets the criterion.
-    """
-    if any(tr.t_contact_s is not None or tr.spec.height_mm != 0 for tr in zero):
-        raise ValueError("the paper filter's noise is chosen on no-obstacle trials only")
-    base = base if base is not None else ModelParams()
-    grid = []
-    for q_a, q_theta in itertools.product(PAPER_NOISE_GRID["q_a"], PAPER_NOISE_GRID["q_theta"]):
-        model = replace(base, q_a=q_a, q_theta=q_theta)
-        ratios = follow_ratios(zero, model)
-        worst = float(np.max(ratios)) if np.all(np.isfinite(ratios)) else math.inf
-        grid.append({"q_a": q_a, "q_theta": q_theta, "worst": worst, "ratios": ratios})
-        if worst <= criterion.max_ratio:
-            record = {
-                "criterion": f"max over trials of RMS(a_x_hat - X') / RMS(X') <= "
-                f"{criterion.max_ratio:g} (paper Fig. 7(a): the a_x estimate follows X')",
-                "max_ratio": criterion.max_ratio,
-                "trials": [tr.spec.label for tr in zero],
-                "ratio_worst": worst,
-                "ratio_median": float(np.median(ratios)),
-                "q_a": q_a,
-                "q_theta": q_theta,
-                "grid": {k: list(v) for k, v in PAPER_NOISE_GRID.items()},
-                "tried": [[g["q_a"], g["q_theta"], g["worst"]] for g in grid],
-            }
-            print(
-                f"  paper filter: q_a {q_a:g}, q_theta {q_theta:g}: follow ratio worst "
-                f"{worst:.3f}, median {record['ratio_median']:.3f} ({len(zero)} 0 mm trials)"
-            )
-            return model, record
-    raise ValueError(
-        f"no noise of {PAPER_NOISE_GRID} lets a_x follow X' within {criterion.max_ratio:g} "
-        f"(best worst ratio {min(g['worst'] for g in grid):.3f})"
-    )
 
 
 def paper_rule_candidates(
@@ -579,6 +349,11 @@ def tune_paper_filter(
     ``val``; Paul is the paper's wavelet), then the other wavelets' rules on training."""
     zero = [tr for tr in train if tr.spec.height_mm == 0]
     model, noise = choose_paper_noise(zero, base)
+    print(
+        f"  paper filter: q_a {noise['q_a']:g}, q_theta {noise['q_theta']:g}: follow ratio "
+        f"worst {noise['ratio_worst']:.3f}, median {noise['ratio_median']:.3f} "
+        f"({len(zero)} 0 mm trials)"
+    )
     model, paul, obj = tune_paper_rule(model, train, "paul", val)
     decision = {"paul": paul}
     for w in WAVELET_NAMES:
@@ -1267,45 +1042,6 @@ def provenance(sets, fit, record, results, fingerprint: str) -> dict:
     }
 
 
-#: Trials whose traces are hashed into the profile (training seeds used nowhere else): a code
-#: change that keeps them byte-identical needs only a new fingerprint (``--refingerprint``).
-REFERENCE_SPECS = (
-    TrialSpec(height_mm=50, seed=10_004),
-    TrialSpec(height_mm=60, seed=10_005, perturbed=True),
-    TrialSpec(height_mm=0, seed=10_006, perturbed=True),
-)
-
-
-def trace_digest() -> str:
-    """SHA-256 (16 hex) of the reference trials' IMU arrays, contact time and outcome."""
-    h = hashlib.sha256()
-    for spec in REFERENCE_SPECS:
-        if spec.perturbed and not perturbation_available():
-            continue
-        r = run_trial(trial_config(spec), spec.seed)
-        for a in (r.imu.t, r.imu.accel, r.imu.gyro):
-            h.update(np.ascontiguousarray(a, dtype=np.float64).tobytes())
-        h.update(json.dumps([r.summary.t_contact_s, r.summary.stranded]).encode())
-    return h.hexdigest()[:16]
-
-
-def refingerprint(path: Path) -> None:
-    """After a behaviour-preserving change of the physics code: re-simulate the reference
-    trials; if their traces equal the profile's digest, store the new fingerprint only.
-    A profile without a digest gets one when its fingerprint is still current."""
-    profile = load_profile(path)
-    prov = dict(profile.provenance)
-    digest, fingerprint = trace_digest(), physics_fingerprint()
-    if "trace_digest" in prov:
-        if prov["trace_digest"] != digest:
-            raise SystemExit(f"traces changed ({digest} != {prov['trace_digest']}): re-tune")
-    elif prov.get("physics_fingerprint") != fingerprint:
-        raise SystemExit("profile has no trace digest and its physics is not current: re-tune")
-    prov.update(physics_fingerprint=fingerprint, trace_digest=digest)
-    save_profile(replace(profile, provenance=prov), path)
-    print(f"{path}: fingerprint {fingerprint}, trace digest {digest}")
-
-
 LEVER_DOCS = (
     "<!-- tune_detector: paper levers (generated) -->",
     "<!-- tune_detector: paper levers end -->",
@@ -1318,21 +1054,6 @@ LEVER_ROWS = (
     ("paper-gyro", "paul", "offline"),
     ("clock", "paul", "online"),
 )
-
-
-def lever_test_specs() -> list[TrialSpec]:
-    """The levers' fresh test block (seed blocks ``paper_levers_test_nominal`` and
-    ``_perturbed``): the test set's height counts from each block's first seed."""
-    counts = {0.0: 20, **{float(h): 8 for h in TEST_CONTACT_HEIGHTS_MM}}
-    blocks = {False: seed_range("paper_levers_test_nominal")}
-    if perturbation_available():
-        blocks[True] = seed_range("paper_levers_test_perturbed")
-    specs = []
-    for perturbed, block in blocks.items():
-        specs += trial_set(block.first, counts, perturbed=perturbed)
-        assert all(s.seed in block for s in specs if s.perturbed == perturbed)
-    assert all(s.seed in seed_range("test") for s in specs)
-    return specs
 
 
 def levers_markdown(record: dict, results: dict[str, MethodScore], profile, test) -> str:
@@ -1378,7 +1099,7 @@ def run_paper_levers(args) -> None:
     block and write its generated block into the docs."""
     profile = load_profile(args.out)
     before = profile_to_dict(profile)
-    sets = plan_sets(perturbation_available() and not args.no_perturb)
+    sets = plan_sets(not args.no_perturb)
     run: Callable[[str, Sequence[TrialSpec]], list[Trial]] = lambda name, specs: simulate(  # noqa: E731
         specs, args.workers, args.cache, name
     )
@@ -1406,7 +1127,7 @@ def run_paper_levers(args) -> None:
 def main(argv: Sequence[str] | None = None) -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--workers", type=int, default=1)
-    ap.add_argument("--cache", type=Path, default=ROOT / "experiments" / "results" / "tune_cache")
+    ap.add_argument("--cache", type=Path, default=ROOT / CACHE_DIR)
     ap.add_argument(
         "--out", type=Path, default=ROOT / "src" / "detector" / "profiles" / "paddysim.json"
     )
@@ -1429,7 +1150,11 @@ def main(argv: Sequence[str] | None = None) -> None:
         run_paper_levers(args)
         return
     if args.refingerprint:
-        refingerprint(args.out)
+        try:
+            fingerprint, digest = refingerprint(args.out)
+        except TracesChanged as exc:
+            raise SystemExit(str(exc)) from None
+        print(f"{args.out}: fingerprint {fingerprint}, trace digest {digest}")
         return
     if args.plot_only:
         scores = load_profile(args.out).provenance["held_out"]["scores"]
@@ -1437,7 +1162,7 @@ def main(argv: Sequence[str] | None = None) -> None:
         return
     t0 = time.perf_counter()
     fingerprint = physics_fingerprint()
-    perturb = perturbation_available() and not args.no_perturb
+    perturb = not args.no_perturb
     print(f"physics fingerprint {fingerprint}; perturbed trials: {perturb}")
     sets = plan_sets(perturb)
     run: Callable[[str, Sequence[TrialSpec]], list[Trial]] = lambda name, specs: simulate(  # noqa: E731

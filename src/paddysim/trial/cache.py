@@ -18,6 +18,7 @@ from __future__ import annotations
 
 import hashlib
 import json
+import os
 import pickle
 from collections.abc import Collection
 from dataclasses import dataclass
@@ -31,6 +32,10 @@ from paddysim.physics.trial_config import TrialConfig
 from paddysim.trial.results import TrialResult
 from paddysim.trial.run import run_trial
 
+#: Where a checkout keeps its trial cache (git-ignored), relative to the repository.
+CACHE_DIR = Path("experiments") / "results" / "trial_cache"
+#: The former per-script caches, read (never written) when they sit beside the cache.
+FORMER_CACHE_NAMES = ("tune_cache", "risk_cache")
 #: Keys of every record :func:`trial_record` writes.
 RECORD_KEYS = (
     "imu",
@@ -158,3 +163,15 @@ def same_trial(cached: dict[str, Any], fresh: dict[str, Any]) -> bool:
         for k in ("t", "accel", "gyro")
     )
     return same and cached["stranded"] == fresh["stranded"]
+
+
+def open_cache(directory: str | os.PathLike[str], fingerprints: tuple[str, ...]) -> TrialCache:
+    """The trial cache in ``directory``, also reading the former per-script caches beside
+    it (``tune_cache``, ``risk_cache``) when they exist."""
+    directory = Path(directory)
+    also = tuple(
+        directory.parent / name
+        for name in FORMER_CACHE_NAMES
+        if (directory.parent / name).is_dir() and name != directory.name
+    )
+    return TrialCache(directory, fingerprints, also)

@@ -21,6 +21,7 @@ import hashlib
 import inspect
 import json
 import os
+import subprocess
 from dataclasses import asdict, dataclass
 from pathlib import Path
 from typing import Any
@@ -99,6 +100,28 @@ def equivalent_fingerprints(profile: Profile) -> tuple[str, ...]:
     prov = profile.provenance
     own = [prov["physics_fingerprint"]] if "physics_fingerprint" in prov else []
     return tuple(dict.fromkeys([*own, *prov.get("equivalent_fingerprints", [])]))
+
+
+def cache_fingerprints(profile: Profile | None = None) -> tuple[str, ...]:
+    """The fingerprints a trial cache may use: the current one, then the equivalent ones
+    of the profile (default: the shipped ``paddysim`` profile) when the profile is current
+    (re-fingerprinted on these physics)."""
+    current = physics_fingerprint()
+    profile = profile if profile is not None else load_profile("paddysim")
+    known = equivalent_fingerprints(profile)
+    if not known or known[0] != current:
+        return (current,)
+    return known
+
+
+def git_head(root: str | os.PathLike[str]) -> str:
+    """The commit checked out at ``root`` (provenance of a tuning run), or "unknown"."""
+    try:
+        return subprocess.run(
+            ["git", "rev-parse", "HEAD"], cwd=root, capture_output=True, text=True, check=True
+        ).stdout.strip()
+    except (OSError, subprocess.CalledProcessError):
+        return "unknown"
 
 
 class TracesChanged(RuntimeError):
