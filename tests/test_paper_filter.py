@@ -142,18 +142,10 @@ def test_the_paper_rule_reads_its_own_section() -> None:
 
 
 def test_the_noise_is_the_smoothest_that_follows_x(fresh_trial) -> None:
-    """experiments/tune_detector.py: choose_paper_noise takes the first candidate of its
-    grid (smoothest first) that meets the criterion, and refuses trials with contact."""
-    import importlib.util
-    import sys
-    from pathlib import Path
+    """The tuning's choose_paper_noise takes the first candidate of its grid (smoothest
+    first) that meets the criterion, and refuses trials with contact."""
+    from paddysim.evaluation import tuning as script
 
-    path = Path(__file__).resolve().parents[1] / "experiments" / "tune_detector.py"
-    spec = importlib.util.spec_from_file_location("tune_detector", path)
-    assert spec is not None and spec.loader is not None
-    script = importlib.util.module_from_spec(spec)
-    sys.modules[spec.name] = script
-    spec.loader.exec_module(script)
     trial = script.Trial(
         spec=script.TrialSpec(height_mm=0.0, seed=FRESH_SEED),
         imu=fresh_trial.imu,

@@ -221,18 +221,9 @@ def test_the_levers_test_block_is_the_registered_fresh_block() -> None:
     """experiments/tune_detector.py scores the levers on seed blocks ``paper_levers_test_*``
     only: inside the test range, disjoint from the round's training, validation and test
     sets and from the earlier test block."""
-    import importlib.util
-    import sys
-    from pathlib import Path
-
+    from paddysim.evaluation import tuning as script
     from paddysim.seeds import seed_range
 
-    path = Path(__file__).resolve().parents[1] / "experiments" / "tune_detector.py"
-    spec = importlib.util.spec_from_file_location("tune_detector", path)
-    assert spec is not None and spec.loader is not None
-    script = importlib.util.module_from_spec(spec)
-    sys.modules[spec.name] = script
-    spec.loader.exec_module(script)
     specs = script.lever_test_specs()
     for perturbed, name in ((False, "nominal"), (True, "perturbed")):
         block = seed_range(f"paper_levers_test_{name}")

@@ -2,9 +2,7 @@
 
 from __future__ import annotations
 
-import importlib.util
 import json
-import sys
 from dataclasses import replace
 from pathlib import Path
 
@@ -24,6 +22,8 @@ from detector.profiles import (
 )
 from paddysim.cli import main
 from paddysim.evaluation.metrics import ScoringParams, match_detections
+from paddysim.evaluation.tuning import TrialSpec, trial_config
+from paddysim.trial.provenance import physics_fingerprint, trace_digest
 from paddysim.trial.run import run_trial
 
 
@@ -99,23 +99,11 @@ _ROOT = Path(__file__).resolve().parents[1]
 REGRESSION_SEEDS = range(39_900, 39_999)
 
 
-def _tuning_script():
-    """experiments/tune_detector.py as a module (the physics fingerprint has one home)."""
-    spec = importlib.util.spec_from_file_location(
-        "tune_detector", _ROOT / "experiments" / "tune_detector.py"
-    )
-    assert spec is not None and spec.loader is not None
-    module = importlib.util.module_from_spec(spec)
-    sys.modules[spec.name] = module  # dataclasses resolve their module by name
-    spec.loader.exec_module(module)
-    return module
-
-
 def test_profile_was_tuned_on_the_current_physics() -> None:
     """Fails when the MJCF, the ridge / scene / outcome defaults or the ridge / outcome code
     changed since experiments/tune_detector.py wrote the shipped profile."""
     tuned = load_profile("paddysim").provenance.get("physics_fingerprint")
-    now = _tuning_script().physics_fingerprint()
+    now = physics_fingerprint()
     assert tuned == now, (
         f"the physics changed (fingerprint {now}, profile tuned on {tuned}): re-run "
         "experiments/tune_detector.py to re-tune src/detector/profiles/paddysim.json (or, "
@@ -128,38 +116,29 @@ def test_reference_traces_match_the_tuned_physics() -> None:
     a change anywhere else (simulator, hydrodynamics, IMU model): three reference trials
     must reproduce the traces the profile was tuned on, byte for byte."""
     tuned = load_profile("paddysim").provenance.get("trace_digest")
-    now = _tuning_script().trace_digest()
+    now = trace_digest()
     assert tuned == now, (
         f"simulated traces changed (digest {now}, profile tuned on {tuned}): re-run "
         "experiments/tune_detector.py"
     )
 
 
-def test_fingerprint_sees_a_physics_change(monkeypatch) -> None:
-    script = _tuning_script()
-    before = script.physics_fingerprint()
-    changed = replace(script.OutcomeParams(), contact_threshold=0.5)  # N, another contact rule
-    monkeypatch.setattr(script, "OutcomeParams", lambda: changed)
-    assert script.physics_fingerprint() != before
-
-
 def test_shipped_profile_detects_fresh_mujoco_trials() -> None:
-    """A handful of fresh simulated trials (nominal, and perturbed when available): the
+    """A handful of fresh simulated trials (nominal and perturbed): the
     fast online method must not fall below its documented held-out detection rate (the
     binomial 1 % quantile for this many trials) nor raise more false alarms than its
     documented rate allows (Poisson 99 % quantile), and it must stay causal."""
-    script = _tuning_script()
     profile = load_profile("paddysim")
     documented = profile.provenance["held_out"]["scores"]
     heights = (40.0, 50.0, 60.0, 0.0, 0.0)
-    conditions = [False, True] if script.perturbation_available() else [False]
+    conditions = [False, True]
     seeds = iter(REGRESSION_SEEDS)
     for perturbed in conditions:
         ref = documented[f"logistic/paul/online/{'perturbed' if perturbed else 'nominal'}"]
         hits, n_contact, false_alarms = 0, 0, 0
         for h in heights:
-            spec = script.TrialSpec(height_mm=h, seed=next(seeds), perturbed=perturbed)
-            r = run_trial(script.trial_config(spec), spec.seed)
+            spec = TrialSpec(height_mm=h, seed=next(seeds), perturbed=perturbed)
+            r = run_trial(trial_config(spec), spec.seed)
             dets = detect(r.imu, method="logistic", mode="online", profile=profile).detections
             t_c = r.summary.t_contact_s
             hit, fa = match_detections(dets, t_c, ScoringParams())

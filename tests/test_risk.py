@@ -20,6 +20,8 @@ from detector.risk import (
 )
 from detector.stats import brier, fit_logistic, fit_platt, reliability, roc_auc
 from detector.trace import ImuTrace
+from paddysim.evaluation.risk_trials import detector_signature
+from paddysim.trial.provenance import physics_fingerprint
 
 G = 9.80665  # m/s^2
 DT = 0.05  # s
@@ -193,21 +195,6 @@ def test_scores() -> None:
     assert rb.frequency[0] == 0.0 and rb.frequency[4] == 1.0
 
 
-def _train_script():
-    """experiments/train_risk.py as a module (fingerprint and detector signature)."""
-    import importlib.util
-    import sys
-    from pathlib import Path
-
-    path = Path(__file__).resolve().parents[1] / "experiments" / "train_risk.py"
-    spec = importlib.util.spec_from_file_location("train_risk", path)
-    assert spec is not None and spec.loader is not None
-    module = importlib.util.module_from_spec(spec)
-    sys.modules.setdefault("train_risk", module)  # dataclasses look their module up here
-    spec.loader.exec_module(module)
-    return module
-
-
 def test_shipped_risk_model_matches_the_physics_and_the_detector() -> None:
     """Fails when the physics or the detector's parameters changed since the risk model was
     trained (its features are anchored on that detector's contact-time estimates)."""
@@ -217,12 +204,11 @@ def test_shipped_risk_model_matches_the_physics_and_the_detector() -> None:
         pytest.skip("the paddysim profile has no risk section yet")
     assert risk.horizon_s <= 1.0
     assert set(risk.provenance.get("heldout", {})) >= {"nominal", "perturbed", "all"}
-    script = _train_script()
-    assert risk.provenance["physics_fingerprint"] == script.physics_fingerprint(), (
+    assert risk.provenance["physics_fingerprint"] == physics_fingerprint(), (
         "the physics changed: re-run experiments/train_risk.py"
     )
     method = risk.provenance["detector_method"]
-    assert risk.provenance["detector_signature"] == script.detector_signature(profile, method), (
+    assert risk.provenance["detector_signature"] == detector_signature(profile, method), (
         "the detector profile changed: re-run experiments/train_risk.py"
     )
 
