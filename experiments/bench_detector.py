@@ -12,17 +12,14 @@ from __future__ import annotations
 
 import sys
 import time
-from pathlib import Path
 
 import numpy as np
 import pywt
 
-sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tests"))
-
-from _synthetic import collision_trace
 from detector.ekf import EkfConfig, estimate, initial_state, step
 from detector.model import ModelParams, measurements_from_arrays
 from detector.pipeline import detect
+from detector.synthetic import collision_trace
 from detector.wavelets import WAVELET_NAMES, cwt, get_wavelet, scale_grid
 
 DT = 0.05  # s

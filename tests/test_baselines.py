@@ -12,7 +12,6 @@ from dataclasses import replace
 import numpy as np
 import pytest
 
-from _synthetic import collision_trace
 from detector.baselines import (
     CLOCK_DELAY_S,
     AccelThresholdDetector,
@@ -26,6 +25,7 @@ from detector.baselines import (
 from detector.decision import Detector, OnlineDetecting, run_online
 from detector.pipeline import detect
 from detector.profiles import load_profile
+from detector.synthetic import collision_trace
 
 T_C = 8.0  # s
 CLEAR_BETA = 10.0  # 1/s
@@ -92,7 +92,7 @@ def test_the_clock_alarms_once_at_motor_start_plus_its_delay() -> None:
     for t_c in (T_C, None):
         trace = _trace(4, t_c)
         t_on = motor_start_s(trace.t, trace.motor)
-        assert t_on == pytest.approx(2.0)  # _synthetic.MOTOR_ON
+        assert t_on == pytest.approx(2.0)  # detector.synthetic.MOTOR_ON
         det = ClockDetector(params=params)
         (online,) = run_online(det.online(trace.dt), trace)
         assert online.t_collision_s == online.t_decision_s

@@ -1,6 +1,6 @@
 """Tests of the paper's decision rule (detector.paper_rule), offline and online.
 
-Scenario (tests/_synthetic.py): motor on 2-14 s of an 18 s trace at 20 Hz, lobe
+Scenario (src/detector/synthetic.py): motor on 2-14 s of an 18 s trace at 20 Hz, lobe
 pitching at 1.33 Hz, a soft collision (true beta steps to 5 1/s) at t_c. The
 thresholds were tuned on seeds 100-109; these tests use held-out seeds 0-9.
 """
@@ -12,9 +12,9 @@ from dataclasses import replace
 import numpy as np
 import pytest
 
-from _synthetic import collision_trace
 from detector.decision import DecisionParams, Detector, OnlineDetecting, motor_edges, run_online
 from detector.paper_rule import PaperDetector
+from detector.synthetic import collision_trace
 from detector.trace import ImuTrace
 
 SEEDS = range(10)

@@ -8,9 +8,9 @@ import numpy as np
 import pytest
 from scipy.stats import chi2
 
-from _synthetic import collision_trace, motor_profile, simulate_model
 from detector.ekf import EkfConfig, estimate, initial_state, predict, step, update
 from detector.model import IBETA, ModelParams, measurements_from_arrays
+from detector.synthetic import collision_trace, motor_profile, simulate_model
 
 DT = 0.05
 

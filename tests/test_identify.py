@@ -7,9 +7,9 @@ from dataclasses import replace
 import numpy as np
 import pytest
 
-from _synthetic import simulate_model
 from detector.identify import identify, negative_log_likelihood
 from detector.model import ModelParams
+from detector.synthetic import simulate_model
 
 DT = 0.05
 # Truth differs from the defaults (the identification's starting point) in every

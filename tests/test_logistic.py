@@ -7,7 +7,6 @@ import math
 import numpy as np
 import pytest
 
-from _synthetic import collision_trace
 from detector.decision import run_online
 from detector.features import FeatureParams, WindowFeatures, feature_names, lobe_period
 from detector.logistic import (
@@ -20,6 +19,7 @@ from detector.logistic import (
 )
 from detector.pipeline import DEFAULT_ONLINE_METHOD, METHODS, detect
 from detector.profiles import load_profile
+from detector.synthetic import collision_trace
 
 DT = 0.05  # s
 

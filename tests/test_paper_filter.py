@@ -8,7 +8,6 @@ from dataclasses import replace
 import numpy as np
 import pytest
 
-from _synthetic import collision_trace
 from detector.decision import run_online
 from detector.paper_filter import (
     FOLLOW_CRITERION,
@@ -19,6 +18,7 @@ from detector.paper_filter import (
 )
 from detector.pipeline import METHODS, RULE_METHODS, detect, make_detector
 from detector.profiles import Profile, load_profile, profile_from_dict, profile_to_dict
+from detector.synthetic import collision_trace
 from paddysim.seeds import seed_range
 
 #: A fresh no-obstacle trial of the default run (fresh range 41000-41999, a seed no other

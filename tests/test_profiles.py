@@ -10,7 +10,6 @@ import numpy as np
 import pytest
 from scipy.stats import binom, poisson
 
-from _synthetic import collision_trace
 from detector.decision import run_online
 from detector.pipeline import detect, make_detector
 from detector.profiles import (
@@ -20,6 +19,7 @@ from detector.profiles import (
     profile_to_dict,
     save_profile,
 )
+from detector.synthetic import collision_trace
 from paddysim.cli import main
 from paddysim.evaluation.metrics import ScoringParams, match_detections
 from paddysim.evaluation.tuning import TrialSpec, trial_config

@@ -175,8 +175,8 @@ def test_formats_are_detected_from_content(tmp_path, trace):
 
 
 def quantised_collision_trace(seed: int = 1) -> ImuTrace:
-    """The detector tests' collision scenario (tests/_synthetic.py), on register counts."""
-    from _synthetic import collision_trace
+    """The detector tests' collision scenario (src/detector/synthetic.py), on register counts."""
+    from detector.synthetic import collision_trace
 
     tr = collision_trace(np.random.default_rng(seed), t_c=8.0).trace
     s = DEFAULT_SCALES

@@ -24,7 +24,7 @@ class DecisionParams:
     """Thresholds and windows of the paper's decision rule (tuned on synthetic data).
 
     The paper gives the bands; the thresholds and windows are not in it: defaults are
-    tuned on ``tests/_synthetic.py`` collision scenarios (see docs/detector.md) and
+    tuned on ``src/detector/synthetic.py`` collision scenarios (see docs/detector.md) and
     are to be re-tuned on simulated trials, then evaluated on held-out seeds.
     """
 

@@ -67,7 +67,7 @@ class PaperFilter:
     """The filter and rule of method ``paper``: X' and Z' only (``use_gyro`` is False).
 
     The defaults are the code defaults (the "synthetic" profile: the filter's own model,
-    tuned on ``tests/_synthetic.py`` traces); :func:`legacy_paper_filter` is what a profile
+    tuned on ``src/detector/synthetic.py`` traces); :func:`legacy_paper_filter` is what a profile
     file without the section gets.
 
     Attributes:

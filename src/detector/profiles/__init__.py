@@ -3,7 +3,7 @@
 The paper's Table 2 (the estimator's parameters) was lost, so every parameter set is
 identified or tuned on data and carries a record of how:
 
-* ``"synthetic"``: the code defaults, tuned on ``tests/_synthetic.py`` traces (the
+* ``"synthetic"``: the code defaults, tuned on ``src/detector/synthetic.py`` traces (the
   filter's own model): docs/detector.md.
 * ``"paddysim"``: identified and tuned on simulated trials (``experiments/tune_detector.py``:
   the drive and pitch model identified on no-obstacle trials, the rule's thresholds tuned on

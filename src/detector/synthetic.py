@@ -1,4 +1,5 @@
-"""Synthetic IMU traces for the detector tests (not the simulator).
+"""Synthetic IMU traces from the estimator's own model, for the detector's tests and
+benchmarks (not the simulator).
 
 Two generators, both driven by an explicit seeded ``numpy.random.Generator``:
 
