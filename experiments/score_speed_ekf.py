@@ -34,6 +34,7 @@ from detector.fileio import atomic_path
 from detector.model import measurements_from_arrays
 from detector.profiles import PROFILE_DIR, load_profile
 from detector.speed_ekf import SpeedAidParams, estimate_speed_aided
+from detector.trace import MOTOR_ON_LEVEL
 from paddysim.evaluation import risk_trials as tr
 from paddysim.evaluation.force_quality import force_quality
 from paddysim.trial.cache import CACHE_DIR
@@ -82,7 +83,7 @@ def references(trial: dict[str, Any]) -> tuple[float, float]:
     imu = trial["imu"]
     tf, f = resisting_force(gt_dict(trial))  # type: ignore[misc]
     f = np.interp(imu.t, tf, f, left=0.0, right=0.0)
-    step = ((imu.t >= trial["t_contact_s"]) & (imu.motor > 0.5)).astype(float)
+    step = ((imu.t >= trial["t_contact_s"]) & (imu.motor > MOTOR_ON_LEVEL)).astype(float)
     n = max(1, round(1.0 / imu.dt))
     ma = np.convolve(f, np.ones(n) / n)[: imu.n]
     return float(np.corrcoef(step, f)[0, 1]), float(np.corrcoef(ma, f)[0, 1])

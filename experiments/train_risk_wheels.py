@@ -51,6 +51,7 @@ from detector.risk import (
 )
 from detector.stats import brier, fit_logistic, fit_platt, roc_auc
 from detector.stranded import StrandedParams, first_fire, stranded_statistics
+from detector.trace import MOTOR_ON_LEVEL
 from paddysim.evaluation import risk_trials as tr
 from paddysim.evaluation.risk_scoring import stranding_fire_time
 from paddysim.trial.cache import CACHE_DIR
@@ -195,7 +196,7 @@ def risk_scores(
 def gt_strand_time(trial: dict[str, Any]) -> float | None:
     """When the ground-truth stranding rule first fires during the motor-on time, s."""
     imu, gt = trial["imu"], trial["gt"]
-    on = np.flatnonzero(imu.motor > 0.5)
+    on = np.flatnonzero(imu.motor > MOTOR_ON_LEVEL)
     if on.size == 0:
         return None
     g = {
@@ -244,7 +245,7 @@ def clock_fire(trial: dict[str, Any], det: Any, delay_s: float) -> float | None:
         return None
     imu = trial["imu"]
     t = det.t_collision_s + delay_s
-    on = np.flatnonzero(imu.motor > 0.5)
+    on = np.flatnonzero(imu.motor > MOTOR_ON_LEVEL)
     return t if on.size and t <= imu.t[on[-1]] else None
 
 

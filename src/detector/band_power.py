@@ -14,6 +14,7 @@ import numpy as np
 from detector.decision import DecisionParams, edge_distance
 from detector.model import FloatArray
 from detector.wavelets import (
+    DEFAULT_WAVELET,
     DJ,
     J_MAX,
     S0_IN_DT,
@@ -112,7 +113,7 @@ def band_powers(
     beta_hat: FloatArray,
     dt: float,
     *,
-    wavelet: str = "paul",
+    wavelet: str = DEFAULT_WAVELET,
     decision: DecisionParams | None = None,
     u: FloatArray | None = None,
 ) -> BandPowers:

@@ -30,6 +30,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from detector.model import FloatArray
+from detector.trace import MOTOR_ON_LEVEL
 
 _RMS_FLOOR = 1e-6  # SI, floor of an RMS before the log ratio (a constant signal)
 
@@ -144,7 +145,7 @@ class WindowFeatures:
     def push(self, accel: FloatArray, gyro: FloatArray, u_m: float) -> FloatArray | None:
         """Add one sample (accel m/s^2, gyro rad/s, sensor frame, (3,)); the features or None."""
         self._append(float(accel[0]), float(accel[2]), float(gyro[1]))
-        self._n_on = self._n_on + 1 if u_m > 0.5 else 0
+        self._n_on = self._n_on + 1 if u_m > MOTOR_ON_LEVEL else 0
         if not self.armed:
             return None
         n = self._end

@@ -30,7 +30,7 @@ from detector.decision import DecisionParams, Detection, DetectionResult, motor_
 from detector.ekf import EkfConfig, EkfState, Estimates, estimate, initial_state, step
 from detector.model import IAX, IBETA, FloatArray, ModelParams, measurements_from_arrays
 from detector.trace import ImuTrace
-from detector.wavelets import get_wavelet
+from detector.wavelets import DEFAULT_WAVELET, get_wavelet
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -158,7 +158,7 @@ def detect_offline(
     beta_hat: FloatArray,
     dt: float,
     *,
-    wavelet: str = "paul",
+    wavelet: str = DEFAULT_WAVELET,
     decision: DecisionParams | None = None,
 ) -> tuple[tuple[Detection, ...], BandPowers]:
     """The paper's rule on a whole trace; returns the detections and the band powers.
@@ -228,7 +228,7 @@ class OnlineDetector:
         *,
         model: ModelParams | None = None,
         decision: DecisionParams | None = None,
-        wavelet: str = "paul",
+        wavelet: str = DEFAULT_WAVELET,
         use_gyro: bool = False,
     ) -> None:
         self.decision = decision if decision is not None else DecisionParams.for_wavelet(wavelet)
@@ -332,7 +332,7 @@ class PaperDetector:
         *,
         model: ModelParams | None = None,
         decision: DecisionParams | None = None,
-        wavelet: str = "paul",
+        wavelet: str = DEFAULT_WAVELET,
         use_gyro: bool = False,
         name: str = "paper",
     ) -> None:

@@ -47,7 +47,7 @@ from typing import Any
 import numpy as np
 
 from detector.model import FloatArray
-from detector.trace import ImuTrace
+from detector.trace import MOTOR_ON_LEVEL, ImuTrace
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -186,7 +186,7 @@ class OnlineStranded:
         Returns the stranded-now time (s, this sample's time) when the rule fires first at
         this sample, else None.
         """
-        if wheels is None or u_m <= 0.5:
+        if wheels is None or u_m <= MOTOR_ON_LEVEL:
             self._n_on = 0
             self._buf.clear()
             self._held = 0

@@ -14,6 +14,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from detector.io.checks import DEFAULT_LIMITS, CheckLimits, Mount, ReadError, parse_mount
+from detector.sensor import IMU_RATE_HZ
 from detector.trace import ImuTrace
 
 __all__ = [
@@ -106,4 +107,4 @@ def read_trace(
         return read_csv(path, units=o.units, dt=dt, **common)
     if fmt == "witmotion-txt":
         return read_witmotion_txt(path, dt=dt, **common)
-    return read_witmotion_bin(path, rate_hz=o.rate_hz or 20.0, **common)
+    return read_witmotion_bin(path, rate_hz=o.rate_hz or IMU_RATE_HZ, **common)

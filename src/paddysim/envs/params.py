@@ -14,7 +14,7 @@ import math
 from dataclasses import MISSING, dataclass, field, fields
 from typing import Any
 
-from detector.wavelets import get_wavelet
+from detector.wavelets import DEFAULT_WAVELET, get_wavelet
 from paddysim.physics.params import (
     MAX_RIDGE_HEIGHT_M,
     ORIENTATIONS,
@@ -107,7 +107,7 @@ class RidgeCrossingParams:
         metadata=_doc("append the online detector's features"), default=False
     )
     detector_wavelet: str = field(
-        metadata=_doc('"paul", "morlet" or "mexhat"'), default="paul"
+        metadata=_doc('"paul", "morlet" or "mexhat"'), default=DEFAULT_WAVELET
     )  # [paper]
     # samples per observation: the last K per-sample vectors, oldest first; one 20 Hz
     # sample says little about a collision (issue 11) [task]
