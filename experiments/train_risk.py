@@ -30,7 +30,7 @@ import argparse
 import datetime as dt_module
 import json
 import time
-from dataclasses import dataclass, replace
+from dataclasses import replace
 from pathlib import Path
 from typing import Any
 
@@ -41,7 +41,7 @@ from detector.decision import Detection
 from detector.fileio import atomic_path
 from detector.pipeline import DEFAULT_ONLINE_METHOD
 from detector.profiles import PROFILE_DIR, load_profile
-from detector.risk import FEATURE_NAMES, RiskFeatureParams, RiskModel, risk_for_trace
+from detector.risk import FEATURE_NAMES, RiskFeatureParams, RiskModel
 from detector.stats import brier, fit_logistic, fit_platt, reliability, roc_auc
 from paddysim.evaluation.risk_trials import (
     KNOWN_BY_S,
@@ -59,6 +59,8 @@ from paddysim.evaluation.risk_trials import (
     trial_jobs,
     verify_cache,
 )
+from paddysim.evaluation.risk_trials import RiskRows as Rows
+from paddysim.evaluation.risk_trials import risk_rows as rows
 from paddysim.physics.runup import RUN_UP_BANDS_M
 from paddysim.trial.cache import CACHE_DIR
 from paddysim.trial.provenance import git_head, physics_fingerprint
@@ -73,71 +75,6 @@ DEFAULT_CACHE = REPO / CACHE_DIR
 
 HORIZONS_S = (0.5, 0.6, 0.7, 0.8, 0.9, 1.0, 1.1, 1.2, 1.3)  # s after the offset contact time
 L2_GRID = (0.1, 1.0, 10.0, 30.0)
-
-
-def _template(horizon_s: float, offset_s: float) -> RiskModel:
-    """A neutral model carrying only the feature windows (to compute features)."""
-    k = len(FEATURE_NAMES)
-    return RiskModel(
-        features=RiskFeatureParams(horizon_s=horizon_s, contact_offset_s=offset_s),
-        names=FEATURE_NAMES,
-        mean=(0.0,) * k,
-        scale=(1.0,) * k,
-        coef=(0.0,) * k,
-        intercept=0.0,
-    )
-
-
-@dataclass
-class Rows:
-    """Feature rows of one split at one horizon (trials with a matched estimate)."""
-
-    X: np.ndarray  # (n, k) features
-    y: np.ndarray  # (n,) stranded
-    h: np.ndarray  # (n,) height, mm
-    perturbed: np.ndarray  # (n,) bool
-    t_risk_after_contact: np.ndarray  # (n,) s
-    n_trials: int  # trials with contact in the split
-    index: np.ndarray  # (n,) trial index within the split
-    run_up: np.ndarray  # (n,) m, front of the robot to the ridge
-
-
-def rows(
-    trials: list[dict[str, Any]], dets: list[Detection | None], horizon_s: float, offset_s: float
-) -> Rows:
-    """Features at each matched detection (NaN rows dropped)."""
-    model = _template(horizon_s, offset_s)
-    X, y, h, pert, lat, idx, run_up = [], [], [], [], [], [], []
-    n_contact = 0
-    for i, (tr, d) in enumerate(zip(trials, dets, strict=True)):
-        if tr["t_contact_s"] is None:
-            continue
-        n_contact += 1
-        if d is None:
-            continue
-        (est,) = risk_for_trace(tr["imu"], (d,), model)
-        if est is None:
-            continue
-        v = np.array([est.features[n] for n in FEATURE_NAMES])
-        if not np.all(np.isfinite(v)):
-            continue
-        X.append(v)
-        y.append(float(tr["stranded"]))
-        h.append(tr["job"].height_mm)
-        pert.append(tr["job"].perturbed)
-        lat.append(est.t_risk_s - tr["t_contact_s"])
-        idx.append(i)
-        run_up.append(tr["run_up_m"])
-    return Rows(
-        np.array(X).reshape(-1, len(FEATURE_NAMES)),
-        np.array(y),
-        np.array(h),
-        np.array(pert, dtype=bool),
-        np.array(lat),
-        n_contact,
-        np.array(idx, dtype=int),
-        np.array(run_up),
-    )
 
 
 def fit_model(train: Rows, horizon_s: float, offset_s: float, l2: float) -> RiskModel:
@@ -336,7 +273,10 @@ def main(argv: list[str] | None = None) -> int:
     for horizon in HORIZONS_S:
         if horizon + offset > RiskFeatureParams().max_horizon_s:
             continue
-        r_tr, r_va = rows(train, d_train, horizon, offset), rows(val, d_val, horizon, offset)
+        r_tr, r_va = (
+            rows(train, d_train, horizon, offset, FEATURE_NAMES),
+            rows(val, d_val, horizon, offset, FEATURE_NAMES),
+        )
         known = float(np.mean(r_va.t_risk_after_contact <= KNOWN_BY_S + 1e-9)) * (
             len(r_va.y) / max(r_va.n_trials, 1)
         )
@@ -360,7 +300,7 @@ def main(argv: list[str] | None = None) -> int:
     logits = np.array([model.logit(x) for x in r_va.X])
     a, b = fit_platt(logits, r_va.y)
     model = replace(model, platt_a=a, platt_b=b)
-    n_tr = rows(train, d_train, model.horizon_s, offset)
+    n_tr = rows(train, d_train, model.horizon_s, offset, FEATURE_NAMES)
     print(
         f"chosen: horizon {model.horizon_s} s, Platt a={a:.3f} b={b:.3f}; "
         f"coef {dict(zip(FEATURE_NAMES, np.round(model.coef, 3), strict=True))}"
@@ -393,7 +333,7 @@ def main(argv: list[str] | None = None) -> int:
     if not args.skip_test:
         test = load(args.report_on)
         d_te = match(test, "detect test")
-        r_te = rows(test, d_te, model.horizon_s, offset)
+        r_te = rows(test, d_te, model.horizon_s, offset, FEATURE_NAMES)
         p = predict(model, r_te)
         held: dict[str, Any] = {}
         for name, sel in (

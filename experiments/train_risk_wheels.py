@@ -47,7 +47,6 @@ from detector.risk import (
     WHEEL_FEATURE_NAMES,
     RiskFeatureParams,
     RiskModel,
-    risk_for_trace,
 )
 from detector.stats import brier, fit_logistic, fit_platt, roc_auc
 from detector.stranded import StrandedParams, first_fire, stranded_statistics
@@ -114,38 +113,14 @@ def feature_rows(
     trials: list[dict[str, Any]], dets: list, horizon_s: float, offset_s: float
 ) -> dict[str, np.ndarray]:
     """All features (ALL_FEATURE_NAMES) at each matched detection (finite rows only)."""
-    k = len(ALL_FEATURE_NAMES)
-    model = RiskModel(
-        features=RiskFeatureParams(horizon_s=horizon_s, contact_offset_s=offset_s),
-        names=ALL_FEATURE_NAMES,
-        mean=(0.0,) * k,
-        scale=(1.0,) * k,
-        coef=(0.0,) * k,
-        intercept=0.0,
-    )
-    X, y, h, pert, lat, idx = [], [], [], [], [], []
-    for i, (t, d) in enumerate(zip(trials, dets, strict=True)):
-        if t["t_contact_s"] is None or d is None:
-            continue
-        (est,) = risk_for_trace(t["imu"], (d,), model)
-        if est is None:
-            continue
-        v = np.array([est.features[n] for n in ALL_FEATURE_NAMES])
-        if not np.all(np.isfinite(v)):
-            continue
-        X.append(v)
-        y.append(float(t["stranded"]))
-        h.append(t["job"].height_mm)
-        pert.append(t["job"].perturbed)
-        lat.append(est.t_risk_s - t["t_contact_s"])
-        idx.append(i)
+    r = tr.risk_rows(trials, dets, horizon_s, offset_s, ALL_FEATURE_NAMES)
     return {
-        "X": np.array(X).reshape(-1, k),
-        "y": np.array(y),
-        "h": np.array(h),
-        "perturbed": np.array(pert, dtype=bool),
-        "lat": np.array(lat),
-        "idx": np.array(idx, dtype=int),
+        "X": r.X,
+        "y": r.y,
+        "h": r.h,
+        "perturbed": r.perturbed,
+        "lat": r.t_risk_after_contact,
+        "idx": r.index,
     }
 
 

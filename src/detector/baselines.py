@@ -23,6 +23,7 @@ from __future__ import annotations
 import math
 from collections import deque
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 
@@ -388,54 +389,47 @@ class AccelThresholdDetector(CausalDetectorBase):
         return OnlineAccelThreshold(dt, self.params)
 
 
-class BetaThresholdDetector(CausalDetectorBase):
-    """Threshold on the EKF's beta (the authors' previous study)."""
+class _EkfBaselineDetector(CausalDetectorBase):
+    """An EKF baseline: its causal detector takes (dt, params, model, use_gyro[, replay])."""
+
+    _online_type: Any = None  # the causal detector's class
+    _params_type: Any = None  # its parameters' class (the default: the code's)
+
+    def __init__(
+        self,
+        *,
+        params: Any = None,
+        model: ModelParams | None = None,
+        wavelet: str = DEFAULT_WAVELET,
+        use_gyro: bool = False,
+    ) -> None:
+        super().__init__(model=model, wavelet=wavelet, use_gyro=use_gyro)
+        self.params = params if params is not None else self._params_type()
+
+    def online(self, dt: float) -> Any:
+        """A fresh causal detector."""
+        return self._online_type(dt, self.params, self.model, self.use_gyro)
+
+    def replaying(self, dt: float, estimates: Estimates) -> Any:
+        """A fresh causal detector on the batch EKF's estimates."""
+        return self._online_type(dt, self.params, self.model, self.use_gyro, estimates)
+
+
+class BetaThresholdDetector(_EkfBaselineDetector):
+    """Threshold on the EKF's beta (the authors' previous study); ``params``:
+    :class:`BetaThresholdParams`."""
 
     name = "beta-threshold"
-
-    def __init__(
-        self,
-        *,
-        params: BetaThresholdParams | None = None,
-        model: ModelParams | None = None,
-        wavelet: str = DEFAULT_WAVELET,
-        use_gyro: bool = False,
-    ) -> None:
-        super().__init__(model=model, wavelet=wavelet, use_gyro=use_gyro)
-        self.params = params if params is not None else BetaThresholdParams()
-
-    def online(self, dt: float) -> OnlineBetaThreshold:
-        """A fresh causal detector."""
-        return OnlineBetaThreshold(dt, self.params, self.model, self.use_gyro)
-
-    def replaying(self, dt: float, estimates: Estimates) -> OnlineBetaThreshold:
-        """A fresh causal detector on the batch EKF's estimates."""
-        return OnlineBetaThreshold(dt, self.params, self.model, self.use_gyro, estimates)
+    _online_type = OnlineBetaThreshold
+    _params_type = BetaThresholdParams
 
 
-class CusumDetector(CausalDetectorBase):
-    """CUSUM on the EKF's normalised X' innovations."""
+class CusumDetector(_EkfBaselineDetector):
+    """CUSUM on the EKF's normalised X' innovations; ``params``: :class:`CusumParams`."""
 
     name = "cusum"
-
-    def __init__(
-        self,
-        *,
-        params: CusumParams | None = None,
-        model: ModelParams | None = None,
-        wavelet: str = DEFAULT_WAVELET,
-        use_gyro: bool = False,
-    ) -> None:
-        super().__init__(model=model, wavelet=wavelet, use_gyro=use_gyro)
-        self.params = params if params is not None else CusumParams()
-
-    def online(self, dt: float) -> OnlineCusum:
-        """A fresh causal detector."""
-        return OnlineCusum(dt, self.params, self.model, self.use_gyro)
-
-    def replaying(self, dt: float, estimates: Estimates) -> OnlineCusum:
-        """A fresh causal detector on the batch EKF's estimates."""
-        return OnlineCusum(dt, self.params, self.model, self.use_gyro, estimates)
+    _online_type = OnlineCusum
+    _params_type = CusumParams
 
 
 class ClockDetector(CausalDetectorBase):

@@ -24,6 +24,7 @@ from tqdm import tqdm
 
 from detector.decision import Detection, run_online
 from detector.pipeline import make_detector
+from detector.risk import RiskFeatureParams, RiskModel, risk_for_trace
 from detector.trace import MOTOR_ON_LEVEL, ImuTrace
 from paddysim.evaluation.metrics import ScoringParams, match_detections
 from paddysim.physics.params import RUN_UP_RANGE_M, Randomization
@@ -203,4 +204,80 @@ def flat_drive_calibration(trials: list[dict[str, Any]]) -> tuple[float, float, 
         float(np.median(body) / np.median(wheel)),
         float(np.median(effort)),
         float(np.median(wheel)),
+    )
+
+
+@dataclass
+class RiskRows:
+    """Risk features of one split at one horizon (trials with a matched estimate).
+
+    Attributes:
+        X: features, (n, k), in the order of the names asked for.
+        y: stranded, (n,).
+        h: ridge height, mm, (n,).
+        perturbed: perturbed physics, (n,).
+        t_risk_after_contact: when the estimate was known, s after the true contact, (n,).
+        n_trials: trials with contact in the split.
+        index: trial index within the split, (n,).
+        run_up: front of the robot to the ridge, m, (n,).
+    """
+
+    X: np.ndarray
+    y: np.ndarray
+    h: np.ndarray
+    perturbed: np.ndarray
+    t_risk_after_contact: np.ndarray
+    n_trials: int
+    index: np.ndarray
+    run_up: np.ndarray
+
+
+def risk_rows(
+    trials: list[dict[str, Any]],
+    dets: list[Detection | None],
+    horizon_s: float,
+    offset_s: float,
+    names: tuple[str, ...],
+) -> RiskRows:
+    """The features ``names`` at each trial's matched detection (NaN rows dropped), with
+    a neutral model carrying only the feature windows."""
+    k = len(names)
+    model = RiskModel(
+        features=RiskFeatureParams(horizon_s=horizon_s, contact_offset_s=offset_s),
+        names=names,
+        mean=(0.0,) * k,
+        scale=(1.0,) * k,
+        coef=(0.0,) * k,
+        intercept=0.0,
+    )
+    X, y, h, pert, lat, idx, run_up = [], [], [], [], [], [], []
+    n_contact = 0
+    for i, (tr, d) in enumerate(zip(trials, dets, strict=True)):
+        if tr["t_contact_s"] is None:
+            continue
+        n_contact += 1
+        if d is None:
+            continue
+        (est,) = risk_for_trace(tr["imu"], (d,), model)
+        if est is None:
+            continue
+        v = np.array([est.features[n] for n in names])
+        if not np.all(np.isfinite(v)):
+            continue
+        X.append(v)
+        y.append(float(tr["stranded"]))
+        h.append(tr["job"].height_mm)
+        pert.append(tr["job"].perturbed)
+        lat.append(est.t_risk_s - tr["t_contact_s"])
+        idx.append(i)
+        run_up.append(tr["run_up_m"])
+    return RiskRows(
+        np.array(X).reshape(-1, k),
+        np.array(y),
+        np.array(h),
+        np.array(pert, dtype=bool),
+        np.array(lat),
+        n_contact,
+        np.array(idx, dtype=int),
+        np.array(run_up),
     )
