@@ -2,7 +2,7 @@
 
     python3 experiments/calibrate.py                              # the paper preset, defaults
     python3 experiments/calibrate.py --set '{"ridge": {"friction": 0.25}}' --heights 45,50
-    python3 experiments/calibrate.py --models /tmp/variant_models   # a variant robot.xml
+    python3 experiments/calibrate.py --models DIR                 # a variant robot.xml in DIR
 
 Seeds are the sweep's (``paddysim.sweep.plan.trial_seed(seed, height_mm, index)``), so the
 paper-preset probe reproduces ``paddysim sweep --preset paper`` exactly.  Per trial it
