@@ -244,16 +244,16 @@ def test_profile_accepts_and_refuses_the_new_sections() -> None:
 def test_shipped_wheel_outputs_match_the_physics_and_the_detector() -> None:
     """Fails when the physics or the detector changed since risk_wheels and stranded were
     fitted (re-run experiments/train_risk_wheels.py)."""
-    from test_risk import _train_script
+    from paddysim.evaluation.risk_trials import detector_signature
+    from paddysim.trial.provenance import physics_fingerprint
 
-    script = _train_script()
     for section in (PROFILE.risk_wheels, PROFILE.stranded):
         assert section is not None
         prov = section.provenance
-        assert prov["physics_fingerprint"] == script.physics_fingerprint(), (
+        assert prov["physics_fingerprint"] == physics_fingerprint(), (
             "the physics changed: re-run experiments/train_risk_wheels.py"
         )
-        assert prov["detector_signature"] == script.detector_signature(PROFILE, "logistic"), (
+        assert prov["detector_signature"] == detector_signature(PROFILE, "logistic"), (
             "the detector profile changed: re-run experiments/train_risk_wheels.py"
         )
     assert PROFILE.risk_wheels.horizon_s + PROFILE.risk_wheels.features.contact_offset_s <= 1.0
