@@ -42,7 +42,7 @@ from detector.fileio import atomic_path
 from detector.pipeline import DEFAULT_ONLINE_METHOD
 from detector.profiles import PROFILE_DIR, load_profile
 from detector.risk import FEATURE_NAMES, RiskFeatureParams, RiskModel
-from detector.stats import brier, fit_logistic, fit_platt, reliability, roc_auc
+from detector.stats import fit_platt, reliability
 from paddysim.evaluation.risk_trials import (
     KNOWN_BY_S,
     MIN_KNOWN,
@@ -54,7 +54,9 @@ from paddysim.evaluation.risk_trials import (
     contact_offset,
     detections,
     detector_signature,
+    fit_risk_model,
     matched,
+    risk_scores,
     run_trials,
     trial_jobs,
     verify_cache,
@@ -79,18 +81,7 @@ L2_GRID = (0.1, 1.0, 10.0, 30.0)
 
 def fit_model(train: Rows, horizon_s: float, offset_s: float, l2: float) -> RiskModel:
     """L2 logistic regression on standardised training features."""
-    mean = train.X.mean(axis=0)
-    scale = train.X.std(axis=0)
-    scale = np.where(scale > 0.0, scale, 1.0)
-    w, w0 = fit_logistic((train.X - mean) / scale, train.y, l2=l2)
-    return RiskModel(
-        features=RiskFeatureParams(horizon_s=horizon_s, contact_offset_s=offset_s),
-        names=FEATURE_NAMES,
-        mean=tuple(float(x) for x in mean),
-        scale=tuple(float(x) for x in scale),
-        coef=tuple(float(x) for x in w),
-        intercept=w0,
-    )
+    return fit_risk_model(train.X, train.y, FEATURE_NAMES, horizon_s, offset_s, l2)
 
 
 def predict(model: RiskModel, r: Rows) -> np.ndarray:
@@ -101,19 +92,7 @@ def predict(model: RiskModel, r: Rows) -> np.ndarray:
 def scores(r: Rows, p: np.ndarray, sel: np.ndarray | None = None) -> dict[str, Any]:
     """AUC, Brier, AUC at 50 mm, fraction known by contact + 1 s (of trials with contact)."""
     sel = np.ones(len(r.y), dtype=bool) if sel is None else sel
-    y, pp, h = r.y[sel], p[sel], r.h[sel]
-    at50 = h == 50.0
-    known = int(np.count_nonzero(r.t_risk_after_contact[sel] <= KNOWN_BY_S + 1e-9))
-    return {
-        "n_estimates": int(sel.sum()),
-        "stranded": int(y.sum()),
-        "auc": roc_auc(y, pp),
-        "brier": brier(y, pp),
-        "auc_50mm": roc_auc(y[at50], pp[at50]),
-        "n_50mm": int(at50.sum()),
-        "stranded_50mm": int(y[at50].sum()),
-        "known_by_1s": known,
-    }
+    return risk_scores(r.y[sel], p[sel], r.h[sel], r.t_risk_after_contact[sel])
 
 
 def figure(r: Rows, p: np.ndarray, path: Path, title: str) -> None:

@@ -48,7 +48,7 @@ from detector.risk import (
     RiskFeatureParams,
     RiskModel,
 )
-from detector.stats import brier, fit_logistic, fit_platt, roc_auc
+from detector.stats import fit_platt
 from detector.stranded import StrandedParams, first_fire, stranded_statistics
 from detector.trace import MOTOR_ON_LEVEL
 from paddysim.evaluation import risk_trials as tr
@@ -129,18 +129,7 @@ def fit(
 ) -> RiskModel:
     """L2 logistic regression on the standardised ``names`` columns of the training rows."""
     cols = [ALL_FEATURE_NAMES.index(n) for n in names]
-    X = rows["X"][:, cols]
-    mean, scale = X.mean(axis=0), X.std(axis=0)
-    scale = np.where(scale > 0.0, scale, 1.0)
-    w, w0 = fit_logistic((X - mean) / scale, rows["y"], l2=l2)
-    return RiskModel(
-        features=RiskFeatureParams(horizon_s=horizon, contact_offset_s=offset),
-        names=names,
-        mean=tuple(float(x) for x in mean),
-        scale=tuple(float(x) for x in scale),
-        coef=tuple(float(x) for x in w),
-        intercept=w0,
-    )
+    return tr.fit_risk_model(rows["X"][:, cols], rows["y"], names, horizon, offset, l2)
 
 
 def predict(model: RiskModel, rows: dict[str, np.ndarray]) -> np.ndarray:
@@ -153,19 +142,8 @@ def risk_scores(
 ) -> dict[str, Any]:
     """AUC, Brier, AUC at 50 mm, known by contact + 1 s (of ``n_trials`` with contact)."""
     sel = np.ones(len(rows["y"]), dtype=bool) if sel is None else sel
-    y, pp, h = rows["y"][sel], p[sel], rows["h"][sel]
-    at50 = h == 50.0
-    return {
-        "n_trials": n_trials,
-        "n_estimates": int(sel.sum()),
-        "stranded": int(y.sum()),
-        "auc": roc_auc(y, pp),
-        "brier": brier(y, pp),
-        "auc_50mm": roc_auc(y[at50], pp[at50]),
-        "n_50mm": int(at50.sum()),
-        "stranded_50mm": int(y[at50].sum()),
-        "known_by_1s": int(np.count_nonzero(rows["lat"][sel] <= tr.KNOWN_BY_S + 1e-9)),
-    }
+    scores = tr.risk_scores(rows["y"][sel], p[sel], rows["h"][sel], rows["lat"][sel])
+    return {"n_trials": n_trials, **scores}
 
 
 def gt_strand_time(trial: dict[str, Any]) -> float | None:

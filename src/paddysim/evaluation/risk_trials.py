@@ -25,6 +25,7 @@ from tqdm import tqdm
 from detector.decision import Detection, run_online
 from detector.pipeline import make_detector
 from detector.risk import RiskFeatureParams, RiskModel, risk_for_trace
+from detector.stats import brier, fit_logistic, roc_auc
 from detector.trace import MOTOR_ON_LEVEL, ImuTrace
 from paddysim.evaluation.metrics import ScoringParams, match_detections
 from paddysim.physics.params import RUN_UP_RANGE_M, Randomization
@@ -281,3 +282,46 @@ def risk_rows(
         np.array(idx, dtype=int),
         np.array(run_up),
     )
+
+
+def fit_risk_model(
+    X: np.ndarray,
+    y: np.ndarray,
+    names: tuple[str, ...],
+    horizon_s: float,
+    offset_s: float,
+    l2: float,
+) -> RiskModel:
+    """L2 logistic regression (:func:`detector.stats.fit_logistic`) on the standardised
+    training features ``X`` (columns ``names``) against stranded ``y``."""
+    mean = X.mean(axis=0)
+    scale = X.std(axis=0)
+    scale = np.where(scale > 0.0, scale, 1.0)
+    w, w0 = fit_logistic((X - mean) / scale, y, l2=l2)
+    return RiskModel(
+        features=RiskFeatureParams(horizon_s=horizon_s, contact_offset_s=offset_s),
+        names=names,
+        mean=tuple(float(x) for x in mean),
+        scale=tuple(float(x) for x in scale),
+        coef=tuple(float(x) for x in w),
+        intercept=w0,
+    )
+
+
+def risk_scores(
+    y: np.ndarray, p: np.ndarray, h: np.ndarray, t_known_after_contact: np.ndarray
+) -> dict[str, Any]:
+    """AUC, Brier, AUC at 50 mm and how many estimates were known by contact + 1 s, of
+    outcomes ``y``, forecasts ``p``, heights ``h`` (mm) and when each was known (s after
+    the true contact)."""
+    at50 = h == 50.0
+    return {
+        "n_estimates": int(y.size),
+        "stranded": int(y.sum()),
+        "auc": roc_auc(y, p),
+        "brier": brier(y, p),
+        "auc_50mm": roc_auc(y[at50], p[at50]),
+        "n_50mm": int(at50.sum()),
+        "stranded_50mm": int(y[at50].sum()),
+        "known_by_1s": int(np.count_nonzero(t_known_after_contact <= KNOWN_BY_S + 1e-9)),
+    }
