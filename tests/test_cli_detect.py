@@ -18,7 +18,7 @@ from mcap.reader import make_reader
 from mcap_ros2.decoder import DecoderFactory
 
 import detector
-import paddysim.evaluation.scoring  # noqa: F401  (imported with the real pipeline, before a test swaps in the stand-in)
+import paddysim.evaluation.runs  # noqa: F401  (imported with the real pipeline, before a test swaps in the stand-in)
 from detector import pipeline
 from detector.io.mcap_reader import read_mcap
 from paddysim.cli import main
