@@ -65,7 +65,7 @@ from detector.paper_rule import apply_rule, collision_time, run_filter
 from detector.pipeline import METHODS, RULE_METHODS, detect
 from detector.profiles import Profile, load_profile, profile_to_dict, save_profile
 from detector.trace import ImuTrace
-from detector.wavelets import WAVELET_NAMES
+from detector.wavelets import DEFAULT_WAVELET, WAVELET_NAMES
 from paddysim import __version__
 from paddysim.evaluation.metrics import MethodScore, ScoringParams, aggregate, score_trial
 from paddysim.evaluation.tuning import (
@@ -354,10 +354,10 @@ def tune_paper_filter(
         f"worst {noise['ratio_worst']:.3f}, median {noise['ratio_median']:.3f} "
         f"({len(zero)} 0 mm trials)"
     )
-    model, paul, obj = tune_paper_rule(model, train, "paul", val)
-    decision = {"paul": paul}
+    model, paul, obj = tune_paper_rule(model, train, DEFAULT_WAVELET, val)
+    decision = {DEFAULT_WAVELET: paul}
     for w in WAVELET_NAMES:
-        if w != "paul":
+        if w != DEFAULT_WAVELET:
             decision[w] = tune_rule_for(model, False, DecisionParams.for_wavelet(w), train, w)[0]
     return PaperFilter(
         model=model,
@@ -452,7 +452,7 @@ def _edge_grid(guards_s: Sequence[float]) -> list[dict]:
 
 
 def lever_scores(
-    model: ModelParams, d: DecisionParams, trials: Sequence[Trial], wavelet: str = "paul"
+    model: ModelParams, d: DecisionParams, trials: Sequence[Trial], wavelet: str = DEFAULT_WAVELET
 ) -> dict:
     """Offline scores of the paper's rule ``d`` on ``trials``: objective, detection rate,
     FA/trial, median |error| (s)."""
