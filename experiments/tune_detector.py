@@ -171,11 +171,11 @@ def tune_filter(base: Profile, train: Sequence[Trial]) -> Profile:
         m = replace(model, q_a=model.q_a * qa, q_beta=q_beta, r_accel=model.r_accel * r)
         prof = replace(base, model=m)
         failed = len(FAILURES)
-        dets = run_method(train, prof, "paper-gyro", "paul", "offline")
+        dets = run_method(train, prof, "paper-gyro", DEFAULT_WAVELET, "offline")
         if len(FAILURES) > failed:  # the filter diverged on a training trial: not a candidate
             del FAILURES[failed:]
             continue
-        agg = score(train, dets, "paper-gyro", "paul", "offline")
+        agg = score(train, dets, "paper-gyro", DEFAULT_WAVELET, "offline")
         if objective(agg) > best_obj:
             best, best_obj = prof, objective(agg)
     m = best.model
@@ -413,7 +413,13 @@ def _search(cache, start: DecisionParams, grids: Sequence[Sequence[dict]], lobe_
         nonlocal best, best_obj
         d = _recentre(cache, d)
         obj = objective(
-            score([c[0] for c in cache], _rule_detections(cache, d), "paper", "paul", "offline")
+            score(
+                [c[0] for c in cache],
+                _rule_detections(cache, d),
+                "paper",
+                DEFAULT_WAVELET,
+                "offline",
+            )
         )
         if obj > best_obj:
             best, best_obj = d, obj
@@ -482,17 +488,17 @@ def tune_paper_levers(
     Returns the chosen rule (the current one when no lever beats it on validation) and a
     record of every candidate's training and validation scores."""
     model = pf.model
-    cur = pf.decision_for("paul")
+    cur = pf.decision_for(DEFAULT_WAVELET)
     lobe_s = 2.0 * np.pi / model.omega_p
     thr, tim = _threshold_grid(), _timing_grid(lobe_s)
     cands: dict[str, tuple[DecisionParams, float]] = {}
-    fixed = lever_cache(model, train, cur, "paul")
+    fixed = lever_cache(model, train, cur, DEFAULT_WAVELET)
     cands["current"] = (cur, _search(fixed, cur, [], lobe_s)[1])
     best_a: tuple[DecisionParams, float] | None = None
     coi_caches = {}
     for m in LEVER_COI_MARGINS:
         start = replace(cur, guard="coi", coi_margin=m)
-        coi_caches[m] = lever_cache(model, train, start, "paul")
+        coi_caches[m] = lever_cache(model, train, start, DEFAULT_WAVELET)
         d, obj = _search(coi_caches[m], start, [thr, tim, thr], lobe_s)
         print(f"  lever A, margin {m:g}: training {obj:+.3f}")
         if best_a is None or obj > best_a[1]:
@@ -501,7 +507,9 @@ def tune_paper_levers(
     cands["A: coi guard"] = best_a
     # B on the fixed guard (the shipped rule when this was first run; explicit for re-runs)
     fixed_cur = replace(cur, guard="fixed")
-    fixed_b = fixed if cur.guard == "fixed" else lever_cache(model, train, fixed_cur, "paul")
+    fixed_b = (
+        fixed if cur.guard == "fixed" else lever_cache(model, train, fixed_cur, DEFAULT_WAVELET)
+    )
     d_b, obj_b = _search(fixed_b, fixed_cur, [_edge_grid(LEVER_GUARDS_S), thr, tim, thr], lobe_s)
     cands["B: per-event thresholds"] = (d_b, obj_b)
     print(f"  lever B: training {obj_b:+.3f}")
@@ -554,7 +562,11 @@ def tune_baselines(profile: Profile, train: Sequence[Trial]) -> Profile:
         for v in values:
             prof = replace(profile, **{attr: replace(defaults[attr], **{name: v})})
             agg = score(
-                train, run_method(train, prof, method, "paul", "online"), method, "paul", "online"
+                train,
+                run_method(train, prof, method, DEFAULT_WAVELET, "online"),
+                method,
+                DEFAULT_WAVELET,
+                "online",
             )
             if objective(agg) > best_obj:
                 best_v, best_obj = v, objective(agg)
@@ -732,9 +744,9 @@ def tune_logistic(
 
 #: (method, wavelet, mode) rows of the held-out tables.
 TABLE_ROWS = (
-    [("paper", "paul", "offline"), ("paper-gyro", "paul", "offline")]
+    [("paper", DEFAULT_WAVELET, "offline"), ("paper-gyro", DEFAULT_WAVELET, "offline")]
     + [("paper", w, "online") for w in WAVELET_NAMES]
-    + [(m, "paul", "online") for m in METHODS if m != "paper"]
+    + [(m, DEFAULT_WAVELET, "online") for m in METHODS if m != "paper"]
 )
 
 
@@ -878,11 +890,11 @@ def run_up_band_lines(results: dict[str, MethodScore], test: Sequence[Trial]) ->
 def _nearest_band_peak(tr: Trial, profile: Profile) -> tuple[float, float]:
     """Offset (s) of the 2-8 s a_x band-power peak nearest to contact, and its height (dB),
     whatever the rule's thresholds (why the rule's timing cannot be better than this)."""
-    d = profile.paper_filter.decision_for("paul")
+    d = profile.paper_filter.decision_for(DEFAULT_WAVELET)
     try:
         est = run_filter(tr.imu, profile.paper_filter.model, use_gyro=False)
         db = band_powers(
-            est.a_x, est.beta, tr.imu.dt, wavelet="paul", decision=d, u=tr.imu.motor
+            est.a_x, est.beta, tr.imu.dt, wavelet=DEFAULT_WAVELET, decision=d, u=tr.imu.motor
         ).rule_db
     except ValueError:  # a diverged filter
         return math.nan, math.nan
@@ -899,7 +911,7 @@ def offline_timing_markdown(profile: Profile, test: Sequence[Trial]) -> str:
     Per trial with contact the detection nearest to contact within +-2 s (``found``);
     error = estimate - contact time.  Beside it, where the 2-8 s band peak nearest to
     contact lies (median and 10-90 % range) and how high it is, against the threshold."""
-    thr = profile.paper_filter.decision_for("paul").accel_peak_db
+    thr = profile.paper_filter.decision_for(DEFAULT_WAVELET).accel_peak_db
     lines = [
         "",
         "The paper's rule offline (Paul), timing per height on the same test trials: found = a "
@@ -913,7 +925,7 @@ def offline_timing_markdown(profile: Profile, test: Sequence[Trial]) -> str:
     ]
     for perturbed in (False, True):
         trials = [t for t in test if t.spec.perturbed == perturbed and t.t_contact_s is not None]
-        dets = run_method(trials, profile, "paper", "paul", "offline")
+        dets = run_method(trials, profile, "paper", DEFAULT_WAVELET, "offline")
         for h in sorted({t.spec.height_mm for t in trials}):
             errs, peaks = [], []
             for tr, d in zip(trials, dets, strict=True):
@@ -1049,10 +1061,10 @@ LEVER_DOCS = (
 #: Rows scored on the levers' fresh test block: the chosen paper rule offline and online,
 #: the gyro-aided variant and the clock (the null baseline).
 LEVER_ROWS = (
-    ("paper", "paul", "offline"),
-    ("paper", "paul", "online"),
-    ("paper-gyro", "paul", "offline"),
-    ("clock", "paul", "online"),
+    ("paper", DEFAULT_WAVELET, "offline"),
+    ("paper", DEFAULT_WAVELET, "online"),
+    ("paper-gyro", DEFAULT_WAVELET, "offline"),
+    ("clock", DEFAULT_WAVELET, "online"),
 )
 
 
@@ -1107,7 +1119,7 @@ def run_paper_levers(args) -> None:
     chosen, record = tune_paper_levers(profile.paper_filter, train, val)
     test = run("test (levers)", lever_test_specs())
     record["test_seeds"] = [min(s.spec.seed for s in test), max(s.spec.seed for s in test)]
-    pf = profile.paper_filter.with_decision("paul", chosen)
+    pf = profile.paper_filter.with_decision(DEFAULT_WAVELET, chosen)
     new = replace(profile, paper_filter=pf)
     FAILURES.clear()
     results = held_out(new, test, LEVER_ROWS)
