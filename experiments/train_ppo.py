@@ -74,7 +74,11 @@ class ThreeCommands(gym.ActionWrapper):
 
 def _env_kwargs(args: argparse.Namespace) -> dict[str, Any]:
     """The env's observation options of this configuration."""
-    return {"history": args.history, "detector_features": args.detector_features}
+    return {
+        "history": args.history,
+        "detector_features": args.detector_features,
+        "proprioception": args.proprioception,
+    }
 
 
 def _make_train_env(args: argparse.Namespace, n_envs: int, seed: int):
@@ -98,7 +102,13 @@ class _Budget:
     """SB3 callback: records finished episodes, shows progress, stops at the wall budget
     or after ``total_steps`` env steps (a decision-level action counts its env steps)."""
 
-    def __init__(self, budget_s: float, total_steps: int) -> None:
+    def __init__(
+        self,
+        budget_s: float,
+        total_steps: int,
+        checkpoint: Any = None,
+        checkpoint_s: float = 0.0,
+    ) -> None:
         from stable_baselines3.common.callbacks import BaseCallback
 
         outer = self
@@ -106,6 +116,9 @@ class _Budget:
         class Callback(BaseCallback):
             def _on_step(self) -> bool:
                 return outer.on_step(self.num_timesteps, self.locals.get("infos", []))
+
+            def _on_rollout_end(self) -> None:
+                outer.on_rollout_end()
 
         self.callback = Callback()
         self.t0 = time.perf_counter()
@@ -116,6 +129,17 @@ class _Budget:
         self.lengths: list[int] = []
         self.env_steps = 0  # env steps (= PPO timesteps unless actions are decisions)
         self._calls = 0
+        self.checkpoint = checkpoint  # called with the env steps so far, or None
+        self.checkpoint_s = checkpoint_s  # s of wall time between checkpoints (0: none)
+        self._next_checkpoint = checkpoint_s
+
+    def on_rollout_end(self) -> None:
+        """Save a checkpoint when its wall-time mark has passed (between PPO updates)."""
+        if self.checkpoint is None or self.checkpoint_s <= 0.0:
+            return
+        if time.perf_counter() - self.t0 >= self._next_checkpoint:
+            self.checkpoint(self.env_steps)
+            self._next_checkpoint += self.checkpoint_s
 
     def on_step(self, steps: int, infos: list[dict[str, Any]]) -> bool:
         n = sum(int(info.get("env_steps", 1)) for info in infos)
@@ -167,7 +191,14 @@ def train(args: argparse.Namespace):
     )
     if args.actions == "decision" and args.p_back_off > 0.0:
         set_forward_bias(model, args.p_back_off)
-    budget = _Budget(args.budget_min * 60.0, args.max_steps)
+
+    def checkpoint(env_steps: int) -> None:
+        d = args.out / f"checkpoint_{env_steps:08d}"
+        d.mkdir(parents=True, exist_ok=True)
+        model.save(d / "ppo.zip")
+        venv.save(str(d / "vecnormalize.pkl"))
+
+    budget = _Budget(args.budget_min * 60.0, args.max_steps, checkpoint, args.checkpoint_min * 60.0)
     t0, c0 = time.perf_counter(), time.process_time()
     model.learn(total_timesteps=10 * args.max_steps, callback=budget.callback)
     budget.bar.close()
@@ -181,11 +212,10 @@ def _load(args: argparse.Namespace) -> tuple[Policy, dict[str, Any]]:
     from stable_baselines3 import PPO
     from stable_baselines3.common.vec_env import VecNormalize
 
-    venv = VecNormalize.load(
-        str(args.out / "vecnormalize.pkl"), _make_train_env(args, 1, TRAIN_SEED)
-    )
+    where = args.out / args.checkpoint if args.checkpoint else args.out
+    venv = VecNormalize.load(str(where / "vecnormalize.pkl"), _make_train_env(args, 1, TRAIN_SEED))
     venv.training = False
-    model = PPO.load(args.out / "ppo.zip", device="cpu")
+    model = PPO.load(where / "ppo.zip", device="cpu")
     path = args.out / "results.json"
     saved = json.loads(path.read_text()) if path.exists() else {}
     return ppo_policy(model, venv, args), saved
@@ -213,7 +243,7 @@ def evaluate(policy: Policy, env: gym.Env, seeds: list[int], name: str) -> list[
 
 def evaluate_all(args: argparse.Namespace, ppo: Policy | None) -> dict[str, dict[str, Any]]:
     """Every policy on the same held-out seeds; the oracle from forward and avoid."""
-    seeds = list(range(EVAL_SEED, EVAL_SEED + args.eval_episodes))
+    seeds = list(range(args.eval_seed, args.eval_seed + args.eval_episodes))
     out: dict[str, dict[str, Any]] = {}
     if ppo is not None:
         env = gym.make(paddysim.RIDGE_CROSSING_ID, **_env_kwargs(args))
@@ -253,12 +283,39 @@ def evaluate_training_seeds(
     args: argparse.Namespace, ppo: Policy | None
 ) -> dict[str, dict[str, Any]]:
     """PPO and full forward on training-range reset seeds (for choosing a configuration)."""
-    seeds = list(range(TRAIN_EVAL_SEED, TRAIN_EVAL_SEED + args.train_eval_episodes))
+    seeds = list(range(args.train_eval_seed, args.train_eval_seed + args.train_eval_episodes))
     env = gym.make(paddysim.RIDGE_CROSSING_ID, **_env_kwargs(args))
     out = {"forward": summarize(evaluate(lambda o, i: FORWARD, env, seeds, "forward (train)"))}
     if ppo is not None:
         out["ppo"] = summarize(evaluate(ppo, env, seeds, "ppo (train)"))
     return out
+
+
+def validate_checkpoints(args: argparse.Namespace) -> int:
+    """PPO's final model and each checkpoint on the validation seeds; the best by mean."""
+    from detector.fileio import atomic_path
+
+    n = args.train_eval_episodes or 50
+    args.train_eval_episodes = n
+    names = [*sorted(d.name for d in args.out.glob("checkpoint_*") if d.is_dir()), ""]
+    seeds = list(range(args.train_eval_seed, args.train_eval_seed + n))
+    env = gym.make(paddysim.RIDGE_CROSSING_ID, **_env_kwargs(args))
+    scores: dict[str, dict[str, Any]] = {}
+    for name in names:
+        args.checkpoint = name
+        policy, _ = _load(args)
+        label = name or "final"
+        scores[label] = summarize(evaluate(policy, env, seeds, label))
+        print(f"{label}: {scores[label]['mean']:.1f} +- {scores[label]['sem']:.1f}")
+    best = max(scores, key=lambda k: scores[k]["mean"])
+    print(f"best on seeds {seeds[0]}-{seeds[-1]}: {best}")
+    with atomic_path(args.out / "validation.json") as tmp:
+        tmp.write_text(
+            json.dumps(
+                {"seeds": f"{seeds[0]}-{seeds[-1]}", "best": best, "scores": scores}, indent=1
+            )
+        )
+    return 0
 
 
 def table(results: dict[str, dict[str, Any]], n: int) -> str:
@@ -342,6 +399,29 @@ def main(argv: list[str] | None = None) -> int:
         "--detector-features", action="store_true", help="env detector_features=True (PPO obs)"
     )
     ap.add_argument(
+        "--proprioception",
+        action="store_true",
+        help="env proprioception=True (wheel encoder speed and motor current in the PPO obs)",
+    )
+    ap.add_argument(
+        "--checkpoint-min",
+        type=float,
+        default=0.0,
+        help="save a checkpoint (DIR/checkpoint_<env steps>) every this many wall minutes",
+    )
+    ap.add_argument(
+        "--checkpoint",
+        default="",
+        help="with --load: evaluate DIR/CHECKPOINT instead of the final model",
+    )
+    ap.add_argument("--eval-seed", type=int, default=EVAL_SEED, help="first held-out reset seed")
+    ap.add_argument(
+        "--train-eval-seed",
+        type=int,
+        default=TRAIN_EVAL_SEED,
+        help="first training-range reset seed of --train-eval-episodes",
+    )
+    ap.add_argument(
         "--train-eval-episodes",
         type=int,
         default=0,
@@ -364,6 +444,12 @@ def main(argv: list[str] | None = None) -> int:
     )
     ap.add_argument("--replot", action="store_true", help="redraw the figure from results.json")
     ap.add_argument(
+        "--validate-checkpoints",
+        action="store_true",
+        help="score the final model and every checkpoint of --out on the training-range "
+        "seeds --train-eval-seed.. (--train-eval-episodes) and write validation.json",
+    )
+    ap.add_argument(
         "--load",
         action="store_true",
         help="evaluate the saved ppo.zip + vecnormalize.pkl in --out instead of training",
@@ -374,10 +460,12 @@ def main(argv: list[str] | None = None) -> int:
         saved = json.loads((args.out / "results.json").read_text())
         episodes_saved = [tuple(e) for e in saved["training_episodes"]]
         plot_curve(args.out / "learning_curve.png", episodes_saved, saved["results"])
-        md = by_height(saved["results"], args.eval_episodes)
+        md = by_height(saved["results"], args.eval_episodes, args.eval_seed)
         print(md)
         (args.out / "results_by_height.md").write_text(md + "\n")
         return 0
+    if args.validate_checkpoints:
+        return validate_checkpoints(args)
     episodes: list[tuple[int, float, str]] = []
     ppo = None
     meta: dict[str, Any] = {"args": {k: str(v) for k, v in vars(args).items()}}
@@ -424,7 +512,7 @@ def main(argv: list[str] | None = None) -> int:
     md = table(results, args.eval_episodes)
     print(md)
     (args.out / "results.md").write_text(md + "\n")
-    md_h = by_height(results, args.eval_episodes)
+    md_h = by_height(results, args.eval_episodes, args.eval_seed)
     print(md_h)
     (args.out / "results_by_height.md").write_text(md_h + "\n")
     meta["results"] = results

@@ -138,3 +138,44 @@ def test_grouped_vector_env_arguments() -> None:
         assert envs.observation_space.contains(obs)
     finally:
         envs.close()
+
+
+def test_grouped_vector_env_same_step_autoreset_equals_sync() -> None:
+    """``autoreset_mode=SAME_STEP``: an ended env is reset in the same step, its final
+    observation and info in ``final_obs`` / ``final_info``, as SyncVectorEnv does."""
+    from gymnasium.vector import AutoresetMode
+
+    from paddysim.envs.vector import GroupedVectorEnv, make_env_fns
+
+    kw = {"ridge_height_range_m": (0.0, 0.02), "run_up_m": 0.30, "time_limit_s": 1.0}
+    fns = make_env_fns(3, info_keys=("end_reason", "ridge_height"), settle_s=0.2, **kw)
+    same = AutoresetMode.SAME_STEP
+    grouped = GroupedVectorEnv(fns, num_workers=2, autoreset_mode=same)
+    sync = gym.vector.SyncVectorEnv(fns, autoreset_mode=same)
+    try:
+        assert grouped.metadata["autoreset_mode"] == same
+        np.testing.assert_array_equal(grouped.reset(seed=5)[0], sync.reset(seed=5)[0])
+        rng = np.random.default_rng(0)
+        ends = 0
+        for _ in range(45):
+            a = rng.uniform(-1.0, 1.0, (3, 2))
+            g, s = grouped.step(a), sync.step(a)
+            for x, y in zip(g[:4], s[:4], strict=True):
+                np.testing.assert_array_equal(x, y)
+            assert g[4].keys() == s[4].keys()
+            for k in g[4]:
+                if k == "final_info":
+                    for kk in s[4][k]:
+                        np.testing.assert_array_equal(g[4][k][kk], s[4][k][kk])
+                elif k == "final_obs":
+                    for x, y in zip(g[4][k], s[4][k], strict=True):
+                        assert (x is None and y is None) or np.array_equal(x, y)
+                else:
+                    np.testing.assert_array_equal(g[4][k], s[4][k])
+            ends += int(np.sum(g[2] | g[3]))
+        assert ends >= 6
+    finally:
+        grouped.close()
+        sync.close()
+    with pytest.raises(ValueError, match="autoreset_mode"):
+        GroupedVectorEnv(fns, autoreset_mode=AutoresetMode.DISABLED)

@@ -147,6 +147,22 @@ BLOCKS: tuple[SeedRange, ...] = (
         kind="trial",
         purpose="the same block, perturbed physics (nominal seed + 5000)",
     ),
+    SeedRange(
+        name="env_held_out_wheels",
+        first=50_300,
+        last=50_399,
+        kind="env",
+        purpose="issue 18 policy table with and without the wheel channels (docs/env.md), "
+        "scored once",
+    ),
+    SeedRange(
+        name="env_held_out_wheels_retune",
+        first=50_400,
+        last=50_499,
+        kind="env",
+        purpose="issue 18 policy table after re-tuning the risk thresholds on 100 training "
+        "episodes (docs/env.md), scored once",
+    ),
 )
 
 

@@ -361,6 +361,14 @@ class Simulator:
             noise_rng(self.seed),
         )
 
+    def latest_wheel_truth(self) -> FloatArray:
+        """The wheels' true state at the newest IMU sample, (6,): angle (rad), speed (rad/s)
+        and motor torque at the wheel (N m), left then right (a row of :meth:`wheel_truth`)."""
+        rows = getattr(self, "_wheel_truth", None)
+        if not rows:
+            raise RuntimeError("call reset(seed) before latest_wheel_truth()")
+        return rows[-1].copy()
+
     def wheel_truth(self) -> FloatArray:
         """The wheels' true state at every IMU sample so far, (N, 6): angle (rad, MuJoCo's
         joint angle), speed (rad/s) and motor torque at the wheel (N m), left then right

@@ -150,3 +150,51 @@ def measure_wheels(
         effort=current * k_t,
         names=WHEEL_JOINT_NAMES,
     )
+
+
+class WheelSensorStream:
+    """:func:`measure_wheels` one sample at a time (the env's proprioception).
+
+    Fed the wheels' true angle and motor torque at each IMU sample in order, it returns
+    the same encoder speed and current, bit for bit, as :func:`measure_wheels` over the
+    whole trial (the noise generator's draws go to the samples in the same order; a test
+    checks it).
+
+    Args:
+        params: the sensors.
+        motor: the motors (their stall torque sets the torque constant).
+        dt: sample interval, s (the IMU's).
+        seed: the trial's (simulator's) seed; the noise comes from :func:`noise_rng`.
+    """
+
+    def __init__(self, params: WheelSensorParams, motor: MotorParams, dt: float, seed: int) -> None:
+        self.params = params
+        self._res = params.resolution
+        self._speed_per_count = params.resolution / dt
+        self._k_t = motor.stall_torque / params.stall_current  # N m / A at the wheel
+        self._gain = np.asarray(params.current_gain, dtype=float)
+        self._offset = np.asarray(params.current_offset, dtype=float) * params.stall_current
+        self._sigma = params.current_noise * params.stall_current
+        self._rng = noise_rng(seed)
+        self._edges0: FloatArray | None = None
+        self._counts = np.zeros(2)
+
+    @property
+    def torque_constant(self) -> float:
+        """k_t, N m per A at the wheel."""
+        return self._k_t
+
+    def push(self, angle: FloatArray, torque: FloatArray) -> tuple[FloatArray, FloatArray]:
+        """One sample: true wheel angles (rad) and motor torques (N m), left and right.
+
+        Returns ``(speed, current)``: encoder speed, rad/s (0 at the first sample), and the
+        measured motor current, A, each shape (2,)."""
+        edges = np.floor(np.asarray(angle, dtype=float) / self._res)
+        if self._edges0 is None:
+            self._edges0 = edges
+        counts = edges - self._edges0
+        speed = (counts - self._counts) * self._speed_per_count
+        self._counts = counts
+        noise = self._rng.normal(0.0, self._sigma, size=2)
+        current = self._gain * np.asarray(torque, dtype=float) / self._k_t + self._offset + noise
+        return speed, current

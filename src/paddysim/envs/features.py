@@ -22,6 +22,7 @@ from numpy.typing import NDArray
 
 from detector.detect import OnlineDetector
 from detector.model import IAX, IBETA
+from paddysim.plugin_wheels import accepts_wheels
 
 FloatArray = NDArray[np.float64]
 
@@ -57,25 +58,55 @@ class RiskFeature:
     Args:
         dt: IMU sample interval, s.
         t0: time (s since the reset) of the episode's t = 0.
-        profile: a :class:`detector.profiles.Profile` (its ``risk`` model and the default
+        profile: a :class:`detector.profiles.Profile` (its risk models and the default
             online method's parameters).
+        wheels: the samples will carry the wheel channels (``proprioception=True``): the
+            profile's wheel risk model (``risk_wheels``) when it has one, else its
+            IMU-only ``risk`` (:meth:`detector.profiles.Profile.risk_model`).
     """
 
-    def __init__(self, dt: float, t0: float, profile: Any) -> None:
+    def __init__(self, dt: float, t0: float, profile: Any, *, wheels: bool = False) -> None:
         from detector.pipeline import DEFAULT_ONLINE_METHOD, make_detector
         from detector.risk import OnlineRisk
 
-        self.model = profile.risk
+        self.model = profile.risk_model(has_wheels=wheels)
         self._t0 = t0
         self.detector = make_detector(DEFAULT_ONLINE_METHOD, profile=profile).online(dt)
         self.risk = OnlineRisk(dt, self.model) if self.model is not None else None
+        self._detector_wheels = self.risk is not None and accepts_wheels(self.detector.push)
+        self._risk_wheels = self.risk is not None and accepts_wheels(self.risk.push)
 
-    def push(self, t: float, accel: FloatArray, gyro: FloatArray, u_m: float) -> None:
-        """Feed one sample (t s since reset) to the detector and the risk estimator."""
+    @property
+    def uses_wheels(self) -> bool:
+        """True when the risk model uses wheel features (the row then depends on them)."""
+        return bool(getattr(self.model, "uses_wheels", False))
+
+    def push(
+        self,
+        t: float,
+        accel: FloatArray,
+        gyro: FloatArray,
+        u_m: float,
+        wheels: tuple[float, float, float, float] | None = None,
+    ) -> None:
+        """Feed one sample (t s since reset) to the detector and the risk estimator.
+
+        ``wheels``: ``(speed_left, speed_right, effort_left, effort_right)`` (rad/s, N m,
+        the plug-in convention of :meth:`detector.wheels.WheelChannels.sample`), or None
+        without proprioception; passed on to whichever of the two declares a ``wheels``
+        parameter (:func:`paddysim.plugin_wheels.accepts_wheels`; an IMU-only estimator
+        gets the old call).
+        """
         if self.risk is None:
             return
-        found = self.detector.push(t, accel, gyro, u_m)
-        self.risk.push(t, accel, gyro, u_m, found)
+        if self._detector_wheels:
+            found = self.detector.push(t, accel, gyro, u_m, wheels=wheels)
+        else:
+            found = self.detector.push(t, accel, gyro, u_m)
+        if self._risk_wheels:
+            self.risk.push(t, accel, gyro, u_m, found, wheels=wheels)
+        else:
+            self.risk.push(t, accel, gyro, u_m, found)
 
     @property
     def p_stranded(self) -> float | None:
@@ -99,6 +130,7 @@ class DetectorFeatures:
         accel_full_scale: the IMU's accelerometer full scale, m/s^2 (a_x_hat's bound).
         t0: time (s since the reset) that counts as the episode's t = 0 (after the settle).
         risk_profile: detector profile for the risk row (None: the row stays -1).
+        wheels: the samples carry the wheel channels (the risk row's model uses them).
     """
 
     def __init__(
@@ -108,17 +140,29 @@ class DetectorFeatures:
         accel_full_scale: float,
         t0: float,
         risk_profile: Any = None,
+        *,
+        wheels: bool = False,
     ) -> None:
         self.detector = OnlineDetector(dt, wavelet=wavelet)
-        self.risk = RiskFeature(dt, t0, risk_profile) if risk_profile is not None else None
+        self.risk = (
+            RiskFeature(dt, t0, risk_profile, wheels=wheels) if risk_profile is not None else None
+        )
         self._lo, self._hi = feature_bounds(accel_full_scale)
         self._t0 = t0
         self.values = idle_features()
         self.t_detection: float | None = None  # s of control, decision time of the first one
         self.t_collision_estimate: float | None = None  # s of control, its collision estimate
 
-    def push(self, t: float, accel: FloatArray, gyro: FloatArray, u_m: float) -> None:
-        """Feed one sample (t s since reset; sensor-frame accel m/s^2, gyro rad/s; u_m)."""
+    def push(
+        self,
+        t: float,
+        accel: FloatArray,
+        gyro: FloatArray,
+        u_m: float,
+        wheels: tuple[float, float, float, float] | None = None,
+    ) -> None:
+        """Feed one sample (t s since reset; sensor-frame accel m/s^2, gyro rad/s; u_m;
+        ``wheels`` as :meth:`RiskFeature.push`, None without proprioception)."""
         det = self.detector
         found = det.push(t, accel, gyro, u_m)
         if found and self.t_detection is None:
@@ -134,7 +178,7 @@ class DetectorFeatures:
             f[3] = bp.beta_db[-1]
         f[4] = 1.0 if self.t_detection is not None else 0.0
         if self.risk is not None:
-            self.risk.push(t, accel, gyro, u_m)
+            self.risk.push(t, accel, gyro, u_m, wheels)
             p = self.risk.p_stranded
             f[5] = NO_RISK if p is None else p
         f = np.nan_to_num(f, nan=0.0)  # a failed EKF must not leave the space

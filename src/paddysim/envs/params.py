@@ -109,6 +109,11 @@ class RidgeCrossingParams:
     detector_wavelet: str = field(
         metadata=_doc('"paul", "morlet" or "mexhat"'), default="paul"
     )  # [paper]
+    # append both wheels' encoder speed and motor current to each sample, and feed them to
+    # the risk row (issue 18: a real gear-motor driver reads both at almost no cost) [task]
+    proprioception: bool = field(
+        metadata=_doc("append the wheel encoders' speed and the motor currents"), default=False
+    )
     # samples per observation: the last K per-sample vectors, oldest first; one 20 Hz
     # sample says little about a collision (issue 11) [task]
     history: int = field(
@@ -183,7 +188,7 @@ class RidgeCrossingParams:
             raise TypeError(
                 f"RidgeCrossingEnv got unknown keyword argument(s) {unknown}; "
                 f"the task keywords are {sorted(names)} plus scene, imu, randomization, "
-                "render_mode, width, height"
+                "wheel_sensors, render_mode, width, height"
             )
         return cls(**task)
 
@@ -193,6 +198,11 @@ OTHER_ARGUMENTS = (
     ("scene", "SceneParams()", "physical scene (its ridge height and orientation are replaced)"),
     ("imu", "ImuParams()", "IMU model (also sets the observation bounds)"),
     ("randomization", "Randomization()", "per-seed randomisation"),
+    (
+        "wheel_sensors",
+        "WheelSensorParams()",
+        "wheel encoders and current sensors (also sets the proprioception bounds)",
+    ),
     ("render_mode", "None", 'None, "rgb_array" or "human"'),
     ("width", str(DEFAULT_WIDTH), "rendered frame width, pixels"),
     ("height", str(DEFAULT_HEIGHT), "rendered frame height, pixels"),

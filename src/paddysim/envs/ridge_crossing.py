@@ -38,6 +38,7 @@ from paddysim.render import DEFAULT_HEIGHT, DEFAULT_WIDTH
 from paddysim.runup import drive_extension_s
 from paddysim.scene import ROBOT_FRONT_OFFSET
 from paddysim.simulator import SimState, Simulator
+from paddysim.wheel_sensors import WheelSensorParams, WheelSensorStream
 
 #: The keys of ``reset(options=...)``: this episode's ridge height and run-up, m.
 RESET_OPTIONS = ("ridge_height_m", "run_up_m")
@@ -49,6 +50,7 @@ __all__ = [
     "MAX_RIDGE_HEIGHT_M",
     "N_OBS_DETECTOR",
     "N_OBS_IMU",
+    "N_OBS_WHEELS",
     "OBS_ACCEL",
     "OBS_COMMAND",
     "OBS_DETECTOR",
@@ -57,6 +59,7 @@ __all__ = [
     "OBS_ROLL",
     "RidgeCrossingEnv",
     "RidgeCrossingParams",
+    "sample_layout",
 ]
 
 #: Observation layout of one sample (indices into a per-sample vector; with ``history=K``
@@ -69,6 +72,31 @@ OBS_COMMAND = slice(8, 10)  # last wheel commands (left, right), -
 OBS_DETECTOR = slice(10, 16)  # optional detector features (see the class docstring)
 N_OBS_IMU = 10
 N_OBS_DETECTOR = N_FEATURES
+#: ``proprioception=True``: encoder speed left, right (rad/s), motor current left, right (A),
+#: after the detector features when those are on (``sample_layout`` gives the slices).
+N_OBS_WHEELS = 4
+#: Bounds of the wheel rows: speed +-WHEEL_SPEED_BOUND x the motors' no-load speed, current
+#: +-WHEEL_CURRENT_BOUND x the sensor's stall current; readings beyond are clipped (a
+#: wheel spun faster than twice its no-load speed, or a current above twice the stall
+#: current, does not occur in the simulated trials).
+WHEEL_SPEED_BOUND = 2.0
+WHEEL_CURRENT_BOUND = 2.0
+
+
+def sample_layout(*, detector_features: bool, proprioception: bool) -> dict[str, slice]:
+    """Where each group of rows sits in one per-sample vector: ``imu`` (rows 0-9: accel,
+    gyro, roll, pitch, commands), ``detector`` (6 rows, when on), ``wheel_speed`` and
+    ``wheel_current`` (2 rows each, when ``proprioception``), in that order."""
+    out = {"imu": slice(0, N_OBS_IMU)}
+    k = N_OBS_IMU
+    if detector_features:
+        out["detector"] = slice(k, k + N_OBS_DETECTOR)
+        k += N_OBS_DETECTOR
+    if proprioception:
+        out["wheel_speed"] = slice(k, k + 2)
+        out["wheel_current"] = slice(k + 2, k + 4)
+    return out
+
 
 #: ``info`` keys of every step (and of the reset, which has no reward terms).
 INFO_KEYS_BASE = (
@@ -194,7 +222,8 @@ class RidgeCrossingEnv(gym.Env[FloatArray, FloatArray]):
     Y' left, Z' up; noise, bias, band-limit, saturation and quantisation modelled) and the
     commands it sent.  No ground truth: positions, speeds and contact forces are in
     ``info``.  ``Box(low, high, (10 K,), float64)``, or ``(16 K,)`` with
-    ``detector_features=True``, for ``history=K`` (default 1): the last K per-sample
+    ``detector_features=True``, plus 4 K with ``proprioception=True``, for ``history=K``
+    (default 1): the last K per-sample
     vectors of the table below, oldest first (``obs.reshape(K, -1)[-1]`` is the newest;
     at reset the history holds the settle's samples).  Accel and gyro bounds are the
     sensor's full scale (it saturates there), so every value lies inside the bounds
@@ -218,6 +247,10 @@ class RidgeCrossingEnv(gym.Env[FloatArray, FloatArray]):
     | 13  | beta power, 0-1 s band, latest sample (*, **) | -60     | 40     | dB    |
     | 14  | collision detected by the paper's rule (*)    | 0       | 1      | -     |
     | 15  | stranding risk p_stranded, -1: none yet (*)   | -1      | 1      | -     |
+    | +0  | left wheel encoder speed (***)                | -2.7    | 2.7    | rad/s |
+    | +1  | right wheel encoder speed (***)               | -2.7    | 2.7    | rad/s |
+    | +2  | left motor current (***)                      | -3      | 3      | A     |
+    | +3  | right motor current (***)                     | -3      | 3      | A     |
 
     (*) only with ``detector_features=True``: :class:`detector.detect.OnlineDetector`
     (``detector_wavelet``) fed every sample from the simulator's reset on, with the mean
@@ -236,6 +269,17 @@ class RidgeCrossingEnv(gym.Env[FloatArray, FloatArray]):
     first estimate, and always -1 when the profile has no risk model.
     ``info["p_stranded"]`` holds the same estimate (None before the first) and
     ``info["t_risk"]`` the time it was made, s of control.
+    (***) only with ``proprioception=True`` (issue 18), after the detector features when
+    those are on, else after row 9 (``sample_layout`` gives the slices): each wheel's
+    quadrature encoder speed (count difference over the sample, 0 at the simulator's reset
+    sample) and its motor current, A (:class:`paddysim.wheel_sensors.WheelSensorParams`,
+    the ``wheel_sensors`` argument: 12 counts per motor revolution behind a 1000:1 gearbox,
+    0.0105 rad/s per count and sample; current = load torque / k_t plus 5 % of the 1.5 A
+    stall current of noise), sampled with the IMU: the same readings as the trial's
+    ``/joint_states``.  Bounds: +-2 x the motors' no-load speed and +-2 x the stall
+    current (defaults shown), clipped there.  With the detector features on, the risk row
+    (15) passes the wheel channels to the profile's risk estimator when its ``push``
+    takes a ``wheels`` keyword (the plug-in convention); an IMU-only model ignores them.
 
     ## Rewards
 
@@ -328,7 +372,9 @@ class RidgeCrossingEnv(gym.Env[FloatArray, FloatArray]):
     ## Version History
 
     - v0: initial version (paddysim 0.1.0); rendering, ``history`` and the outcome's
-      stranding rule (window-end means, contact at any time) added in 0.1.0.
+      stranding rule (window-end means, contact at any time) added in 0.1.0;
+      ``proprioception`` (wheel encoders and motor current, off by default: observations
+      unchanged) in 0.1.0.
     """
 
     #: "human" only where a display exists (MuJoCo's viewer exits the process without one)
@@ -340,6 +386,7 @@ class RidgeCrossingEnv(gym.Env[FloatArray, FloatArray]):
         scene: SceneParams | None = None,
         imu: ImuParams | None = None,
         randomization: Randomization | None = None,
+        wheel_sensors: WheelSensorParams | None = None,
         render_mode: str | None = None,
         width: int = DEFAULT_WIDTH,
         height: int = DEFAULT_HEIGHT,
@@ -364,6 +411,9 @@ class RidgeCrossingEnv(gym.Env[FloatArray, FloatArray]):
         self.scene_params = scene if scene is not None else SceneParams()
         self.imu_params = imu if imu is not None else ImuParams()
         self.randomization = randomization if randomization is not None else Randomization()
+        self.wheel_sensor_params = (
+            wheel_sensors if wheel_sensors is not None else WheelSensorParams()
+        )
         self.dt = 1.0 / self.imu_params.rate_hz  # s, one step = one IMU period
         self.metadata = {**self.metadata, "render_fps": round(self.imu_params.rate_hz)}
         p = self.params
@@ -372,12 +422,14 @@ class RidgeCrossingEnv(gym.Env[FloatArray, FloatArray]):
         self._strand_steps = self._whole_steps(p.outcome.strand_window, "strand_window", 1)
         self._abort_steps = self._whole_steps(p.abort_window_s, "abort_window_s", minimum=1)
         self.action_space = spaces.Box(-1.0, 1.0, shape=(2,), dtype=np.float64)
+        self._wheel_hi = self._wheel_bounds()
         low, high = self._observation_bounds()
         self.observation_space = spaces.Box(
             np.tile(low, p.history), np.tile(high, p.history), dtype=np.float64
         )
         self._sim: Simulator | None = None
         self._features: DetectorFeatures | None = None
+        self._wheels: WheelSensorStream | None = None
         self._renderer: Any = None  # paddysim.render.TrialRenderer, made at the first render()
         self._viewer: Any = None  # mujoco.viewer handle ("human")
 
@@ -427,7 +479,16 @@ class RidgeCrossingEnv(gym.Env[FloatArray, FloatArray]):
         if self.params.detector_features:
             f_lo, f_hi = feature_bounds(ip.accel_full_scale)
             lo, hi = np.concatenate([lo, f_lo]), np.concatenate([hi, f_hi])
+        if self.params.proprioception:
+            w_hi = self._wheel_bounds()
+            lo, hi = np.concatenate([lo, -w_hi]), np.concatenate([hi, w_hi])
         return lo, hi
+
+    def _wheel_bounds(self) -> FloatArray:
+        """Upper bounds of the 4 wheel rows (speed rad/s, current A; the lower are -these)."""
+        v = WHEEL_SPEED_BOUND * self.scene_params.robot.motor.no_load_speed
+        i = WHEEL_CURRENT_BOUND * self.wheel_sensor_params.stall_current
+        return np.array([v, v, i, i], dtype=np.float64)
 
     # -- reward terms ----------------------------------------------------------------
 
@@ -488,8 +549,16 @@ class RidgeCrossingEnv(gym.Env[FloatArray, FloatArray]):
                 self.imu_params.accel_full_scale,
                 t0,
                 risk_profile=self._risk_profile(),
+                wheels=p.proprioception,
             )
             if p.detector_features
+            else None
+        )
+        self._wheels = (
+            WheelSensorStream(
+                self.wheel_sensor_params, self.scene_params.robot.motor, self.dt, sim_seed
+            )
+            if p.proprioception
             else None
         )
         self._frames: deque[FloatArray] = deque(maxlen=p.history)
@@ -591,7 +660,12 @@ class RidgeCrossingEnv(gym.Env[FloatArray, FloatArray]):
         )
         scene = replace(self.scene_params, ridge=ridge)
         if self._sim is None or self._sim.params != scene:
-            self._sim = Simulator(scene, imu=self.imu_params, randomization=self.randomization)
+            self._sim = Simulator(
+                scene,
+                imu=self.imu_params,
+                randomization=self.randomization,
+                wheel_sensors=self.wheel_sensor_params,
+            )
         return self._sim
 
     def _risk_profile(self) -> Any:
@@ -600,7 +674,8 @@ class RidgeCrossingEnv(gym.Env[FloatArray, FloatArray]):
             from detector.profiles import load_profile
 
             profile = load_profile(RISK_PROFILE)
-            self._profile = profile if profile.risk is not None else None
+            has_model = profile.risk_model(has_wheels=self.params.proprioception) is not None
+            self._profile = profile if has_model else None
         return self._profile
 
     def _show(self, sim: Simulator) -> None:
@@ -676,12 +751,32 @@ class RidgeCrossingEnv(gym.Env[FloatArray, FloatArray]):
         """Feed one sample to the detector features and append its vector to the history."""
         feats = self._features
         parts = [sample.accel, sample.gyro, sample.angles[:2], u]
+        reading: tuple[FloatArray, FloatArray] | None = None
+        wheels: tuple[float, float, float, float] | None = None
+        if self._wheels is not None:
+            sim = self._sim
+            assert sim is not None
+            truth = sim.latest_wheel_truth()  # angle, speed, torque; left then right
+            reading = self._wheels.push(truth[0:2], truth[4:6])
+            effort = reading[1] * self._wheels.torque_constant  # N m, the plug-in convention
+            wheels = (
+                float(reading[0][0]),
+                float(reading[0][1]),
+                float(effort[0]),
+                float(effort[1]),
+            )
         if feats is not None:
             sim = self._sim
             assert sim is not None
             t = (sim.sample_index - 1) * self.dt  # s since the simulator's reset
-            feats.push(t, sample.accel, sample.gyro, float(np.mean(u)))
+            if wheels is None:
+                feats.push(t, sample.accel, sample.gyro, float(np.mean(u)))
+            else:
+                feats.push(t, sample.accel, sample.gyro, float(np.mean(u)), wheels)
             parts.append(feats.values)
+        if reading is not None:
+            w_hi = self._wheel_hi
+            parts.append(np.clip(np.concatenate(reading), -w_hi, w_hi))
         self._frames.append(np.concatenate(parts).astype(np.float64))
 
     def _observation(self) -> FloatArray:

@@ -17,8 +17,10 @@ ends and infos.
     envs = GroupedVectorEnv(make_env_fns(8, info_keys=("end_reason",)), num_workers=2)
 
 It is a Gymnasium ``VectorEnv``, not a Stable-Baselines3 ``VecEnv`` (SB3's own
-``SubprocVecEnv`` is one process per env, lockstep like ``AsyncVectorEnv``).  Measurements:
-``experiments/bench_env.py``, docs/env.md "Speed".
+``SubprocVecEnv`` is one process per env, lockstep like ``AsyncVectorEnv``); with
+``autoreset_mode=SAME_STEP`` :class:`paddysim.envs.sb3.Sb3VecEnv` wraps it (or any
+same-step Gymnasium vector env) for SB3.  Measurements: ``experiments/bench_env.py``,
+``experiments/bench_ppo.py``, docs/env.md "Speed".
 """
 
 from __future__ import annotations
@@ -49,8 +51,12 @@ def make_env_fns(num_envs: int, env_id: str | None = None, **kwargs: Any) -> lis
     return [partial(gym.make, env_id or RIDGE_CROSSING_ID, **kwargs) for _ in range(num_envs)]
 
 
-def _worker(conn: Any, env_fns: Sequence[EnvFn]) -> None:  # pragma: no cover - subprocess
-    """Run a group of envs: reset / step all of them per message, next-step autoreset."""
+def _worker(  # pragma: no cover - subprocess
+    conn: Any, env_fns: Sequence[EnvFn], same_step: bool = False
+) -> None:
+    """Run a group of envs: reset / step all of them per message, next-step autoreset
+    (``same_step``: an env that ends is reset in the same step, Gymnasium's SAME_STEP).
+    Each env's info goes back as a tuple of dicts, merged in order by the main process."""
     envs = [fn() for fn in env_fns]
     n = len(envs)
     autoreset = np.zeros(n, dtype=bool)
@@ -63,7 +69,7 @@ def _worker(conn: Any, env_fns: Sequence[EnvFn]) -> None:  # pragma: no cover - 
                     env.reset(seed=s, options=options) for env, s in zip(envs, seeds, strict=True)
                 ]
                 autoreset[:] = False
-                conn.send((np.stack([o for o, _ in out]), [i for _, i in out]))
+                conn.send((np.stack([o for o, _ in out]), [(i,) for _, i in out]))
             elif cmd == _STEP:
                 obs, infos = [], []
                 rewards = np.zeros(n)
@@ -74,9 +80,15 @@ def _worker(conn: Any, env_fns: Sequence[EnvFn]) -> None:  # pragma: no cover - 
                         o, info = env.reset()
                     else:
                         o, rewards[i], term[i], trunc[i], info = env.step(action)
+                    if same_step and (term[i] or trunc[i]):
+                        final = {"final_obs": o, "final_info": info}
+                        o, info = env.reset()
+                        infos.append((final, info))
+                    else:
+                        infos.append((info,))
                     obs.append(o)
-                    infos.append(info)
-                autoreset[:] = term | trunc
+                if not same_step:
+                    autoreset[:] = term | trunc
                 conn.send((np.stack(obs), rewards, term, trunc, infos))
             elif cmd == _CLOSE:
                 break
@@ -97,6 +109,11 @@ class GroupedVectorEnv(VectorEnv):
             env i runs on worker ``i * num_workers // num_envs``.
         context: multiprocessing start method (default: "forkserver" where available,
             else "spawn"; MuJoCo state must not be forked into the workers).
+        autoreset_mode: ``AutoresetMode.NEXT_STEP`` (default, Gymnasium's default) or
+            ``SAME_STEP`` (an env that ends is reset within the same step; its last
+            observation and info go to ``infos["final_obs"]`` and ``infos["final_info"]``,
+            as ``SyncVectorEnv(..., autoreset_mode=SAME_STEP)``; what
+            :class:`paddysim.envs.sb3.Sb3VecEnv` needs).
     """
 
     metadata = {"autoreset_mode": AutoresetMode.NEXT_STEP}  # noqa: RUF012
@@ -107,7 +124,12 @@ class GroupedVectorEnv(VectorEnv):
         *,
         num_workers: int | None = None,
         context: str | None = None,
+        autoreset_mode: AutoresetMode | str = AutoresetMode.NEXT_STEP,
     ) -> None:
+        mode = AutoresetMode(autoreset_mode)
+        if mode not in (AutoresetMode.NEXT_STEP, AutoresetMode.SAME_STEP):
+            raise ValueError(f"autoreset_mode must be NEXT_STEP or SAME_STEP, got {mode}")
+        self.autoreset_mode = mode
         if not env_fns:
             raise ValueError("GroupedVectorEnv needs at least one env factory")
         self.num_envs = len(env_fns)
@@ -124,7 +146,7 @@ class GroupedVectorEnv(VectorEnv):
         probe = env_fns[0]()
         self.single_observation_space = probe.observation_space
         self.single_action_space = probe.action_space
-        self.metadata = {**probe.metadata, "autoreset_mode": AutoresetMode.NEXT_STEP}
+        self.metadata = {**probe.metadata, "autoreset_mode": mode}
         self.render_mode = None
         probe.close()
         self.observation_space = batch_space(self.single_observation_space, self.num_envs)
@@ -136,7 +158,9 @@ class GroupedVectorEnv(VectorEnv):
         for group in groups:
             parent, child = ctx.Pipe()
             proc = ctx.Process(
-                target=_worker, args=(child, [env_fns[i] for i in group]), daemon=True
+                target=_worker,
+                args=(child, [env_fns[i] for i in group], mode == AutoresetMode.SAME_STEP),
+                daemon=True,
             )
             proc.start()
             child.close()
@@ -165,8 +189,9 @@ class GroupedVectorEnv(VectorEnv):
         for conn, group in zip(self._conns, self._groups, strict=True):
             o, group_infos = conn.recv()
             obs.append(o)
-            for i, info in zip(group, group_infos, strict=True):
-                infos = self._add_info(infos, info, i)
+            for i, parts in zip(group, group_infos, strict=True):
+                for info in parts:
+                    infos = self._add_info(infos, info, i)
         return np.concatenate(obs), infos
 
     def step(
@@ -179,8 +204,9 @@ class GroupedVectorEnv(VectorEnv):
         parts = [conn.recv() for conn in self._conns]
         infos: dict[str, Any] = {}
         for (*_, group_infos), group in zip(parts, self._groups, strict=True):
-            for i, info in zip(group, group_infos, strict=True):
-                infos = self._add_info(infos, info, i)
+            for i, env_parts in zip(group, group_infos, strict=True):
+                for info in env_parts:
+                    infos = self._add_info(infos, info, i)
         obs = np.concatenate([p[0] for p in parts])
         rewards = np.concatenate([p[1] for p in parts])
         term = np.concatenate([p[2] for p in parts])
