@@ -246,6 +246,20 @@ def _propagate(
     return np.array([v, a_x, a_z, th, om, beta]), P_sym
 
 
+def accel_observation(x: FloatArray, g: float, m: int) -> tuple[FloatArray, list[float]]:
+    """The accelerometer rows of the measurement model at state ``x``: H = dh/dz, shape
+    (m, 6), with its X' and Z' rows filled (the others zero, for the optional rows), and
+    h(z) of those two rows, m/s^2 (``g`` in m/s^2; model.observe_jacobian / model.observe
+    inlined; tests/test_ekf.py checks them against each other)."""
+    a_x, a_z, theta = float(x[IAX]), float(x[IAZ]), float(x[ITHETA])
+    ct, st = math.cos(theta), math.sin(theta)
+    gz = a_z + g
+    H = np.zeros((m, N_STATE))
+    H[0, IAX], H[0, IAZ], H[0, ITHETA] = ct, -st, -a_x * st - gz * ct
+    H[1, IAX], H[1, IAZ], H[1, ITHETA] = st, ct, a_x * ct - gz * st
+    return H, [a_x * ct - gz * st, a_x * st + gz * ct]
+
+
 def _update(
     x: FloatArray, P: FloatArray, y: FloatArray, config: EkfConfig
 ) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray, float]:
@@ -253,15 +267,8 @@ def _update(
     p = config.params
     R = config.R
     m = R.shape[0]
-    a_x, a_z, theta = float(x[IAX]), float(x[IAZ]), float(x[ITHETA])
-    ct, st = math.cos(theta), math.sin(theta)
-    gz = a_z + p.g
-    # H = dh/dz and h(z) (model.observe_jacobian / model.observe inlined; tests/test_ekf.py
-    # checks them against each other)
-    H = np.zeros((m, N_STATE))
-    H[0, IAX], H[0, IAZ], H[0, ITHETA] = ct, -st, -a_x * st - gz * ct
-    H[1, IAX], H[1, IAZ], H[1, ITHETA] = st, ct, a_x * ct - gz * st
-    hx = [a_x * ct - gz * st, a_x * st + gz * ct]
+    theta = float(x[ITHETA])
+    H, hx = accel_observation(x, p.g, m)
     row = 2
     if config.use_gyro:
         H[row, IOMEGA] = 1.0

@@ -32,8 +32,8 @@ from typing import Any
 
 import numpy as np
 
-from detector.ekf import EkfConfig, Estimates, _propagate, initial_state
-from detector.model import IAX, IAZ, IBETA, IOMEGA, ITHETA, IV, N_STATE, FloatArray, ModelParams
+from detector.ekf import EkfConfig, Estimates, _propagate, accel_observation, initial_state
+from detector.model import IBETA, IOMEGA, IV, N_STATE, FloatArray, ModelParams
 from detector.trace import ImuTrace
 
 
@@ -75,13 +75,7 @@ def _update(
 ) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray, float]:
     """Discrete update with rows [X', Z', (gyro), (v)] (the last only when len(y) says so)."""
     m = y.size
-    a_x, a_z, theta = float(x[IAX]), float(x[IAZ]), float(x[ITHETA])
-    ct, st = math.cos(theta), math.sin(theta)
-    gz = a_z + params.g
-    H = np.zeros((m, N_STATE))
-    H[0, IAX], H[0, IAZ], H[0, ITHETA] = ct, -st, -a_x * st - gz * ct
-    H[1, IAX], H[1, IAZ], H[1, ITHETA] = st, ct, a_x * ct - gz * st
-    hx = [a_x * ct - gz * st, a_x * st + gz * ct]
+    H, hx = accel_observation(x, params.g, m)
     row = 2
     if use_gyro:
         H[row, IOMEGA] = 1.0
