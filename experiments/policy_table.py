@@ -42,15 +42,22 @@ from typing import Any
 
 import gymnasium as gym
 import numpy as np
-from tqdm import tqdm
 
 import paddysim
 from detector.fileio import atomic_path
-from env_random_policy import BANDS_MM, FLAG, FORWARD, REVERSE, STOP, summarize
+from paddysim.envs.policies import (
+    BANDS_MM,
+    Episodes,
+    Trigger,
+    avoid_trigger,
+    clock_trigger,
+    current_trigger,
+    detector_trigger,
+    risk_trigger,
+    run_policies,
+    summarize,
+)
 from paddysim.seeds import seed_range
-
-#: Trigger: (step index k, observation after k steps, info) -> back off now.
-Trigger = Callable[[int, np.ndarray, dict[str, Any]], bool]
 
 HELD_OUT = seed_range("env_held_out_wheels")
 #: Blocks a table may be scored on (each once): the first round's and the re-tune's.
@@ -71,130 +78,7 @@ CURRENT_WINDOWS = (10, 20)  # samples (0.5 s, 1 s)
 CURRENT_LEVELS = (0.45, 0.5, 0.55, 0.6, 0.65, 0.7)  # A
 
 
-class Episodes:
-    """Forward runs and back-offs of one observation configuration, cached per seed."""
-
-    def __init__(self, **env_kwargs: Any) -> None:
-        self.env = gym.make(paddysim.RIDGE_CROSSING_ID, **env_kwargs)
-        self._back: dict[tuple[int, int, float], tuple[float, str]] = {}
-
-    def forward(
-        self, seed: int, triggers: dict[str, Trigger]
-    ) -> tuple[tuple[float, str], dict[str, int | None], dict[str, float]]:
-        """Full forward from ``reset(seed)``: (return, end), each trigger's first step
-        (None: never) and the episode's height (m) and run-up (m)."""
-        obs, info = self.env.reset(seed=seed)
-        meta = {"ridge_height": float(info["ridge_height"]), "run_up": float(info["run_up"])}
-        first: dict[str, int | None] = dict.fromkeys(triggers)
-        pending = dict(triggers)
-        total, k = 0.0, 0
-        while True:
-            for name in list(pending):
-                if pending[name](k, obs, info):
-                    first[name] = k
-                    del pending[name]
-            obs, reward, term, trunc, info = self.env.step(FORWARD)
-            total += float(reward)
-            k += 1
-            if term or trunc:
-                return (total, str(info["end_reason"])), first, meta
-
-    def back_off(self, seed: int, k: int, back_off_s: float) -> tuple[float, str]:
-        """Return and end of forward for k steps, reverse ``back_off_s``, then stop."""
-        key = (seed, k, back_off_s)
-        if key not in self._back:
-            _, info = self.env.reset(seed=seed)
-            total, j = 0.0, 0
-            t0 = k * self.env.unwrapped.dt
-            while True:
-                t = float(info["t"])
-                if j < k:
-                    u = FORWARD
-                else:  # the test of env_random_policy.back_off_policy
-                    u = REVERSE if t < t0 + back_off_s - 1e-9 else STOP
-                _, reward, term, trunc, info = self.env.step(u)
-                total += float(reward)
-                j += 1
-                if term or trunc:
-                    break
-            self._back[key] = (total, str(info["end_reason"]))
-        return self._back[key]
-
-
-def run_policies(
-    episodes: Episodes,
-    seeds: list[int],
-    policies: dict[str, tuple[Trigger, float]],
-    desc: str,
-) -> tuple[dict[str, list[dict[str, Any]]], list[dict[str, Any]]]:
-    """Each policy (trigger, back-off s) on each seed; plus the forward episodes.
-
-    Returns (per policy a list of {seed, return, end, k}, forward episodes with heights).
-    """
-    out: dict[str, list[dict[str, Any]]] = {name: [] for name in policies}
-    fwd: list[dict[str, Any]] = []
-    triggers = {name: trig for name, (trig, _) in policies.items()}
-    for seed in tqdm(seeds, desc=desc, mininterval=10.0):
-        (ret, end), first, meta = episodes.forward(seed, triggers)
-        fwd.append({"seed": seed, "return": ret, "end": end, **meta})
-        for name, (_, bo) in policies.items():
-            k = first[name]
-            r, e = (ret, end) if k is None else episodes.back_off(seed, k, bo)
-            out[name].append({"seed": seed, "return": r, "end": e, "k": k})
-    return out, fwd
-
-
 # -- triggers -------------------------------------------------------------------------
-
-
-def avoid_trigger(k: int, obs: np.ndarray, info: dict[str, Any]) -> bool:
-    """Always-avoid (privileged): the first true ridge contact."""
-    return info["t_contact"] is not None
-
-
-def detector_trigger(k: int, obs: np.ndarray, info: dict[str, Any]) -> bool:
-    """The paper rule's latched flag (observation row 14, history 1)."""
-    return bool(obs[FLAG] == 1.0)
-
-
-def risk_trigger(threshold: float) -> Trigger:
-    """The newest stranding-risk estimate above ``threshold``."""
-
-    def trigger(k: int, obs: np.ndarray, info: dict[str, Any]) -> bool:
-        p = info["p_stranded"]
-        return p is not None and p > threshold
-
-    return trigger
-
-
-def clock_trigger(t_s: float) -> Trigger:
-    """The null baseline: back off at a fixed time of control, whatever the sensors say."""
-
-    def trigger(k: int, obs: np.ndarray, info: dict[str, Any]) -> bool:
-        return float(info["t"]) >= t_s - 1e-9
-
-    return trigger
-
-
-def current_trigger(window: int, level_a: float, env_kwargs: dict[str, Any]) -> Trigger:
-    """Back off when the mean motor current of both wheels over the last ``window``
-    samples exceeds ``level_a`` (A); needs ``proprioception=True`` (history 1)."""
-    from paddysim.envs.ridge_crossing import sample_layout
-
-    rows = sample_layout(
-        detector_features=bool(env_kwargs.get("detector_features", False)),
-        proprioception=True,
-    )["wheel_current"]
-    recent: list[float] = []
-
-    def trigger(k: int, obs: np.ndarray, info: dict[str, Any]) -> bool:
-        if k == 0:
-            recent.clear()
-        recent.append(float(obs[rows].mean()))
-        del recent[:-window]
-        return len(recent) == window and float(np.mean(recent)) > level_a
-
-    return trigger
 
 
 def ppo_run(path: Path) -> tuple[dict[str, Any], Callable[[Path], Trigger]]:
@@ -293,7 +177,7 @@ def validate(args: argparse.Namespace, name: str, path: Path) -> dict[str, Any]:
     kw, trigger_of = ppo_run(path)
     dirs = sorted(d for d in path.glob("checkpoint_*") if (d / "ppo.zip").exists())
     dirs.append(path)
-    from env_random_policy import BACK_OFF_S
+    from paddysim.envs.policies import BACK_OFF_S
 
     policies = {(d.name if d != path else "final"): (trigger_of(d), BACK_OFF_S) for d in dirs}
     runs, fwd = run_policies(Episodes(**kw), seeds, policies, f"validate {name}")
@@ -319,7 +203,7 @@ def evaluate(args: argparse.Namespace, group: str) -> dict[str, Any]:
     fwd: list[dict[str, Any]] = []
     if group == "scripted":
         c, r = tuning["clock"], tuning["risk_imu"]
-        from env_random_policy import BACK_OFF_S
+        from paddysim.envs.policies import BACK_OFF_S
 
         policies = {
             "avoid": (avoid_trigger, BACK_OFF_S),
@@ -351,7 +235,7 @@ def evaluate(args: argparse.Namespace, group: str) -> dict[str, Any]:
             policies[label] = (current_trigger(int(win), float(level), WHEELS), c["back_off_s"])
         rows, fwd = run_policies(Episodes(**WHEELS), seeds, policies, "held-out wheels")
     elif group == "ppo":
-        from env_random_policy import BACK_OFF_S
+        from paddysim.envs.policies import BACK_OFF_S
 
         for name, path in args.ppo:
             kw, trigger_of = ppo_run(path)
@@ -405,7 +289,7 @@ def table(args: argparse.Namespace) -> str:
         ends = ", ".join(f"{k} {v}" for k, v in s["ends"].items())
         diff = "0" if name == "forward" else f"{d.mean():+.1f} +- {s['minus_forward_sem']:.1f}"
         lines.append(f"| {name} | {s['mean']:.1f} | {s['sem']:.1f} | {diff} | {ends} |")
-    from env_random_policy import band_table
+    from paddysim.envs.policies import band_table
 
     bands = band_table({k: v["returns"] for k, v in summary.items()}, heights)
     md = "\n".join(lines) + "\n\nMean return per height band:\n\n" + bands + "\n"

@@ -21,7 +21,7 @@ from typing import Any
 import gymnasium as gym
 import numpy as np
 
-from env_random_policy import BACK_OFF_S, FORWARD, REVERSE, STOP, Policy, back_off_policy
+from paddysim.envs.policies import BACK_OFF_S, FORWARD, REVERSE, STOP, Policy, back_off_policy
 
 KEEP, BACK_OFF = 0, 1
 

@@ -26,7 +26,7 @@ import numpy as np
 from tqdm import tqdm
 
 import paddysim
-from env_random_policy import BACK_OFF_S, back_off_policy, run_episode
+from paddysim.envs.policies import BACK_OFF_S, back_off_policy, run_episode
 
 DELAYS_S = (0.0, 0.25, 0.5, 1.0, 1.5, 2.0)
 HEIGHTS_MM = (50.0, 55.0, 60.0, 65.0, 70.0)

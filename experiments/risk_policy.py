@@ -26,7 +26,7 @@ from tqdm import tqdm
 
 import paddysim
 from detector.fileio import atomic_path
-from env_random_policy import (
+from paddysim.envs.policies import (
     BACK_OFF_S,
     Policy,
     back_off_policy,

@@ -8,7 +8,7 @@
    third training trial at 30-60 mm (median correlation, the grid below).
 2. Score on the test block 34500-34599 / 39500-39599 (trials with contact): per trial
    the Pearson correlation of ``m beta v`` with the true resisting ridge force
-   (:func:`paddysim.estimation.force_quality`), for the gyro-aided EKF of the profile
+   (:func:`paddysim.evaluation.force_quality.force_quality`), for the gyro-aided EKF of the profile
    (no speed row) and the speed-aided one; median per physics.  References beside them:
    a constant force from the true contact while the motor is on (a "contact step" null:
    what knowing only *that* the robot touches gives) and the true force's own causal 1 s
@@ -23,32 +23,34 @@ from __future__ import annotations
 
 import argparse
 import json
-import sys
 from dataclasses import replace
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
-sys.path.insert(0, str(Path(__file__).resolve().parent))
-
-import train_risk as tr
 from detector.ekf import estimate
 from detector.fileio import atomic_path
 from detector.model import measurements_from_arrays
 from detector.profiles import PROFILE_DIR, load_profile
 from detector.speed_ekf import SpeedAidParams, estimate_speed_aided
-from paddysim.estimation import force_quality
+from detector.trace import MOTOR_ON_LEVEL
+from paddysim.evaluation import risk_trials as tr
+from paddysim.evaluation.force_quality import force_quality
+from paddysim.trial.cache import CACHE_DIR
+from paddysim.trial.provenance import git_head
 
-OUT_DIR = Path(__file__).resolve().parents[1] / "experiments" / "results" / "speed_ekf"
-MASS_KG = 3.45  # kg, the robot's mass (paddysim.params.RobotParams.mass)
+REPO = Path(__file__).resolve().parents[1]
+OUT_DIR = REPO / "experiments" / "results" / "speed_ekf"
+MASS_KG = 3.45  # kg, the robot's mass (paddysim.physics.params.RobotParams.mass)
 R_SPEED_GRID = (0.01, 0.03)  # m/s, speed-row noise without slip
 SLIP_GAIN_GRID = (0.0, 0.5, 3.0)  # m/s per N m of effort above free running
 HEIGHTS_MM = (30.0, 60.0)  # the issue's range of the force correlation
 
 
 def gt_dict(trial: dict[str, Any]) -> dict[str, np.ndarray]:
-    """The cached ground truth in :func:`paddysim.estimation.resisting_force`'s form."""
+    """The cached ground truth in the form of
+    :func:`paddysim.evaluation.force_quality.resisting_force`."""
     gt = trial["gt"]
     t = np.asarray(gt["t"], dtype=float)
     return {
@@ -57,30 +59,6 @@ def gt_dict(trial: dict[str, Any]) -> dict[str, np.ndarray]:
         "ridge_force": np.asarray(gt["ridge_force"], dtype=float),
         "ridge_force_t": t,
     }
-
-
-def calibrate(trials: list[dict[str, Any]]) -> tuple[float, float, float]:
-    """(effective rolling radius m, free-running effort N m, free-running wheel speed
-    rad/s) over flat driving."""
-    body, wheel, effort = [], [], []
-    for t in trials:
-        imu, tc = t["imu"], t["t_contact_s"]
-        if imu.wheels is None or tc is None:
-            continue
-        on = np.flatnonzero(imu.motor > 0.5)
-        sel = (imu.motor > 0.5) & (imu.t > imu.t[on[0]] + 1.0) & (imu.t < tc - 0.5)
-        if np.count_nonzero(sel) < 10:
-            continue
-        gt = t["gt"]
-        v = np.gradient(np.asarray(gt["pos"][:, 0], dtype=float), np.asarray(gt["t"], float))
-        body.append(float(np.median(np.interp(imu.t[sel], gt["t"], v))))
-        wheel.append(float(np.median(imu.wheels.velocity[sel].mean(axis=1))))
-        effort.append(float(np.median(imu.wheels.effort[sel].mean(axis=1))))
-    return (
-        float(np.median(body) / np.median(wheel)),
-        float(np.median(effort)),
-        float(np.median(wheel)),
-    )
 
 
 def correlation(trial: dict[str, Any], states: np.ndarray) -> tuple[Any, Any]:
@@ -100,12 +78,12 @@ def correlation(trial: dict[str, Any], states: np.ndarray) -> tuple[Any, Any]:
 
 def references(trial: dict[str, Any]) -> tuple[float, float]:
     """(contact-step null, 1 s causal moving average of the truth) correlations."""
-    from paddysim.estimation import resisting_force
+    from paddysim.evaluation.force_quality import resisting_force
 
     imu = trial["imu"]
     tf, f = resisting_force(gt_dict(trial))  # type: ignore[misc]
     f = np.interp(imu.t, tf, f, left=0.0, right=0.0)
-    step = ((imu.t >= trial["t_contact_s"]) & (imu.motor > 0.5)).astype(float)
+    step = ((imu.t >= trial["t_contact_s"]) & (imu.motor > MOTOR_ON_LEVEL)).astype(float)
     n = max(1, round(1.0 / imu.dt))
     ma = np.convolve(f, np.ones(n) / n)[: imu.n]
     return float(np.corrcoef(step, f)[0, 1]), float(np.corrcoef(ma, f)[0, 1])
@@ -113,14 +91,14 @@ def references(trial: dict[str, Any]) -> tuple[float, float]:
 
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--cache", type=Path, default=tr.DEFAULT_CACHE)
+    ap.add_argument("--cache", type=Path, default=REPO / CACHE_DIR)
     ap.add_argument("--profile", default="paddysim")
     ap.add_argument("--no-write-profile", action="store_true")
     ap.add_argument("--out-dir", type=Path, default=OUT_DIR)
     args = ap.parse_args(argv)
     profile = load_profile(args.profile)
     train = tr.run_trials(tr.trial_jobs("train"), args.cache, 1, "train")
-    radius, effort_free, wheel_speed = calibrate(train)
+    radius, effort_free, wheel_speed = tr.flat_drive_calibration(train)
     aid = SpeedAidParams(
         wheel_radius_m=round(radius, 4),
         effort_free=round(effort_free, 3),
@@ -201,7 +179,7 @@ def main(argv: list[str] | None = None) -> int:
             aid,
             provenance={
                 "script": "experiments/score_speed_ekf.py",
-                "git_head": tr.git_head(),
+                "git_head": git_head(REPO),
                 "calibration": "training 14000-14129 / 19000-19129, flat driving",
                 "grid": grid,
                 "heldout": {"seeds": "34500-34599 / 39500-39599", **summary},

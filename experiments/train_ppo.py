@@ -43,7 +43,7 @@ import numpy as np
 from tqdm import tqdm
 
 import paddysim
-from env_random_policy import (
+from paddysim.envs.policies import (
     FORWARD,
     Policy,
     band_table,

@@ -33,7 +33,6 @@ import itertools
 import json
 import math
 import pickle
-import sys
 import time
 from dataclasses import replace
 from pathlib import Path
@@ -41,9 +40,6 @@ from typing import Any
 
 import numpy as np
 
-sys.path.insert(0, str(Path(__file__).resolve().parent))
-
-import train_risk as tr
 from detector.fileio import atomic_path
 from detector.profiles import PROFILE_DIR, load_profile
 from detector.risk import (
@@ -51,11 +47,14 @@ from detector.risk import (
     WHEEL_FEATURE_NAMES,
     RiskFeatureParams,
     RiskModel,
-    risk_for_trace,
 )
-from detector.risk_fit import brier, fit_logistic, fit_platt, roc_auc
+from detector.stats import fit_platt
 from detector.stranded import StrandedParams, first_fire, stranded_statistics
-from paddysim.risk_scoring import stranding_fire_time
+from detector.trace import MOTOR_ON_LEVEL
+from paddysim.evaluation import risk_trials as tr
+from paddysim.evaluation.risk_scoring import stranding_fire_time
+from paddysim.trial.cache import CACHE_DIR
+from paddysim.trial.provenance import git_head, physics_fingerprint
 
 REPO = Path(__file__).resolve().parents[1]
 OUT_DIR = REPO / "experiments" / "results" / "risk_wheels"
@@ -114,38 +113,14 @@ def feature_rows(
     trials: list[dict[str, Any]], dets: list, horizon_s: float, offset_s: float
 ) -> dict[str, np.ndarray]:
     """All features (ALL_FEATURE_NAMES) at each matched detection (finite rows only)."""
-    k = len(ALL_FEATURE_NAMES)
-    model = RiskModel(
-        features=RiskFeatureParams(horizon_s=horizon_s, contact_offset_s=offset_s),
-        names=ALL_FEATURE_NAMES,
-        mean=(0.0,) * k,
-        scale=(1.0,) * k,
-        coef=(0.0,) * k,
-        intercept=0.0,
-    )
-    X, y, h, pert, lat, idx = [], [], [], [], [], []
-    for i, (t, d) in enumerate(zip(trials, dets, strict=True)):
-        if t["t_contact_s"] is None or d is None:
-            continue
-        (est,) = risk_for_trace(t["imu"], (d,), model)
-        if est is None:
-            continue
-        v = np.array([est.features[n] for n in ALL_FEATURE_NAMES])
-        if not np.all(np.isfinite(v)):
-            continue
-        X.append(v)
-        y.append(float(t["stranded"]))
-        h.append(t["job"].height_mm)
-        pert.append(t["job"].perturbed)
-        lat.append(est.t_risk_s - t["t_contact_s"])
-        idx.append(i)
+    r = tr.risk_rows(trials, dets, horizon_s, offset_s, ALL_FEATURE_NAMES)
     return {
-        "X": np.array(X).reshape(-1, k),
-        "y": np.array(y),
-        "h": np.array(h),
-        "perturbed": np.array(pert, dtype=bool),
-        "lat": np.array(lat),
-        "idx": np.array(idx, dtype=int),
+        "X": r.X,
+        "y": r.y,
+        "h": r.h,
+        "perturbed": r.perturbed,
+        "lat": r.t_risk_after_contact,
+        "idx": r.index,
     }
 
 
@@ -154,18 +129,7 @@ def fit(
 ) -> RiskModel:
     """L2 logistic regression on the standardised ``names`` columns of the training rows."""
     cols = [ALL_FEATURE_NAMES.index(n) for n in names]
-    X = rows["X"][:, cols]
-    mean, scale = X.mean(axis=0), X.std(axis=0)
-    scale = np.where(scale > 0.0, scale, 1.0)
-    w, w0 = fit_logistic((X - mean) / scale, rows["y"], l2=l2)
-    return RiskModel(
-        features=RiskFeatureParams(horizon_s=horizon, contact_offset_s=offset),
-        names=names,
-        mean=tuple(float(x) for x in mean),
-        scale=tuple(float(x) for x in scale),
-        coef=tuple(float(x) for x in w),
-        intercept=w0,
-    )
+    return tr.fit_risk_model(rows["X"][:, cols], rows["y"], names, horizon, offset, l2)
 
 
 def predict(model: RiskModel, rows: dict[str, np.ndarray]) -> np.ndarray:
@@ -178,25 +142,14 @@ def risk_scores(
 ) -> dict[str, Any]:
     """AUC, Brier, AUC at 50 mm, known by contact + 1 s (of ``n_trials`` with contact)."""
     sel = np.ones(len(rows["y"]), dtype=bool) if sel is None else sel
-    y, pp, h = rows["y"][sel], p[sel], rows["h"][sel]
-    at50 = h == 50.0
-    return {
-        "n_trials": n_trials,
-        "n_estimates": int(sel.sum()),
-        "stranded": int(y.sum()),
-        "auc": roc_auc(y, pp),
-        "brier": brier(y, pp),
-        "auc_50mm": roc_auc(y[at50], pp[at50]),
-        "n_50mm": int(at50.sum()),
-        "stranded_50mm": int(y[at50].sum()),
-        "known_by_1s": int(np.count_nonzero(rows["lat"][sel] <= tr.KNOWN_BY_S + 1e-9)),
-    }
+    scores = tr.risk_scores(rows["y"][sel], p[sel], rows["h"][sel], rows["lat"][sel])
+    return {"n_trials": n_trials, **scores}
 
 
 def gt_strand_time(trial: dict[str, Any]) -> float | None:
     """When the ground-truth stranding rule first fires during the motor-on time, s."""
     imu, gt = trial["imu"], trial["gt"]
-    on = np.flatnonzero(imu.motor > 0.5)
+    on = np.flatnonzero(imu.motor > MOTOR_ON_LEVEL)
     if on.size == 0:
         return None
     g = {
@@ -245,7 +198,7 @@ def clock_fire(trial: dict[str, Any], det: Any, delay_s: float) -> float | None:
         return None
     imu = trial["imu"]
     t = det.t_collision_s + delay_s
-    on = np.flatnonzero(imu.motor > 0.5)
+    on = np.flatnonzero(imu.motor > MOTOR_ON_LEVEL)
     return t if on.size and t <= imu.t[on[-1]] else None
 
 
@@ -309,7 +262,7 @@ def stranded_table_md(res: dict[str, dict[str, Any]]) -> str:
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--workers", type=int, default=2)
-    ap.add_argument("--cache", type=Path, default=tr.DEFAULT_CACHE)
+    ap.add_argument("--cache", type=Path, default=REPO / CACHE_DIR)
     ap.add_argument("--profile", default="paddysim")
     ap.add_argument("--no-write-profile", action="store_true")
     ap.add_argument("--out-dir", type=Path, default=OUT_DIR)
@@ -359,9 +312,7 @@ def main(argv: list[str] | None = None) -> int:
     print(f"chosen risk_wheels: {set_name}, horizon {wmodel.horizon_s} s, Platt {a:.3f} {b:.3f}")
 
     # --- stranded now -------------------------------------------------------------------
-    from score_speed_ekf import calibrate
-
-    _, free_effort, free_speed = calibrate(train)
+    _, free_effort, free_speed = tr.flat_drive_calibration(train)
     base = StrandedParams(free_speed=round(free_speed, 3), free_effort=round(free_effort, 3))
 
     def prepare(trials: list[dict[str, Any]]) -> tuple[list, list]:
@@ -405,8 +356,8 @@ def main(argv: list[str] | None = None) -> int:
 
     provenance: dict[str, Any] = {
         "script": "experiments/train_risk_wheels.py",
-        "git_head": tr.git_head(),
-        "physics_fingerprint": tr.physics_fingerprint(),
+        "git_head": git_head(REPO),
+        "physics_fingerprint": physics_fingerprint(),
         "detector_method": "logistic",
         "detector_signature": tr.detector_signature(profile, "logistic"),
         "train_seeds": f"{tr.SEED_BASE['train']}.. (+{tr.PERTURBED_OFFSET} perturbed)",

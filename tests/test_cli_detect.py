@@ -18,7 +18,7 @@ from mcap.reader import make_reader
 from mcap_ros2.decoder import DecoderFactory
 
 import detector
-import paddysim.scoring  # noqa: F401  (imported with the real pipeline, before a test swaps in the stand-in)
+import paddysim.evaluation.runs  # noqa: F401  (imported with the real pipeline, before a test swaps in the stand-in)
 from detector import pipeline
 from detector.io.mcap_reader import read_mcap
 from paddysim.cli import main
@@ -194,7 +194,7 @@ def test_write_mcap_holds_input_estimates_and_detections(mcap_file, tmp_path, fa
 def test_trial_file_ground_truth_reaches_the_plot_and_the_output(
     tmp_path, rng, fake_pipeline, capsys
 ):
-    from paddysim.recording import write_trial_mcap
+    from paddysim.trial.mcap_file import write_trial_mcap
     from test_recording import synthetic_trial
 
     path = tmp_path / "trial.mcap"

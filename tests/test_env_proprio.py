@@ -20,9 +20,9 @@ from paddysim.envs.ridge_crossing import (
     WHEEL_SPEED_BOUND,
     sample_layout,
 )
-from paddysim.params import MotorParams
-from paddysim.simulator import Simulator
-from paddysim.wheel_sensors import (
+from paddysim.physics.params import MotorParams
+from paddysim.physics.simulator import Simulator
+from paddysim.physics.wheel_sensors import (
     WheelSensorParams,
     WheelSensorStream,
     measure_wheels,
@@ -188,7 +188,7 @@ def test_risk_row_gets_the_wheel_channels(monkeypatch: pytest.MonkeyPatch) -> No
 
 
 def test_simulator_latest_wheel_truth() -> None:
-    from paddysim.params import SceneParams
+    from paddysim.physics.params import SceneParams
 
     sim = Simulator(SceneParams())
     with pytest.raises(RuntimeError, match="reset"):

@@ -8,8 +8,7 @@ from dataclasses import replace
 import numpy as np
 import pytest
 
-from _synthetic import collision_trace
-from detector.detect import run_online
+from detector.decision import run_online
 from detector.paper_filter import (
     FOLLOW_CRITERION,
     SIMULATED_PAPER_FILTER_MODEL,
@@ -19,6 +18,7 @@ from detector.paper_filter import (
 )
 from detector.pipeline import METHODS, RULE_METHODS, detect, make_detector
 from detector.profiles import Profile, load_profile, profile_from_dict, profile_to_dict
+from detector.synthetic import collision_trace
 from paddysim.seeds import seed_range
 
 #: A fresh no-obstacle trial of the default run (fresh range 41000-41999, a seed no other
@@ -62,8 +62,8 @@ def test_the_paper_filter_uses_no_gyro(profile_name: str) -> None:
 @pytest.fixture(scope="module")
 def fresh_trial():
     """A fresh 10 s no-obstacle MuJoCo trial (the paper's layout)."""
-    from paddysim.params import TrialConfig
-    from paddysim.runner import run_trial
+    from paddysim.physics.trial_config import TrialConfig
+    from paddysim.trial.run import run_trial
 
     assert seed_range("default_run").first <= FRESH_SEED <= seed_range("default_run").last
     config = TrialConfig(height_m=0.0, duration_s=FRESH_DURATION_S, motor_off_s=FRESH_DURATION_S)
@@ -142,18 +142,10 @@ def test_the_paper_rule_reads_its_own_section() -> None:
 
 
 def test_the_noise_is_the_smoothest_that_follows_x(fresh_trial) -> None:
-    """experiments/tune_detector.py: choose_paper_noise takes the first candidate of its
-    grid (smoothest first) that meets the criterion, and refuses trials with contact."""
-    import importlib.util
-    import sys
-    from pathlib import Path
+    """The tuning's choose_paper_noise takes the first candidate of its grid (smoothest
+    first) that meets the criterion, and refuses trials with contact."""
+    from paddysim.evaluation import tuning as script
 
-    path = Path(__file__).resolve().parents[1] / "experiments" / "tune_detector.py"
-    spec = importlib.util.spec_from_file_location("tune_detector", path)
-    assert spec is not None and spec.loader is not None
-    script = importlib.util.module_from_spec(spec)
-    sys.modules[spec.name] = script
-    spec.loader.exec_module(script)
     trial = script.Trial(
         spec=script.TrialSpec(height_mm=0.0, seed=FRESH_SEED),
         imu=fresh_trial.imu,

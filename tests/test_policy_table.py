@@ -1,25 +1,23 @@
-"""experiments/policy_table.py: a back-off replayed from the cached forward run's trigger
-step gives the return of running the policy from the reset."""
+"""The policy table (paddysim.envs.policies, experiments/policy_table.py): a back-off
+replayed from the cached forward run's trigger step gives the return of running the
+policy from the reset."""
 
 from __future__ import annotations
-
-import sys
-from pathlib import Path
 
 import gymnasium as gym
 
 from paddysim.envs import RIDGE_CROSSING_ID
-
-EXPERIMENTS = Path(__file__).resolve().parents[1] / "experiments"
+from paddysim.envs.policies import (
+    Episodes,
+    avoid_trigger,
+    back_off_policy,
+    clock_trigger,
+    run_episode,
+    run_policies,
+)
 
 
 def test_replayed_back_off_equals_the_policy_run() -> None:
-    sys.path.insert(0, str(EXPERIMENTS))
-    try:
-        from env_random_policy import back_off_policy, run_episode
-        from policy_table import Episodes, avoid_trigger, clock_trigger, run_policies
-    finally:
-        sys.path.remove(str(EXPERIMENTS))
     kw = {"settle_s": 0.5, "ridge_height_range_m": (0.05, 0.07), "run_up_range_m": (0.1, 0.2)}
     episodes = Episodes(**kw)
     policies = {"avoid": (avoid_trigger, 1.5), "clock": (clock_trigger(1.0), 2.0)}

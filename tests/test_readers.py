@@ -175,8 +175,8 @@ def test_formats_are_detected_from_content(tmp_path, trace):
 
 
 def quantised_collision_trace(seed: int = 1) -> ImuTrace:
-    """The detector tests' collision scenario (tests/_synthetic.py), on register counts."""
-    from _synthetic import collision_trace
+    """The detector tests' collision scenario (src/detector/synthetic.py), on register counts."""
+    from detector.synthetic import collision_trace
 
     tr = collision_trace(np.random.default_rng(seed), t_c=8.0).trace
     s = DEFAULT_SCALES
@@ -237,7 +237,7 @@ def test_every_format_gives_the_same_detector_result(tmp_path, method):
 
 
 def test_every_format_gives_the_same_paper_detector_result(tmp_path):
-    from detector.detect import PaperDetector
+    from detector.paper_rule import PaperDetector
 
     traces = read_all_formats(tmp_path, quantised_collision_trace())
     results = {name: PaperDetector().detect(tr) for name, tr in traces.items()}

@@ -1,4 +1,4 @@
-"""Tests of the stranding-risk estimator (detector.risk, detector.risk_fit)."""
+"""Tests of the stranding-risk estimator (detector.risk, detector.stats)."""
 
 from __future__ import annotations
 
@@ -8,7 +8,7 @@ from dataclasses import replace
 import numpy as np
 import pytest
 
-from detector.detect import Detection
+from detector.decision import Detection
 from detector.profiles import Profile, load_profile, profile_from_dict, profile_to_dict
 from detector.risk import (
     FEATURE_NAMES,
@@ -18,8 +18,10 @@ from detector.risk import (
     risk_features,
     risk_for_trace,
 )
-from detector.risk_fit import brier, fit_logistic, fit_platt, reliability, roc_auc
+from detector.stats import brier, fit_logistic, fit_platt, reliability, roc_auc
 from detector.trace import ImuTrace
+from paddysim.evaluation.risk_trials import detector_signature
+from paddysim.trial.provenance import physics_fingerprint
 
 G = 9.80665  # m/s^2
 DT = 0.05  # s
@@ -193,21 +195,6 @@ def test_scores() -> None:
     assert rb.frequency[0] == 0.0 and rb.frequency[4] == 1.0
 
 
-def _train_script():
-    """experiments/train_risk.py as a module (fingerprint and detector signature)."""
-    import importlib.util
-    import sys
-    from pathlib import Path
-
-    path = Path(__file__).resolve().parents[1] / "experiments" / "train_risk.py"
-    spec = importlib.util.spec_from_file_location("train_risk", path)
-    assert spec is not None and spec.loader is not None
-    module = importlib.util.module_from_spec(spec)
-    sys.modules.setdefault("train_risk", module)  # dataclasses look their module up here
-    spec.loader.exec_module(module)
-    return module
-
-
 def test_shipped_risk_model_matches_the_physics_and_the_detector() -> None:
     """Fails when the physics or the detector's parameters changed since the risk model was
     trained (its features are anchored on that detector's contact-time estimates)."""
@@ -217,12 +204,11 @@ def test_shipped_risk_model_matches_the_physics_and_the_detector() -> None:
         pytest.skip("the paddysim profile has no risk section yet")
     assert risk.horizon_s <= 1.0
     assert set(risk.provenance.get("heldout", {})) >= {"nominal", "perturbed", "all"}
-    script = _train_script()
-    assert risk.provenance["physics_fingerprint"] == script.physics_fingerprint(), (
+    assert risk.provenance["physics_fingerprint"] == physics_fingerprint(), (
         "the physics changed: re-run experiments/train_risk.py"
     )
     method = risk.provenance["detector_method"]
-    assert risk.provenance["detector_signature"] == script.detector_signature(profile, method), (
+    assert risk.provenance["detector_signature"] == detector_signature(profile, method), (
         "the detector profile changed: re-run experiments/train_risk.py"
     )
 
@@ -241,10 +227,10 @@ MIN_SEPARATION = 0.05
 
 def test_fresh_mujoco_trials_separate_40_from_60_mm() -> None:
     """Default-run: the shipped profile's detector + risk model on fresh simulated trials."""
-    from detector.detect import run_online
+    from detector.decision import run_online
     from detector.pipeline import DEFAULT_ONLINE_METHOD, make_detector
-    from paddysim.params import TrialConfig
-    from paddysim.runner import run_trial
+    from paddysim.physics.trial_config import TrialConfig
+    from paddysim.trial.run import run_trial
 
     profile = load_profile("paddysim")
     if profile.risk is None:

@@ -10,7 +10,7 @@ from dataclasses import replace
 import numpy as np
 import pytest
 
-from detector.detect import Detection
+from detector.decision import Detection
 from detector.ekf import estimate
 from detector.model import IV, measurements_from_arrays
 from detector.profiles import ProfileError, load_profile, profile_from_dict, profile_to_dict
@@ -40,8 +40,8 @@ PROFILE = load_profile("paddysim")
 def trials() -> dict[tuple[int, int], object]:
     """Two fresh trials at 40 mm (held-out: none of 20 nominal strands) and two at 60 mm
     (held-out: all strand), fixed 0.30 m run-up, 14 s."""
-    from paddysim.params import TrialConfig
-    from paddysim.runner import run_trial
+    from paddysim.physics.trial_config import TrialConfig
+    from paddysim.trial.run import run_trial
 
     out = {}
     for h_mm in (40, 60):
@@ -57,7 +57,7 @@ def test_fresh_seeds_are_default_run_seeds() -> None:
 
 
 def _dets(imu) -> tuple[Detection, ...]:
-    from detector.detect import run_online
+    from detector.decision import run_online
     from detector.pipeline import DEFAULT_ONLINE_METHOD, make_detector
 
     return run_online(make_detector(DEFAULT_ONLINE_METHOD, profile=PROFILE).online(imu.dt), imu)
@@ -131,8 +131,8 @@ def test_stranded_now_on_fresh_trials(trials) -> None:
     strandings must be detected (P(miss both) = 0.11^2 ~ 0.01 at the held-out rate).
     Measured on these seeds: outputs at 9.65 and 9.70 s, 1.95 and 1.85 s after the
     ground-truth stranding; none at 40 mm."""
-    from paddysim.outcome import StrandingWindow  # noqa: F401  (the rule scored against)
-    from paddysim.risk_scoring import stranding_fire_time
+    from paddysim.evaluation.risk_scoring import stranding_fire_time
+    from paddysim.trial.outcome import StrandingWindow  # noqa: F401  (the rule scored against)
 
     params = PROFILE.stranded
     assert params is not None
@@ -183,9 +183,9 @@ MAX_MEAN_SPEED_ERROR = 0.15
 
 
 def test_speed_aided_ekf_on_a_fresh_50_mm_trial() -> None:
-    from paddysim.estimation import force_quality
-    from paddysim.params import TrialConfig
-    from paddysim.runner import run_trial
+    from paddysim.evaluation.force_quality import force_quality
+    from paddysim.physics.trial_config import TrialConfig
+    from paddysim.trial.run import run_trial
 
     r = run_trial(TrialConfig(height_m=0.05, duration_s=12.0, motor_off_s=12.0), FRESH_SEEDS[0])
     imu, gt = r.imu, r.ground_truth
@@ -244,16 +244,16 @@ def test_profile_accepts_and_refuses_the_new_sections() -> None:
 def test_shipped_wheel_outputs_match_the_physics_and_the_detector() -> None:
     """Fails when the physics or the detector changed since risk_wheels and stranded were
     fitted (re-run experiments/train_risk_wheels.py)."""
-    from test_risk import _train_script
+    from paddysim.evaluation.risk_trials import detector_signature
+    from paddysim.trial.provenance import physics_fingerprint
 
-    script = _train_script()
     for section in (PROFILE.risk_wheels, PROFILE.stranded):
         assert section is not None
         prov = section.provenance
-        assert prov["physics_fingerprint"] == script.physics_fingerprint(), (
+        assert prov["physics_fingerprint"] == physics_fingerprint(), (
             "the physics changed: re-run experiments/train_risk_wheels.py"
         )
-        assert prov["detector_signature"] == script.detector_signature(PROFILE, "logistic"), (
+        assert prov["detector_signature"] == detector_signature(PROFILE, "logistic"), (
             "the detector profile changed: re-run experiments/train_risk_wheels.py"
         )
     assert PROFILE.risk_wheels.horizon_s + PROFILE.risk_wheels.features.contact_offset_s <= 1.0

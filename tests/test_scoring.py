@@ -9,10 +9,10 @@ import numpy as np
 import pytest
 
 from _trial_files import write_synthetic_trial
-from detector.detect import Detection
+from detector.decision import Detection
 from detector.pipeline import DEFAULT_ONLINE_METHOD, METHODS, default_method
 from paddysim.cli import main
-from paddysim.scoring import (
+from paddysim.evaluation.metrics import (
     ScoringParams,
     aggregate,
     match_detections,

@@ -23,21 +23,17 @@ from __future__ import annotations
 import math
 from collections import deque
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 
-from detector.detect import (
-    Detection,
-    DetectionResult,
-    OnlineDetecting,
-    band_powers,
-    run_filter,
-    run_online,
-    standard_series,
-)
-from detector.ekf import EkfConfig, EkfState, initial_state, step
+from detector.band_power import band_powers
+from detector.decision import Detection, DetectionResult, OnlineDetecting, run_online
+from detector.ekf import EkfConfig, EkfState, Estimates, initial_state, step
 from detector.model import IBETA, FloatArray, ModelParams, measurements_from_arrays
-from detector.trace import ImuTrace
+from detector.paper_rule import run_filter, standard_series
+from detector.trace import MOTOR_ON_LEVEL, ImuTrace
+from detector.wavelets import DEFAULT_WAVELET
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -75,8 +71,6 @@ class BetaThresholdParams:
         )
 
 
-#: Motor command above which the motor counts as on (u_m is 0 or 1).
-MOTOR_ON_LEVEL = 0.5
 #: The clock's code default delay, s: the median of (first contact - motor start) over the
 #: 60 training trials with contact of experiments/tune_detector.py (seeds 11006-11035 and
 #: 16006-16035, the fixed 0.3 m run-up; 10-90 %: 3.09-3.68 s); its ``tune_clock`` re-measures it.
@@ -165,14 +159,39 @@ class _MotorClock:
         self._t_last_alarm = t
 
 
+@dataclass(frozen=True)
+class _Posterior:
+    """The parts of an EKF state the baselines read: posterior x, innovation y, its S."""
+
+    x: FloatArray
+    innovation: FloatArray | None
+    S: FloatArray | None
+
+
 class _EkfFeed:
-    """The EKF run sample by sample (shared by the EKF-based baselines)."""
+    """The EKF run sample by sample (shared by the EKF-based baselines).
 
-    def __init__(self, dt: float, model: ModelParams, use_gyro: bool) -> None:
+    Given the whole trace's batch estimates (``replay``: :func:`detector.ekf.estimate`, whose
+    arithmetic is :func:`detector.ekf.step`'s), it hands them out sample by sample instead
+    of running the filter again: offline detection runs the EKF once.
+    """
+
+    def __init__(
+        self, dt: float, model: ModelParams, use_gyro: bool, replay: Estimates | None = None
+    ) -> None:
         self.use_gyro = use_gyro
-        self.state: EkfState = initial_state(EkfConfig(params=model, dt=dt, use_gyro=use_gyro))
+        self._replay = replay
+        self._k = 0
+        self.state: EkfState | _Posterior = initial_state(
+            EkfConfig(params=model, dt=dt, use_gyro=use_gyro)
+        )
 
-    def push(self, accel: FloatArray, gyro: FloatArray, u_m: float) -> EkfState:
+    def push(self, accel: FloatArray, gyro: FloatArray, u_m: float) -> EkfState | _Posterior:
+        if self._replay is not None:
+            est, k = self._replay, self._k
+            self._k += 1
+            self.state = _Posterior(x=est.x[k], innovation=est.innovations[k], S=est.S[k])
+            return self.state
         y = measurements_from_arrays(
             np.asarray(accel, dtype=float)[None, :],
             np.asarray(gyro, dtype=float)[None, :],
@@ -220,10 +239,15 @@ class OnlineBetaThreshold:
     """
 
     def __init__(
-        self, dt: float, params: BetaThresholdParams, model: ModelParams, use_gyro: bool
+        self,
+        dt: float,
+        params: BetaThresholdParams,
+        model: ModelParams,
+        use_gyro: bool,
+        replay: Estimates | None = None,
     ) -> None:
         self.params = params
-        self._feed = _EkfFeed(dt, model, use_gyro)
+        self._feed = _EkfFeed(dt, model, use_gyro, replay)
         self._clock = _MotorClock(params.guard_s, params.refractory_s)
         self._beta: deque[float] = deque(maxlen=max(1, round(params.smooth_s / dt)))
         self._t_below = 0.0  # last time the smoothed beta was below half the threshold
@@ -248,9 +272,16 @@ class OnlineBetaThreshold:
 class OnlineCusum:
     """Causal one-sided CUSUM on the normalised X' innovation; see :class:`CusumParams`."""
 
-    def __init__(self, dt: float, params: CusumParams, model: ModelParams, use_gyro: bool) -> None:
+    def __init__(
+        self,
+        dt: float,
+        params: CusumParams,
+        model: ModelParams,
+        use_gyro: bool,
+        replay: Estimates | None = None,
+    ) -> None:
         self.params = params
-        self._feed = _EkfFeed(dt, model, use_gyro)
+        self._feed = _EkfFeed(dt, model, use_gyro, replay)
         self._clock = _MotorClock(params.guard_s, params.refractory_s)
         self._g = 0.0
         self._t_zero = 0.0  # last time the statistic was zero: the change-time estimate
@@ -297,9 +328,16 @@ class OnlineClock:
 
 
 class CausalDetectorBase:
-    """Offline = the online detector run over the whole trace, plus standard series."""
+    """Offline = the online detector run over the whole trace, plus standard series.
+
+    Causal: its offline detections are its online ones (``causal``), so
+    :func:`detector.pipeline.detect` in online mode does not run it a second time; and an
+    EKF-based one replays the offline EKF's estimates instead of filtering again.
+    """
 
     name = ""
+    #: offline detections = online detections (the decision is causal)
+    causal = True
 
     def __init__(self, *, model: ModelParams | None, wavelet: str, use_gyro: bool) -> None:
         self.model = model if model is not None else ModelParams()
@@ -310,10 +348,15 @@ class CausalDetectorBase:
         """A fresh causal detector (each subclass returns its own)."""
         raise NotImplementedError
 
+    def replaying(self, dt: float, estimates: Estimates) -> OnlineDetecting:
+        """A fresh causal detector fed ``estimates`` (the trace's batch EKF) instead of
+        running its own filter; the same detections as :meth:`online` on that trace."""
+        return self.online(dt)
+
     def detect(self, trace: ImuTrace) -> DetectionResult:
         """Offline detection (decision times are the alarm times: the rule is causal)."""
         est = run_filter(trace, self.model, use_gyro=self.use_gyro)
-        dets = run_online(self.online(trace.dt), trace)
+        dets = run_online(self.replaying(trace.dt, est), trace)
         powers = band_powers(est.a_x, est.beta, trace.dt, wavelet=self.wavelet)
         return DetectionResult(
             method=self.name,
@@ -335,7 +378,7 @@ class AccelThresholdDetector(CausalDetectorBase):
         *,
         params: AccelThresholdParams | None = None,
         model: ModelParams | None = None,
-        wavelet: str = "paul",
+        wavelet: str = DEFAULT_WAVELET,
         use_gyro: bool = False,
     ) -> None:
         super().__init__(model=model, wavelet=wavelet, use_gyro=use_gyro)
@@ -346,46 +389,47 @@ class AccelThresholdDetector(CausalDetectorBase):
         return OnlineAccelThreshold(dt, self.params)
 
 
-class BetaThresholdDetector(CausalDetectorBase):
-    """Threshold on the EKF's beta (the authors' previous study)."""
+class _EkfBaselineDetector(CausalDetectorBase):
+    """An EKF baseline: its causal detector takes (dt, params, model, use_gyro[, replay])."""
+
+    _online_type: Any = None  # the causal detector's class
+    _params_type: Any = None  # its parameters' class (the default: the code's)
+
+    def __init__(
+        self,
+        *,
+        params: Any = None,
+        model: ModelParams | None = None,
+        wavelet: str = DEFAULT_WAVELET,
+        use_gyro: bool = False,
+    ) -> None:
+        super().__init__(model=model, wavelet=wavelet, use_gyro=use_gyro)
+        self.params = params if params is not None else self._params_type()
+
+    def online(self, dt: float) -> Any:
+        """A fresh causal detector."""
+        return self._online_type(dt, self.params, self.model, self.use_gyro)
+
+    def replaying(self, dt: float, estimates: Estimates) -> Any:
+        """A fresh causal detector on the batch EKF's estimates."""
+        return self._online_type(dt, self.params, self.model, self.use_gyro, estimates)
+
+
+class BetaThresholdDetector(_EkfBaselineDetector):
+    """Threshold on the EKF's beta (the authors' previous study); ``params``:
+    :class:`BetaThresholdParams`."""
 
     name = "beta-threshold"
-
-    def __init__(
-        self,
-        *,
-        params: BetaThresholdParams | None = None,
-        model: ModelParams | None = None,
-        wavelet: str = "paul",
-        use_gyro: bool = False,
-    ) -> None:
-        super().__init__(model=model, wavelet=wavelet, use_gyro=use_gyro)
-        self.params = params if params is not None else BetaThresholdParams()
-
-    def online(self, dt: float) -> OnlineBetaThreshold:
-        """A fresh causal detector."""
-        return OnlineBetaThreshold(dt, self.params, self.model, self.use_gyro)
+    _online_type = OnlineBetaThreshold
+    _params_type = BetaThresholdParams
 
 
-class CusumDetector(CausalDetectorBase):
-    """CUSUM on the EKF's normalised X' innovations."""
+class CusumDetector(_EkfBaselineDetector):
+    """CUSUM on the EKF's normalised X' innovations; ``params``: :class:`CusumParams`."""
 
     name = "cusum"
-
-    def __init__(
-        self,
-        *,
-        params: CusumParams | None = None,
-        model: ModelParams | None = None,
-        wavelet: str = "paul",
-        use_gyro: bool = False,
-    ) -> None:
-        super().__init__(model=model, wavelet=wavelet, use_gyro=use_gyro)
-        self.params = params if params is not None else CusumParams()
-
-    def online(self, dt: float) -> OnlineCusum:
-        """A fresh causal detector."""
-        return OnlineCusum(dt, self.params, self.model, self.use_gyro)
+    _online_type = OnlineCusum
+    _params_type = CusumParams
 
 
 class ClockDetector(CausalDetectorBase):
@@ -398,7 +442,7 @@ class ClockDetector(CausalDetectorBase):
         *,
         params: ClockParams | None = None,
         model: ModelParams | None = None,
-        wavelet: str = "paul",
+        wavelet: str = DEFAULT_WAVELET,
         use_gyro: bool = False,
     ) -> None:
         super().__init__(model=model, wavelet=wavelet, use_gyro=use_gyro)

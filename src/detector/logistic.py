@@ -14,7 +14,7 @@ alarm time minus ``lag_s`` (the median decision latency on the training trials).
 an alarm the detector re-arms only once p has stayed below ``p_off`` for ``rearm_s``
 (or the motor was switched off): a robot resting against the ridge is one collision.
 
-The weights are fitted by :func:`fit_logistic` (L2-regularised maximum likelihood,
+The weights are fitted by :func:`fit_standardised_logistic` (L2-regularised maximum likelihood,
 ``scipy.optimize.minimize``) on simulated training trials (``experiments/tune_detector.py``);
 the shipped values live in the detector profile.  Strictly causal: each decision uses
 samples up to the current one only.
@@ -30,9 +30,11 @@ from scipy.optimize import minimize
 from scipy.special import expit
 
 from detector.baselines import CausalDetectorBase, check_ranges
-from detector.detect import Detection
+from detector.decision import Detection
 from detector.features import FeatureParams, WindowFeatures, feature_names
 from detector.model import FloatArray, ModelParams
+from detector.trace import MOTOR_ON_LEVEL
+from detector.wavelets import DEFAULT_WAVELET
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -71,10 +73,15 @@ class LogisticParams:
             raise ValueError("LogisticParams.std must be finite and > 0")
 
 
-def fit_logistic(
+def fit_standardised_logistic(
     features: FloatArray, labels: FloatArray, *, l2: float = 1e-2
 ) -> tuple[FloatArray, FloatArray, FloatArray, float]:
     """L2-regularised logistic regression on standardised features.
+
+    L2 convention: it minimises the *mean* log-loss plus ``l2 |w|^2`` (the profile's
+    logistic ``l2`` is in this convention); the toolkit's :func:`detector.stats.fit_logistic`
+    minimises the summed log-loss plus ``l2 / 2 |w|^2`` and is kept apart on purpose (the
+    reason in :mod:`detector.stats`).
 
     Args:
         features: (n, d) feature rows (SI units of :mod:`detector.features`).
@@ -116,7 +123,7 @@ class AlarmLogic:
     def update(self, t: float, probability: float | None, u_m: float) -> Detection | None:
         """The detection decided at ``t`` (s) given p (None: no features yet), or None."""
         p = self.params
-        if u_m <= 0.5:
+        if u_m <= MOTOR_ON_LEVEL:
             self._armed = True  # a new motor-on run: a new approach
         if probability is None:
             self._above = 0
@@ -179,7 +186,7 @@ class LogisticDetector(CausalDetectorBase):
         params: LogisticParams | None = None,
         features: FeatureParams | None = None,
         model: ModelParams | None = None,
-        wavelet: str = "paul",
+        wavelet: str = DEFAULT_WAVELET,
         use_gyro: bool = False,
     ) -> None:
         super().__init__(model=model, wavelet=wavelet, use_gyro=use_gyro)

@@ -22,7 +22,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike
 
-from detector.detect import DecisionParams
+from detector.decision import DecisionParams
 from detector.model import ModelParams
 from detector.wavelets import WAVELET_NAMES
 
@@ -67,7 +67,7 @@ class PaperFilter:
     """The filter and rule of method ``paper``: X' and Z' only (``use_gyro`` is False).
 
     The defaults are the code defaults (the "synthetic" profile: the filter's own model,
-    tuned on ``tests/_synthetic.py`` traces); :func:`legacy_paper_filter` is what a profile
+    tuned on ``src/detector/synthetic.py`` traces); :func:`legacy_paper_filter` is what a profile
     file without the section gets.
 
     Attributes:

@@ -1,6 +1,6 @@
 """The env's optional detector features: online detectors fed sample by sample.
 
-:class:`DetectorFeatures` wraps one :class:`detector.detect.OnlineDetector` (the paper's
+:class:`DetectorFeatures` wraps one :class:`detector.paper_rule.OnlineDetector` (the paper's
 rule) and turns its state after each sample into observation rows 0-4 of the features
 (EKF a_x_hat and beta_hat, the detector's own newest band powers, the latched detection
 flag).  The band powers are the ones the detector computed for its rule
@@ -20,9 +20,9 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from detector.detect import OnlineDetector
 from detector.model import IAX, IBETA
-from paddysim.plugin_wheels import accepts_wheels
+from detector.paper_rule import OnlineDetector
+from paddysim.evaluation.plugin_wheels import accepts_wheels
 
 FloatArray = NDArray[np.float64]
 
@@ -94,7 +94,7 @@ class RiskFeature:
         ``wheels``: ``(speed_left, speed_right, effort_left, effort_right)`` (rad/s, N m,
         the plug-in convention of :meth:`detector.wheels.WheelChannels.sample`), or None
         without proprioception; passed on to whichever of the two declares a ``wheels``
-        parameter (:func:`paddysim.plugin_wheels.accepts_wheels`; an IMU-only estimator
+        parameter (:func:`paddysim.evaluation.plugin_wheels.accepts_wheels`; an IMU-only estimator
         gets the old call).
         """
         if self.risk is None:
