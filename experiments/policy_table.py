@@ -4,9 +4,10 @@ back-off (the null baseline), the paper-rule detector back-off, the risk-trigger
 (IMU-only and with ``proprioception=True``) and trained PPO stopping rules.
 
 Every policy here drives full forward until a trigger fires, then reverses at full speed
-for ``back_off_s`` and stops (``env_random_policy.back_off_policy``; PPO's decision-level
-policies, ``ppo_decision.decision_policy``, are of the same kind).  So one full-forward
-episode per seed and observation configuration tells every trigger's step, and only the
+for ``back_off_s`` and stops (``paddysim.envs.policies.back_off_policy``; PPO's
+decision-level policies, ``paddysim.envs.decision_actions.decision_policy``, are of the
+same kind).  So one full-forward episode per seed and observation configuration tells
+every trigger's step, and only the
 back-off that follows is simulated again per distinct (trigger step, back-off time); the
 returns are those of running each policy from the reset (a test checks it against
 ``run_episode``).
@@ -99,7 +100,7 @@ def ppo_run(path: Path) -> tuple[dict[str, Any], Callable[[Path], Trigger]]:
         from stable_baselines3 import PPO
         from stable_baselines3.common.vec_env import DummyVecEnv, VecNormalize
 
-        from ppo_decision import BACK_OFF, BackOffMacro
+        from paddysim.envs.decision_actions import BACK_OFF, BackOffMacro
 
         base = DummyVecEnv(
             [lambda: BackOffMacro(gym.make(paddysim.RIDGE_CROSSING_ID, **kw), every=every)]

@@ -18,7 +18,6 @@ from __future__ import annotations
 import argparse
 import json
 from pathlib import Path
-from typing import Any
 
 import gymnasium as gym
 import numpy as np
@@ -29,9 +28,9 @@ from detector.fileio import atomic_path
 from paddysim.envs.policies import (
     BACK_OFF_S,
     Policy,
-    back_off_policy,
     band_table,
     episode_heights_mm,
+    risk_back_off,
     run_episode,
     scripted_policies,
     summarize,
@@ -39,27 +38,6 @@ from paddysim.envs.policies import (
 
 TRAIN_SEED, EVAL_SEED = 60000, 50000
 THRESHOLDS = (0.3, 0.5, 0.7)
-#: Threshold used when none was tuned (train_ppo.py's table): the middle of the grid.
-DEFAULT_THRESHOLD = 0.5
-
-
-def risk_available() -> bool:
-    """True when the paddysim detector profile has a risk model."""
-    from detector.profiles import load_profile
-
-    return load_profile("paddysim").risk is not None
-
-
-def risk_back_off(threshold: float = DEFAULT_THRESHOLD, back_off_s: float = BACK_OFF_S) -> Policy:
-    """Forward; reverse ``back_off_s`` s once p_stranded > threshold; then stop."""
-    if not risk_available():
-        raise ImportError("the paddysim detector profile has no risk model yet")
-
-    def trigger(obs: np.ndarray, info: dict[str, Any]) -> bool:
-        p = info["p_stranded"]
-        return p is not None and p > threshold
-
-    return back_off_policy(trigger, back_off_s)
 
 
 def _returns(env: gym.Env, policy: Policy, seeds: range, desc: str) -> list[tuple[float, str]]:

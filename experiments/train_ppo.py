@@ -8,8 +8,9 @@ torch on one thread.  ``--actions discrete`` (default) gives PPO the three comma
 scripted policies use (forward, reverse, stop on both wheels; ``ThreeCommands``), so it
 explores the push-or-back-off decision instead of steering; ``box`` keeps the env's
 continuous wheel commands; ``decision`` gives it one choice every ``--every`` env steps,
-keep going or back off and stop (``ppo_decision.BackOffMacro``, initialised near full
-forward by ``--p-back-off``); ``--detector-features`` adds the env's detector features and
+keep going or back off and stop (``paddysim.envs.decision_actions.BackOffMacro``,
+initialised near full forward by ``--p-back-off``); ``--detector-features`` adds the env's
+detector features and
 p_stranded to the observation.  Training is bounded by ``--max-steps`` env steps and the
 wall budget; both, and the CPU time, go into results.json.  Evaluation: reset seeds
 50000.. (held-out, never trained on), the
@@ -43,6 +44,7 @@ import numpy as np
 from tqdm import tqdm
 
 import paddysim
+from paddysim.envs.decision_actions import BackOffMacro, decision_policy, set_forward_bias
 from paddysim.envs.policies import (
     FORWARD,
     Policy,
@@ -52,7 +54,6 @@ from paddysim.envs.policies import (
     scripted_policies,
     summarize,
 )
-from ppo_decision import BackOffMacro, decision_policy, set_forward_bias
 
 TRAIN_SEED = 60000  # env/PPO training seeds (docs/env.md)
 EVAL_SEED = 50000  # held-out evaluation seeds
@@ -257,7 +258,7 @@ def evaluate_all(args: argparse.Namespace, ppo: Policy | None) -> dict[str, dict
     env = gym.make(paddysim.RIDGE_CROSSING_ID, detector_features=True)
     policies = scripted_policies()
     try:
-        from risk_policy import risk_back_off
+        from paddysim.envs.policies import risk_back_off
 
         policies["risk"] = risk_back_off()
     except ImportError:
@@ -386,7 +387,7 @@ def main(argv: list[str] | None = None) -> int:
         choices=("discrete", "box", "decision"),
         default="discrete",
         help="discrete: forward/reverse/stop (ThreeCommands); box: the env's 2 wheel commands; "
-        "decision: keep going / back off and stop (ppo_decision.BackOffMacro)",
+        "decision: keep going / back off and stop (paddysim.envs.decision_actions.BackOffMacro)",
     )
     ap.add_argument("--every", type=int, default=5, help="decision: env steps per decision")
     ap.add_argument(

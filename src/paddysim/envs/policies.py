@@ -1,7 +1,8 @@
 """Scripted policies on ``paddysim/RidgeCrossing-v0`` and the episode runners the env
 scripts share (``experiments/env_random_policy.py``, ``policy_table.py``, ``train_ppo.py``,
-``risk_policy.py``, ``reaction_budget.py``, ``ppo_decision.py``): full forward, a back-off
-after a trigger (the detector's collision flag, the true contact, a risk level, a clock,
+``risk_policy.py``, ``reaction_budget.py``, :mod:`paddysim.envs.decision_actions`): full
+forward, a back-off after a trigger (the detector's collision flag, the true contact, a
+risk level, a clock,
 the motor current), one episode's return and end, the returns per height band, and a
 policy table's forward runs and back-offs cached per seed.
 
@@ -56,6 +57,32 @@ def back_off_policy(
         return REVERSE if info["t"] < t0 + back_off_s - 1e-9 else STOP
 
     return policy
+
+
+#: p_stranded level of :func:`risk_back_off` when none was tuned (train_ppo.py's table).
+DEFAULT_RISK_THRESHOLD = 0.5
+
+
+def risk_available() -> bool:
+    """True when the paddysim detector profile has a risk model."""
+    from detector.profiles import load_profile
+
+    return load_profile("paddysim").risk is not None
+
+
+def risk_back_off(
+    threshold: float = DEFAULT_RISK_THRESHOLD, back_off_s: float = BACK_OFF_S
+) -> Policy:
+    """Forward; reverse ``back_off_s`` s once ``info["p_stranded"]`` > ``threshold``
+    (probability, detector features on); then stop.  ImportError without a risk model."""
+    if not risk_available():
+        raise ImportError("the paddysim detector profile has no risk model yet")
+
+    def trigger(obs: np.ndarray, info: dict[str, Any]) -> bool:
+        p = info["p_stranded"]
+        return p is not None and p > threshold
+
+    return back_off_policy(trigger, back_off_s)
 
 
 def scripted_policies(back_off_s: float = BACK_OFF_S) -> dict[str, Policy]:

@@ -1,17 +1,18 @@
-"""Decision-level action space for PPO on paddysim/RidgeCrossing-v0 (``train_ppo.py
---actions decision``).
+"""Decision-level action space for PPO on paddysim/RidgeCrossing-v0
+(``experiments/train_ppo.py --actions decision``).
 
 The agent no longer steers: every ``every`` env steps (0.05 s each) it chooses between
 
 * 0, *keep going*: full forward on both wheels for ``every`` env steps, and
 * 1, *back off*: full reverse for ``back_off_s`` s, then stop until the episode ends (the
   env's safe stop ``aborted`` 1 s later, or its time limit) -- the scripted back-off
-  policies' macro (``env_random_policy.back_off_policy``), executed inside the wrapper.
+  policies' macro (:func:`paddysim.envs.policies.back_off_policy`), executed inside the wrapper.
 
 The rewards of the env steps a decision covers are summed, so an episode's return is the
 env's return of the same command sequence.  The task becomes learning a stopping rule
 from the IMU history: when (if ever) to give up.  ``decision_policy`` replays the same
-rule on the raw env for ``run_episode`` (the same held-out episodes as every other policy).
+rule on the raw env for :func:`~paddysim.envs.policies.run_episode` (the same held-out
+episodes as every other policy).
 """
 
 from __future__ import annotations
@@ -73,7 +74,7 @@ def set_forward_bias(model: Any, p_back_off: float) -> None:
     shows the agent a crossing).  Setting the head's bias makes the initial policy keep
     going with probability 1 - p per decision.
     """
-    import torch
+    import torch  # the rl extra (stable-baselines3 brings it)
 
     head = model.policy.action_net
     with torch.no_grad():
