@@ -48,7 +48,7 @@ from detector.risk import (
     RiskFeatureParams,
     RiskModel,
 )
-from detector.stats import fit_platt
+from detector.stats import fit_platt, wilson_interval
 from detector.stranded import StrandedParams, first_fire, stranded_statistics
 from detector.trace import MOTOR_ON_LEVEL
 from paddysim.evaluation import risk_trials as tr
@@ -202,17 +202,6 @@ def clock_fire(trial: dict[str, Any], det: Any, delay_s: float) -> float | None:
     return t if on.size and t <= imu.t[on[-1]] else None
 
 
-def wilson(k: int, n: int, z: float = 1.96) -> tuple[float, float]:
-    """Wilson 95 % interval of a binomial rate k/n."""
-    if n == 0:
-        return (math.nan, math.nan)
-    p = k / n
-    d = 1 + z * z / n
-    c = (p + z * z / (2 * n)) / d
-    h = z * math.sqrt(p * (1 - p) / n + z * z / (4 * n * n)) / d
-    return (c - h, c + h)
-
-
 def risk_table_md(res: dict[str, dict[str, Any]]) -> str:
     """The held-out risk table (both models, per physics)."""
     lines = [
@@ -242,8 +231,8 @@ def stranded_table_md(res: dict[str, dict[str, Any]]) -> str:
     for name, per in res.items():
         for phys in ("nominal", "perturbed", "all"):
             s = per[phys]
-            lo, hi = wilson(s["detected"], s["stranded_trials"])
-            flo, fhi = wilson(s["false_alarms"], s["crossing_trials"])
+            lo, hi = wilson_interval(s["detected"], s["stranded_trials"])
+            flo, fhi = wilson_interval(s["false_alarms"], s["crossing_trials"])
             delay = (
                 "-"
                 if s["delay_median_s"] is None

@@ -29,7 +29,7 @@ from detector.band_power import BandPowers, band_powers
 from detector.decision import DecisionParams, Detection, DetectionResult, motor_edges
 from detector.ekf import EkfConfig, EkfState, Estimates, estimate, initial_state, step
 from detector.model import IAX, IBETA, FloatArray, ModelParams, measurements_from_arrays
-from detector.trace import ImuTrace
+from detector.trace import MOTOR_ON_LEVEL, ImuTrace
 from detector.wavelets import DEFAULT_WAVELET, get_wavelet
 
 
@@ -77,7 +77,7 @@ def apply_rule(
     d = decision
     dt = float(t[1] - t[0]) if len(t) > 1 else 1.0
     edges = motor_edges(t, u)
-    on = np.asarray(u) > 0.5
+    on = np.asarray(u) > MOTOR_ON_LEVEL
     if d.guard == "coi" and powers.accel_usable is None:
         raise ValueError("the 'coi' guard needs band powers computed with the motor command")
     lowest = min(d.thresholds_at(0.0)[0], d.accel_peak_db)

@@ -34,7 +34,7 @@ import numpy as np
 
 from detector.ekf import EkfConfig, Estimates, _propagate, accel_observation, initial_state
 from detector.model import IBETA, IOMEGA, IV, N_STATE, FloatArray, ModelParams
-from detector.trace import ImuTrace
+from detector.trace import MOTOR_ON_LEVEL, ImuTrace
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -150,7 +150,7 @@ def estimate_speed_aided(
     for k in range(n):
         if k > 0:
             x, P = _propagate(x, P, float(u[k - 1]), config)
-        if speed is not None and u[k] > 0.5:
+        if speed is not None and u[k] > MOTOR_ON_LEVEL:
             y = np.append(y_imu[k], speed[0][k])
             r = np.append(r_imu, speed[1][k] ** 2)
         else:

@@ -20,7 +20,7 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.optimize import minimize
 from scipy.special import expit, log_expit
-from scipy.stats import rankdata
+from scipy.stats import binomtest, rankdata
 
 from detector.model import FloatArray
 
@@ -127,3 +127,12 @@ def reliability(y: FloatArray, p: FloatArray, *, bins: int = 5) -> ReliabilityBi
         mean_p = np.bincount(idx, weights=p, minlength=bins) / count
         freq = np.bincount(idx, weights=y, minlength=bins) / count
     return ReliabilityBins(edges=edges, mean_p=mean_p, frequency=freq, count=count)
+
+
+def wilson_interval(k: int, n: int, *, confidence: float = 0.95) -> tuple[float, float]:
+    """Wilson score interval of a binomial rate k/n (SciPy's ``binomtest``), or (nan, nan)
+    when n is 0."""
+    if n == 0:
+        return (float("nan"), float("nan"))
+    ci = binomtest(k, n).proportion_ci(confidence_level=confidence, method="wilson")
+    return float(ci.low), float(ci.high)

@@ -13,9 +13,9 @@ from dataclasses import dataclass
 
 import numpy as np
 from matplotlib.figure import Figure
-from scipy import stats
 
 from detector.fileio import atomic_path
+from detector.stats import wilson_interval
 from paddysim.paper import PAPER_OUTCOMES
 from paddysim.sweep.manifest import ManifestRow
 
@@ -130,11 +130,6 @@ def format_table(outcomes: Iterable[HeightOutcome]) -> str:
     )
 
 
-def _wilson(k: int, n: int) -> tuple[float, float]:
-    ci = stats.binomtest(k, n).proportion_ci(confidence_level=CONFIDENCE, method="wilson")
-    return float(ci.low), float(ci.high)
-
-
 def plot_outcomes(outcomes: list[HeightOutcome], path: str | os.PathLike[str]) -> None:
     """Write the stranding fraction vs height, simulated and the paper's, as a PNG.
 
@@ -146,7 +141,7 @@ def plot_outcomes(outcomes: list[HeightOutcome], path: str | os.PathLike[str]) -
     if sim:
         h = np.array([o.height_mm for o in sim])
         f = np.array([o.stranded_fraction for o in sim])
-        ci = np.array([_wilson(o.stranded, o.ok) for o in sim])
+        ci = np.array([wilson_interval(o.stranded, o.ok, confidence=CONFIDENCE) for o in sim])
         ax.errorbar(
             h - MARKER_OFFSET_MM,
             f,
