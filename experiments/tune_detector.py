@@ -67,6 +67,7 @@ from detector.profiles import Profile, load_profile, profile_to_dict, save_profi
 from detector.trace import ImuTrace
 from detector.wavelets import DEFAULT_WAVELET, WAVELET_NAMES
 from paddysim import __version__
+from paddysim.engine import profile_record
 from paddysim.evaluation.metrics import MethodScore, ScoringParams, aggregate, score_trial
 from paddysim.evaluation.tuning import (
     IDENT_SPECS,
@@ -1204,7 +1205,8 @@ def main(argv: Sequence[str] | None = None) -> None:
     )
     print(block)
     prov = provenance(sets, fit, record, results, fingerprint)
-    profile = replace(profile, provenance={**prov, "trace_digest": trace_digest()})
+    prov = {**prov, "trace_digest": trace_digest(), **profile_record()}
+    profile = replace(profile, provenance=prov)
     if args.out.is_file():  # the risk section is experiments/train_risk.py's: keep it
         profile = replace(profile, risk=load_profile(args.out).risk)
     save_profile(profile, args.out)

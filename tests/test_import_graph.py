@@ -16,7 +16,8 @@ SRC = Path(__file__).resolve().parents[1] / "src"
 
 #: paddysim's layers, lowest first (the README's layout): a module may import its own
 #: layer and the ones below it, never one above.  ``paddysim`` is the package's root
-#: modules (the version, the error types, the seed registry, the paper's facts); the
+#: modules (the version, the engine's versions, the error types, the seed registry, the
+#: paper's facts); the
 #: command line's entry points (``cli``, ``__main__``) are the top layer.
 LAYERS: dict[str, int] = {
     "paddysim": 0,
@@ -33,6 +34,7 @@ ROOT_MODULES = {
     "paddysim",
     "paddysim.__main__",
     "paddysim.cli",
+    "paddysim.engine",
     "paddysim.errors",
     "paddysim.paper",
     "paddysim.seeds",

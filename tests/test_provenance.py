@@ -12,7 +12,7 @@ import pytest
 
 from detector.profiles import load_profile
 from paddysim.physics.trial_config import TrialConfig
-from paddysim.trial import provenance
+from paddysim.trial import provenance, stamp
 from paddysim.trial.cache import TrialCache, trial_key
 
 PROFILE = Path(__file__).resolve().parents[1] / "src" / "detector" / "profiles" / "paddysim.json"
@@ -21,9 +21,20 @@ PROFILE = Path(__file__).resolve().parents[1] / "src" / "detector" / "profiles" 
 def test_fingerprint_sees_a_physics_change(monkeypatch) -> None:
     before = provenance.physics_fingerprint()
     assert len(before) == 16 and before == provenance.physics_fingerprint()
-    changed = replace(provenance.OutcomeParams(), contact_threshold=0.5)  # another contact rule
-    monkeypatch.setattr(provenance, "OutcomeParams", lambda: changed)
+    changed = replace(stamp.OutcomeParams(), contact_threshold=0.5)  # another contact rule
+    monkeypatch.setattr(stamp, "OutcomeParams", lambda: changed)
     assert provenance.physics_fingerprint() != before
+
+
+def test_fingerprint_sees_another_engine(monkeypatch) -> None:
+    """Another MuJoCo release integrates the same model differently: the fingerprint (the
+    trial cache's key) moves with the installed version."""
+    before = stamp.physics_fingerprint()
+    real = stamp.installed_version
+    monkeypatch.setattr(
+        stamp, "installed_version", lambda name: "99.0.0" if name == "mujoco" else real(name)
+    )
+    assert stamp.physics_fingerprint() != before
 
 
 def test_reference_trials_are_training_seeds_in_the_tuning_layout() -> None:

@@ -12,11 +12,25 @@ import importlib
 import sys
 
 from detector.io.checks import printable
-from paddysim import __version__
+from paddysim.engine import engine_mismatch
 from paddysim.errors import UsageError
 
 #: Subcommand modules, in the order ``paddysim --help`` lists them.
 COMMANDS = ("simulate", "sweep", "detect", "score", "replicate")
+
+
+class _VersionAction(argparse.Action):
+    """``--version``: the package, its commit, the engine, the physics fingerprint and the
+    profile's trace digest (computed only when asked for)."""
+
+    def __init__(self, option_strings: list[str], dest: str, **kwargs: object) -> None:
+        super().__init__(option_strings, dest, nargs=0, help=kwargs.get("help"))  # type: ignore[arg-type]
+
+    def __call__(self, parser, namespace, values, option_string=None) -> None:  # type: ignore[no-untyped-def]
+        from paddysim.trial.stamp import version_text
+
+        print(version_text())  # stdout, as argparse's own version action
+        parser.exit(0)
 
 
 class _Parser(argparse.ArgumentParser):
@@ -29,7 +43,12 @@ class _Parser(argparse.ArgumentParser):
 def build_parser() -> argparse.ArgumentParser:
     """Return the top-level parser with every available subcommand registered."""
     parser = _Parser(prog="paddysim", description=__doc__.splitlines()[0])
-    parser.add_argument("--version", action="version", version=f"paddysim {__version__}")
+    parser.add_argument(
+        "--version",
+        action=_VersionAction,
+        help="print the version, the git commit, the engine (MuJoCo, numpy, ...), the physics "
+        "fingerprint and the detector profile's trace digest, and exit",
+    )
     sub = parser.add_subparsers(dest="command", required=True, parser_class=_Parser)
     for name in COMMANDS:
         importlib.import_module(f"paddysim.commands.{name}").add_parser(sub)
@@ -43,6 +62,9 @@ def main(argv: list[str] | None = None) -> int:
         args = parser.parse_args(argv)
     except SystemExit as exc:  # --help, --version and usage errors: return argparse's code
         return exc.code if isinstance(exc.code, int) else (0 if exc.code is None else 2)
+    mismatch = engine_mismatch()
+    if mismatch is not None:  # one line, and the command still runs (engines may be compared)
+        print(f"paddysim: warning: {mismatch}", file=sys.stderr)
     try:
         return int(args.func(args))
     except UsageError as exc:  # messages may quote a file's bytes: escape control characters

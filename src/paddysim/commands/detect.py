@@ -312,6 +312,8 @@ def _plot(
 def _summary(
     args: argparse.Namespace, t0_stamp_s: float | None, detections: list, warnings: list
 ) -> dict[str, Any]:
+    from paddysim.trial.stamp import output_provenance
+
     return {
         "file": args.file if args.file is not None else args.serial,
         "method": args.method,
@@ -320,6 +322,7 @@ def _summary(
         "t0_stamp_s": t0_stamp_s,
         "detections": detections,
         "warnings": list(warnings),
+        "provenance": output_provenance(),
     }
 
 

@@ -385,8 +385,11 @@ def _write_outputs(args: argparse.Namespace, report: Any) -> None:
     if args.csv is not None:
         from detector.fileio import atomic_path
         from paddysim.evaluation.runs import trial_rows
+        from paddysim.trial.stamp import provenance_columns
 
         rows = trial_rows(report.per_trial)
+        columns = provenance_columns()  # the same in every row: which engine scored them
+        rows = [{**row, **columns} for row in rows]
         with atomic_path(args.csv) as tmp, tmp.open("w", newline="") as f:
             writer = csv.DictWriter(f, fieldnames=list(rows[0]))
             writer.writeheader()
@@ -401,6 +404,7 @@ def _json(
     report: Any, params: Any, misses: list[Any], failures: list[str], profile: Any
 ) -> dict[str, Any]:
     from paddysim.evaluation.force_quality import summarise
+    from paddysim.trial.stamp import output_provenance
 
     estimation = None
     if report.estimation is not None:
@@ -428,6 +432,7 @@ def _json(
         "trials": report.n_files - len(report.skipped),
         "trials_given": report.n_files,
         "skipped": report.skipped,
+        "provenance": output_provenance(),
     }
 
 

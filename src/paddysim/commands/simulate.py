@@ -121,7 +121,9 @@ def run(args: argparse.Namespace) -> int:
     record = summary.to_dict()
     record["file"] = summary.file
     if args.json:
-        print(json.dumps(record))
+        from paddysim.trial.stamp import output_provenance
+
+        print(json.dumps({**record, "provenance": output_provenance()}))
     else:
         if summary.status != "ok":
             print(f"trial failed: {summary.error}")

@@ -15,6 +15,7 @@ from paddysim.evaluation.force_quality import summarise
 from paddysim.evaluation.metrics import MethodScore, ScoringParams
 from paddysim.paper import PAPER_OUTCOMES, PAPER_TABLE3
 from paddysim.sweep.summary import HeightOutcome, outcome_table
+from paddysim.trial.stamp import output_provenance
 
 #: A measured response counts as "yes" in Table 3 when at least this fraction of the trials
 #: shows it [design: a majority; the paper states no criterion].
@@ -349,6 +350,17 @@ def figures_section(fig7: Sequence[Any], notes: Sequence[str]) -> str:
     return "\n".join(parts)
 
 
+def provenance_line(provenance: dict[str, Any]) -> str:
+    """The report header's provenance: the code, the engine and the physics it ran on."""
+    engine = ", ".join(f"{k} {v}" for k, v in provenance["engine"].items())
+    commit = provenance["git_commit"] or "not a git checkout"
+    return (
+        f"Provenance: paddysim {provenance['paddysim']} (git {commit}); engine {engine}; "
+        f"physics fingerprint {provenance['physics_fingerprint']}; detector profile trace "
+        f"digest {provenance['profile']['trace_digest']}."
+    )
+
+
 def write_report(result: Any, *, spec_seed: int, decision: DecisionParams, params: Any) -> None:
     """Write ``report.md`` for a :class:`paddysim.replicate.run.ReplicateResult`."""
     rows = result.sweep.rows
@@ -362,7 +374,8 @@ def write_report(result: Any, *, spec_seed: int, decision: DecisionParams, param
         "0-60 mm, 3 trials at 0 mm and 5 at the others in the paper.\n\n"
         f"This run: {len(rows)} trials ({ok} finished), sweep seed {spec_seed}, paddysim "
         f"{__version__}, wavelet {params.wavelet}, written by `paddysim replicate`.  Raw "
-        "numbers: [scores.json](scores.json).\n"
+        "numbers: [scores.json](scores.json).\n\n"
+        f"{provenance_line(output_provenance())}\n"
     )
     body = [
         head,

@@ -61,6 +61,7 @@ from paddysim.sweep.manifest import ManifestRow
 from paddysim.sweep.plan import SweepSpec, spec_from_options
 from paddysim.sweep.run import SweepResult, run_sweep
 from paddysim.sweep.summary import outcome_table, plot_outcomes
+from paddysim.trial.stamp import output_provenance
 
 SWEEP_DIR = "sweep"
 REPORT = "report.md"
@@ -516,6 +517,7 @@ def _write_json(path: Path, result: ReplicateResult) -> None:
         },
         "skipped": scores.skipped,
         "notes": result.notes,
+        "provenance": output_provenance(),
     }
     with atomic_path(path) as tmp:
         tmp.write_text(json.dumps(doc, indent=1, default=_finite_or_none))

@@ -46,6 +46,7 @@ from tqdm import tqdm
 
 import paddysim
 from detector.fileio import atomic_path, new_directory
+from paddysim.engine import installed_version
 from paddysim.errors import UsageError
 from paddysim.physics.params import (
     MOTOR_OFF_S,
@@ -55,6 +56,7 @@ from paddysim.physics.params import (
 from paddysim.sweep.manifest import ManifestError, ManifestRow, read_manifest, write_manifest
 from paddysim.sweep.plan import TRIALS_DIR, SweepSpec, TrialPlan
 from paddysim.trial.results import TrialSummary
+from paddysim.trial.stamp import output_provenance, physics_fingerprint
 
 #: Version of the ``sweep.json`` layout.
 SWEEP_FORMAT = "paddysim-sweep/1"
@@ -263,6 +265,7 @@ def _check_same_sweep(path: Path, record: dict) -> None:
     if not isinstance(old, dict):
         raise SweepMismatch(f"{path} is not a sweep record")
     old.pop("paddysim_version", None)
+    _check_same_physics(path, old.pop("provenance", None))
     for key in ("trial_fn", "config_fn"):
         if isinstance(old.get(key), str):
             old[key] = current_callable_name(old[key])
@@ -271,6 +274,22 @@ def _check_same_sweep(path: Path, record: dict) -> None:
         raise SweepMismatch(
             f"{path.parent} holds a sweep made with different parameters "
             f"({', '.join(differing)} differ: {_differences(record, old)}); "
+            "use a new output directory"
+        )
+
+
+def _check_same_physics(path: Path, recorded: object) -> None:
+    """Refuse to resume a sweep simulated on other physics (another MuJoCo release, or
+    changed model code): one directory holds trials of one physics fingerprint."""
+    if not isinstance(recorded, dict) or "physics_fingerprint" not in recorded:
+        return  # a sweep.json written before provenance was recorded
+    now = physics_fingerprint()
+    if recorded["physics_fingerprint"] != now:
+        engine = recorded.get("engine", {}) if isinstance(recorded.get("engine"), dict) else {}
+        raise SweepMismatch(
+            f"{path.parent} was simulated on other physics (fingerprint "
+            f"{recorded['physics_fingerprint']}, MuJoCo {engine.get('mujoco', '?')}) than "
+            f"this install's ({now}, MuJoCo {installed_version('mujoco')}); "
             "use a new output directory"
         )
 
@@ -357,7 +376,11 @@ def _prepare(out_dir: Path, record: dict) -> None:
     try:
         _remove_stale_parts(out_dir, out_dir / TRIALS_DIR)
         with atomic_path(sweep_file) as tmp:
-            full = {**record, "paddysim_version": paddysim.__version__}
+            full = {
+                **record,
+                "paddysim_version": paddysim.__version__,
+                "provenance": output_provenance(),
+            }
             tmp.write_text(json.dumps(full, indent=2) + "\n", encoding="utf-8")
     except OSError as exc:
         raise UsageError(f"cannot write to output directory {out_dir}: {exc}") from None

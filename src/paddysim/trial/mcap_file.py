@@ -54,10 +54,14 @@ from detector.sensor import IMU_RATE_HZ
 from detector.trace import FloatArray, ImuTrace
 from paddysim.physics.ground_truth import GroundTruthSeries
 from paddysim.trial.results import TrialResult
+from paddysim.trial.stamp import output_provenance
 
 #: Frame ids (REP-105 names).
 WORLD_FRAME = "world"
 BASE_FRAME = "base_link"
+#: Name of the metadata record saying which code and engine simulated the trial
+#: (:func:`paddysim.trial.stamp.output_provenance`, one JSON string under ``json``).
+PROVENANCE_METADATA = "paddysim.provenance"
 #: Name of the trial metadata record.
 TRIAL_METADATA = "paddysim.trial"
 _NS = 1e-9  # s per ns
@@ -217,7 +221,10 @@ def write_trial_mcap(path: str | os.PathLike[str], result: TrialResult) -> None:
         *joint_state_records(imu),
         *_ground_truth_records(gt, imu.t0_stamp_s),
     ]
-    write_ros2_mcap(path, records, metadata={TRIAL_METADATA: metadata})
+    provenance = {"json": json.dumps(output_provenance(), sort_keys=True)}
+    write_ros2_mcap(
+        path, records, metadata={TRIAL_METADATA: metadata, PROVENANCE_METADATA: provenance}
+    )
 
 
 # -- reading a trial file back ----------------------------------------------------------
@@ -266,6 +273,23 @@ GROUND_TRUTH_TOPICS: dict[str, tuple[str, str]] = {
     "ridge_normal": ("/ground_truth/ridge_normal", "float"),
     "motor": (MOTOR_TOPIC, "float"),
 }
+
+
+def read_provenance(path: str | os.PathLike[str]) -> dict[str, Any] | None:
+    """The ``paddysim.provenance`` record of a simulated trial file (which code, engine
+    and physics made it), parsed; None for files written before it existed."""
+    p = Path(path)
+    with open_mcap(p) as f:
+        records = f.metadata(PROVENANCE_METADATA)
+    if not records:
+        return None
+    try:
+        value = json.loads(records[-1]["json"])
+    except (KeyError, TypeError, ValueError) as exc:
+        raise ReadError(f"{p.name}: bad {PROVENANCE_METADATA} metadata: {exc}") from exc
+    if not isinstance(value, dict):
+        raise ReadError(f"{p.name}: bad {PROVENANCE_METADATA} metadata: not an object")
+    return value
 
 
 def read_ground_truth(path: str | os.PathLike[str]) -> dict[str, FloatArray]:

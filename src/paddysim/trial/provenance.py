@@ -1,8 +1,9 @@
 """What a tuned detector profile was tuned on: the physics fingerprint, the trace digest of
 the reference trials, and the re-fingerprint after a change that keeps the traces.
 
-The **physics fingerprint** (16 hex) hashes what defines a simulated trial's physics: the
-MJCF files, the trial and outcome dataclass defaults and the ridge and outcome code.  It
+The **physics fingerprint** (16 hex, :func:`paddysim.trial.stamp.physics_fingerprint`)
+hashes what defines a simulated trial's physics: the MJCF files, the trial and outcome
+dataclass defaults, the ridge and outcome code and the MuJoCo release.  It
 keys the trial cache (:mod:`paddysim.trial.cache`) and is stored in the detector profile
 (``provenance.physics_fingerprint``, and the risk section's): a test fails when it moves,
 so a tuned profile is never shipped on other physics unknowingly.
@@ -18,11 +19,10 @@ cache still finds the trials it holds.
 from __future__ import annotations
 
 import hashlib
-import inspect
 import json
 import os
 import subprocess
-from dataclasses import asdict, dataclass
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
@@ -35,29 +35,10 @@ from detector.profiles import (
     profile_to_dict,
     save_profile,
 )
-from paddysim.physics import ridge as ridge_module
+from paddysim.engine import profile_record
 from paddysim.physics.params import RUN_UP_RANGE_M, Randomization
-from paddysim.physics.scene import MODELS_DIR
 from paddysim.physics.trial_config import TrialConfig
-from paddysim.trial import outcome as outcome_module
-from paddysim.trial.outcome import OutcomeParams
-from paddysim.trial.run import run_trial
-
-
-def physics_fingerprint() -> str:
-    """SHA-256 (hex, 16 chars) of what defines a simulated trial's physics: the MJCF files,
-    the scene / trial / outcome dataclass defaults and the ridge and outcome code."""
-    h = hashlib.sha256()
-    for path in sorted(MODELS_DIR.glob("*.xml")):
-        h.update(path.name.encode() + path.read_bytes())
-    defaults = {
-        "trial": TrialConfig().to_dict(),
-        "outcome": asdict(OutcomeParams()),
-    }
-    h.update(json.dumps(defaults, sort_keys=True, default=str).encode())
-    for module in (ridge_module, outcome_module):
-        h.update(inspect.getsource(module).encode())
-    return h.hexdigest()[:16]
+from paddysim.trial.stamp import physics_fingerprint
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -85,6 +66,8 @@ REFERENCE_TRIALS = (
 
 def trace_digest(trials: tuple[ReferenceTrial, ...] = REFERENCE_TRIALS) -> str:
     """SHA-256 (16 hex) of the reference trials' IMU arrays, contact time and outcome."""
+    from paddysim.trial.run import run_trial  # the simulator, only when traces are hashed
+
     h = hashlib.sha256()
     for trial in trials:
         r = run_trial(trial.config(), trial.seed)
@@ -161,7 +144,7 @@ def refingerprint(path: str | os.PathLike[str]) -> tuple[str, str]:
     former = set(equivalent_fingerprints(profile)) - {fingerprint}
     data = _renamed(profile_to_dict(profile), former, fingerprint)
     top = data["provenance"]
-    top.update(physics_fingerprint=fingerprint, trace_digest=digest)
+    top.update(physics_fingerprint=fingerprint, trace_digest=digest, **profile_record())
     if former:
         top["equivalent_fingerprints"] = [
             f for f in equivalent_fingerprints(profile) if f in former

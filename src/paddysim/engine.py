@@ -1,0 +1,211 @@
+"""Which engine a number came from, and whether it is the one the project is tuned on.
+
+A simulated trace depends on the MuJoCo release (4.0.1, 4.1.0 and 4.2.0 give three
+different reference traces, docs/model.md "Engine") and on the kernels OpenBLAS picks for
+the CPU (the buoyancy's small matrix products go through BLAS: on an AVX-512 CPU OpenBLAS
+picks its SkylakeX kernels, which round differently from the Haswell kernels the profile
+was tuned with).  So every output names the installed engine and the BLAS kernels, every
+command warns once when either differs from what the shipped detector profile was tuned
+on (``provenance.engine`` and ``provenance.blas_core`` of
+``detector/profiles/paddysim.json``), and importing paddysim asks OpenBLAS for the tuned
+kernels (:func:`pin_blas_kernels`).  Versions come from the installed distributions'
+metadata: nothing here imports MuJoCo.
+"""
+
+from __future__ import annotations
+
+import ctypes
+import functools
+import os
+import platform
+import subprocess
+import sys
+from importlib import metadata
+from pathlib import Path
+
+#: The distributions whose version is part of an output's provenance: the physics engine
+#: and the numerical libraries under the simulator and the detector (numba only matters
+#: with the ``fast`` extra; it is reported when installed).
+ENGINE_DISTRIBUTIONS = ("mujoco", "numpy", "scipy", "numba")
+#: The distribution whose version, when it differs from the profile's, is warned about
+#: (measured to move the reference traces; numpy and scipy did not, docs/model.md).
+TRACE_ENGINE = "mujoco"
+#: The OpenBLAS kernel family the traces are tuned with (``OPENBLAS_CORETYPE``): the AVX2
+#: kernels, which every x86-64 CPU since 2013 (Intel Haswell, AMD Zen) runs, and which
+#: OpenBLAS picks by itself on AVX2 CPUs without AVX-512.
+BLAS_CORETYPE = "Haswell"
+#: CPU flags (``/proc/cpuinfo``) the :data:`BLAS_CORETYPE` kernels need.
+_BLAS_CORE_FLAGS = frozenset({"avx2", "fma"})
+#: The package's source root (``src/``'s parent in a checkout).
+_SOURCE_ROOT = Path(__file__).resolve().parents[2]
+
+
+#: The distributions a tuned profile records (``provenance.engine``): those under the
+#: traces and the detector's numbers (numba's kernels are bit-identical to numpy's).
+PROFILE_DISTRIBUTIONS = ("mujoco", "numpy", "scipy")
+
+
+def installed_version(distribution: str) -> str | None:
+    """The installed version of ``distribution`` (e.g. ``"4.1.0"``), or None if absent."""
+    try:
+        return metadata.version(distribution)
+    except metadata.PackageNotFoundError:
+        return None
+
+
+def engine_versions() -> dict[str, str]:
+    """The installed versions of :data:`ENGINE_DISTRIBUTIONS` (absent ones left out)."""
+    versions = {name: installed_version(name) for name in ENGINE_DISTRIBUTIONS}
+    return {name: v for name, v in versions.items() if v is not None}
+
+
+def _cpu_flags() -> frozenset[str]:
+    """The CPU's feature flags on Linux (``/proc/cpuinfo``); empty elsewhere."""
+    try:
+        with open("/proc/cpuinfo", encoding="ascii", errors="replace") as f:
+            for line in f:
+                if line.startswith("flags"):
+                    return frozenset(line.partition(":")[2].split())
+    except OSError:
+        pass
+    return frozenset()
+
+
+def pin_blas_kernels() -> bool:
+    """Ask OpenBLAS for the :data:`BLAS_CORETYPE` kernels (``OPENBLAS_CORETYPE``) when the
+    CPU runs them and the variable is unset; True when it was set here.
+
+    OpenBLAS reads the variable when numpy (or scipy) first loads it, so this acts only
+    before numpy is imported: ``paddysim`` calls it first thing.  A value the user set is
+    kept; on a CPU without AVX2/FMA (or not x86-64) nothing is set and the traces may
+    differ from the documented ones (:func:`engine_mismatch` says so).
+    """
+    if "OPENBLAS_CORETYPE" in os.environ or "numpy" in sys.modules:
+        return False
+    if platform.machine().lower() not in ("x86_64", "amd64"):
+        return False
+    if not _BLAS_CORE_FLAGS <= _cpu_flags():
+        return False
+    os.environ["OPENBLAS_CORETYPE"] = BLAS_CORETYPE
+    return True
+
+
+def blas_cores() -> dict[str, str]:
+    """The OpenBLAS kernel family each loaded numpy / scipy OpenBLAS library runs (e.g.
+    ``{"numpy": "Haswell", "scipy": "Haswell"}``); a library not found is left out."""
+    out = {}
+    for package in ("numpy", "scipy"):
+        core = _openblas_core(package)
+        if core is not None:
+            out[package] = core
+    return out
+
+
+@functools.cache
+def _openblas_core(package: str) -> str | None:
+    """The core name of the OpenBLAS bundled with ``package`` (its ``.libs`` folder, as
+    the PyPI wheels ship it), or None (another BLAS, or not found)."""
+    try:
+        module = __import__(package)
+    except ImportError:
+        return None
+    libs = Path(module.__file__).resolve().parent.parent / f"{package}.libs"
+    for lib in sorted(libs.glob("*openblas*")) if libs.is_dir() else []:
+        try:
+            handle = ctypes.CDLL(str(lib))
+        except OSError:
+            continue
+        for symbol in (
+            "scipy_openblas_get_corename64_",
+            "scipy_openblas_get_corename",
+            "openblas_get_corename64_",
+            "openblas_get_corename",
+        ):
+            fn = getattr(handle, symbol, None)
+            if fn is not None:
+                fn.restype = ctypes.c_char_p
+                name = fn()
+                return name.decode("ascii", "replace").strip() if name else None
+    return None
+
+
+def profile_engine() -> dict[str, str]:
+    """The installed versions of :data:`PROFILE_DISTRIBUTIONS`, as a tuning run or a
+    re-fingerprint records them in a profile's ``provenance.engine``."""
+    versions = engine_versions()
+    return {name: versions[name] for name in PROFILE_DISTRIBUTIONS if name in versions}
+
+
+def profile_record() -> dict[str, object]:
+    """What a tuning run or a re-fingerprint records of the engine in a profile's
+    provenance: ``engine`` (:func:`profile_engine`) and ``blas_core`` (numpy's OpenBLAS
+    kernels, None when not found)."""
+    return {"engine": profile_engine(), "blas_core": blas_cores().get("numpy")}
+
+
+@functools.cache
+def git_commit() -> str | None:
+    """The commit of the checkout paddysim runs from (``git describe --always --dirty``),
+    or None when it is not run from a git checkout (an installed wheel)."""
+    if not (_SOURCE_ROOT / ".git").exists():
+        return None
+    try:
+        out = subprocess.run(
+            ["git", "describe", "--always", "--dirty", "--abbrev=12"],
+            cwd=_SOURCE_ROOT,
+            capture_output=True,
+            text=True,
+            check=True,
+            timeout=10,
+        )
+    except (OSError, subprocess.SubprocessError):
+        return None
+    return out.stdout.strip() or None
+
+
+@functools.cache
+def tuned_blas_core() -> str | None:
+    """The OpenBLAS kernel family the shipped profile's traces were made with
+    (``provenance.blas_core``), or None where it is not recorded."""
+    from detector.profiles import load_profile
+
+    core = load_profile("paddysim").provenance.get("blas_core")
+    return str(core) if core is not None else None
+
+
+@functools.cache
+def tuned_engine() -> dict[str, str]:
+    """The engine versions the shipped ``paddysim`` detector profile was tuned on
+    (``provenance.engine``; {} for a profile that does not record them)."""
+    from detector.profiles import load_profile
+
+    engine = load_profile("paddysim").provenance.get("engine", {})
+    return {str(k): str(v) for k, v in engine.items()} if isinstance(engine, dict) else {}
+
+
+def engine_mismatch() -> str | None:
+    """One line saying that the installed MuJoCo (or the OpenBLAS kernels) differ from
+    what the profile was tuned on, or None.
+
+    Not an error: a user may compare engines on purpose; the traces and the tuned
+    detector's scores then differ from the documented ones.
+    """
+    tuned = tuned_engine().get(TRACE_ENGINE)
+    installed = installed_version(TRACE_ENGINE)
+    if tuned is not None and installed != tuned:
+        return (
+            f"MuJoCo {installed or 'not installed'} differs from MuJoCo {tuned}, the engine "
+            "the detector profile was tuned on: traces and scores will differ from the "
+            "documented ones (install with the lock file, requirements/lock.txt)"
+        )
+    core = tuned_blas_core()
+    running = blas_cores()
+    other = {pkg: c for pkg, c in running.items() if core is not None and c != core}
+    if other:
+        names = ", ".join(f"{pkg}'s OpenBLAS runs {c}" for pkg, c in other.items())
+        return (
+            f"{names} kernels, the profile's traces were made with {core} kernels: traces "
+            f"will differ in the last bits and outcomes may flip (set OPENBLAS_CORETYPE={core} "
+            "or import paddysim before numpy)"
+        )
+    return None
