@@ -213,3 +213,47 @@ def test_replicate_report_header_names_the_engine() -> None:
     line = provenance_line(prov)
     assert f"mujoco {prov['engine']['mujoco']}" in line
     assert prov["physics_fingerprint"] in line and prov["profile"]["trace_digest"] in line
+
+
+def test_importing_paddysim_first_pins_the_cpu_kernels() -> None:
+    """In a fresh interpreter without the variables, ``import paddysim`` (before numpy)
+    gives OpenBLAS's Haswell kernels and numpy's AVX2 loops, the ones the profile's traces
+    were made with; importing numpy first leaves them alone (and the CLI would warn)."""
+    import os
+    import subprocess
+    import sys
+
+    if not engine._BLAS_CORE_FLAGS <= engine._cpu_flags():
+        pytest.skip("this CPU has no AVX2/FMA: nothing is pinned")
+    env = {
+        k: v
+        for k, v in os.environ.items()
+        if k not in ("OPENBLAS_CORETYPE", "NPY_DISABLE_CPU_FEATURES")
+    }
+    probe = (
+        "import paddysim, numpy, json; from paddysim import engine; "
+        "print(json.dumps([engine.blas_cores(), engine.numpy_simd()]))"
+    )
+    out = subprocess.run(
+        [sys.executable, "-c", probe],
+        env=env,
+        capture_output=True,
+        text=True,
+        check=True,
+        timeout=120,
+    ).stdout
+    cores, simd = json.loads(out)
+    assert set(cores.values()) == {engine.BLAS_CORETYPE} and simd == engine.NUMPY_SIMD
+    recorded = load_profile("paddysim").provenance
+    assert recorded["blas_core"] == engine.BLAS_CORETYPE
+    assert recorded["numpy_simd"] == engine.NUMPY_SIMD
+    late = "import numpy, paddysim, os; print(paddysim.engine.pin_cpu_kernels())"
+    out = subprocess.run(
+        [sys.executable, "-c", late],
+        env=env,
+        capture_output=True,
+        text=True,
+        check=True,
+        timeout=120,
+    ).stdout
+    assert out.strip() == "[]"

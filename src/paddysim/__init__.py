@@ -37,8 +37,8 @@ def _register_envs() -> None:
         gymnasium.register(id=RIDGE_CROSSING_ID, entry_point=_RIDGE_CROSSING_ENTRY)
 
 
-from paddysim.engine import pin_blas_kernels  # noqa: E402 (before anything imports numpy)
+from paddysim.engine import pin_cpu_kernels  # noqa: E402 (before anything imports numpy)
 
-pin_blas_kernels()
+pin_cpu_kernels()
 _default_gl_backend()
 _register_envs()

@@ -34,6 +34,15 @@ TRACE_ENGINE = "mujoco"
 #: kernels, which every x86-64 CPU since 2013 (Intel Haswell, AMD Zen) runs, and which
 #: OpenBLAS picks by itself on AVX2 CPUs without AVX-512.
 BLAS_CORETYPE = "Haswell"
+#: numpy's AVX-512 dispatch targets as numpy 2.4 names them (the locked numpy); numpy
+#: warns (ImportWarning) about a name that is not one of its build's dispatch targets.
+NUMPY_AVX512_FEATURES = "X86_V4 AVX512_ICL AVX512_SPR"
+#: The same before numpy 2.4 (numpy 2.2's wheels dispatch these).
+_NUMPY_AVX512_FEATURES_BEFORE_2_4 = (
+    "AVX512F AVX512CD AVX512_KNL AVX512_KNM AVX512_SKX AVX512_CLX AVX512_CNL AVX512_ICL"
+)
+#: The numpy SIMD family the traces are tuned with (:func:`numpy_simd`).
+NUMPY_SIMD = "AVX2"
 #: CPU flags (``/proc/cpuinfo``) the :data:`BLAS_CORETYPE` kernels need.
 _BLAS_CORE_FLAGS = frozenset({"avx2", "fma"})
 #: The package's source root (``src/``'s parent in a checkout).
@@ -71,23 +80,50 @@ def _cpu_flags() -> frozenset[str]:
     return frozenset()
 
 
-def pin_blas_kernels() -> bool:
-    """Ask OpenBLAS for the :data:`BLAS_CORETYPE` kernels (``OPENBLAS_CORETYPE``) when the
-    CPU runs them and the variable is unset; True when it was set here.
+def pin_cpu_kernels() -> list[str]:
+    """Ask OpenBLAS for the :data:`BLAS_CORETYPE` kernels (``OPENBLAS_CORETYPE``) and numpy
+    for its AVX2 loops (``NPY_DISABLE_CPU_FEATURES`` = :data:`NUMPY_AVX512_FEATURES`) when
+    the CPU runs them and the variables are unset; returns the variables set here.
 
-    OpenBLAS reads the variable when numpy (or scipy) first loads it, so this acts only
-    before numpy is imported: ``paddysim`` calls it first thing.  A value the user set is
-    kept; on a CPU without AVX2/FMA (or not x86-64) nothing is set and the traces may
-    differ from the documented ones (:func:`engine_mismatch` says so).
+    Both libraries read their variable when numpy first loads, so this acts only before
+    numpy is imported: ``paddysim`` calls it first thing.  On AVX-512 CPUs numpy's
+    transcendental loops (``arctan2``, ``arcsin``, ...) take AVX-512 code whose last bits
+    differ from its AVX2 and scalar code, so a batch and a sample-by-sample computation of
+    the IMU's angles differed; with AVX2 everywhere both equal the tuned ones.  A value the
+    user set is kept; on a CPU without AVX2/FMA (or not x86-64) nothing is set and the
+    traces may differ from the documented ones (:func:`engine_mismatch` says so).
     """
-    if "OPENBLAS_CORETYPE" in os.environ or "numpy" in sys.modules:
-        return False
-    if platform.machine().lower() not in ("x86_64", "amd64"):
-        return False
+    if "numpy" in sys.modules or platform.machine().lower() not in ("x86_64", "amd64"):
+        return []
     if not _BLAS_CORE_FLAGS <= _cpu_flags():
-        return False
-    os.environ["OPENBLAS_CORETYPE"] = BLAS_CORETYPE
-    return True
+        return []
+    wanted = {"OPENBLAS_CORETYPE": BLAS_CORETYPE, "NPY_DISABLE_CPU_FEATURES": _avx512_names()}
+    set_here = [name for name in wanted if name not in os.environ]
+    for name in set_here:
+        os.environ[name] = wanted[name]
+    return set_here
+
+
+def _avx512_names() -> str:
+    """numpy's AVX-512 dispatch names for the installed numpy (read from its metadata, so
+    that numpy is not imported)."""
+    version = installed_version("numpy") or "0"
+    try:
+        major, minor = (int(p) for p in version.split(".")[:2])
+    except ValueError:
+        return NUMPY_AVX512_FEATURES
+    return NUMPY_AVX512_FEATURES if (major, minor) >= (2, 4) else _NUMPY_AVX512_FEATURES_BEFORE_2_4
+
+
+def numpy_simd() -> str:
+    """``"AVX512"`` when numpy dispatches any AVX-512 loop in this process, else ``"AVX2"``
+    (or ``"unknown"`` where numpy does not say)."""
+    try:
+        from numpy._core._multiarray_umath import __cpu_dispatch__, __cpu_features__
+    except ImportError:  # pragma: no cover - another numpy layout
+        return "unknown"
+    active = [f for f in __cpu_dispatch__ if __cpu_features__.get(f)]
+    return "AVX512" if any(f.startswith("AVX512") or f == "X86_V4" for f in active) else "AVX2"
 
 
 def blas_cores() -> dict[str, str]:
@@ -138,9 +174,13 @@ def profile_engine() -> dict[str, str]:
 
 def profile_record() -> dict[str, object]:
     """What a tuning run or a re-fingerprint records of the engine in a profile's
-    provenance: ``engine`` (:func:`profile_engine`) and ``blas_core`` (numpy's OpenBLAS
-    kernels, None when not found)."""
-    return {"engine": profile_engine(), "blas_core": blas_cores().get("numpy")}
+    provenance: ``engine`` (:func:`profile_engine`), ``blas_core`` (numpy's OpenBLAS
+    kernels, None when not found) and ``numpy_simd`` (:func:`numpy_simd`)."""
+    return {
+        "engine": profile_engine(),
+        "blas_core": blas_cores().get("numpy"),
+        "numpy_simd": numpy_simd(),
+    }
 
 
 @functools.cache
@@ -207,5 +247,11 @@ def engine_mismatch() -> str | None:
             f"{names} kernels, the profile's traces were made with {core} kernels: traces "
             f"will differ in the last bits and outcomes may flip (set OPENBLAS_CORETYPE={core} "
             "or import paddysim before numpy)"
+        )
+    if numpy_simd() == "AVX512":
+        return (
+            "numpy runs its AVX-512 loops, the profile was made with its AVX2 loops: IMU "
+            "angles and detector outputs differ in the last bits (import paddysim before "
+            f'numpy, or set NPY_DISABLE_CPU_FEATURES="{_avx512_names()}")'
         )
     return None

@@ -14,7 +14,7 @@ Sources are tagged in the field comments:
 from __future__ import annotations
 
 import math
-from dataclasses import asdict, dataclass, field
+from dataclasses import asdict, dataclass, field, fields, is_dataclass, replace
 from typing import Any, Literal, get_args
 
 #: Ridge orientation: "across" (the 350 mm side spans the path) or "along" [design].
@@ -97,6 +97,38 @@ class MotorParams:
 
 
 @dataclass(frozen=True, kw_only=True)
+class FloatShape:
+    """The two floats' outline and how their collision geometry is built (base_link frame).
+
+    Each float is a pontoon 85 x 240 x 70 mm, bottom 20 mm above the bed [paper sec. 2.1:
+    clearance]; forward end a quarter round of radius 50 mm tangent to the bottom, aft end
+    a half round of radius 35 mm, joined by a thin full-height core [design:
+    docs/calibration.md "float bows"].  ``models/robot.xml`` holds the same outline as a
+    display mesh and cylinder; ``collision`` says which geometry touches the world:
+
+    * ``"mesh"``: the 30-vertex convex bow mesh and the stern cylinder (general convex
+      collision, MuJoCo's ``ccd``);
+    * ``"primitives"``: boxes only (MuJoCo's analytic box-box and box-plane pairs): each
+      round end is a polygon of facet boxes whose interior vertices lie on the circle of
+      radius ``2 r / (1 + cos(step / 2))``, so the outline is within ``+-r (1 - cos(step /
+      2)) / (1 + cos(step / 2))`` of the round (0.05 mm for the bow, 0.27 mm for the stern),
+      the end vertices on the round itself [design, issue 31].
+    """
+
+    collision: Literal["mesh", "primitives"] = "mesh"
+    half_width: float = 0.12  # m, half the float's 240 mm width (y) [paper]
+    bottom_z: float = -0.065  # m, float bottom below base_link (20 mm above the bed) [paper]
+    top_z: float = 0.005  # m, float top [design: 70 mm tall]
+    front_core_x: float = 0.1325  # m, the front float's core (bow and stern centres) [design]
+    rear_core_x: float = -0.1475  # m, the rear float's core [design]
+    bow_radius: float = 0.050  # m, forward quarter round, tangent to the bottom [design]
+    stern_radius: float = 0.035  # m, aft half round, centred at mid-height [design]
+    bow_facets: int = 12  # facet boxes over the bow's 90 deg (7.5 deg each) [design]
+    stern_facets: int = 9  # facet boxes over the stern's 180 deg (20 deg each) [design]
+    facet_depth: float = 0.02  # m, how far each facet box reaches inward [design]
+
+
+@dataclass(frozen=True, kw_only=True)
 class RobotParams:
     """The float robot; geometry and masses are in models/robot.xml (sources there)."""
 
@@ -114,6 +146,7 @@ class RobotParams:
     # rad, the IMU's mounting roll and pitch on the deck (0: axes aligned with base_link,
     # paper Fig. 3) [design]; set by the perturbed physics (PerturbationRanges.imu_tilt)
     imu_tilt: tuple[float, float] = (0.0, 0.0)
+    floats: FloatShape = field(default_factory=FloatShape)
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -272,3 +305,27 @@ class SceneParams:
     def to_dict(self) -> dict[str, Any]:
         """Nested plain dict (for metadata records)."""
         return asdict(self)
+
+    def with_overrides(self, overrides: dict[str, Any]) -> SceneParams:
+        """These parameters with ``overrides`` (nested like :meth:`to_dict`, e.g.
+        ``{"ridge": {"yield_vertical": 0.0008}}``) replaced; an unknown name raises
+        ``ValueError`` naming it.  For calibration probes and experiments."""
+        return _overridden(self, overrides, "scene")
+
+
+def _overridden(obj: Any, values: dict[str, Any], where: str) -> Any:
+    """``obj`` (a parameter dataclass) with ``values`` replaced, recursing into nested
+    dataclasses for dict values."""
+    known = {f.name for f in fields(obj)}
+    unknown = sorted(set(values) - known)
+    if unknown:
+        raise ValueError(
+            f"{where}: no parameter {unknown[0]!r} (known: {', '.join(sorted(known))})"
+        )
+    changes = {
+        k: _overridden(getattr(obj, k), v, f"{where}.{k}")
+        if isinstance(v, dict) and is_dataclass(getattr(obj, k))
+        else (tuple(v) if isinstance(v, list) else v)
+        for k, v in values.items()
+    }
+    return replace(obj, **changes)

@@ -15,6 +15,7 @@ import mujoco
 import numpy as np
 from numpy.typing import NDArray
 
+from paddysim.physics.float_geometry import add_float_primitives
 from paddysim.physics.params import RobotParams, SceneParams
 from paddysim.physics.ridge import RidgeLayout, add_ridge, ridge_layout
 
@@ -70,6 +71,8 @@ def build_scene(params: SceneParams) -> Scene:
     spec = mujoco.MjSpec.from_file(str(SCENE_XML))
     spec.option.timestep = params.sim.timestep
     _configure_tank(spec, params)
+    if params.robot.floats.collision == "primitives":
+        add_float_primitives(spec, params.robot.floats)
     _configure_robot(spec, params.robot)
     layout = ridge_layout(params.ridge, params.robot.start_x + ROBOT_FRONT_OFFSET)
     n_cells = add_ridge(spec, params.ridge, layout)
