@@ -37,6 +37,8 @@ ROUND_END_GEOMS = (
     "float_rear_bow",
     "float_rear_stern",
 )
+#: The floats' flat core boxes (``FloatShape.core_collides``).
+CORE_GEOMS = ("float_front_core", "float_rear_core")
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -136,12 +138,14 @@ def add_float_primitives(spec: mujoco.MjSpec, shape: FloatShape) -> int:
     (class ``float``: priority, friction set with the other robot geoms; no mass) and
     stop the bow meshes and stern cylinders from colliding (they keep their mass and stay
     visible).  Returns the number of boxes added."""
-    for name in ROUND_END_GEOMS:
+    template = spec.geom("float_front_core")  # the facets collide as the floats do
+    contype, conaffinity = template.contype, template.conaffinity
+    display = ROUND_END_GEOMS if shape.core_collides else (*ROUND_END_GEOMS, *CORE_GEOMS)
+    for name in display:
         geom = spec.geom(name)
         geom.contype = 0
         geom.conaffinity = 0
     base = spec.body("base_link")
-    template = spec.geom("float_front_core")
     facets = float_facets(shape)
     for f in facets:
         g = base.add_geom()
@@ -152,8 +156,8 @@ def add_float_primitives(spec: mujoco.MjSpec, shape: FloatShape) -> int:
         g.quat = [math.cos(f.angle_y / 2), 0.0, math.sin(f.angle_y / 2), 0.0]
         g.mass = 0.0
         g.density = 0.0
-        g.contype = template.contype
-        g.conaffinity = template.conaffinity
+        g.contype = contype
+        g.conaffinity = conaffinity
         g.condim = template.condim
         g.priority = template.priority
         g.group = template.group

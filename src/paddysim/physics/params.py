@@ -126,6 +126,10 @@ class FloatShape:
     bow_facets: int = 12  # facet boxes over the bow's 90 deg (7.5 deg each) [design]
     stern_facets: int = 9  # facet boxes over the stern's 180 deg (20 deg each) [design]
     facet_depth: float = 0.02  # m, how far each facet box reaches inward [design]
+    # the 15 mm core box collides too ("primitives" only).  The two rounds meet tangent at
+    # the float's bottom and top, so they cover the float without it; the core's edges
+    # stand 0.57 mm (bow side) and 0.81 mm (stern side) proud of the rounds [design]
+    core_collides: bool = True
 
 
 @dataclass(frozen=True, kw_only=True)
