@@ -24,38 +24,34 @@ import io
 import os
 import struct
 from collections.abc import Iterator
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from pathlib import Path
 from typing import IO, Any
 
-import numpy as np
 import zstandard
 from mcap.exceptions import McapError
 from mcap.reader import McapReader, make_reader
 from mcap.records import Channel, Chunk, DataEnd, Message, Schema
 from mcap.stream_reader import StreamReader, breakup_chunk
 from mcap_ros2.decoder import DecoderFactory
-from scipy.spatial.transform import Rotation
 
-from detector.io import ros2_msgs
+from detector.io import ros_topics
 from detector.io.checks import (
     DEFAULT_LIMITS,
     CheckLimits,
     Mount,
-    RawSamples,
     ReadError,
-    finalize,
 )
-from detector.io.wheel_io import JOINT_STATES_TOPIC, JointStateMessages, attach_wheels
-from detector.trace import FloatArray, ImuTrace
+from detector.io.ros_topics import ChannelInfo
+from detector.trace import ImuTrace
 
 #: The MCAP file magic (MCAP spec, "Magic").
 MCAP_MAGIC = b"\x89MCAP0\r\n"
 
 #: Topic of the motor command (std_msgs/msg/Float64, u_m), as paddysim writes it.
-MOTOR_TOPIC = "/motor/command"
+MOTOR_TOPIC = ros_topics.MOTOR_TOPIC
 #: The IMU topic preferred when a file has several IMU channels.
-DEFAULT_IMU_TOPIC = "/imu"
+DEFAULT_IMU_TOPIC = ros_topics.DEFAULT_IMU_TOPIC
 
 _NS = 1e-9  # s per ns
 #: Files whose verification :func:`verify_mcap` remembers (a sweep's worth).
@@ -170,15 +166,6 @@ def _scan(f: IO[bytes], size: int) -> tuple[McapExtent, str]:
     return extent, " and ".join(differing)
 
 
-@dataclass(frozen=True, kw_only=True)
-class ChannelInfo:
-    """One channel of an MCAP file: topic, schema name, message count (None if unknown)."""
-
-    topic: str
-    schema: str
-    count: int | None
-
-
 def _open_reader(stream: IO[bytes], path: Path) -> McapReader:
     """A reader of a verified file (:func:`verify_mcap`) that checks each chunk's CRC."""
     head = stream.read(len(MCAP_MAGIC))
@@ -222,22 +209,6 @@ def _open_file(p: Path) -> IO[bytes]:
         raise ReadError(f"cannot open {p}: {exc.strerror}") from exc
 
 
-def _pick_imu_topic(channels: list[ChannelInfo], topic: str | None, name: str) -> str:
-    imu = [c.topic for c in channels if c.schema in ros2_msgs.IMU_SCHEMA_NAMES]
-    listing = ", ".join(f"{c.topic} ({c.schema})" for c in channels) or "none"
-    if topic is not None:
-        if topic not in imu:
-            raise ReadError(f"{name}: no sensor_msgs/msg/Imu topic {topic!r}; channels: {listing}")
-        return topic
-    if not imu:
-        raise ReadError(f"{name}: no sensor_msgs/msg/Imu channel; channels: {listing}")
-    if len(imu) == 1:
-        return imu[0]
-    if DEFAULT_IMU_TOPIC in imu:
-        return DEFAULT_IMU_TOPIC
-    raise ReadError(f"{name}: several Imu channels ({', '.join(imu)}); pick one with --topic")
-
-
 def _decoded(reader: McapReader, topics: list[str], name: str):
     # The CDR decoder parses the schema text on first use and, fed a corrupt one, may
     # raise anything (its own InvalidSpecification, TypeError, ...) and print to stderr.
@@ -248,13 +219,9 @@ def _decoded(reader: McapReader, topics: list[str], name: str):
         raise _corrupt(name, exc) from exc
 
 
-def _stamp_ns(header: Any) -> int:
-    return int(header.stamp.sec) * 1_000_000_000 + int(header.stamp.nanosec)
-
-
 def header_stamp_ns(header: Any) -> int:
     """A ROS 2 ``std_msgs/Header``'s stamp, ns."""
-    return _stamp_ns(header)
+    return ros_topics.stamp_ns(header)
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -276,7 +243,7 @@ class McapFile:
 
     def imu_topic(self, topic: str | None = None) -> str:
         """The IMU topic (as :func:`read_mcap` picks it)."""
-        return _pick_imu_topic(self.channels(), topic, self.name)
+        return ros_topics.pick_imu_topic(self.channels(), topic, self.name)
 
     def metadata(self, name: str) -> list[dict[str, str]]:
         """The file's metadata records called ``name``, in file order."""
@@ -303,6 +270,9 @@ def read_mcap(
     path: str | os.PathLike[str],
     *,
     topic: str | None = None,
+    motor_topic: str | None = None,
+    wheel_topic: str | None = None,
+    motor_threshold: float | None = None,
     motor_on_s: float | None = None,
     motor_off_s: float | None = None,
     dt: float | None = None,
@@ -314,108 +284,45 @@ def read_mcap(
     Args:
         path: the file.
         topic: the Imu topic (default: the only Imu channel, or ``/imu`` among several).
+        motor_topic: the drive-command topic (default ``/motor/command``, else
+            ``/cmd_vel``); see :mod:`detector.io.ros_topics` for the accepted types.
+        wheel_topic: the wheels' JointState topic (default ``/joint_states`` if present).
+        motor_threshold: "moving" threshold of a command topic (its units).
         motor_on_s, motor_off_s: motor start/stop, s from the first IMU sample; override
-            a recorded ``/motor/command``.
+            a recorded command.
         dt: target sample interval, s (None: the median interval).
         mount: sensor mounting (None: the sensor axes are the robot axes).
         limits: input check limits.
 
     Returns an :class:`ImuTrace` in SI units, robot axes, t in s from the first sample;
-    ``meta`` has ``topic``, ``frame_id`` and ``warnings``.
+    ``meta`` has ``topic``, ``frame_id``, ``motor_topic``, ``wheel_topic`` and ``warnings``.
     Raises :class:`ReadError` with a one-line message on any problem.
     """
     p = Path(path)
     name = p.name
     with _open_file(p) as f:
         reader = _open_reader(f, p)
-        channels = _summary_channels(reader, p)
-        imu_topic = _pick_imu_topic(channels, topic, name)
-        has_motor = any(c.topic == MOTOR_TOPIC and c.schema == ros2_msgs.FLOAT64 for c in channels)
-        has_joints = any(
-            c.topic == JOINT_STATES_TOPIC and c.schema in ros2_msgs.JOINT_STATE_SCHEMA_NAMES
-            for c in channels
+        choice = ros_topics.choose_topics(
+            _summary_channels(reader, p),
+            name=name,
+            imu=topic,
+            motor=motor_topic,
+            wheels=wheel_topic,
+            threshold=motor_threshold,
         )
-        topics = [imu_topic] + ([MOTOR_TOPIC] if has_motor else [])
-        topics += [JOINT_STATES_TOPIC] if has_joints else []
-        msgs = _collect_imu(_decoded(reader, topics, name))
-    if not msgs.rows:
-        raise ReadError(f"{name}: topic {imu_topic} has no messages")
-    warnings: list[str] = []
-    stamp_arr = np.asarray(msgs.stamps, dtype=np.int64)
-    log_arr = np.asarray(msgs.log_times, dtype=np.int64)
-    if not stamp_arr.any():
-        warnings.append(f"{imu_topic}: header stamps are all zero; using log times")
-        stamp_arr = log_arr
-    data = np.asarray(msgs.rows, dtype=float)
-    angles = _angles(np.asarray(msgs.quats, dtype=float)) if msgs.orientation_valid else None
-    motor = None
-    if msgs.motor_t:
-        mt = np.asarray(msgs.motor_t, dtype=np.int64)
-        idx = np.searchsorted(mt, log_arr, side="right") - 1
-        motor = np.where(idx >= 0, np.asarray(msgs.motor_v)[np.clip(idx, 0, None)], 0.0)
-    t_ns = stamp_arr - stamp_arr[0]
-    raw = RawSamples(t=t_ns * _NS, accel=data[:, :3], gyro=data[:, 3:], angles=angles, motor=motor)
-    trace = finalize(
-        raw,
-        source=name,
-        t0_stamp_s=float(stamp_arr[0]) * _NS,
-        dt=dt,
-        mount=mount,
+        decoded = (
+            (channel.topic, message.log_time, msg)
+            for _schema, channel, message, msg in _decoded(reader, choice.topics, name)
+        )
+        msgs = ros_topics.collect(decoded, choice)
+    return ros_topics.assemble(
+        msgs,
+        choice,
+        name=name,
+        meta={"format": "mcap", "path": str(p)},
         motor_on_s=motor_on_s,
         motor_off_s=motor_off_s,
+        dt=dt,
+        mount=mount,
         limits=limits,
-        warnings=warnings,
-        meta={"topic": imu_topic, "frame_id": msgs.frame_id, "format": "mcap", "path": str(p)},
     )
-    if not has_joints:
-        return trace
-    # the wheel channels on the IMU's clock (header stamps, or log times like the IMU's)
-    wheels = msgs.joints.samples(int(stamp_arr[0]), use_log_time=stamp_arr is log_arr)
-    t_wheels, channels = (np.zeros(0), wheels) if isinstance(wheels, str) else wheels
-    source = f"{name} {JOINT_STATES_TOPIC}"
-    return attach_wheels(trace, t_wheels, channels, source=source, limits=limits)
-
-
-@dataclass(kw_only=True)
-class _ImuMessages:
-    """The decoded IMU and motor messages of a file, as lists (ns, SI)."""
-
-    stamps: list[int] = field(default_factory=list)
-    log_times: list[int] = field(default_factory=list)
-    rows: list[list[float]] = field(default_factory=list)  # ax, ay, az, wx, wy, wz
-    quats: list[list[float]] = field(default_factory=list)  # x, y, z, w
-    orientation_valid: bool = True
-    frame_id: str = ""
-    motor_t: list[int] = field(default_factory=list)
-    motor_v: list[float] = field(default_factory=list)
-    joints: JointStateMessages = field(default_factory=JointStateMessages)
-
-
-def _collect_imu(decoded: Any) -> _ImuMessages:
-    """Gather ``(schema, channel, message, msg)`` tuples of the IMU and motor topics."""
-    out = _ImuMessages()
-    for _schema, channel, message, msg in decoded:
-        if channel.topic == MOTOR_TOPIC:
-            out.motor_t.append(message.log_time)
-            out.motor_v.append(float(msg.data))
-            continue
-        if channel.topic == JOINT_STATES_TOPIC:
-            out.joints.add(message.log_time, msg)
-            continue
-        out.stamps.append(_stamp_ns(msg.header))
-        out.log_times.append(message.log_time)
-        out.frame_id = out.frame_id or msg.header.frame_id
-        a, w, q = msg.linear_acceleration, msg.angular_velocity, msg.orientation
-        out.rows.append([a.x, a.y, a.z, w.x, w.y, w.z])
-        out.quats.append([q.x, q.y, q.z, q.w])
-        if msg.orientation_covariance[0] == -1.0:
-            out.orientation_valid = False
-    return out
-
-
-def _angles(quat_xyzw: FloatArray) -> FloatArray | None:
-    """Roll, pitch, yaw (ZYX, rad) from ROS quaternions (x, y, z, w); None if invalid."""
-    norms = np.linalg.norm(quat_xyzw, axis=1)
-    if not np.all(np.abs(norms - 1.0) < 1e-3):
-        return None
-    return Rotation.from_quat(quat_xyzw).as_euler("ZYX")[:, ::-1].copy()
