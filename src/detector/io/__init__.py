@@ -1,4 +1,4 @@
-"""Readers and writers of IMU recordings (MCAP, CSV, WitMotion text and binary, serial).
+"""Readers and writers of IMU recordings (MCAP, rosbag2, CSV, WitMotion text and binary, serial).
 
 Every reader returns a :class:`detector.trace.ImuTrace` (SI units, robot axes after the
 optional mounting, t in s from the first sample) and raises :class:`ReadError` (a
@@ -29,7 +29,7 @@ __all__ = [
 ]
 
 #: Format names accepted by :func:`read_trace` (CLI ``--format``).
-FORMATS = ("auto", "mcap", "csv", "witmotion-txt", "witmotion-bin")
+FORMATS = ("auto", "mcap", "rosbag2", "csv", "witmotion-txt", "witmotion-bin")
 
 _SNIFF_BYTES = 4096
 _WITMOTION_MARKERS = ("chiptime", "chip time", "anglex(deg)", "angle x(deg)")
@@ -39,7 +39,10 @@ _WITMOTION_MARKERS = ("chiptime", "chip time", "anglex(deg)", "angle x(deg)")
 class ReadOptions:
     """Options shared by the readers (each ignores what its format cannot use)."""
 
-    topic: str | None = None  # MCAP: the Imu topic (default: the only one, or /imu)
+    topic: str | None = None  # MCAP, rosbag2: the Imu topic (default: the only one, or /imu)
+    motor_topic: str | None = None  # MCAP, rosbag2: the drive command (detector.io.ros_topics)
+    wheel_topic: str | None = None  # MCAP, rosbag2: the wheels' JointState topic
+    motor_threshold: float | None = None  # MCAP, rosbag2: "moving" level of the command
     units: str | None = None  # CSV: units for columns without one ("accel=g,gyro=deg/s")
     mount: Mount | None = None  # sensor mounting (None: sensor axes are robot axes)
     motor_on_s: float | None = None  # s from the first sample; overrides a recorded u_m
@@ -51,15 +54,21 @@ class ReadOptions:
 def detect_format(path: str | os.PathLike[str]) -> str:
     """Guess the format of a file from its first bytes, then its extension.
 
+    A directory with ``metadata.yaml``, a ``.db3`` file or SQLite magic -> ``rosbag2``;
     MCAP magic -> ``mcap``; a valid WitMotion frame at the start -> ``witmotion-bin``;
     text with WitMotion column names (``Chiptime``, ``AngleX(deg)``) ->
     ``witmotion-txt``; other text -> ``csv``.  Raises :class:`ReadError` for an empty or
     unreadable file.
     """
     from detector.io.mcap_reader import MCAP_MAGIC
+    from detector.io.rosbag_reader import ROSBAG2_METADATA, SQLITE_MAGIC
     from detector.io.witmotion import FRAME_LEN, KNOWN_TYPES, checksum
 
     p = Path(path)
+    if p.is_dir():
+        if (p / ROSBAG2_METADATA).is_file():
+            return "rosbag2"
+        raise ReadError(f"{p}: a directory without {ROSBAG2_METADATA} (not a rosbag2 bag)")
     try:
         with open(p, "rb") as f:
             head = f.read(_SNIFF_BYTES)
@@ -67,6 +76,8 @@ def detect_format(path: str | os.PathLike[str]) -> str:
         raise ReadError(f"cannot open {p}: {exc.strerror}") from exc
     if not head:
         raise ReadError(f"{p.name}: empty file")
+    if head.startswith(SQLITE_MAGIC) or p.suffix.lower() == ".db3":
+        return "rosbag2"
     if head.startswith(MCAP_MAGIC) or p.suffix.lower() == ".mcap":
         return "mcap"
     for k in range(min(len(head) - FRAME_LEN, 2 * FRAME_LEN) + 1):
@@ -87,6 +98,7 @@ def read_trace(
     """Read ``path`` as ``fmt`` (one of :data:`FORMATS`) with ``options``."""
     from detector.io.csv_reader import read_csv
     from detector.io.mcap_reader import read_mcap
+    from detector.io.rosbag_reader import read_rosbag2
     from detector.io.witmotion import read_witmotion_bin, read_witmotion_txt
 
     o = options or ReadOptions()
@@ -101,8 +113,16 @@ def read_trace(
         "mount": o.mount,
         "limits": o.limits,
     }
+    ros = {
+        "topic": o.topic,
+        "motor_topic": o.motor_topic,
+        "wheel_topic": o.wheel_topic,
+        "motor_threshold": o.motor_threshold,
+    }
     if fmt == "mcap":
-        return read_mcap(path, topic=o.topic, dt=dt, **common)
+        return read_mcap(path, dt=dt, **ros, **common)
+    if fmt == "rosbag2":
+        return read_rosbag2(path, dt=dt, **ros, **common)
     if fmt == "csv":
         return read_csv(path, units=o.units, dt=dt, **common)
     if fmt == "witmotion-txt":

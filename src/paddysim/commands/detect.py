@@ -1,7 +1,12 @@
 """``paddysim detect``: run the collision detector on a recording or a live HWT905 stream.
 
-Input: a file (MCAP, CSV, WitMotion text or binary; ``--format auto`` sniffs it) or
-``--serial PORT`` (HWT905 binary stream, online mode, detections printed as decided).
+Input: a file (MCAP, CSV, WitMotion text or binary; ``--format auto`` sniffs it), a
+rosbag2 recording (a bag directory with ``metadata.yaml``, sqlite3 or mcap storage, or a
+single ``.db3`` file; read with ``rosbags``) or ``--serial PORT`` (HWT905 binary stream,
+online mode, detections printed as decided).  ROS recordings: ``--imu-topic``,
+``--motor-topic`` (the drive command: a std_msgs number or Bool, geometry_msgs Twist or
+TwistStamped, or sensor_msgs JointState; default ``/motor/command``, else ``/cmd_vel``),
+``--motor-threshold`` and ``--wheel-topic`` (see :mod:`detector.io.ros_topics`).
 Times on the command line and in the output are s from the first IMU sample.
 
 Output: the detections and a one-line verdict, or with ``--json`` exactly one JSON
@@ -58,9 +63,13 @@ def add_parser(subparsers: Any) -> None:
         help="detect collisions in an IMU recording or a live HWT905 stream",
         description="Run the collision detector on a recording or a live HWT905 stream.",
     )
-    p.add_argument("file", nargs="?", help="recording (MCAP, CSV, WitMotion .txt or .bin)")
+    p.add_argument(
+        "file",
+        nargs="?",
+        help="recording (MCAP, rosbag2 directory or .db3, CSV, WitMotion .txt or .bin)",
+    )
     p.add_argument("--format", choices=FORMATS, default="auto", help="input format")
-    p.add_argument("--topic", help="MCAP: the sensor_msgs/msg/Imu topic")
+    add_ros_topic_arguments(p)
     p.add_argument("--units", help="CSV: units of columns without one, e.g. accel=g,gyro=deg/s")
     p.add_argument("--mount", help="sensor mounting, robot=sensor axes, e.g. x=-y,y=x,z=z")
     p.add_argument("--motor-on", type=float, metavar="S", help="motor start, s")
@@ -145,6 +154,40 @@ def detection_dict(det: Any, risk: Any = None, *, online: bool = False) -> dict[
     return out
 
 
+def add_ros_topic_arguments(p: argparse.ArgumentParser) -> None:
+    """The topic options of ROS recordings (MCAP, rosbag2), shared with ``score``."""
+    p.add_argument(
+        "--imu-topic", "--topic", dest="topic", metavar="TOPIC", help="ROS: the Imu topic"
+    )
+    p.add_argument(
+        "--motor-topic",
+        metavar="TOPIC",
+        help="ROS: the drive command (std_msgs number/Bool, geometry_msgs/Twist or "
+        "TwistStamped, sensor_msgs/JointState; default /motor/command, else /cmd_vel)",
+    )
+    p.add_argument(
+        "--motor-threshold",
+        type=float,
+        metavar="X",
+        help="ROS: the command counts as moving while |value| > X (m/s of linear.x, rad/s "
+        "of a joint velocity, or the number; default 0.001)",
+    )
+    p.add_argument("--wheel-topic", metavar="TOPIC", help="ROS: the wheels' JointState topic")
+
+
+def ros_options(args: argparse.Namespace) -> dict[str, Any]:
+    """The topic options of ``args`` as :class:`detector.io.ReadOptions` fields."""
+    thr = args.motor_threshold
+    if thr is not None and not (math.isfinite(thr) and thr >= 0.0):
+        raise UsageError(f"--motor-threshold must be a finite number >= 0, got {thr:g}")
+    return {
+        "topic": args.topic,
+        "motor_topic": args.motor_topic,
+        "wheel_topic": args.wheel_topic,
+        "motor_threshold": thr,
+    }
+
+
 def _check_output(path: str | None, suffix: str, option: str) -> Path | None:
     return None if path is None else check_output(path, option, suffix)
 
@@ -170,7 +213,7 @@ def _options(args: argparse.Namespace) -> ReadOptions:
             f"--motor-off {args.motor_off} s must be after --motor-on {args.motor_on} s"
         )
     return ReadOptions(
-        topic=args.topic,
+        **ros_options(args),
         units=args.units,
         mount=mount,
         motor_on_s=args.motor_on,
@@ -204,8 +247,8 @@ def run(args: argparse.Namespace) -> int:
         if plot_out is not None:
             raise UsageError("--plot is not available with --serial")
         return _run_serial(args, options, mcap_out)
-    if not Path(args.file).is_file():
-        raise UsageError(f"no such file: {args.file}")
+    if not (Path(args.file).is_file() or Path(args.file).is_dir()):
+        raise UsageError(f"no such file or directory: {args.file}")
     try:
         trace = read_trace(args.file, args.format, options)
     except ReadError as exc:
@@ -291,7 +334,7 @@ def _risks(profile: Any, trace: ImuTrace, detections: Any) -> list[Any]:
 
 def _true_contact(trace: ImuTrace) -> float | None:
     """The simulated contact time (s) when the input is a paddysim trial MCAP, else None."""
-    if trace.meta.get("format") != "mcap":
+    if trace.meta.get("format") != "mcap" or not Path(trace.meta["path"]).is_file():
         return None
     from paddysim.trial.mcap_file import read_trial_metadata
 
