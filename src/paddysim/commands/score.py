@@ -1,4 +1,5 @@
-"""``paddysim score``: detection rate, timing error and latency of detectors on simulated trials.
+"""``paddysim score``: detection rate, timing error and latency of detectors on simulated
+trials, or on any recordings with ``--labels labels.csv`` (:mod:`paddysim.evaluation.labels`).
 
 CI-friendly: ``--budget FILE.toml`` (see :mod:`paddysim.evaluation.budget`) or the threshold flags
 ``--min-detection-rate``, ``--max-latency`` and ``--max-false-alarm-rate`` turn the scores
@@ -6,9 +7,13 @@ into an exit code: 0 every limit holds, 1 a limit is missed (one ``FAIL:`` line 
 2 bad input.  ``--detector MODULE:FACTORY`` scores a user's own detector
 (:mod:`paddysim.evaluation.plugin`; the scorer stamps its decisions).  Every row carries its margin
 over the clock baseline on the same trials (detection rate and false alarms per trial
-minus the clock's).  The rules live in :mod:`paddysim.evaluation.metrics` and
-:mod:`paddysim.evaluation.limits`; this module parses, runs
-and prints.
+minus the clock's).  For CI (:mod:`paddysim.evaluation.ci_report`): ``--junit-xml OUT.xml``
+(a test case per method and limit, a failure per miss), ``--summary-md OUT.md`` (the
+table with intervals and the budget lines) and ``--baseline PREV.json`` (an earlier
+``--json`` output: each metric's change; exit 1 when a budgeted metric got worse beyond
+the budget's ``[tolerance]``, :mod:`paddysim.evaluation.baseline`).  The rules live in
+:mod:`paddysim.evaluation.metrics` and :mod:`paddysim.evaluation.limits`; this module
+parses, runs and prints.
 """
 
 from __future__ import annotations
@@ -27,6 +32,7 @@ from detector.pipeline import METHODS, MODES, default_method
 from detector.wavelets import DEFAULT_WAVELET, WAVELET_NAMES
 from paddysim.commands._bounds import MAX_WORKERS, bounded_int
 from paddysim.commands._output import check_not_input, check_output
+from paddysim.commands.detect import add_ros_topic_arguments, ros_options
 from paddysim.errors import UsageError
 from paddysim.evaluation.metrics import ScoringParams
 
@@ -41,17 +47,26 @@ def add_parser(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-ar
     """Register ``score``."""
     p = sub.add_parser(
         "score",
-        help="score detectors against the simulator's ground truth",
-        description="Run detectors on simulated trials (a sweep directory or MCAP files) "
-        "and score them against the true contact times.",
+        help="score detectors against the simulator's ground truth or labelled recordings",
+        description="Run detectors on simulated trials (a sweep directory or MCAP files), or "
+        "on any recordings with --labels, and score them against the true contact times.",
     )
     p.add_argument(
         "inputs",
-        nargs="+",
+        nargs="*",
         type=Path,
-        metavar="DIR|FILE.mcap",
-        help="sweep directories (with manifest.csv) or trial MCAP files",
+        metavar="DIR|FILE",
+        help="sweep directories (with manifest.csv) or trial MCAP files; with --labels, "
+        "recordings (any file or rosbag2 directory detect reads; default: every labelled one)",
     )
+    p.add_argument(
+        "--labels",
+        type=Path,
+        metavar="LABELS.csv",
+        help="the truth of the recordings: columns recording, t_contact_s, optional "
+        "stranded and height_mm (docs/scoring.md)",
+    )
+    add_ros_topic_arguments(p)
     p.add_argument(
         "--method",
         metavar="M[,M...]",
@@ -104,6 +119,25 @@ def add_parser(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-ar
     p.add_argument("--json", action="store_true", help="print one JSON object")
     p.add_argument("--csv", type=Path, metavar="OUT.csv", help="write per-trial scores")
     p.add_argument("--plot", type=Path, metavar="OUT.png", help="write a figure of the scores")
+    p.add_argument(
+        "--junit-xml",
+        type=Path,
+        metavar="OUT.xml",
+        help="write a JUnit XML report: a test case per method and limit, a failure per miss",
+    )
+    p.add_argument(
+        "--summary-md",
+        type=Path,
+        metavar="OUT.md",
+        help="write a Markdown summary (table with intervals, budget lines) for a CI step",
+    )
+    p.add_argument(
+        "--baseline",
+        type=Path,
+        metavar="PREV.json",
+        help="an earlier score --json output: print each metric's change; exit 1 when a "
+        "budgeted metric got worse beyond the budget's [tolerance]",
+    )
     _add_limit_arguments(p)
     p.set_defaults(func=run)
 
@@ -180,13 +214,48 @@ def _trial_files(inputs: list[Path]) -> list[Any]:
     files = _unique_files(files)
     if not files:
         raise UsageError("no finished trials to score")
-    missing = [str(f.path) for f in files if not f.path.is_file()]
+    missing = [str(f.path) for f in files if not (f.path.is_file() or f.path.is_dir())]
     if missing:
         raise UsageError(
             f"trial file missing: {missing[0]}"
             + (f" (+{len(missing) - 1} more)" if len(missing) > 1 else "")
         )
     return files
+
+
+def _labelled_files(args: argparse.Namespace) -> list[Any]:
+    """The recordings of ``--labels``: the given inputs (each must have a row), or every
+    labelled recording; read like ``paddysim detect`` reads them."""
+    from detector.io import ReadOptions
+    from paddysim.evaluation.labels import LabelError, match_labels, read_labels
+    from paddysim.evaluation.runs import TrialFile
+
+    try:
+        labels = match_labels(
+            read_labels(args.labels), _unique_inputs(args.inputs), str(args.labels)
+        )
+    except LabelError as exc:
+        raise UsageError(str(exc)) from None
+    options = ReadOptions(**ros_options(args))
+    files = []
+    for lab in labels:
+        if not (lab.recording.is_file() or lab.recording.is_dir()):
+            raise UsageError(
+                f"{lab.recording}: no such file or directory ({args.labels.name} line {lab.line})"
+            )
+        files.append(
+            TrialFile(
+                trial=lab.recording.name,
+                path=lab.recording,
+                height_mm=lab.height_mm,
+                t_contact_s=lab.t_contact_s,
+                stranded=lab.stranded,
+                labelled=True,
+                fmt="auto",
+                options=options,
+            )
+        )
+    return _unique_files(files)
 
 
 def _is_mcap(path: Path) -> bool:
@@ -323,29 +392,37 @@ def _load_budget(path: Path | None) -> Any:
 def run(args: argparse.Namespace) -> int:
     """Score; print a table (or JSON); apply the limits; return the exit code."""
     from detector.profiles import load_profile
-    from paddysim.evaluation.limits import check_budget, check_limits
+    from paddysim.evaluation.baseline import compare
+    from paddysim.evaluation.limits import all_checks
     from paddysim.evaluation.plugin import PluginError
     from paddysim.evaluation.runs import score_files
 
-    for opt, suffix in (("plot", ".png"), ("csv", ".csv")):
+    if not args.inputs and args.labels is None:
+        raise UsageError("give sweep directories or trial files to score, or --labels")
+    outputs = (("plot", ".png"), ("csv", ".csv"), ("junit_xml", ".xml"), ("summary_md", ".md"))
+    protected = _protected(args.inputs) + [p for p in (args.labels, args.baseline) if p]
+    for opt, suffix in outputs:
         if getattr(args, opt) is not None:
-            out = check_output(getattr(args, opt), f"--{opt}", suffix)
-            check_not_input(out, f"--{opt}", _protected(args.inputs))
+            flag = "--" + opt.replace("_", "-")
+            out = check_output(getattr(args, opt), flag, suffix)
+            check_not_input(out, flag, protected)
     flag_limits = _flag_limits(args)
     budget = _load_budget(args.budget)
+    baseline = _load_baseline(args.baseline)
     params = _window(args, budget)
     try:
         profile = load_profile(args.profile)
     except ValueError as exc:
         raise UsageError(f"--profile: {exc}") from None
     runs = _runs(args, budget)
-    files = _trial_files(args.inputs)
+    files = _labelled_files(args) if args.labels is not None else _trial_files(args.inputs)
     try:
         report = score_files(
             files,
             runs,
             params=params,
             profile=profile,
+            estimation=args.labels is None,
             progress=not args.json and sys.stderr.isatty(),
             workers=args.workers,
         )
@@ -361,24 +438,107 @@ def run(args: argparse.Namespace) -> int:
     scored = report.n_files - len(report.skipped)
     if report.skipped:
         print(f"paddysim: scored {scored} of {report.n_files} trials", file=sys.stderr)
-    misses = [m for s in report.methods for m in check_limits(s, flag_limits)]
-    if budget is not None:
-        misses += check_budget(budget, report.by_method())
+    checks = all_checks(report.by_method(), flag_limits, budget)
+    misses = [c.miss() for c in checks if not c.passed]
     strict = args.strict or budget is not None
     failures = [m.line() for m in misses]
+    other = []
     if strict and report.skipped:
         why = "--strict" if args.strict else "--budget"
-        failures.append(
-            f"{len(report.skipped)} of {report.n_files} trials could not be scored ({why})"
+        n = f"{len(report.skipped)} of {report.n_files}"
+        other.append(f"{n} trials could not be scored ({why})")
+    failures += other
+    changes = []
+    if baseline is not None:
+        changes = compare(
+            [s.to_dict() for s in report.methods],
+            baseline,
+            checks,
+            budget.tolerances if budget is not None else {},
         )
+        failures += [f"baseline: {c.line()}" for c in changes if c.regressed]
+        absent = [m for m in baseline if m not in report.by_method()]
+        unmatched = [s.method for s in report.methods if s.method not in baseline]
+        for m in unmatched:
+            print(f"paddysim: warning: {m} is not in the baseline; not compared", file=sys.stderr)
+        if absent:
+            print(
+                f"paddysim: warning: the baseline's {', '.join(absent)} not scored in this run",
+                file=sys.stderr,
+            )
     _write_outputs(args, report)
+    _write_ci_reports(args, report, params, checks, changes, failures, other)
     if args.json:
-        print(json.dumps(_json(report, params, misses, failures, profile)))
+        out = _json(report, params, misses, failures, profile)
+        if baseline is not None:
+            out["baseline"] = {
+                "file": str(args.baseline),
+                "changes": [_change_dict(c) for c in changes],
+                "regressions": sum(c.regressed for c in changes),
+            }
+        print(json.dumps(out))
     else:
         _print_table(args, report, params, profile)
+        if baseline is not None:
+            print(f"against the baseline {args.baseline}:")
+            for c in changes:
+                print(f"  {c.line()}")
         for line in failures:
             print(f"FAIL: {line}")
     return 1 if failures else 0
+
+
+def _load_baseline(path: Path | None) -> Any:
+    if path is None:
+        return None
+    from paddysim.evaluation.baseline import BaselineError, load_baseline
+
+    try:
+        return load_baseline(path)
+    except BaselineError as exc:
+        raise UsageError(str(exc)) from None
+
+
+def _change_dict(c: Any) -> dict[str, Any]:
+    return {
+        "method": c.method,
+        "height_mm": c.height_mm,
+        "metric": c.metric,
+        "before": c.before,
+        "after": c.after,
+        "change": c.delta,
+        "budgeted": c.budgeted,
+        "tolerance": c.tolerance,
+        "regressed": c.regressed,
+    }
+
+
+def _write_ci_reports(
+    args: argparse.Namespace,
+    report: Any,
+    params: Any,
+    checks: list[Any],
+    changes: list[Any],
+    failures: list[str],
+    other: list[str],
+) -> None:
+    """--junit-xml and --summary-md (each written atomically)."""
+    from paddysim.evaluation.ci_report import junit_xml, summary_markdown, write_text
+
+    if args.junit_xml is not None:
+        write_text(args.junit_xml, junit_xml(report.methods, checks, changes, other))
+    if args.summary_md is not None:
+        text = summary_markdown(
+            report.methods,
+            checks,
+            n_given=report.n_files,
+            window=(params.early_tolerance_s, params.late_tolerance_s),
+            changes=changes,
+            failures=failures,
+            budget_name=None if args.budget is None else args.budget.name,
+            baseline_name=None if args.baseline is None else args.baseline.name,
+        )
+        write_text(args.summary_md, text)
 
 
 def _write_outputs(args: argparse.Namespace, report: Any) -> None:

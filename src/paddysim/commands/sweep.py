@@ -6,6 +6,12 @@ Examples::
     paddysim sweep --out runs/quick --heights 0,50 --trials 2 --duration 6
     paddysim sweep --out runs/paper --scheduler tcp://head:8786   # on a Dask cluster
     paddysim sweep --summary runs/paper                  # table + runs/paper/outcomes.png
+    paddysim sweep --cache-key --heights 0,50 --trials 2 # the CI cache key, nothing run
+
+``--cache-key`` prints the key of the sweep the other options describe
+(:mod:`paddysim.sweep.cache_key`: the sweep record, physics fingerprint, simulation code
+and engine version) and runs nothing: a CI job restores the sweep directory saved under
+it, and ``--out`` with the same options then skips every finished trial.
 
 Exit codes: 0 all trials ok, 1 some trials failed (rerun the same command to retry
 them), 2 bad input (one line on stderr).
@@ -55,6 +61,11 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
         metavar="DIR",
         type=Path,
         help="print the outcome table of DIR, write its figure",
+    )
+    mode.add_argument(
+        "--cache-key",
+        action="store_true",
+        help="print the sweep's cache key (seed, trials, physics, code, engine); run nothing",
     )
     p.add_argument(
         "--preset", choices=sorted(sweep_plan.PRESETS), help="trial set (default: paper)"
@@ -156,6 +167,13 @@ def run(args: argparse.Namespace) -> int:
         perturb=args.perturb,
         run_up_mm=args.run_up,
     )
+    if args.cache_key:
+        if args.trial_fn is not None:
+            raise UsageError("--cache-key covers the simulator's trials, not --trial-fn's")
+        from paddysim.sweep.cache_key import sweep_cache_key
+
+        print(sweep_cache_key(spec))
+        return 0
     trial_fn = None if args.trial_fn is None else sweep.resolve_callable(args.trial_fn)
     result = sweep.run_sweep(
         spec,

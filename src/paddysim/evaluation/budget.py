@@ -21,6 +21,10 @@ Layout (every table and key optional except at least one method table)::
     [paper.heights.50]        # the same limits, on the trials at one ridge height (mm)
     min_detection_rate = 0.4
 
+    [tolerance]               # score --baseline: how much worse than the baseline run a
+    detection_rate = 0.05     # budgeted metric may get (its unit; metrics not named: 0)
+    latency_median_s = 0.1
+
 Any unknown key, wrong type or impossible value (a rate outside [0, 1], a negative time
 or count), and a method or height table without a limit (it would always pass), raises
 :class:`BudgetError` with one line naming the key.  The pass/fail rule
@@ -36,6 +40,7 @@ from typing import Any
 
 from paddysim.evaluation.limits import (
     BUDGET_LIMITS,
+    LIMIT_METRICS,
     Budget,
     Limits,
     MethodBudget,
@@ -156,6 +161,7 @@ def parse_budget(
     TOML) is a plug-in detector.  ``source`` names the file in errors.
     """
     window = None
+    tolerances: dict[str, float] = {}
     tables: list[MethodBudget] = []
     for key, value in data.items():
         where = f"{source}: [{key}]"
@@ -163,16 +169,39 @@ def parse_budget(
             if not isinstance(value, dict):
                 raise BudgetError(f"{where} must be a table")
             window = _window(value, where)
+        elif key == "tolerance":
+            if not isinstance(value, dict):
+                raise BudgetError(f"{where} must be a table")
+            tolerances = _tolerances(value, where)
         elif key in methods or ":" in key:
             tables.append(_method(key, value, f"{source}: {key}", modes, wavelets))
         else:
             raise BudgetError(
                 f"{source}: unknown table or key {key!r} (methods: {', '.join(methods)}, "
-                "MODULE:FACTORY, or window)"
+                "MODULE:FACTORY, window or tolerance)"
             )
     if not tables:
         raise BudgetError(f"{source}: no method table (e.g. [paper])")
-    return Budget(window=window, methods=tuple(tables))
+    return Budget(window=window, methods=tuple(tables), tolerances=tolerances)
+
+
+#: Metrics a [tolerance] table may name: those the limits bound.
+TOLERANCE_METRICS = tuple(dict.fromkeys(LIMIT_METRICS[k][0] for k in BUDGET_LIMITS))
+
+
+def _tolerances(table: dict[str, Any], where: str) -> dict[str, float]:
+    out = {}
+    for key, value in table.items():
+        if key not in TOLERANCE_METRICS:
+            raise BudgetError(
+                f"{where}: unknown metric {key!r} (known: {', '.join(TOLERANCE_METRICS)})"
+            )
+        if isinstance(value, bool) or not isinstance(value, (int, float)):
+            raise BudgetError(f"{where}.{key} must be a number, got {value!r}")
+        if not (math.isfinite(value) and value >= 0.0):
+            raise BudgetError(f"{where}.{key} must be a finite number >= 0, got {value!r}")
+        out[key] = float(value)
+    return out
 
 
 def _window(table: dict[str, Any], where: str) -> ScoringParams:

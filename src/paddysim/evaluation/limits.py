@@ -155,10 +155,13 @@ class MethodBudget:
 
 @dataclass(frozen=True, kw_only=True)
 class Budget:
-    """A detection budget: the hit window (None: the default) and one table per method."""
+    """A detection budget: the hit window (None: the default), one table per method, and
+    the worsening each metric may show against a baseline run (metric name -> allowed
+    change in its worse direction; metrics not named: 0)."""
 
     window: ScoringParams | None
     methods: tuple[MethodBudget, ...]
+    tolerances: dict[str, float] = field(default_factory=dict)
 
 
 def check_budget(budget: Budget, scores: Mapping[str, MethodScore]) -> list[Miss]:
@@ -180,4 +183,81 @@ def check_budget(budget: Budget, scores: Mapping[str, MethodScore]) -> list[Miss
                 )
             else:
                 out.extend(check_limits(sub, limits, height_mm=height))
+    return out
+
+
+# -- every check, passed or missed (the CI report) ------------------------------------
+
+
+@dataclass(frozen=True, kw_only=True)
+class Check:
+    """One limit applied to one method (and height): what was measured and whether it held."""
+
+    method: str
+    limit: str
+    threshold: float
+    measured: float | None
+    height_mm: float | None = None
+
+    @property
+    def metric(self) -> str:
+        """The metric the limit bounds."""
+        return LIMIT_METRICS[self.limit][0]
+
+    @property
+    def sense(self) -> str:
+        """``"min"`` or ``"max"``."""
+        return LIMIT_METRICS[self.limit][1]
+
+    @property
+    def passed(self) -> bool:
+        """The limit holds (a metric without data never does)."""
+        v = self.measured
+        return v is not None and (
+            v >= self.threshold if self.sense == "min" else v <= self.threshold
+        )
+
+    def miss(self) -> Miss:
+        """This check as a :class:`Miss` (for a check that did not pass)."""
+        return Miss(
+            method=self.method,
+            limit=self.limit,
+            measured=self.measured,
+            threshold=self.threshold,
+            height_mm=self.height_mm,
+        )
+
+
+def _checks(score: MethodScore, limits: Limits, height_mm: float | None) -> list[Check]:
+    return [
+        Check(
+            method=score.method,
+            limit=name,
+            threshold=threshold,
+            measured=_measure(score, LIMIT_METRICS[name][0]),
+            height_mm=height_mm,
+        )
+        for name, threshold in limits.items()
+    ]
+
+
+def all_checks(
+    scores: Mapping[str, MethodScore], flags: Limits, budget: Budget | None
+) -> list[Check]:
+    """Every limit applied: the threshold flags to every method, then the budget's tables
+    (overall, then per height; a height without trials is a check without data).  The
+    misses among them are exactly :func:`check_limits` + :func:`check_budget`'s."""
+    out = [c for score in scores.values() for c in _checks(score, flags, None)]
+    for mb in budget.methods if budget is not None else ():
+        score = scores[mb.method]
+        out += _checks(score, mb.limits, None)
+        for height, limits in sorted(mb.heights.items()):
+            sub = score.heights.get(float(height))
+            if sub is None:
+                out += [
+                    Check(method=mb.method, limit=n, threshold=v, measured=None, height_mm=height)
+                    for n, v in limits.items()
+                ]
+            else:
+                out += _checks(sub, limits, height)
     return out

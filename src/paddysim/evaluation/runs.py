@@ -44,13 +44,22 @@ from paddysim.trial.mcap_file import read_ground_truth, read_trial_metadata
 
 @dataclass(frozen=True, kw_only=True)
 class TrialFile:
-    """A trial recording with its ground truth."""
+    """A trial recording with its ground truth.
+
+    ``labelled``: the truth comes from a labels file (:mod:`paddysim.evaluation.labels`),
+    not from simulator metadata: the recording is read like ``paddysim detect`` reads it
+    (``fmt`` "auto", ``options``), and the measures that need the simulator's ground
+    truth (the stranding rule's time, the collision-force estimate) are left out.
+    """
 
     trial: str
     path: Path
     height_mm: float
     t_contact_s: float | None
     stranded: bool | None = None
+    labelled: bool = False
+    fmt: str = "mcap"
+    options: ReadOptions | None = None
 
 
 def trial_file(path: str | Path, trial: str | None = None) -> TrialFile:
@@ -212,12 +221,13 @@ def _score_one_trial(
     estimation: bool,
 ) -> tuple[dict[str, TrialScore], ForceQuality | None]:
     """Every run spec on one trial; ValueError (not PluginError) = unusable trace."""
-    trace = read_trace(tf.path, "mcap", ReadOptions())
+    trace = read_trace(tf.path, tf.fmt, tf.options or ReadOptions())
     truth = _TrialTruth(path=tf.path)
     risk = _risk_fn(profile, trace)
     t_now = _stranded_now(profile, trace)
     judged = t_now is not False
-    t_strand = truth.strand_time() if (risk is not None or judged) and tf.stranded else None
+    ground_truth = not tf.labelled and (risk is not None or judged) and tf.stranded
+    t_strand = truth.strand_time() if ground_truth else None
     common = {"motor_on_s": motor_on_time_s(trace.motor, trace.dt), "stranded": tf.stranded}
     out: dict[str, TrialScore] = {}
     first_result = None
@@ -251,7 +261,7 @@ def _score_one_trial(
             for key, s in out.items()
         }
     quality = None
-    if estimation:
+    if estimation and not tf.labelled:
         if first_result is None:
             first_result = detect(trace, method="paper", mode="offline", profile=profile)
         quality = _estimation(tf, truth, first_result)

@@ -255,6 +255,12 @@ def _sweep_record(spec: SweepSpec, plans: list[TrialPlan], trial_fn: Any, config
     }
 
 
+def sweep_record(spec: SweepSpec) -> dict:
+    """The sweep record (``sweep.json``, without the version) of ``spec`` run with the
+    default trial function: what its trials' results depend on, besides the code."""
+    return _sweep_record(spec, spec.plans(), simulate_trial, runner_config)
+
+
 def _check_same_sweep(path: Path, record: dict) -> None:
     try:
         old = json.loads(path.read_text(encoding="utf-8"))
