@@ -182,7 +182,10 @@ def _trial_files(inputs: list[Path]) -> list[Any]:
         if path.is_dir():
             manifest = path / "manifest.csv"
             if not manifest.is_file():
-                raise UsageError(f"{path}: no manifest.csv (not a sweep directory)")
+                raise UsageError(
+                    f"{path}: no manifest.csv (not a sweep directory; score other "
+                    "recordings with --labels)"
+                )
             try:
                 rows = read_manifest(manifest)
             except ManifestError as exc:

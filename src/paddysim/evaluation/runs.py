@@ -67,7 +67,10 @@ def trial_file(path: str | Path, trial: str | None = None) -> TrialFile:
     p = Path(path)
     meta = read_trial_metadata(p)
     if "summary" not in meta:
-        raise ValueError(f"{p}: no paddysim.trial metadata (not a simulated trial?)")
+        raise ValueError(
+            f"{p}: no paddysim.trial metadata (not a simulated trial?); score other "
+            "recordings with --labels"
+        )
     summary = meta["summary"]
     return TrialFile(
         trial=trial or p.stem,
