@@ -183,7 +183,7 @@ def test_write_mcap_holds_input_estimates_and_detections(mcap_file, tmp_path, fa
     assert {"/imu", "/motor/command", "/detector/a_x_hat", "/detector/beta_hat"} <= set(topics)
     dets = topics["/detector/detections"]
     assert len(dets) == 1
-    assert json.loads(dets[0][1].data)["t_collision_s"] == 7.0
+    assert dets[0][1].t_collision_s == 7.0 and dets[0][1].method == "paper"  # a typed message
     assert dets[0][0] == round(19.95 * 1e9)  # logged at the decision time
     assert topics["/detector/collision_time"][0][1].data == 7.0
     assert meta["detector.run"]["method"] == "paper"

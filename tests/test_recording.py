@@ -99,8 +99,11 @@ def test_trial_file_opens_and_every_message_decodes(trial_file, trial):
         "std_msgs/msg/Float64",
         "nav_msgs/msg/Odometry",
         "geometry_msgs/msg/WrenchStamped",
+        "tf2_msgs/msg/TFMessage",  # the 3-D view (issue 27 item 4)
+        "visualization_msgs/msg/MarkerArray",
     }
     m = trial.ground_truth.t.shape[0]
+    assert counts["/tf"] == m and counts["/tf_static"] == 1
     assert counts["/imu"] == trial.imu.n
     for topic in (
         "/ground_truth/odom",

@@ -166,6 +166,11 @@ def _scan(f: IO[bytes], size: int) -> tuple[McapExtent, str]:
     return extent, " and ".join(differing)
 
 
+def corrupt_error(name: str, exc: BaseException) -> ReadError:
+    """The one-line ReadError of a truncated or corrupt MCAP file ``name``."""
+    return _corrupt(name, exc)
+
+
 def _open_reader(stream: IO[bytes], path: Path) -> McapReader:
     """A reader of a verified file (:func:`verify_mcap`) that checks each chunk's CRC."""
     head = stream.read(len(MCAP_MAGIC))

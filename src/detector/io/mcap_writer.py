@@ -7,11 +7,19 @@ Topics (CDR, ``ros2msg`` schemas from :mod:`detector.io.ros2_msgs`, profile ros2
   (std_msgs/msg/Float64) from ``trace.motor``;
 - ``/detector/<name>`` (std_msgs/msg/Float64): every per-sample series of the result
   (``a_x_hat``, ``beta_hat``, ``accel_band_power``, ``beta_band_power``, ...);
-- ``/detector/detections`` (std_msgs/msg/String): one JSON object per detection,
-  ``{"t_collision_s", "t_decision_s", "strength", "method", "wavelet", "mode"}``,
-  logged at the decision time (offline: the last sample's time);
+- ``/detector/detections`` (``paddysim_msgs/msg/CollisionDetection``, its definition in
+  the file): one message per detection, header stamp = the collision time, fields
+  ``t_collision_s``, ``t_decision_s``, ``strength``, ``p_stranded``, ``t_risk_s`` (s from
+  the first sample, NaN when undefined), ``method``, ``wavelet``, ``mode``, logged at the
+  decision time (offline: the last sample's time);
 - ``/detector/collision_time`` (std_msgs/msg/Float64): the same detections' collision
   times, s from the first sample, logged at the decision time (plottable);
+- ``/detector/p_stranded`` (std_msgs/msg/Float64): each detection's probability of
+  stranding (the profile's risk model), logged when it was estimated;
+- ``/detector/stranded_now`` (std_msgs/msg/Float64): 0 / 1 at every sample, 1 from the
+  stranded-now time on (only for recordings the stranded-now rule judges);
+- with a ROS input (MCAP, rosbag2): every input topic and metadata record, copied as
+  they are, instead of the re-encoded ``/imu`` and ``/motor/command``;
 - metadata record ``detector.run``: method, wavelet, mode, source, t0_stamp_s, warnings.
 
 Log time = ``trace.t0_stamp_s`` + t (ns); times inside messages are s from the first
@@ -36,7 +44,7 @@ from scipy.spatial.transform import Rotation
 from detector.fileio import atomic_path
 from detector.io import ros2_msgs
 from detector.io.cdr_fixed import ENCODERS
-from detector.io.ros2_msgs import FLOAT64, STRING
+from detector.io.ros2_msgs import FLOAT64
 from detector.trace import ImuTrace
 
 #: Name of the metadata record describing the run.
@@ -67,6 +75,22 @@ class Ros2Record:
     topic: str
     schema: str
     message: dict[str, Any]
+
+
+@dataclass(frozen=True, kw_only=True)
+class RawRecord:
+    """One message copied as it is from an input recording: log and publish time (ns),
+    topic, its schema (name, encoding such as ``ros2msg``, text) and the encoded bytes in
+    ``message_encoding`` (e.g. ``cdr``)."""
+
+    ns: int
+    topic: str
+    schema: str
+    schema_encoding: str
+    schema_data: bytes
+    message_encoding: str
+    data: bytes
+    publish_ns: int | None = None
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -119,8 +143,10 @@ def write_ros2_mcap(
     records: list[Ros2Record],
     *,
     metadata: dict[str, dict[str, str]] | None = None,
+    raw: list[RawRecord] | None = None,
 ) -> None:
-    """Write ``records`` as a ROS 2 MCAP file (atomically), in log-time order.
+    """Write ``records`` (and the ``raw`` records copied from an input) as a ROS 2 MCAP
+    file (atomically), in log-time order.
 
     Schemas come from :data:`detector.io.ros2_msgs.DEFINITIONS`; messages are CDR
     (``mcap_ros2`` writer, profile ros2, zstd chunks); sequence numbers count per topic.
@@ -128,7 +154,8 @@ def write_ros2_mcap(
     ``offered_qos_profiles``: rosbag2's MCAP plugin treats it as optional and plays
     with its default QoS.
     """
-    ordered = sorted(records, key=lambda r: r.ns)  # stable: ties keep their order
+    # stable: ties keep their order (the encoded records before the copied ones)
+    ordered: list[Ros2Record | RawRecord] = sorted([*records, *(raw or [])], key=lambda r: r.ns)
     with atomic_path(out_path) as tmp, open(tmp, "wb") as f:
         # mcap_ros2's Writer, with the fixed-layout types encoded by detector.io.cdr_fixed
         # (the same bytes, a fraction of the time): same header, schema, channel and
@@ -146,7 +173,32 @@ def write_ros2_mcap(
         schemas: dict[str, tuple[int, Any]] = {}
         channels: dict[str, int] = {}
         sequence: dict[str, int] = {}
+        raw_schemas: dict[tuple[str, str, bytes], int] = {}
+        raw_channels: dict[tuple[str, int, str], int] = {}
         for r in ordered:
+            if isinstance(r, RawRecord):
+                skey = (r.schema, r.schema_encoding, r.schema_data)
+                if skey not in raw_schemas:
+                    raw_schemas[skey] = (
+                        writer.register_schema(r.schema, r.schema_encoding, r.schema_data)
+                        if r.schema
+                        else 0  # a schemaless channel
+                    )
+                ckey = (r.topic, raw_schemas[skey], r.message_encoding)
+                if ckey not in raw_channels:
+                    raw_channels[ckey] = writer.register_channel(
+                        topic=r.topic, message_encoding=r.message_encoding, schema_id=ckey[1]
+                    )
+                seq = sequence.get(r.topic, 0)
+                sequence[r.topic] = seq + 1
+                writer.add_message(
+                    channel_id=raw_channels[ckey],
+                    log_time=r.ns,
+                    publish_time=r.ns if r.publish_ns is None else r.publish_ns,
+                    sequence=seq,
+                    data=bytes(r.data),
+                )
+                continue
             if r.schema not in schemas:
                 text = ros2_msgs.DEFINITIONS[r.schema]
                 sid = writer.register_schema(r.schema, SchemaEncoding.ROS2, text.encode())
@@ -171,22 +223,19 @@ def write_ros2_mcap(
         writer.finish()
 
 
-def _detection_dict(det: Any, result: Any) -> dict[str, Any]:
-    return {
-        "t_collision_s": _maybe_float(det.t_collision_s),
-        "t_decision_s": _maybe_float(det.t_decision_s),
-        "strength": _maybe_float(det.strength),
-        "method": str(result.method),
-        "wavelet": str(result.wavelet),
-        "mode": str(result.mode),
-    }
-
-
 def _maybe_float(v: Any) -> float | None:
     if v is None:
         return None
     f = float(v)
     return f if np.isfinite(f) else None
+
+
+def _nan(v: float | None) -> float:
+    return float("nan") if v is None else float(v)
+
+
+#: Topics of the detector's outputs; an input's topics under this prefix are replaced.
+DETECTOR_PREFIX = "/detector/"
 
 
 def write_detection_mcap(
@@ -195,43 +244,61 @@ def write_detection_mcap(
     result: Any,
     *,
     source: str | None = None,
+    inputs: list[RawRecord] | None = None,
+    input_metadata: dict[str, dict[str, str]] | None = None,
+    risks: list[Any] | None = None,
+    t_stranded_s: float | bool | None = False,
 ) -> None:
     """Write ``trace`` and a ``detector.pipeline.DetectionResult`` to ``out_path`` (atomic).
 
     ``result`` needs ``method``, ``wavelet``, ``mode``, ``detections`` (each with
     ``t_collision_s``, ``t_decision_s``, ``strength``; s from the first sample),
     ``series`` (dict of arrays with a time key ``"t"``, s) and ``warnings``.
+    ``inputs``: the input recording's messages (:mod:`detector.io.passthrough`), copied
+    as they are (but for topics under ``/detector/``) instead of re-encoding the trace
+    on ``/imu`` and ``/motor/command``; ``input_metadata`` its metadata records (kept but
+    ``detector.run``).  ``risks``: one risk estimate per detection (``p_stranded``,
+    ``t_risk_s``; None entries or list: no risk model).  ``t_stranded_s``: the
+    stranded-now time (s; None: never; False: not judged, no topic).
     """
     series = dict(getattr(result, "series", {}) or {})
     t_series = np.asarray(series.pop("t", trace.t), dtype=float)
     t_end = float(trace.t[-1]) if trace.n else 0.0
     base = trace.t0_stamp_s
-    records = imu_records(trace)
-    if trace.motor is not None:
-        for k in range(trace.n):
-            msg = {"data": float(trace.motor[k])}
-            ns = stamp_ns(base + float(trace.t[k]))
-            records.append(Ros2Record(ns=ns, topic="/motor/command", schema=FLOAT64, message=msg))
+    records: list[Ros2Record] = []
+    if inputs is None:
+        records += imu_records(trace)
+        if trace.motor is not None:
+            for k in range(trace.n):
+                msg = {"data": float(trace.motor[k])}
+                ns = stamp_ns(base + float(trace.t[k]))
+                records.append(
+                    Ros2Record(ns=ns, topic="/motor/command", schema=FLOAT64, message=msg)
+                )
     for name, values in sorted(series.items()):
         arr = np.asarray(values, dtype=float)
         if arr.ndim != 1 or arr.shape != t_series.shape:
             continue  # only per-sample scalar series become topics
-        topic = f"/detector/{name}"
+        topic = f"{DETECTOR_PREFIX}{name}"
         for t, v in zip(t_series, arr, strict=True):
             ns = stamp_ns(base + float(t))
             records.append(
                 Ros2Record(ns=ns, topic=topic, schema=FLOAT64, message={"data": float(v)})
             )
-    for det in result.detections:
-        d = _detection_dict(det, result)
-        t_dec = d["t_decision_s"] if d["t_decision_s"] is not None else t_end
-        ns = stamp_ns(base + t_dec)
-        msg = {"data": json.dumps(d)}
-        records.append(Ros2Record(ns=ns, topic="/detector/detections", schema=STRING, message=msg))
-        if d["t_collision_s"] is not None:
-            msg = {"data": d["t_collision_s"]}
+    risk_list = list(risks or [None] * len(result.detections))
+    for det, risk in zip(result.detections, risk_list, strict=True):
+        records += _detection_records(det, risk, result, base, t_end)
+    if t_stranded_s is not False:
+        t_now = _maybe_float(t_stranded_s)
+        for t in trace.t:
+            stuck = t_now is not None and float(t) >= t_now
             records.append(
-                Ros2Record(ns=ns, topic="/detector/collision_time", schema=FLOAT64, message=msg)
+                Ros2Record(
+                    ns=stamp_ns(base + float(t)),
+                    topic=f"{DETECTOR_PREFIX}stranded_now",
+                    schema=FLOAT64,
+                    message={"data": 1.0 if stuck else 0.0},
+                )
             )
     metadata = {
         "method": str(result.method),
@@ -241,4 +308,55 @@ def write_detection_mcap(
         "t0_stamp_s": repr(float(trace.t0_stamp_s)),
         "warnings": json.dumps(list(getattr(result, "warnings", ()))),
     }
-    write_ros2_mcap(out_path, records, metadata={RUN_METADATA: metadata})
+    kept = [r for r in (inputs or []) if not r.topic.startswith(DETECTOR_PREFIX)]
+    all_metadata = {k: v for k, v in (input_metadata or {}).items() if k != RUN_METADATA}
+    all_metadata[RUN_METADATA] = metadata
+    write_ros2_mcap(out_path, records, metadata=all_metadata, raw=kept)
+
+
+def _detection_records(
+    det: Any, risk: Any, result: Any, base: float, t_end: float
+) -> list[Ros2Record]:
+    """A detection as a typed message (``/detector/detections``, at its decision time, header
+    stamp = the collision time), its collision time and its p_stranded (at ``t_risk_s``)."""
+    t_c = _maybe_float(det.t_collision_s)
+    t_dec = _maybe_float(getattr(det, "t_decision_s", None))
+    p = None if risk is None else _maybe_float(getattr(risk, "p_stranded", None))
+    t_risk = None if risk is None else _maybe_float(getattr(risk, "t_risk_s", None))
+    ns = stamp_ns(base + (t_dec if t_dec is not None else t_end))
+    msg = {
+        "header": {"stamp": ros_time(base + (t_c or 0.0)), "frame_id": "base_link"},
+        "t_collision_s": _nan(t_c),
+        "t_decision_s": _nan(t_dec),
+        "strength": _nan(_maybe_float(getattr(det, "strength", None))),
+        "p_stranded": _nan(p),
+        "t_risk_s": _nan(t_risk),
+        "method": str(result.method),
+        "wavelet": str(result.wavelet),
+        "mode": str(result.mode),
+    }
+    out = [
+        Ros2Record(
+            ns=ns,
+            topic=f"{DETECTOR_PREFIX}detections",
+            schema=ros2_msgs.COLLISION_DETECTION,
+            message=msg,
+        )
+    ]
+    if t_c is not None:
+        out.append(
+            Ros2Record(
+                ns=ns,
+                topic=f"{DETECTOR_PREFIX}collision_time",
+                schema=FLOAT64,
+                message={"data": t_c},
+            )
+        )
+    if p is not None:
+        at = stamp_ns(base + (t_risk if t_risk is not None else t_end))
+        out.append(
+            Ros2Record(
+                ns=at, topic=f"{DETECTOR_PREFIX}p_stranded", schema=FLOAT64, message={"data": p}
+            )
+        )
+    return out

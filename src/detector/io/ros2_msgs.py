@@ -53,6 +53,51 @@ _MSG: dict[str, str] = {
         "float64[] velocity\n"
         "float64[] effort\n"
     ),
+    "builtin_interfaces/msg/Duration": "int32 sec\nuint32 nanosec\n",
+    "std_msgs/msg/ColorRGBA": "float32 r\nfloat32 g\nfloat32 b\nfloat32 a\n",
+    "geometry_msgs/msg/Transform": "Vector3 translation\nQuaternion rotation\n",
+    "geometry_msgs/msg/TransformStamped": (
+        "std_msgs/Header header\nstring child_frame_id\nTransform transform\n"
+    ),
+    "tf2_msgs/msg/TFMessage": "geometry_msgs/TransformStamped[] transforms\n",
+    "sensor_msgs/msg/CompressedImage": "std_msgs/Header header\nstring format\nuint8[] data\n",
+    "visualization_msgs/msg/UVCoordinate": "float32 u\nfloat32 v\n",
+    "visualization_msgs/msg/MeshFile": "string filename\nuint8[] data\n",
+    # the Humble layout (ros2/common_interfaces visualization_msgs/msg/Marker.msg)
+    "visualization_msgs/msg/Marker": (
+        "std_msgs/Header header\n"
+        "string ns\n"
+        "int32 id\n"
+        "int32 type\n"
+        "int32 action\n"
+        "geometry_msgs/Pose pose\n"
+        "geometry_msgs/Vector3 scale\n"
+        "std_msgs/ColorRGBA color\n"
+        "builtin_interfaces/Duration lifetime\n"
+        "bool frame_locked\n"
+        "geometry_msgs/Point[] points\n"
+        "std_msgs/ColorRGBA[] colors\n"
+        "string texture_resource\n"
+        "sensor_msgs/CompressedImage texture\n"
+        "UVCoordinate[] uv_coordinates\n"
+        "string text\n"
+        "string mesh_resource\n"
+        "MeshFile mesh_file\n"
+        "bool mesh_use_embedded_materials\n"
+    ),
+    "visualization_msgs/msg/MarkerArray": "Marker[] markers\n",
+    # paddysim's own: one collision detection (detector.io.mcap_writer, --write-mcap)
+    "paddysim_msgs/msg/CollisionDetection": (
+        "std_msgs/Header header\n"
+        "float64 t_collision_s\n"
+        "float64 t_decision_s\n"
+        "float64 strength\n"
+        "float64 p_stranded\n"
+        "float64 t_risk_s\n"
+        "string method\n"
+        "string wavelet\n"
+        "string mode\n"
+    ),
 }
 
 #: Dependencies of each type, in the order they are appended (depth-first).
@@ -77,6 +122,22 @@ _DEPS: dict[str, tuple[str, ...]] = {
         "geometry_msgs/msg/TwistWithCovariance",
     ),
     "sensor_msgs/msg/JointState": ("std_msgs/msg/Header",),
+    "geometry_msgs/msg/Transform": ("geometry_msgs/msg/Vector3", "geometry_msgs/msg/Quaternion"),
+    "geometry_msgs/msg/TransformStamped": ("std_msgs/msg/Header", "geometry_msgs/msg/Transform"),
+    "tf2_msgs/msg/TFMessage": ("geometry_msgs/msg/TransformStamped",),
+    "sensor_msgs/msg/CompressedImage": ("std_msgs/msg/Header",),
+    "visualization_msgs/msg/Marker": (
+        "std_msgs/msg/Header",
+        "geometry_msgs/msg/Pose",
+        "geometry_msgs/msg/Vector3",
+        "std_msgs/msg/ColorRGBA",
+        "builtin_interfaces/msg/Duration",
+        "sensor_msgs/msg/CompressedImage",
+        "visualization_msgs/msg/UVCoordinate",
+        "visualization_msgs/msg/MeshFile",
+    ),
+    "visualization_msgs/msg/MarkerArray": ("visualization_msgs/msg/Marker",),
+    "paddysim_msgs/msg/CollisionDetection": ("std_msgs/msg/Header",),
 }
 
 
@@ -115,6 +176,10 @@ FLOAT64_MULTI_ARRAY = "std_msgs/msg/Float64MultiArray"
 ODOMETRY = "nav_msgs/msg/Odometry"
 WRENCH_STAMPED = "geometry_msgs/msg/WrenchStamped"
 JOINT_STATE = "sensor_msgs/msg/JointState"
+TF_MESSAGE = "tf2_msgs/msg/TFMessage"
+MARKER = "visualization_msgs/msg/Marker"
+MARKER_ARRAY = "visualization_msgs/msg/MarkerArray"
+COLLISION_DETECTION = "paddysim_msgs/msg/CollisionDetection"
 
 #: Schema names under which other tools store an IMU message (rosbag2 uses the first).
 IMU_SCHEMA_NAMES = ("sensor_msgs/msg/Imu", "sensor_msgs/Imu")

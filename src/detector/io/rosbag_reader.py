@@ -46,12 +46,14 @@ def is_rosbag2(path: str | os.PathLike[str]) -> bool:
         return False
 
 
-def _one_line(exc: BaseException) -> str:
+def one_line(exc: BaseException) -> str:
+    """An exception as one short line (its type and first 200 characters)."""
     text = " ".join(str(exc).split())[:200]
     return f"{type(exc).__name__}: {text}" if text else type(exc).__name__
 
 
-def _any_reader(p: Path) -> Any:
+def open_any_reader(p: Path) -> Any:
+    """An (unopened) ``rosbags`` AnyReader of bag ``p`` (ReadError, one line)."""
     try:
         from rosbags.highlevel import AnyReader
         from rosbags.typesys import Stores, get_typestore
@@ -65,7 +67,7 @@ def _any_reader(p: Path) -> Any:
     try:
         return AnyReader([p], default_typestore=get_typestore(Stores.ROS2_HUMBLE))
     except Exception as exc:  # the library's own errors, missing files
-        raise ReadError(f"{p.name}: cannot open the rosbag2 recording ({_one_line(exc)})") from None
+        raise ReadError(f"{p.name}: cannot open the rosbag2 recording ({one_line(exc)})") from None
 
 
 def rosbag_channels(reader: Any) -> list[ChannelInfo]:
@@ -89,7 +91,7 @@ def _messages(reader: Any, topics: list[str], name: str) -> Any:
         raise
     except Exception as exc:  # a truncated split file, a message that does not decode
         raise ReadError(
-            f"{name}: topic {topic}: truncated or corrupt rosbag2 data ({_one_line(exc)})"
+            f"{name}: topic {topic}: truncated or corrupt rosbag2 data ({one_line(exc)})"
         ) from None
 
 
@@ -117,11 +119,11 @@ def read_rosbag2(
     name = p.name
     if not p.exists():
         raise ReadError(f"no such file or directory: {p}")
-    reader = _any_reader(p)
+    reader = open_any_reader(p)
     try:
         reader.open()
     except Exception as exc:
-        raise ReadError(f"{name}: cannot open the rosbag2 recording ({_one_line(exc)})") from None
+        raise ReadError(f"{name}: cannot open the rosbag2 recording ({one_line(exc)})") from None
     try:
         choice = ros_topics.choose_topics(
             rosbag_channels(reader),

@@ -268,15 +268,13 @@ def run(args: argparse.Namespace) -> int:
     except ValueError as exc:  # the pipeline's contract: ValueError = unusable input
         raise UsageError(f"detector: {exc}") from None
     warnings = [*trace.meta.get("warnings", []), *result.warnings]
+    online = args.mode == "online"
+    risks = _risks(args.loaded_profile, trace, result.detections) if online else []
     if mcap_out is not None:
-        from detector.io.mcap_writer import write_detection_mcap
-
-        write_detection_mcap(mcap_out, trace, result, source=str(args.file))
+        _write_mcap(args, trace, result, mcap_out)
     t_contact_s = _true_contact(trace)
     if plot_out is not None:
         _plot(pipe, result, trace, plot_out, t_contact_s)
-    online = args.mode == "online"
-    risks = _risks(args.loaded_profile, trace, result.detections) if online else []
     detections = [
         detection_dict(d, r, online=online)
         for d, r in zip(result.detections, risks or [None] * len(result.detections), strict=True)
@@ -291,6 +289,30 @@ def run(args: argparse.Namespace) -> int:
         stranded_line = _describe_stranded(trace, t_stranded) if online else None
         _print_human(args, trace, detections, warnings, t_contact_s, stranded_line)
     return 0
+
+
+def _write_mcap(args: argparse.Namespace, trace: ImuTrace, result: Any, out: Path) -> None:
+    """``--write-mcap``: the input's topics (ROS inputs), the estimates, each detection with
+    its p_stranded (the profile's risk model, in either mode) and the stranded-now output."""
+    from detector.io.mcap_writer import write_detection_mcap
+    from detector.io.passthrough import input_records
+
+    try:
+        inputs, metadata = input_records(args.file, str(trace.meta.get("format", "")))
+    except ReadError as exc:
+        raise UsageError(str(exc)) from None
+    profile = args.loaded_profile
+    judged = getattr(profile, "stranded", None) is not None and trace.wheels is not None
+    write_detection_mcap(
+        out,
+        trace,
+        result,
+        source=str(args.file),
+        inputs=inputs,
+        input_metadata=metadata,
+        risks=_risks(profile, trace, result.detections) or None,
+        t_stranded_s=_stranded(profile, trace) if judged else False,
+    )
 
 
 def _stranded(profile: Any, trace: ImuTrace) -> float | None:

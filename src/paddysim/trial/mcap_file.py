@@ -19,7 +19,14 @@ topic                           type                           content
 ``/ground_truth/wheel_load/left``  geometry_msgs/msg/WrenchStamped normal load in force.z
 ``/ground_truth/wheel_load/right`` geometry_msgs/msg/WrenchStamped normal load in force.z
 ``/ground_truth/ridge_normal``  std_msgs/msg/Float64           sum of normal forces, N
+``/tf_static``                  tf2_msgs/msg/TFMessage         ``base_link`` -> ``imu_link``
+``/tf``                         tf2_msgs/msg/TFMessage         ``world`` -> ``base_link``
+``/scene/markers``              visualization_msgs/MarkerArray ridge and water, ``world``
+``/robot/markers``              visualization_msgs/MarkerArray the robot, ``base_link``
 =============================== ============================== ==========================
+
+The last four are the 3-D view (:mod:`paddysim.trial.scene_view`; Foxglove's layout in
+``docs/foxglove/``); they add topics and change none of the others.
 
 Time: header stamp = log time = ``imu.t0_stamp_s`` + trial time (simulated trials start
 at stamp 0).  Torques in the wrenches are not recorded (zero).  See ``docs/formats.md``.
@@ -180,6 +187,17 @@ def _ground_truth_records(gt: GroundTruthSeries, t0: float) -> Iterator[Ros2Reco
         )
 
 
+def _view_records(result: TrialResult) -> list[Ros2Record]:
+    """The 3-D view's transforms and markers (:mod:`paddysim.trial.scene_view`)."""
+    from paddysim.trial.scene_view import view_records
+
+    gt = result.ground_truth
+    height_mm = result.summary.height_mm
+    height_m = float(height_mm) * 1e-3 if math.isfinite(float(height_mm)) else 0.0
+    params = result.parameters if isinstance(result.parameters, dict) else {}
+    return list(view_records(result.imu.t0_stamp_s, gt.t, gt.pos, gt.quat, params, height_m))
+
+
 def trial_metadata(result: TrialResult) -> dict[str, str]:
     """The ``paddysim.trial`` metadata record (string keys and values)."""
     summary = result.summary
@@ -216,6 +234,7 @@ def write_trial_mcap(path: str | os.PathLike[str], result: TrialResult) -> None:
         *_motor_records(imu, gt),
         *joint_state_records(imu),
         *_ground_truth_records(gt, imu.t0_stamp_s),
+        *_view_records(result),
     ]
     write_ros2_mcap(path, records, metadata={TRIAL_METADATA: metadata})
 
