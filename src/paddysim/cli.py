@@ -16,7 +16,7 @@ from paddysim import __version__
 from paddysim.errors import UsageError
 
 #: Subcommand modules, in the order ``paddysim --help`` lists them.
-COMMANDS = ("simulate", "sweep", "detect", "score", "replicate")
+COMMANDS = ("simulate", "sweep", "detect", "score", "fit-profile", "replicate")
 
 
 class _Parser(argparse.ArgumentParser):
@@ -32,7 +32,7 @@ def build_parser() -> argparse.ArgumentParser:
     parser.add_argument("--version", action="version", version=f"paddysim {__version__}")
     sub = parser.add_subparsers(dest="command", required=True, parser_class=_Parser)
     for name in COMMANDS:
-        importlib.import_module(f"paddysim.commands.{name}").add_parser(sub)
+        importlib.import_module(f"paddysim.commands.{name.replace('-', '_')}").add_parser(sub)
     return parser
 
 

@@ -44,6 +44,7 @@ from detector.model import ModelParams
 from detector.paper_filter import PaperFilter, legacy_paper_filter
 from detector.profiles.validate import ProfileError, build, check_value
 from detector.risk import RiskModel
+from detector.sensor_correction import SensorCorrection
 from detector.speed_ekf import SpeedAidParams
 from detector.stranded import StrandedParams
 from detector.wavelets import WAVELET_NAMES
@@ -75,6 +76,8 @@ class Profile:
         stranded: the stranded-now rule (:mod:`detector.stranded`), or None.
         speed_aid: the speed-aided EKF's wheel-speed row (:mod:`detector.speed_ekf`), or
             None (docs/detector.md).
+        sensor: a fitted levelling rotation and gyro bias applied to every trace before
+            detection (:mod:`detector.sensor_correction`, ``paddysim fit-profile``), or None.
         provenance: how the values were obtained (free-form, JSON).
     """
 
@@ -95,6 +98,7 @@ class Profile:
     risk_wheels: RiskModel | None = None
     stranded: StrandedParams | None = None
     speed_aid: SpeedAidParams | None = None
+    sensor: SensorCorrection | None = None
     provenance: dict[str, Any] = field(default_factory=dict)
 
     def risk_model(self, has_wheels: bool) -> RiskModel | None:
@@ -126,6 +130,7 @@ OPTIONAL_SECTIONS: dict[str, type] = {
     "risk_wheels": RiskModel,
     "stranded": StrandedParams,
     "speed_aid": SpeedAidParams,
+    "sensor": SensorCorrection,
 }
 PROFILE_KEYS = (
     "name",
@@ -242,7 +247,7 @@ def profile_to_dict(profile: Profile) -> dict[str, Any]:
         "risk": profile.risk.to_dict() if profile.risk is not None else None,
         **{
             key: getattr(profile, key).to_dict()
-            for key in ("risk_wheels", "stranded", "speed_aid")
+            for key in ("risk_wheels", "stranded", "speed_aid", "sensor")
             if getattr(profile, key) is not None
         },
         "provenance": profile.provenance,

@@ -43,6 +43,7 @@ from detector import pipeline
 from detector.fileio import atomic_path
 from detector.io import FORMATS, ReadError, ReadOptions, parse_mount, read_trace
 from detector.sensor import IMU_RATE_HZ
+from detector.sensor_correction import corrected
 from detector.trace import ImuTrace
 from detector.wavelets import DEFAULT_WAVELET, WAVELET_NAMES
 from paddysim.commands._bounds import MAX_RATE_HZ, MIN_RATE_HZ, bounded_int
@@ -253,6 +254,7 @@ def run(args: argparse.Namespace) -> int:
         trace = read_trace(args.file, args.format, options)
     except ReadError as exc:
         raise UsageError(str(exc)) from None
+    trace = corrected(trace, args.loaded_profile)  # a fitted profile's sensor correction
 
     from detector import pipeline as pipe  # (tests swap in a stand-in)
 
@@ -466,6 +468,8 @@ def _run_serial(args: argparse.Namespace, options: ReadOptions, mcap_out: Path |
     except ReadError as exc:
         raise UsageError(str(exc)) from None
     warnings: list[str] = []
+    if getattr(args.loaded_profile, "sensor", None) is not None:
+        _warn(args, warnings, "the profile's sensor correction is not applied to live streams")
     if options.motor_on_s is None and options.motor_off_s is None:
         _warn(
             args, warnings, "live input without --motor-on/--motor-off: motor assumed on (u_m = 1)"

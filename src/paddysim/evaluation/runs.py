@@ -23,6 +23,7 @@ from detector.decision import Detection, run_online
 from detector.io import ReadOptions, read_trace
 from detector.pipeline import CLOCK_METHOD, detect, make_detector
 from detector.profiles import Profile
+from detector.sensor_correction import corrected
 from detector.trace import MOTOR_ON_LEVEL
 from detector.wavelets import DEFAULT_WAVELET
 from paddysim.evaluation.force_quality import ForceQuality, force_quality, robot_mass_kg
@@ -224,7 +225,7 @@ def _score_one_trial(
     estimation: bool,
 ) -> tuple[dict[str, TrialScore], ForceQuality | None]:
     """Every run spec on one trial; ValueError (not PluginError) = unusable trace."""
-    trace = read_trace(tf.path, tf.fmt, tf.options or ReadOptions())
+    trace = corrected(read_trace(tf.path, tf.fmt, tf.options or ReadOptions()), profile)
     truth = _TrialTruth(path=tf.path)
     risk = _risk_fn(profile, trace)
     t_now = _stranded_now(profile, trace)
