@@ -140,3 +140,53 @@ def write_bag(
                 )
                 w.write(wheel_conn, ns, TYPESTORE.serialize_cdr(js, "sensor_msgs/msg/JointState"))
     return out
+
+
+def write_split_bag(out: Path, trace: ImuTrace, *, storage: str = "sqlite3") -> Path:
+    """``trace`` as a rosbag2 directory of two storage files (as ``ros2 bag record
+    --max-bag-duration`` splits one): the first half and the second half of the samples,
+    one ``metadata.yaml`` listing both."""
+    import dataclasses
+
+    import yaml
+
+    half = trace.n // 2
+    first = write_bag(out.parent / f"{out.name}_a", trace.head(half), storage=storage)
+    rest = dataclasses.replace(
+        trace,
+        t=trace.t[half:],
+        accel=trace.accel[half:],
+        gyro=trace.gyro[half:],
+        angles=None if trace.angles is None else trace.angles[half:],
+        motor=None if trace.motor is None else trace.motor[half:],
+        wheels=None,
+    )
+    second = write_bag(out.parent / f"{out.name}_b", rest, storage=storage)
+    out.mkdir()
+    meta_a = yaml.safe_load((first / "metadata.yaml").read_text())["rosbag2_bagfile_information"]
+    meta_b = yaml.safe_load((second / "metadata.yaml").read_text())["rosbag2_bagfile_information"]
+    suffix = ".db3" if storage == "sqlite3" else ".mcap"
+    names = [f"{out.name}_{k}{suffix}" for k in range(2)]
+    for src, name in zip((first, second), names, strict=True):
+        next(src.glob(f"*{suffix}")).rename(out / name)
+    files = []
+    for meta, name in zip((meta_a, meta_b), names, strict=True):
+        entry = dict(meta["files"][0])
+        entry["path"] = name
+        files.append(entry)
+    merged = dict(meta_a)
+    merged["relative_file_paths"] = names
+    merged["files"] = files
+    merged["message_count"] = meta_a["message_count"] + meta_b["message_count"]
+    end = meta_b["starting_time"]["nanoseconds_since_epoch"] + meta_b["duration"]["nanoseconds"]
+    merged["duration"] = {"nanoseconds": end - meta_a["starting_time"]["nanoseconds_since_epoch"]}
+    counts = {
+        t["topic_metadata"]["name"]: t["message_count"] for t in meta_b["topics_with_message_count"]
+    }
+    merged["topics_with_message_count"] = [
+        {**t, "message_count": t["message_count"] + counts.get(t["topic_metadata"]["name"], 0)}
+        for t in meta_a["topics_with_message_count"]
+    ]
+    text = yaml.safe_dump({"rosbag2_bagfile_information": merged}, sort_keys=False)
+    (out / "metadata.yaml").write_text(text)
+    return out

@@ -10,7 +10,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from _bags import EPOCH_NS, write_bag
+from _bags import EPOCH_NS, write_bag, write_split_bag
 from detector.io import ReadError, ReadOptions, read_trace
 from detector.trace import MOTOR_ON_LEVEL
 from paddysim.cli import main
@@ -229,3 +229,21 @@ def test_bag_without_imu_messages_names_the_topic(tmp_path, sim_trace) -> None:
     bag = write_bag(tmp_path / "quiet", empty, command=None)
     with pytest.raises(ReadError, match=r"quiet.*/imu/data"):
         read_trace(bag)
+
+
+@pytest.mark.parametrize("storage", ["sqlite3", "mcap"])
+def test_a_split_bag_reads_as_one_recording(tmp_path, sim_trace, storage) -> None:
+    """Two storage files listed in one metadata.yaml (ros2 bag record's splitting)."""
+    split = write_split_bag(tmp_path / "split", sim_trace, storage=storage)
+    assert len(list(split.glob("*.db3" if storage == "sqlite3" else "*.mcap"))) == 2
+    whole = read_trace(write_bag(tmp_path / "whole", sim_trace, storage=storage))
+    got = read_trace(split)
+    assert got.n == whole.n == sim_trace.n
+    np.testing.assert_array_equal(got.accel, whole.accel)
+    np.testing.assert_array_equal(got.motor, whole.motor)
+
+
+def test_a_split_bag_missing_a_file_names_it(tmp_path, capsys, sim_trace) -> None:
+    split = write_split_bag(tmp_path / "split", sim_trace)
+    (split / "split_1.db3").unlink()
+    _one_line_error(capsys, ["detect", str(split)], "split")
