@@ -2,18 +2,27 @@
 
 Each module in :mod:`paddysim.commands` exposes ``add_parser(subparsers)`` (registers
 its subcommand and sets ``func`` to a ``run(args) -> int``).  Exit codes: 0 success,
-1 internal error, 2 bad input or usage (one line on stderr, never a traceback).
+1 internal error (or, for ``score``, a limit missed), 2 bad input, usage or an
+operating-system error (disk full, permission, name too long: one line naming the file,
+never a traceback).
 """
 
 from __future__ import annotations
 
 import argparse
 import importlib
+import os
 import sys
 
 from detector.io.checks import printable
 from paddysim import __version__
 from paddysim.errors import UsageError
+
+#: What ``paddysim --help`` opens with.
+DESCRIPTION = (
+    "Simulate a small paddy-field robot driving into soft ridges (MuJoCo), detect its "
+    "collisions from IMU recordings, and score detectors against the true contact times."
+)
 
 #: Subcommand modules, in the order ``paddysim --help`` lists them.
 COMMANDS = ("simulate", "sweep", "detect", "score", "replicate")
@@ -28,12 +37,23 @@ class _Parser(argparse.ArgumentParser):
 
 def build_parser() -> argparse.ArgumentParser:
     """Return the top-level parser with every available subcommand registered."""
-    parser = _Parser(prog="paddysim", description=__doc__.splitlines()[0])
+    parser = _Parser(prog="paddysim", description=DESCRIPTION)
     parser.add_argument("--version", action="version", version=f"paddysim {__version__}")
     sub = parser.add_subparsers(dest="command", required=True, parser_class=_Parser)
     for name in COMMANDS:
         importlib.import_module(f"paddysim.commands.{name}").add_parser(sub)
     return parser
+
+
+def os_error_line(exc: OSError) -> str:
+    """``exc`` as one line naming its file(s): ``FILE: why`` (``SRC -> DST: why``)."""
+    why = exc.strerror or " ".join(str(exc).split()) or type(exc).__name__
+    if exc.filename is None:
+        return f"{why} ({type(exc).__name__})"
+    names = os.fsdecode(exc.filename)
+    if exc.filename2 is not None:
+        names += f" -> {os.fsdecode(exc.filename2)}"
+    return f"{names}: {why}"
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -47,6 +67,15 @@ def main(argv: list[str] | None = None) -> int:
         return int(args.func(args))
     except UsageError as exc:  # messages may quote a file's bytes: escape control characters
         print(f"paddysim: error: {printable(str(exc))}", file=sys.stderr)
+        return 2
+    except OSError as exc:  # disk full, name too long, permission...: the file and why
+        print(f"paddysim: error: {printable(os_error_line(exc))}", file=sys.stderr)
+        return 2
+    except MemoryError:
+        print(
+            "paddysim: error: out of memory (the input is too long for this machine)",
+            file=sys.stderr,
+        )
         return 2
     except KeyboardInterrupt:
         print("paddysim: interrupted", file=sys.stderr)

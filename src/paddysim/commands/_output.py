@@ -7,22 +7,32 @@ import tempfile
 from collections.abc import Iterable
 from pathlib import Path
 
+from detector.fileio import NotARegularFile, check_name_length, output_target
 from paddysim.errors import UsageError
 
 
 def check_output(path: str | Path, option: str, suffix: str | None = None) -> Path:
     """Return ``path`` as a Path if a file can be written there; else raise UsageError.
 
-    Checks, in order: the name ends in ``suffix`` (when given), it is not a directory, its
-    directory exists, and a file can really be created there (a probe: ``os.access`` says
-    yes to root even on read-only mounts).  Nothing is left behind.
+    Checks, in order: the name ends in ``suffix`` (when given), it is not a directory,
+    device, FIFO or socket (itself or through a symbolic link: a link is written through
+    to its target), the name fits the file-name limit, its directory exists, and a file
+    can really be created there (a probe: ``os.access`` says yes to root even on
+    read-only mounts).  Nothing is left behind.
     """
     out = Path(path)
     if suffix is not None and out.suffix.lower() != suffix:
         raise UsageError(f"{option} {path}: the file name must end in {suffix}")
     if out.is_dir():
         raise UsageError(f"{option} {path} is a directory; give a file name")
-    parent = out.parent if str(out.parent) else Path(".")
+    try:
+        target = output_target(out)
+        check_name_length(target)
+    except NotARegularFile as exc:
+        raise UsageError(f"{option} {path} {exc.strerror}") from None
+    except OSError as exc:
+        raise UsageError(f"{option} {path}: {exc.strerror}") from None
+    parent = target.parent if str(target.parent) else Path(".")
     if not parent.is_dir():
         raise UsageError(f"{option} {path}: directory {parent} does not exist")
     try:
