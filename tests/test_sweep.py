@@ -77,8 +77,9 @@ def slow_fake_trial(config: TrialPlan, seed: int, path: Path) -> TrialSummary:
 
 
 def flaky_fake_trial(config: TrialPlan, seed: int, path: Path) -> TrialSummary:
-    """Raises when ``DIR/crash-<id>`` exists, reports failure when ``DIR/fail-<id>`` does."""
-    out_dir = path.parent.parent
+    """Raises when ``crash-<id>`` exists beside the sweep directory, reports failure when
+    ``fail-<id>`` does (beside it: a sweep refuses a non-empty directory without a sweep)."""
+    out_dir = path.parent.parent.parent
     if (out_dir / f"crash-{config.trial_id}").exists():
         raise RuntimeError(f"worker crash in {config.trial_id}\nwith a second line")
     if (out_dir / f"fail-{config.trial_id}").exists():
@@ -165,9 +166,8 @@ def test_small_sweep_in_parallel_writes_complete_manifest(tmp_path: Path) -> Non
 
 def test_failures_are_recorded_and_retried(tmp_path: Path) -> None:
     out = tmp_path / "s"
-    out.mkdir()
-    (out / "crash-h000_t02").touch()
-    (out / "fail-h050_t01").touch()
+    (tmp_path / "crash-h000_t02").touch()
+    (tmp_path / "fail-h050_t01").touch()
     first = run_sweep(SMALL, out, workers=2, trial_fn=flaky_fake_trial, progress=False)
     status = {r.trial_id: r.summary for r in first.rows}
     assert first.failed == 2 and len(first.rows) == 4
@@ -177,8 +177,8 @@ def test_failures_are_recorded_and_retried(tmp_path: Path) -> None:
     assert status["h000_t01"].status == status["h050_t02"].status == "ok"
     done = out / "trials" / "h000_t01.mcap"
     stat = done.stat()
-    (out / "crash-h000_t02").unlink()
-    (out / "fail-h050_t01").unlink()
+    (tmp_path / "crash-h000_t02").unlink()
+    (tmp_path / "fail-h050_t01").unlink()
     second = run_sweep(SMALL, out, workers=2, trial_fn=flaky_fake_trial, progress=False)
     assert (second.ran, second.skipped, second.failed) == (2, 2, 0)
     assert done.stat().st_mtime_ns == stat.st_mtime_ns and done.stat().st_ino == stat.st_ino

@@ -34,11 +34,10 @@ def part_prefix(name: str) -> str:
 def is_part_of(entry_name: str, target_name: str) -> bool:
     """``entry_name`` is a temporary file :func:`atomic_path` made for ``target_name``."""
     prefix = part_prefix(target_name)
-    return (
-        entry_name.startswith(prefix)
-        and entry_name.endswith(PART_SUFFIX)
-        and len(entry_name) == len(prefix) + 8 + len(PART_SUFFIX)
-    )
+    if not (entry_name.startswith(prefix) and entry_name.endswith(PART_SUFFIX)):
+        return False
+    middle = entry_name[len(prefix) : len(entry_name) - len(PART_SUFFIX)]
+    return bool(middle) and all(c.isalnum() or c == "_" for c in middle)  # mkstemp's letters
 
 
 def output_target(path: str | os.PathLike[str]) -> Path:

@@ -12,8 +12,14 @@ Layout of a sweep directory ``DIR``:
 Resuming: a trial is skipped when its manifest row says ``ok`` and its file is complete
 (it opens, passes the MCAP CRC checks and holds the trial's full length:
 :func:`file_is_complete`); any other trial (missing, failed, file gone, truncated or
-corrupt) is run again.  Stale ``*.part`` files of an
-interrupted run are removed on start.  Killing a sweep loses only the trials in flight.
+corrupt) is run again.  The stale temporary files of an interrupted run (those of its
+record, manifest and trial files; no other ``*.part`` file) are removed on start.
+Killing a sweep loses only the trials in flight; Ctrl-C stops the workers at once,
+records the trials that finished and removes the temporary files of those in flight.
+
+A running sweep holds a lock on its directory (``DIR/.sweep.lock``): a second sweep on
+it is refused naming the holder.  A directory that is not empty and holds no sweep is
+refused too.
 
 What runs (the trials, their ids, seeds and files) is the sweep's plan,
 :mod:`paddysim.sweep.plan`; this module runs it.
@@ -30,10 +36,13 @@ from __future__ import annotations
 
 import contextlib
 import dataclasses
+import fcntl
 import importlib
 import json
 import multiprocessing
 import os
+import signal
+import socket
 import sys
 import time
 from collections.abc import Callable, Iterator
@@ -45,7 +54,7 @@ from typing import Any, Protocol
 from tqdm import tqdm
 
 import paddysim
-from detector.fileio import atomic_path, new_directory
+from detector.fileio import PART_SUFFIX, atomic_path, is_part_of, new_directory
 from paddysim.errors import UsageError
 from paddysim.physics.params import (
     MOTOR_OFF_S,
@@ -64,7 +73,8 @@ SCHEDULER_CONNECT_TIMEOUT_S = 30.0
 
 SWEEP_FILE = "sweep.json"
 MANIFEST_FILE = "manifest.csv"
-PART_SUFFIX = ".part"
+#: The lock file a running sweep holds (``flock``) in its directory.
+LOCK_FILE = ".sweep.lock"
 #: How far before a trial's end its file's last message may lie and the file still count
 #: as complete on resume, s (one IMU sample at any rate down to 1 Hz).
 FULL_LENGTH_TOLERANCE_S = 1.0
@@ -310,31 +320,127 @@ def _counts(per_height: dict[float, int]) -> str:
     return ",".join(f"{h:g}:{n}" for h, n in per_height.items())
 
 
-def _remove_stale_parts(*directories: Path) -> int:
+def own_temporary_files(out_dir: Path, plans: list[TrialPlan]) -> list[Path]:
+    """The temporary files a sweep of ``plans`` may have left in ``out_dir``: those
+    :func:`detector.fileio.atomic_path` makes for its record, its manifest and its trial
+    files (nothing else ending in ``.part`` is the sweep's)."""
+    owned: dict[Path, set[str]] = {out_dir: {SWEEP_FILE, MANIFEST_FILE}}
+    for plan in plans:
+        file = out_dir / plan.file
+        owned.setdefault(file.parent, set()).add(file.name)
+    found = []
+    for directory, names in owned.items():
+        try:
+            entries = list(os.scandir(directory))
+        except FileNotFoundError:
+            continue
+        for entry in entries:
+            if entry.name.endswith(PART_SUFFIX) and any(is_part_of(entry.name, n) for n in names):
+                with contextlib.suppress(OSError):
+                    if entry.is_file(follow_symlinks=False):
+                        found.append(Path(entry.path))
+    return found
+
+
+def _remove_own_parts(out_dir: Path, plans: list[TrialPlan]) -> int:
     removed = 0
-    for directory in directories:
-        with os.scandir(directory) as entries:
-            for entry in entries:
-                if entry.name.endswith(PART_SUFFIX) and entry.is_file():
-                    with contextlib.suppress(FileNotFoundError):
-                        os.unlink(entry.path)
-                        removed += 1
+    for path in own_temporary_files(out_dir, plans):
+        with contextlib.suppress(FileNotFoundError):
+            path.unlink()
+            removed += 1
     return removed
 
 
-def prepare_directory(out_dir: Path, record: dict) -> dict[str, ManifestRow]:
+class DirectoryLocked(UsageError):
+    """Another sweep runs in the output directory."""
+
+
+@contextlib.contextmanager
+def directory_lock(out_dir: Path) -> Iterator[Path]:
+    """Hold an exclusive lock on the sweep directory ``out_dir`` (``DIR/.sweep.lock``,
+    ``flock``) while the body runs; the lock file names its holder (pid, host, start).
+
+    Raises :class:`DirectoryLocked` naming the holder when another process holds it.  The
+    lock file stays (removing it would let two later runs lock two different files); the
+    lock itself ends with the process, however it ends.
+    """
+    path = out_dir / LOCK_FILE
+    created = not path.exists()
+    try:
+        fd = os.open(path, os.O_RDWR | os.O_CREAT, 0o644)
+    except OSError as exc:
+        raise UsageError(f"cannot lock {out_dir}: {exc.strerror}") from None
+    try:
+        try:
+            fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except BlockingIOError:
+            holder = os.pread(fd, 512, 0).decode("utf-8", "replace").strip() or "unknown"
+            raise DirectoryLocked(
+                f"{out_dir} is in use by another sweep ({holder}); wait for it to end "
+                "or use another directory"
+            ) from None
+        stamp = time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime())
+        text = f"pid {os.getpid()} on {socket.gethostname()} since {stamp}\n".encode()
+        os.ftruncate(fd, 0)
+        os.pwrite(fd, text, 0)
+        try:
+            yield path
+        except BaseException:
+            if created:  # a refused start leaves the directory as it found it
+                with contextlib.suppress(OSError):
+                    path.unlink()
+            raise
+    finally:
+        os.close(fd)  # releases the lock
+
+
+def _is_empty_for_a_sweep(out_dir: Path) -> bool:
+    """``out_dir`` holds nothing but what a starting sweep makes (its lock file and an
+    empty trials directory)."""
+    for entry in out_dir.iterdir():
+        if entry.name == LOCK_FILE:
+            continue
+        if entry.name == TRIALS_DIR and entry.is_dir() and not any(entry.iterdir()):
+            continue
+        return False
+    return True
+
+
+def _refuse_foreign(out_dir: Path) -> None:
+    """Raise SweepMismatch when ``out_dir`` holds no sweep but is not empty."""
+    if (out_dir / SWEEP_FILE).exists() or (out_dir / MANIFEST_FILE).exists():
+        return
+    if not _is_empty_for_a_sweep(out_dir):
+        raise SweepMismatch(
+            f"{out_dir} is not empty and holds no sweep ({SWEEP_FILE}); use a new or "
+            "empty output directory"
+        )
+
+
+def prepare_directory(
+    out_dir: Path,
+    record: dict,
+    stack: contextlib.ExitStack | None = None,
+    plans: list[TrialPlan] | None = None,
+) -> dict[str, ManifestRow]:
     """Create or check the sweep directory; return the manifest's rows by trial id.
 
-    Raises UsageError (or SweepMismatch) when the directory cannot be written or holds a
-    different sweep.
+    With ``stack`` the directory's lock (:func:`directory_lock`) is taken first and held
+    until ``stack`` closes.  ``plans`` name the trial files whose stale temporary files
+    are removed.  Raises UsageError (or SweepMismatch, DirectoryLocked) when the directory
+    cannot be written, is in use, is not empty and holds no sweep, or holds a different
+    sweep.
     """
-    stack = contextlib.ExitStack()
+    made = contextlib.ExitStack()
     try:
-        stack.enter_context(new_directory(out_dir / TRIALS_DIR))
+        made.enter_context(new_directory(out_dir / TRIALS_DIR))
     except OSError as exc:
         raise UsageError(f"cannot create output directory {out_dir}: {exc.strerror}") from None
-    with stack:  # a refusal in _prepare removes the directories just made
-        _prepare(out_dir, record)
+    with made:  # a refusal in _prepare removes the directories just made
+        _refuse_foreign(out_dir)
+        if stack is not None:
+            stack.enter_context(directory_lock(out_dir))
+        _prepare(out_dir, record, plans or [])
     manifest_file = out_dir / MANIFEST_FILE
     if not manifest_file.exists():
         return {}
@@ -344,8 +450,9 @@ def prepare_directory(out_dir: Path, record: dict) -> dict[str, ManifestRow]:
         raise UsageError(str(exc)) from None
 
 
-def _prepare(out_dir: Path, record: dict) -> None:
-    """Check that ``out_dir`` holds no other sweep; clear stale parts; write sweep.json."""
+def _prepare(out_dir: Path, record: dict, plans: list[TrialPlan]) -> None:
+    """Check that ``out_dir`` holds no other sweep (nor anything else); clear the sweep's
+    own stale temporary files; write sweep.json."""
     sweep_file = out_dir / SWEEP_FILE
     manifest_file = out_dir / MANIFEST_FILE
     if sweep_file.exists():
@@ -354,8 +461,10 @@ def _prepare(out_dir: Path, record: dict) -> None:
         raise SweepMismatch(
             f"{out_dir} has a {MANIFEST_FILE} but no {SWEEP_FILE}; use a new output directory"
         )
+    else:
+        _refuse_foreign(out_dir)
     try:
-        _remove_stale_parts(out_dir, out_dir / TRIALS_DIR)
+        _remove_own_parts(out_dir, plans)
         with atomic_path(sweep_file) as tmp:
             full = {**record, "paddysim_version": paddysim.__version__}
             tmp.write_text(json.dumps(full, indent=2) + "\n", encoding="utf-8")
@@ -410,14 +519,54 @@ def format_row(row: ManifestRow) -> str:
 # -- executors ----------------------------------------------------------------------------
 
 
+class SweepInterrupted(KeyboardInterrupt):
+    """Ctrl-C stopped a sweep; ``rows``: the trials that finished but were not yet
+    reported when the workers were stopped."""
+
+    def __init__(self, rows: list[ManifestRow]) -> None:
+        super().__init__()
+        self.rows = rows
+
+
+def _ignore_sigint() -> None:
+    """Worker initializer: Ctrl-C goes to the coordinator, which stops the workers (a
+    worker's own KeyboardInterrupt would print a traceback or run its next trial)."""
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+
+
+def _stop_workers(pool: ProcessPoolExecutor) -> None:
+    """Terminate the pool's processes now (running trials are lost; their temporary
+    files are removed by the caller) and shut the pool down without waiting."""
+    # no public API stops a running task: the executor's process table is the only way
+    procs = list((getattr(pool, "_processes", None) or {}).values())
+    for proc in procs:
+        with contextlib.suppress(Exception):
+            proc.terminate()
+    for proc in procs:
+        with contextlib.suppress(Exception):
+            proc.join(timeout=1.0)
+    pool.shutdown(wait=False, cancel_futures=True)
+
+
 def _run_local(tasks: list[TrialTask], workers: int) -> Iterator[ManifestRow]:
-    """Run tasks in local processes (spawn); yield rows as trials finish."""
+    """Run tasks in local processes (spawn); yield rows as trials finish.
+
+    Ctrl-C (KeyboardInterrupt) stops the workers at once and raises
+    :class:`SweepInterrupted` with the rows of trials that finished meanwhile; closing
+    the generator early (the caller failed) stops them too.
+    """
     context = multiprocessing.get_context("spawn")
-    pool = ProcessPoolExecutor(max_workers=min(workers, len(tasks)), mp_context=context)
+    pool = ProcessPoolExecutor(
+        max_workers=min(workers, len(tasks)), mp_context=context, initializer=_ignore_sigint
+    )
+    futures = {}
+    reported: set[str] = set()
+    stopped = False
     try:
         futures = {pool.submit(run_trial_task, task): task for task in tasks}
         for future in as_completed(futures):
             task = futures[future]
+            reported.add(task.plan.trial_id)
             try:
                 yield future.result()
             except Exception as exc:  # e.g. BrokenProcessPool: a failed row, retried on resume
@@ -425,8 +574,25 @@ def _run_local(tasks: list[TrialTask], workers: int) -> Iterator[ManifestRow]:
                 yield ManifestRow(
                     trial_id=task.plan.trial_id, summary=_failed_summary(task.plan, error)
                 )
+    except KeyboardInterrupt:
+        _stop_workers(pool)
+        stopped = True
+        finished = [
+            f.result()
+            for f, task in futures.items()
+            if task.plan.trial_id not in reported
+            and f.done()
+            and not f.cancelled()
+            and f.exception() is None
+        ]
+        raise SweepInterrupted(finished) from None
+    except GeneratorExit:  # the caller stopped early: do not wait for the queued trials
+        _stop_workers(pool)
+        stopped = True
+        raise
     finally:
-        pool.shutdown(wait=True, cancel_futures=True)
+        if not stopped:
+            pool.shutdown(wait=True, cancel_futures=True)
 
 
 def connect_scheduler(address: str) -> Any:
@@ -522,7 +688,24 @@ def _run_plans(
     progress: bool,
 ) -> SweepResult:
     """The body of :func:`run_sweep` (``client``: a Dask client, or None for local)."""
-    rows = prepare_directory(out, _sweep_record(spec, plans, trial_fn, config_fn))
+    with contextlib.ExitStack() as lock:
+        return _run_locked(spec, plans, out, trial_fn, config_fn, workers, client, progress, lock)
+
+
+def _run_locked(
+    spec: SweepSpec,
+    plans: list[TrialPlan],
+    out: Path,
+    trial_fn: TrialFn,
+    config_fn: Callable[[TrialPlan], Any],
+    workers: int,
+    client: Any,
+    progress: bool,
+    lock: contextlib.ExitStack,
+) -> SweepResult:
+    """:func:`_run_plans` with the directory's lock entered into ``lock``."""
+    record = _sweep_record(spec, plans, trial_fn, config_fn)
+    rows = prepare_directory(out, record, lock, plans)
     rows = {p.trial_id: rows[p.trial_id] for p in plans if p.trial_id in rows}
     todo = []
     for p in plans:
@@ -556,12 +739,20 @@ def _run_plans(
                 total=len(tasks), unit="trial", file=sys.stderr, disable=not progress, leave=False
             ) as bar,
         ):
-            for row in finished:
-                rows[row.trial_id] = row
+            try:
+                for row in finished:
+                    rows[row.trial_id] = row
+                    write()
+                    ran += 1
+                    tqdm.write(format_row(row))
+                    bar.update(1)
+            except KeyboardInterrupt as exc:  # record what finished, remove what did not
+                for row in getattr(exc, "rows", []):
+                    rows[row.trial_id] = row
+                finished.close()
                 write()
-                ran += 1
-                tqdm.write(format_row(row))
-                bar.update(1)
+                _remove_own_parts(out, plans)
+                raise
     ordered = [rows[p.trial_id] for p in plans if p.trial_id in rows]
     return SweepResult(
         out_dir=out,
