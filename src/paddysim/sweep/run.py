@@ -381,14 +381,18 @@ def directory_lock(out_dir: Path) -> Iterator[Path]:
             ) from None
         stamp = time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime())
         text = f"pid {os.getpid()} on {socket.gethostname()} since {stamp}\n".encode()
+        former = os.pread(fd, 4096, 0)
         os.ftruncate(fd, 0)
         os.pwrite(fd, text, 0)
         try:
             yield path
         except BaseException:
-            if created:  # a refused start leaves the directory as it found it
-                with contextlib.suppress(OSError):
+            with contextlib.suppress(OSError):  # a refused start leaves things as they were
+                if created:
                     path.unlink()
+                else:
+                    os.ftruncate(fd, 0)
+                    os.pwrite(fd, former, 0)
             raise
     finally:
         os.close(fd)  # releases the lock
