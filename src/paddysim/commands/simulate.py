@@ -80,6 +80,14 @@ def _check(args: argparse.Namespace) -> None:
         raise UsageError(
             f"--height must be between 0 and {MAX_HEIGHT_MM:g} mm, got {args.height:g}"
         )
+    from paddysim.sweep.plan import check_height_mm, run_up_range_m
+
+    try:  # the sweep's checks: a height MuJoCo can build, a bounded run-up
+        check_height_mm(args.height)
+        if args.run_up is not None:
+            run_up_range_m(args.run_up)
+    except UsageError as exc:
+        raise UsageError(f"--height/--run-up: {exc}") from None
     if args.duration is not None and not (0.0 < args.duration <= MAX_DURATION_S):
         raise UsageError(f"--duration must be in (0, {MAX_DURATION_S:g}] s, got {args.duration:g}")
     if args.seed < 0:

@@ -33,6 +33,13 @@ PRESETS: dict[str, dict[float, int]] = {"paper": PAPER_PRESET}
 MIN_HEIGHT_MM, MAX_HEIGHT_MM = 0.0, MAX_RIDGE_HEIGHT_M * 1000.0
 #: Heights are resolved to 0.1 mm in trial ids and seeds.
 HEIGHT_STEPS_PER_MM = 10
+#: Longest trial the stretched schedule may make, s (``paddysim.commands._bounds``'s
+#: MAX_DURATION_S: the guard against typing ms for s).
+MAX_STRETCHED_DURATION_S = 600.0
+#: Longest run-up, mm: at the nominal drive speed its stretched schedule
+#: (:func:`paddysim.physics.runup.with_run_up`) ends within MAX_STRETCHED_DURATION_S
+#: (50 m: 576 s).
+MAX_RUN_UP_MM = 50_000.0
 #: Trials per height when heights are given without a count (paper: 5 per height).
 DEFAULT_TRIALS_PER_HEIGHT = 5
 #: Simulated duration of a trial, s (``paddysim.physics.params.TRIAL_DURATION_S``).
@@ -149,6 +156,10 @@ def check_height_mm(height_mm: float) -> float:
             f"ridge height {height_mm:g} mm is outside {MIN_HEIGHT_MM:g}..{MAX_HEIGHT_MM:g} mm"
         )
     steps = height_mm * HEIGHT_STEPS_PER_MM
+    if 0.0 < height_mm < 1.0 / HEIGHT_STEPS_PER_MM:  # a ridge MuJoCo cannot build
+        raise UsageError(
+            f"ridge height {height_mm:g} mm is below the 0.1 mm step (0 means no ridge)"
+        )
     if abs(steps - round(steps)) > 1e-6:
         raise UsageError(f"ridge height {height_mm:g} mm has more than one decimal (0.1 mm steps)")
     return height_mm
@@ -224,9 +235,15 @@ def spec_from_options(
 
 def run_up_range_m(run_up_mm: Sequence[float]) -> tuple[float, float]:
     """A run-up option in mm (one value: fixed; two: low, high) as a (low, high) range
-    in m; UsageError for another count or a range outside 0 <= low <= high."""
+    in m; UsageError for another count, a range outside 0 <= low <= high or a run-up
+    over :data:`MAX_RUN_UP_MM`."""
     if len(run_up_mm) not in (1, 2):
         raise UsageError(f"run-up: give one value or low,high in mm, got {len(run_up_mm)} values")
+    if max(run_up_mm) > MAX_RUN_UP_MM:
+        raise UsageError(
+            f"run-up must be at most {MAX_RUN_UP_MM:g} mm (its stretched schedule would pass "
+            f"the {MAX_STRETCHED_DURATION_S:g} s cap), got {max(run_up_mm):g}"
+        )
     lo, hi = run_up_mm[0] / MM_PER_M, run_up_mm[-1] / MM_PER_M
     try:
         return check_run_up_range((lo, hi))
