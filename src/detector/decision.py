@@ -208,7 +208,13 @@ def edge_distance(u: FloatArray, dt: float) -> FloatArray:
     n = np.arange(len(u))
     if idx.size == 0:
         return np.full(len(u), np.inf)
-    return dt * np.min(np.abs(n[:, None] - idx[None, :]), axis=1).astype(float)
+    # O(N log E): the nearest edge is the first at or after each sample or the one before
+    # (a flickering command has thousands of edges; an N x E table needs gigabytes)
+    after = np.searchsorted(idx, n)
+    right = idx[np.minimum(after, idx.size - 1)]
+    left = idx[np.maximum(after - 1, 0)]
+    nearest = np.minimum(np.abs(n - right), np.abs(n - left))
+    return dt * nearest.astype(float)
 
 
 def motor_edges(t: FloatArray, u: FloatArray) -> FloatArray:

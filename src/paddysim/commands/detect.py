@@ -303,7 +303,7 @@ def _plot(
     pipeline: Any, result: Any, trace: ImuTrace, out: Path, t_contact_s: float | None
 ) -> None:
     """Plot through a staging file with the real suffix, renamed into place atomically."""
-    with atomic_path(out) as tmp, tempfile.TemporaryDirectory(dir=out.parent) as stage:
+    with atomic_path(out) as tmp, tempfile.TemporaryDirectory(dir=tmp.parent) as stage:
         staged = Path(stage) / out.name
         pipeline.plot(result, trace, staged, t_contact_s=t_contact_s)
         os.replace(staged, tmp)
