@@ -25,10 +25,11 @@ from detector.io import ReadError
 from detector.io.mcap_reader import MCAP_MAGIC
 from detector.pipeline import METHODS, MODES, default_method
 from detector.wavelets import DEFAULT_WAVELET, WAVELET_NAMES
-from paddysim.commands._bounds import MAX_WORKERS, bounded_int
+from paddysim.commands._bounds import MAX_WORKERS, bounded_float, bounded_int
 from paddysim.commands._output import check_not_input, check_output
 from paddysim.errors import UsageError
 from paddysim.evaluation.metrics import ScoringParams
+from paddysim.evaluation.plugin import TIME_LIMIT_S as PLUGIN_TIME_LIMIT_S
 
 #: ``--early`` / ``--late`` defaults, s: those of
 #: :class:`paddysim.evaluation.metrics.ScoringParams`.
@@ -74,6 +75,14 @@ def add_parser(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-ar
         metavar="MODULE:FACTORY",
         help="also score your own detector (FACTORY() -> object with push(t, accel, gyro, "
         "u_m)); its decisions are stamped with the time of the sample whose push returned them",
+    )
+    p.add_argument(
+        "--plugin-time-limit",
+        type=bounded_float(0.0, 86_400.0, "s", low_open=True),
+        default=PLUGIN_TIME_LIMIT_S,
+        metavar="S",
+        help="longest a --detector plug-in may take on one trial, s, (0, 86400] "
+        f"(default {PLUGIN_TIME_LIMIT_S:g}); past it the run stops (exit 2) naming the trial",
     )
     p.add_argument(
         "--early",
@@ -303,7 +312,16 @@ def _runs(args: argparse.Namespace, budget: Any) -> list[Any]:
             factory = load_factory(spec)
         except PluginError as exc:
             raise UsageError(str(exc)) from None
-        runs.append(RunSpec(method=spec, wavelet="-", mode="online", factory=factory, plugin=spec))
+        runs.append(
+            RunSpec(
+                method=spec,
+                wavelet="-",
+                mode="online",
+                factory=factory,
+                plugin=spec,
+                time_limit_s=args.plugin_time_limit,
+            )
+        )
     return runs
 
 

@@ -20,7 +20,16 @@ naming the trial and the sample).  A decision past the end of the trace cannot h
 
 Anything the plug-in raises (``SystemExit`` included; ``KeyboardInterrupt`` stays an
 interrupt) is a :class:`PluginError` naming the trial; what it prints goes to stderr, so
-the scorer's stdout (``--json``) stays valid.
+the scorer's stdout (``--json``) stays valid, up to :data:`OUTPUT_CAP_BYTES` per trial
+(the rest is dropped, with one note).  Times must be real numbers (``int`` or
+``float``, numpy's included; not ``bool`` nor text).
+
+Limits: a trial's factory call and pushes together may take
+:data:`TIME_LIMIT_S` (``score --plugin-time-limit``); past it the run stops with a
+:class:`PluginError` naming the trial.  A plug-in that calls ``os._exit`` stops the run
+the same way (while it runs, ``os._exit`` raises instead of ending the process, so the
+scorer cannot exit 0 with no output); one that kills its process otherwise (a crash, a
+signal) in a scoring worker is reported naming the trial (``paddysim.evaluation.runs``).
 
 A ``push`` with a ``wheels`` parameter also gets ``wheels=(speed_left, speed_right,
 effort_left, effort_right)`` (rad/s, N m), or ``None`` without wheel channels
@@ -32,9 +41,13 @@ from __future__ import annotations
 import contextlib
 import functools
 import importlib
+import io
 import math
+import numbers
 import os
+import signal
 import sys
+import threading
 from collections.abc import Callable, Iterable, Iterator, Mapping
 from typing import Any
 
@@ -49,15 +62,106 @@ NO_STRENGTH = float("nan")
 DECISION_TOLERANCE_SAMPLES = 0.5
 
 
+#: Longest a plug-in may take on one trial (factory and every push), s.
+TIME_LIMIT_S = 120.0
+#: Most text a plug-in may print per trial, bytes (UTF-8); the rest is dropped.
+OUTPUT_CAP_BYTES = 64 * 1024
+
+
 class PluginError(ValueError):
     """A plug-in detector that cannot be loaded or that fails on a trial (one line)."""
 
 
+class _OutOfTime(BaseException):
+    """Raised into a plug-in by the trial's timer (a BaseException: a plug-in's own
+    ``except Exception`` does not swallow it)."""
+
+
+class _CalledExit(BaseException):
+    """A plug-in called ``os._exit`` (raised instead of ending the process)."""
+
+    def __init__(self, status: int) -> None:
+        super().__init__(status)
+        self.status = status
+
+
+class _CappedText(io.TextIOBase):
+    """A text stream to ``sink`` that passes at most ``cap`` bytes, then one note."""
+
+    def __init__(self, sink: Any, cap: int) -> None:
+        self._sink = sink
+        self._left = cap
+        self._noted = False
+
+    def writable(self) -> bool:
+        return True
+
+    def write(self, text: str) -> int:
+        data = text.encode("utf-8", "replace")
+        if len(data) <= self._left:
+            self._sink.write(text)
+            self._left -= len(data)
+        elif not self._noted:
+            self._sink.write(data[: self._left].decode("utf-8", "ignore"))
+            self._sink.write(
+                f"\n[paddysim: the plug-in's further output on this trial is dropped "
+                f"(over {OUTPUT_CAP_BYTES} bytes)]\n"
+            )
+            self._left = 0
+            self._noted = True
+        return len(text)
+
+    def flush(self) -> None:
+        self._sink.flush()
+
+
 @contextlib.contextmanager
-def plugin_output() -> Iterator[None]:
-    """While user code runs: its ``print`` (stdout) goes to stderr."""
-    with contextlib.redirect_stdout(sys.stderr):
+def plugin_output(cap: int | None = None) -> Iterator[None]:
+    """While user code runs: its ``print`` (stdout) goes to stderr (at most ``cap`` bytes
+    when given)."""
+    target: Any = sys.stderr if cap is None else _CappedText(sys.stderr, cap)
+    with contextlib.redirect_stdout(target):
         yield
+
+
+@contextlib.contextmanager
+def _no_process_exit() -> Iterator[None]:
+    """While a plug-in runs, ``os._exit(n)`` raises :class:`_CalledExit`."""
+    real = os._exit
+
+    def refuse(status: int) -> None:  # type: ignore[misc]
+        raise _CalledExit(status)
+
+    os._exit = refuse  # type: ignore[assignment]
+    try:
+        yield
+    finally:
+        os._exit = real
+
+
+@contextlib.contextmanager
+def _time_limit(seconds: float | None) -> Iterator[None]:
+    """Raise :class:`_OutOfTime` into the running code after ``seconds`` (SIGALRM; only in
+    a process's main thread, where signals are delivered; None: no limit)."""
+    usable = (
+        seconds is not None
+        and hasattr(signal, "setitimer")
+        and threading.current_thread() is threading.main_thread()
+    )
+    if not usable:
+        yield
+        return
+
+    def alarm(signum: int, frame: Any) -> None:
+        raise _OutOfTime
+
+    former = signal.signal(signal.SIGALRM, alarm)
+    signal.setitimer(signal.ITIMER_REAL, seconds)
+    try:
+        yield
+    finally:
+        signal.setitimer(signal.ITIMER_REAL, 0.0)
+        signal.signal(signal.SIGALRM, former)
 
 
 def _name(exc: BaseException) -> str:
@@ -120,10 +224,12 @@ def _time(item: Any, name: str, where: str, *, required: bool) -> float | None:
     v = _field(item, name)
     if v is None and not required:
         return None
-    try:
-        f = float(v)
-    except (TypeError, ValueError):
-        raise PluginError(f"{where}: a detection has no numeric {name} (got {v!r})") from None
+    if isinstance(v, bool) or not isinstance(v, numbers.Real):  # "6.0", True: not times
+        raise PluginError(
+            f"{where}: a detection has no numeric {name} (got {type(v).__name__} {v!r}; "
+            "a time is a real number of s)"
+        )
+    f = float(v)
     if not math.isfinite(f):
         raise PluginError(f"{where}: a detection has a non-finite {name} ({f})")
     return f
@@ -164,46 +270,69 @@ def _detections_at(found: Any, t: float, dt: float, where: str) -> list[Detectio
 
 
 def run_plugin(
-    factory: Callable[[], Any], trace: ImuTrace, *, spec: str, trial: str
+    factory: Callable[[], Any],
+    trace: ImuTrace,
+    *,
+    spec: str,
+    trial: str,
+    time_limit_s: float | None = TIME_LIMIT_S,
 ) -> tuple[Detection, ...]:
     """Run a fresh ``factory()`` detector over ``trace``; its detections in order, each
     stamped with the time of the sample whose ``push`` returned it (s).
 
-    The plug-in's stdout goes to stderr while it runs.  Raises :class:`PluginError` (with
-    the spec and the trial named) when the factory or ``push`` raises anything but
-    ``KeyboardInterrupt`` (``SystemExit`` included) or returns something unusable.
+    The plug-in's stdout goes to stderr while it runs (at most :data:`OUTPUT_CAP_BYTES`).
+    Raises :class:`PluginError` (with the spec and the trial named) when the factory or
+    ``push`` raises anything but ``KeyboardInterrupt`` (``SystemExit`` included), calls
+    ``os._exit``, takes longer than ``time_limit_s`` (s, factory and pushes together;
+    None: no limit) or returns something unusable.
     """
     where = f"--detector {spec} on trial {trial}"
     if trace.motor is None:
         raise PluginError(f"{where}: the trace has no motor command")
+    state = {"t": None}
+    try:
+        with plugin_output(OUTPUT_CAP_BYTES), _no_process_exit(), _time_limit(time_limit_s):
+            return _run(factory, trace, where, state)
+    except _OutOfTime:
+        at = "in the factory" if state["t"] is None else f"at t = {state['t']:.2f} s"
+        raise PluginError(
+            f"{where}: over the time limit of {time_limit_s:g} s per trial ({at}; "
+            "--plugin-time-limit sets it)"
+        ) from None
+    except _CalledExit as exc:
+        raise PluginError(f"{where}: the plug-in called os._exit({exc.status})") from None
+
+
+def _run(factory: Callable[[], Any], trace: ImuTrace, where: str, state: dict) -> tuple:
+    """The body of :func:`run_plugin` (``state["t"]``: the sample being pushed, s)."""
     dt = trace.dt
-    with plugin_output():
+    try:
+        detector = factory()
+    except (KeyboardInterrupt, _OutOfTime, _CalledExit):
+        raise
+    except BaseException as exc:
+        raise PluginError(f"{where}: the factory raised {_raised(exc)}") from None
+    push = getattr(detector, "push", None)
+    if not callable(push):
+        raise PluginError(f"{where}: the factory's object has no push(t, accel, gyro, u_m)")
+    out: list[Detection] = []
+    extra = wheel_keyword(push, trace)  # {} or {"wheels": ...} per sample
+    for k in range(trace.n):
+        t = float(trace.t[k])
+        state["t"] = t
         try:
-            detector = factory()
-        except KeyboardInterrupt:
+            found = push(
+                t,
+                trace.accel[k].copy(),
+                trace.gyro[k].copy(),
+                float(trace.motor[k]),
+                **extra(k),
+            )
+            out.extend(_detections_at(found, t, dt, f"{where}, sample {k}"))
+        except (KeyboardInterrupt, PluginError, _OutOfTime, _CalledExit):
             raise
         except BaseException as exc:
-            raise PluginError(f"{where}: the factory raised {_raised(exc)}") from None
-        push = getattr(detector, "push", None)
-        if not callable(push):
-            raise PluginError(f"{where}: the factory's object has no push(t, accel, gyro, u_m)")
-        out: list[Detection] = []
-        extra = wheel_keyword(push, trace)  # {} or {"wheels": ...} per sample
-        for k in range(trace.n):
-            t = float(trace.t[k])
-            try:
-                found = push(
-                    t,
-                    trace.accel[k].copy(),
-                    trace.gyro[k].copy(),
-                    float(trace.motor[k]),
-                    **extra(k),
-                )
-                out.extend(_detections_at(found, t, dt, f"{where}, sample {k}"))
-            except (KeyboardInterrupt, PluginError):
-                raise
-            except BaseException as exc:
-                raise PluginError(
-                    f"{where}: push raised {_name(exc)} at t = {t:.2f} s: {exc} (sample {k})"
-                ) from None
+            raise PluginError(
+                f"{where}: push raised {_name(exc)} at t = {t:.2f} s: {exc} (sample {k})"
+            ) from None
     return tuple(out)

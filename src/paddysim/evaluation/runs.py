@@ -13,6 +13,7 @@ import contextlib
 import functools
 from collections.abc import Callable, Iterable, Mapping, Sequence
 from concurrent.futures import ProcessPoolExecutor
+from concurrent.futures.process import BrokenProcessPool
 from dataclasses import asdict, dataclass, replace
 from pathlib import Path
 from typing import Any
@@ -35,7 +36,7 @@ from paddysim.evaluation.metrics import (
     stranded_now_hit,
     with_clock_margin,
 )
-from paddysim.evaluation.plugin import PluginError, cached_factory, run_plugin
+from paddysim.evaluation.plugin import TIME_LIMIT_S, PluginError, cached_factory, run_plugin
 from paddysim.evaluation.risk_scoring import stranding_fire_time
 from paddysim.trial.mcap_file import read_ground_truth, read_trial_metadata
 
@@ -82,6 +83,8 @@ class RunSpec:
     factory: Callable[[], Any] | None = None
     plugin: str | None = None  # "MODULE:FACTORY" of a plug-in
     name: str | None = None  # the name in the output (default: ``method``)
+    # s, a plug-in's limit per trial (paddysim.evaluation.plugin.TIME_LIMIT_S; None: none)
+    time_limit_s: float | None = TIME_LIMIT_S
 
     @property
     def key(self) -> str:
@@ -223,7 +226,13 @@ def _score_one_trial(
     first_result = None
     for run in runs:
         if run.is_plugin:
-            detections = run_plugin(run.plugin_factory(), trace, spec=run.method, trial=tf.trial)
+            detections = run_plugin(
+                run.plugin_factory(),
+                trace,
+                spec=run.method,
+                trial=tf.trial,
+                time_limit_s=run.time_limit_s,
+            )
         else:
             result = detect(
                 trace, method=run.method, wavelet=run.wavelet, mode=run.mode, profile=profile
@@ -287,6 +296,23 @@ def _for_worker(run: RunSpec) -> RunSpec:
     return replace(run, factory=None)
 
 
+class WorkerDied(PluginError):
+    """A scoring worker process ended while scoring a trial (a plug-in that crashed or
+    killed its process, or the machine's memory ran out)."""
+
+
+def _worker_result(future: Any, tf: TrialFile) -> Any:
+    """The outcome of ``tf``'s job; :class:`WorkerDied` naming the trial when its worker
+    process died (the first unfinished trial in order: trials are handed out in order)."""
+    try:
+        return future.result()
+    except BrokenProcessPool:
+        raise WorkerDied(
+            f"a scoring worker process died while scoring trial {tf.trial} (a plug-in "
+            "that crashed or ended its process?); no scores were written"
+        ) from None
+
+
 def score_files(
     files: Iterable[TrialFile],
     runs: Sequence[RunSpec],
@@ -322,7 +348,10 @@ def score_files(
         if parallel:
             pool = stack.enter_context(ProcessPoolExecutor(min(workers, len(items))))
             stack.callback(pool.shutdown, wait=True, cancel_futures=True)  # first error: stop
-            results: Iterable[Any] = pool.map(job, items)
+            futures = [pool.submit(job, tf) for tf in items]
+            results: Iterable[Any] = (
+                _worker_result(f, tf) for f, tf in zip(futures, items, strict=True)
+            )
         else:
             results = map(job, items)
         if progress:
