@@ -40,6 +40,8 @@ class ReadOptions:
     """Options shared by the readers (each ignores what its format cannot use)."""
 
     topic: str | None = None  # MCAP: the Imu topic (default: the only one, or /imu)
+    frame_id: str | None = None  # MCAP: the IMU publisher by header frame_id (several)
+    channel: int | None = None  # MCAP: the IMU publisher by channel id (several)
     units: str | None = None  # CSV: units for columns without one ("accel=g,gyro=deg/s")
     mount: Mount | None = None  # sensor mounting (None: sensor axes are robot axes)
     motor_on_s: float | None = None  # s from the first sample; overrides a recorded u_m
@@ -102,7 +104,9 @@ def read_trace(
         "limits": o.limits,
     }
     if fmt == "mcap":
-        return read_mcap(path, topic=o.topic, dt=dt, **common)
+        return read_mcap(
+            path, topic=o.topic, dt=dt, frame_id=o.frame_id, channel_id=o.channel, **common
+        )
     if fmt == "csv":
         return read_csv(path, units=o.units, dt=dt, **common)
     if fmt == "witmotion-txt":

@@ -2,9 +2,16 @@
 
 Reads any MCAP with a ``sensor_msgs/msg/Imu`` channel in ROS 2 CDR (``ros2msg`` schema,
 ``cdr`` message encoding), as ``ros2 bag record --storage mcap`` and
-:func:`paddysim.trial.mcap_file.write_trial_mcap` write it (a simulated trial's
-metadata and ground truth are read by :mod:`paddysim.trial.mcap_file`, with
-:func:`open_mcap`).
+:func:`paddysim.trial.mcap_file.write_trial_mcap` write it, or in JSON (``json``
+message encoding, :mod:`detector.io.json_msgs`); another encoding (protobuf, ROS 1) is
+refused as unsupported, not as corrupt (a simulated trial's metadata and ground truth
+are read by :mod:`paddysim.trial.mcap_file`, with :func:`open_mcap`).
+
+Publishers: the IMU messages of one topic must come from one publisher, told apart by
+MCAP channel and header ``frame_id``; messages of several are refused (interleaved,
+they would read as one trace at twice the rate) unless one is chosen
+(``frame_id``/``channel_id`` of :func:`read_mcap`, ``--frame-id``/``--channel`` of
+``paddysim detect``).
 
 Time base: ``ImuTrace.t`` is the IMU header stamp in s from the first IMU sample;
 ``t0_stamp_s`` is that first stamp (epoch for real bags, 0 for simulated trials).  When
@@ -46,6 +53,7 @@ from detector.io.checks import (
     ReadError,
     finalize,
 )
+from detector.io.json_msgs import JsonDecoderFactory
 from detector.io.wheel_io import JOINT_STATES_TOPIC, JointStateMessages, attach_wheels
 from detector.trace import FloatArray, ImuTrace
 
@@ -54,6 +62,8 @@ MCAP_MAGIC = b"\x89MCAP0\r\n"
 
 #: Topic of the motor command (std_msgs/msg/Float64, u_m), as paddysim writes it.
 MOTOR_TOPIC = "/motor/command"
+#: Message encodings the reader decodes (ROS 2 CDR and JSON).
+READABLE_ENCODINGS = ("cdr", "json")
 #: The IMU topic preferred when a file has several IMU channels.
 DEFAULT_IMU_TOPIC = "/imu"
 
@@ -172,11 +182,14 @@ def _scan(f: IO[bytes], size: int) -> tuple[McapExtent, str]:
 
 @dataclass(frozen=True, kw_only=True)
 class ChannelInfo:
-    """One channel of an MCAP file: topic, schema name, message count (None if unknown)."""
+    """One channel of an MCAP file: topic, schema name, message count (None if unknown),
+    message encoding and channel id."""
 
     topic: str
     schema: str
     count: int | None
+    encoding: str = "cdr"
+    channel_id: int = 0
 
 
 def _open_reader(stream: IO[bytes], path: Path) -> McapReader:
@@ -189,7 +202,11 @@ def _open_reader(stream: IO[bytes], path: Path) -> McapReader:
     verify_mcap(path)
     stream.seek(0)
     try:
-        return make_reader(stream, validate_crcs=True, decoder_factories=[DecoderFactory()])
+        return make_reader(
+            stream,
+            validate_crcs=True,
+            decoder_factories=[DecoderFactory(), JsonDecoderFactory()],
+        )
     except CORRUPT_MCAP_ERRORS as exc:
         raise _corrupt(path.name, exc) from exc
 
@@ -210,6 +227,8 @@ def _summary_channels(reader: McapReader, path: Path) -> list[ChannelInfo]:
                 topic=channel.topic,
                 schema=schema.name if schema is not None else "",
                 count=counts.get(cid),
+                encoding=channel.message_encoding,
+                channel_id=cid,
             )
         )
     return out
@@ -223,7 +242,7 @@ def _open_file(p: Path) -> IO[bytes]:
 
 
 def _pick_imu_topic(channels: list[ChannelInfo], topic: str | None, name: str) -> str:
-    imu = [c.topic for c in channels if c.schema in ros2_msgs.IMU_SCHEMA_NAMES]
+    imu = list(dict.fromkeys(c.topic for c in channels if c.schema in ros2_msgs.IMU_SCHEMA_NAMES))
     listing = ", ".join(f"{c.topic} ({c.schema})" for c in channels) or "none"
     if topic is not None:
         if topic not in imu:
@@ -308,6 +327,8 @@ def read_mcap(
     dt: float | None = None,
     mount: Mount | None = None,
     limits: CheckLimits = DEFAULT_LIMITS,
+    frame_id: str | None = None,
+    channel_id: int | None = None,
 ) -> ImuTrace:
     """Read the IMU trace of a ROS 2 MCAP file.
 
@@ -319,6 +340,8 @@ def read_mcap(
         dt: target sample interval, s (None: the median interval).
         mount: sensor mounting (None: the sensor axes are the robot axes).
         limits: input check limits.
+        frame_id, channel_id: the IMU publisher to read when the topic has several
+            (header ``frame_id``, MCAP channel id); None: the only one.
 
     Returns an :class:`ImuTrace` in SI units, robot axes, t in s from the first sample;
     ``meta`` has ``topic``, ``frame_id`` and ``warnings``.
@@ -330,6 +353,7 @@ def read_mcap(
         reader = _open_reader(f, p)
         channels = _summary_channels(reader, p)
         imu_topic = _pick_imu_topic(channels, topic, name)
+        _check_encodings([c for c in channels if c.topic == imu_topic], name)
         has_motor = any(c.topic == MOTOR_TOPIC and c.schema == ros2_msgs.FLOAT64 for c in channels)
         has_joints = any(
             c.topic == JOINT_STATES_TOPIC and c.schema in ros2_msgs.JOINT_STATE_SCHEMA_NAMES
@@ -340,6 +364,7 @@ def read_mcap(
         msgs = _collect_imu(_decoded(reader, topics, name))
     if not msgs.rows:
         raise ReadError(f"{name}: topic {imu_topic} has no messages")
+    msgs = _one_publisher(msgs, imu_topic, name, frame_id, channel_id)
     warnings: list[str] = []
     stamp_arr = np.asarray(msgs.stamps, dtype=np.int64)
     log_arr = np.asarray(msgs.log_times, dtype=np.int64)
@@ -382,6 +407,7 @@ class _ImuMessages:
 
     stamps: list[int] = field(default_factory=list)
     log_times: list[int] = field(default_factory=list)
+    publishers: list[tuple[int, str]] = field(default_factory=list)  # (channel id, frame_id)
     rows: list[list[float]] = field(default_factory=list)  # ax, ay, az, wx, wy, wz
     quats: list[list[float]] = field(default_factory=list)  # x, y, z, w
     orientation_valid: bool = True
@@ -404,6 +430,7 @@ def _collect_imu(decoded: Any) -> _ImuMessages:
             continue
         out.stamps.append(_stamp_ns(msg.header))
         out.log_times.append(message.log_time)
+        out.publishers.append((int(channel.id), str(msg.header.frame_id)))
         out.frame_id = out.frame_id or msg.header.frame_id
         a, w, q = msg.linear_acceleration, msg.angular_velocity, msg.orientation
         out.rows.append([a.x, a.y, a.z, w.x, w.y, w.z])
@@ -411,6 +438,58 @@ def _collect_imu(decoded: Any) -> _ImuMessages:
         if msg.orientation_covariance[0] == -1.0:
             out.orientation_valid = False
     return out
+
+
+def _check_encodings(channels: list[ChannelInfo], name: str) -> None:
+    """Raise ReadError when an IMU channel's messages are in an encoding not read here."""
+    for c in channels:
+        if c.encoding not in READABLE_ENCODINGS:
+            raise ReadError(
+                f"{name}: topic {c.topic} is in the unsupported message encoding "
+                f"{c.encoding!r} (readable: {', '.join(READABLE_ENCODINGS)}); convert it, "
+                "e.g. with `ros2 bag convert`"
+            )
+
+
+def _one_publisher(
+    msgs: _ImuMessages, topic: str, name: str, frame_id: str | None, channel_id: int | None
+) -> _ImuMessages:
+    """``msgs`` of one publisher: the only one, or the chosen (``frame_id``,
+    ``channel_id``); ReadError when several are interleaved and none is chosen."""
+    found = list(dict.fromkeys(msgs.publishers))
+    keep = [
+        (c, f)
+        for c, f in found
+        if (frame_id is None or f == frame_id) and (channel_id is None or c == channel_id)
+    ]
+    listing = ", ".join(f"channel {c} frame_id {f!r}" for c, f in found)
+    if not keep:
+        raise ReadError(f"{name}: topic {topic} has no publisher chosen; it has {listing}")
+    if len(keep) > 1:
+        how = "--frame-id" if len({f for _, f in keep}) == len(keep) else "--channel"
+        raise ReadError(
+            f"{name}: topic {topic} has {len(keep)} publishers ({listing}), interleaved they "
+            f"are no trace; choose one with {how}"
+        )
+    if len(found) == 1:
+        return msgs
+    mask = [p == keep[0] for p in msgs.publishers]
+
+    def pick(values: list) -> list:
+        return [v for v, m in zip(values, mask, strict=True) if m]
+
+    return _ImuMessages(
+        stamps=pick(msgs.stamps),
+        log_times=pick(msgs.log_times),
+        publishers=pick(msgs.publishers),
+        rows=pick(msgs.rows),
+        quats=pick(msgs.quats),
+        orientation_valid=msgs.orientation_valid,
+        frame_id=keep[0][1],
+        motor_t=msgs.motor_t,
+        motor_v=msgs.motor_v,
+        joints=msgs.joints,
+    )
 
 
 def _angles(quat_xyzw: FloatArray) -> FloatArray | None:

@@ -60,7 +60,23 @@ def add_parser(subparsers: Any) -> None:
     )
     p.add_argument("file", nargs="?", help="recording (MCAP, CSV, WitMotion .txt or .bin)")
     p.add_argument("--format", choices=FORMATS, default="auto", help="input format")
-    p.add_argument("--topic", help="MCAP: the sensor_msgs/msg/Imu topic")
+    p.add_argument(
+        "--topic",
+        metavar="TOPIC",
+        help="MCAP: the sensor_msgs/msg/Imu topic (default: the only one, or /imu)",
+    )
+    p.add_argument(
+        "--frame-id",
+        metavar="NAME",
+        help="MCAP: read the IMU publisher with this header frame_id when the topic has "
+        "several (they are refused otherwise)",
+    )
+    p.add_argument(
+        "--channel",
+        type=int,
+        metavar="ID",
+        help="MCAP: read the IMU publisher on this MCAP channel id (several publishers)",
+    )
     p.add_argument("--units", help="CSV: units of columns without one, e.g. accel=g,gyro=deg/s")
     p.add_argument("--mount", help="sensor mounting, robot=sensor axes, e.g. x=-y,y=x,z=z")
     p.add_argument("--motor-on", type=float, metavar="S", help="motor start, s")
@@ -171,6 +187,8 @@ def _options(args: argparse.Namespace) -> ReadOptions:
         )
     return ReadOptions(
         topic=args.topic,
+        frame_id=args.frame_id,
+        channel=args.channel,
         units=args.units,
         mount=mount,
         motor_on_s=args.motor_on,
