@@ -5,6 +5,7 @@ from __future__ import annotations
 import json
 
 import pytest
+import tomllib
 
 from _trial_files import write_clear_set
 from paddysim.cli import main
@@ -149,3 +150,25 @@ def test_budget_selects_methods_and_modes() -> None:
     assert b.window is None and list(b.methods[1].heights) == [60.0]
     with pytest.raises(BudgetError, match="must be a table"):
         parse_budget({"paper": 1.0}, source="b.toml", **NAMES)
+
+
+@pytest.mark.parametrize(
+    "keys", [("50", '"50.0"'), ('"50"', '"50.00"'), ("40", '"4e1"')], ids=["50/50.0", "00", "4e1"]
+)
+def test_one_height_given_twice_is_refused_naming_both(keys) -> None:
+    text = f"[paper.heights.{keys[0]}]\nmin_detection_rate = 0.5\n"
+    text += f"[paper.heights.{keys[1]}]\nmin_detection_rate = 0.9\n"
+    with pytest.raises(BudgetError, match=r"the same height as paper\.heights\.") as info:
+        parse_budget(tomllib.loads(text), source="b.toml", **NAMES)
+    assert "give each height one table" in str(info.value)
+
+
+def test_a_budget_with_a_height_twice_exits_2(trials, tmp_path, capsys) -> None:
+    text = '[paper.heights.50]\nmin_detection_rate = 0.5\n[paper.heights."50.0"]\n'
+    text += "min_detection_rate = 0.9\n"
+    budget = tmp_path / "b.toml"
+    budget.write_text(text)
+    assert main(["score", *trials, "--profile", "synthetic", "--budget", str(budget)]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "the same height" in err[0], err
+    assert budget.read_text() == text

@@ -134,7 +134,14 @@ def _method(
         height_limits = _limits(sub, hwhere, BUDGET_LIMITS)
         if not height_limits.items():
             raise BudgetError(f"{hwhere}: no limits (give at least one of {_KNOWN_LIMITS})")
-        heights[_height(key, hwhere)] = height_limits
+        height = _height(key, hwhere)
+        if height in heights:  # "50" and "50.0": one height, two tables
+            first = next(k for k in heights_table if _height(k, hwhere) == height)
+            raise BudgetError(
+                f"{hwhere}: the same height as {name}.heights.{first} ({height:g} mm); "
+                "give each height one table"
+            )
+        heights[height] = height_limits
     if not limits.items() and not heights:
         raise BudgetError(
             f"{where}: no limits, so it would always pass (give at least one of {_KNOWN_LIMITS})"
