@@ -571,6 +571,7 @@ class RidgeCrossingEnv(gym.Env[FloatArray, FloatArray]):
             sample = sim.step(0.0, 0.0)
             self._push_sample(sample, zero)
         self._steps = 0
+        self._ended = False
         self._stopped_steps = 0
         self._t_contact: float | None = None
         state = sim.state()
@@ -582,9 +583,19 @@ class RidgeCrossingEnv(gym.Env[FloatArray, FloatArray]):
         return self._last_obs.copy(), self._info(state, _Flags(), None)
 
     def step(self, action: FloatArray) -> tuple[FloatArray, float, bool, bool, dict[str, Any]]:
-        """Apply wheel commands for one IMU period (0.05 s); see the class docstring."""
+        """Apply wheel commands for one IMU period (0.05 s); see the class docstring.
+
+        Raises RuntimeError before :meth:`reset` and after the episode ended (a step that
+        returned ``terminated`` or ``truncated``): the episode's rewards are all paid, and
+        a step past the end would pay the goal or stranding terms again.
+        """
         if self._sim is None:
             raise RuntimeError("call reset() before step()")
+        if self._ended:
+            raise RuntimeError(
+                "the episode has ended (a step returned terminated or truncated); "
+                "call reset() before step()"
+            )
         a = np.asarray(action, dtype=np.float64)
         if a.shape != (2,) or not np.all(np.isfinite(a)):
             raise ValueError(f"action must be 2 finite wheel commands, got {action!r}")
@@ -612,11 +623,24 @@ class RidgeCrossingEnv(gym.Env[FloatArray, FloatArray]):
             "reward_abort": -self.abort_cost(flags.aborted or flags.left_tank or flags.timed_out),
         }
         reward = float(sum(terms.values()))
+        self._ended = terminated or truncated
         self._last_obs = self._observation()
         info = self._info(state, flags, terms)
         if self.render_mode == "human":
             self.render()
         return self._last_obs.copy(), reward, terminated, truncated, info
+
+    def __deepcopy__(self, memo: dict[int, Any]) -> RidgeCrossingEnv:
+        """Refused: see :meth:`__reduce_ex__`."""
+        raise TypeError(_NOT_COPYABLE)
+
+    def __reduce_ex__(self, protocol: Any) -> Any:
+        """Refused (copy.copy, copy.deepcopy and pickle): a copy of the simulator does not
+        keep its internal links (the hydrodynamics' view of MuJoCo's rotation matrices,
+        the divergence check's data), so a copy's physics would differ from the
+        original's from its second step.  Make a new env instead (the same constructor
+        arguments, ``reset(seed=...)``); vector envs pickle env factories, not envs."""
+        raise TypeError(_NOT_COPYABLE)
 
     def render(self) -> NDArray[np.uint8] | None:
         """The current frame (``rgb_array``) or a refreshed viewer (``human``); None without
@@ -852,6 +876,14 @@ class RidgeCrossingEnv(gym.Env[FloatArray, FloatArray]):
             info[INFO_KEY_ERROR] = error
         self._sim = None  # the physics state is unusable: reset() is required
         return self._last_obs.copy(), float(sum(terms.values())), True, False, info
+
+
+#: Why a RidgeCrossingEnv refuses to be copied or pickled.
+_NOT_COPYABLE = (
+    "a RidgeCrossingEnv cannot be copied or pickled: the copy's MuJoCo physics would "
+    "differ from the original's from its second step; make a new env with the same "
+    "arguments and reset(seed=...) it (vector envs take env factories)"
+)
 
 
 def _indent(text: str, prefix: str) -> str:
