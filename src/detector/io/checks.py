@@ -457,6 +457,73 @@ def clipping_warnings(raw: RawSamples, limits: CheckLimits) -> list[str]:
     return out
 
 
+#: The plausible range of the specific force's magnitude at rest, in g: outside it the
+#: accelerometer's unit is likely wrong (g read as m/s^2 gives ~0.1 g, m/s^2 read as g
+#: ~9.8 g).
+REST_G_RANGE = (0.7, 1.3)
+#: Least share of the specific force at rest along the robot's Z (gravity with the robot
+#: level within ~37 degrees): less means the mounting (``--mount``) is likely wrong.
+REST_Z_SHARE = 0.8
+#: The motor command's range: u_m is a fraction of the no-load speed.
+MOTOR_COMMAND_RANGE = (-1.0, 1.0)
+#: Shortest rest the plausibility check uses, s (else: the first second of the trace).
+_REST_MIN_S = 0.5
+
+
+def _rest_samples(t: FloatArray, motor: FloatArray) -> np.ndarray:
+    """Indices of the samples at rest: before the motor first starts when that leaves at
+    least ``_REST_MIN_S``, else the first second."""
+    on = np.flatnonzero(np.abs(motor) > 1e-9)
+    end = int(on[0]) if on.size else t.shape[0]
+    if end == 0 or t[end - 1] - t[0] < _REST_MIN_S:
+        end = int(np.searchsorted(t, t[0] + 1.0, side="right"))
+    return np.arange(max(end, 1))
+
+
+def plausibility(accel: FloatArray, t: FloatArray, motor: FloatArray) -> list[str]:
+    """Warnings about units and mounting (robot frame, m/s^2, after the mounting): the
+    specific force's magnitude and axis at rest, and the motor command's range.
+
+    Raises :class:`ReadError` when every acceleration sample is zero on every axis (a
+    dead accelerometer or an empty column: nothing can be detected).
+    """
+    if not np.any(accel):
+        raise ReadError(
+            "the acceleration is zero on every axis in every sample: a dead accelerometer "
+            "or empty columns; nothing can be detected"
+        )
+    out = []
+    rest = accel[_rest_samples(t, motor)].mean(axis=0)
+    size = float(np.linalg.norm(rest))
+    g = size / STANDARD_GRAVITY
+    if not REST_G_RANGE[0] <= g <= REST_G_RANGE[1]:
+        hint = (
+            "values in g labelled m/s^2?"
+            if 0.07 <= g <= 0.13
+            else "values in m/s^2 labelled g?"
+            if 7.0 <= g <= 13.0
+            else "check the accelerometer's unit"
+        )
+        out.append(
+            f"the specific force at rest is {size:.3g} m/s^2 ({g:.3g} g), not about 1 g: {hint}"
+        )
+    if size > 0.0 and abs(rest[2]) < REST_Z_SHARE * size:
+        axis = "XYZ"[int(np.argmax(np.abs(rest)))]
+        out.append(
+            f"gravity at rest lies along the robot's {axis} axis (specific force "
+            f"{rest[0]:.2f}, {rest[1]:.2f}, {rest[2]:.2f} m/s^2), not Z: the sensor mounting "
+            "may be wrong (give --mount)"
+        )
+    lo, hi = float(np.min(motor)), float(np.max(motor))
+    if lo < MOTOR_COMMAND_RANGE[0] - 1e-9 or hi > MOTOR_COMMAND_RANGE[1] + 1e-9:
+        out.append(
+            f"the motor command u_m spans {lo:g} to {hi:g}, outside "
+            f"[{MOTOR_COMMAND_RANGE[0]:g}, {MOTOR_COMMAND_RANGE[1]:g}] (a fraction of the "
+            "no-load speed; percent?)"
+        )
+    return out
+
+
 def finalize(
     raw: RawSamples,
     *,
@@ -505,6 +572,7 @@ def finalize(
         motor = estimate.motor
         motor_inferred = True
         out_warnings.append(estimate.warning)
+    out_warnings += plausibility(r.accel, r.t, motor)
     full_meta = dict(meta or {})
     full_meta["warnings"] = out_warnings
     full_meta["mount"] = m.spec
