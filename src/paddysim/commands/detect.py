@@ -37,6 +37,7 @@ from typing import Any
 from detector import pipeline
 from detector.fileio import atomic_path
 from detector.io import FORMATS, ReadError, ReadOptions, parse_mount, read_trace
+from detector.io.rate import match_rate
 from detector.sensor import IMU_RATE_HZ
 from detector.trace import ImuTrace
 from detector.wavelets import DEFAULT_WAVELET, WAVELET_NAMES
@@ -86,7 +87,8 @@ def add_parser(subparsers: Any) -> None:
         type=float,
         metavar="HZ",
         help="binary/serial: sample rate (default 20); other formats: resample to it "
-        f"({MIN_RATE_HZ:g}-{MAX_RATE_HZ:g} Hz)",
+        f"({MIN_RATE_HZ:g}-{MAX_RATE_HZ:g} Hz); a file faster than the detector's tuned "
+        f"{IMU_RATE_HZ:g} Hz is then low-passed and resampled to it, with a note",
     )
     p.add_argument(
         "--method",
@@ -228,6 +230,7 @@ def run(args: argparse.Namespace) -> int:
         trace = read_trace(args.file, args.format, options)
     except ReadError as exc:
         raise UsageError(str(exc)) from None
+    trace, _ = match_rate(trace, IMU_RATE_HZ)  # a faster recording: to the tuned rate, noted
 
     from detector import pipeline as pipe  # (tests swap in a stand-in)
 
