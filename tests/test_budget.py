@@ -10,6 +10,7 @@ import tomllib
 from _trial_files import write_clear_set
 from paddysim.cli import main
 from paddysim.evaluation.budget import BudgetError, parse_budget
+from test_plugin import _module
 
 NAMES = {"methods": ("paper", "cusum"), "modes": ("offline", "online"), "wavelets": ("paul",)}
 
@@ -39,9 +40,33 @@ def _score(trials, tmp_path, text: str, *extra: str) -> int:
     return main(["score", *trials, "--profile", "synthetic", "--budget", str(budget), *extra])
 
 
-def test_a_budget_that_holds_exits_0(trials, measured, tmp_path, capsys) -> None:
+#: An online plug-in: fires at the first sample at or after 8.5 s, dating the collision at
+#: 8.0 s (a hit on both clear collisions: latency 0.5 s at 50 mm, 1.5 s at 40 mm).
+LATE = """
+class _Det:
+    def __init__(self):
+        self.done = False
+
+    def push(self, t, accel, gyro, u_m):
+        if not self.done and t >= 8.5:
+            self.done = True
+            return [{"t_collision_s": 8.0}]
+        return []
+
+def make():
+    return _Det()
+"""
+
+
+@pytest.fixture
+def late(tmp_path, monkeypatch) -> str:
+    """The LATE plug-in, importable as ``late:make`` (its latencies are real)."""
+    _module(tmp_path, monkeypatch, "late", LATE)
+    return "late:make"
+
+
+def test_a_budget_that_holds_exits_0(trials, measured, late, tmp_path, capsys) -> None:
     assert measured["detection_rate"] == 1.0  # the clear collisions are found
-    lat = measured["latency_max_s"]
     text = f"""
 [window]
 early_s = 0.25
@@ -52,34 +77,41 @@ mode = "offline"
 min_detection_rate = 1.0
 max_false_alarms_per_trial = {measured["false_alarms_per_trial"]}
 max_abs_error_p95_s = 0.25
-max_latency_max_s = {lat + 0.01}
 
 [paper.heights.50]
 min_detection_rate = 1.0
+
+["{late}"]
+min_detection_rate = 1.0
+max_latency_max_s = 1.51
 """
     assert _score(trials, tmp_path, text) == 0
     assert "FAIL" not in capsys.readouterr().out
 
 
-def test_a_missed_budget_exits_1_and_names_each_metric(trials, measured, tmp_path, capsys) -> None:
+def test_a_missed_budget_exits_1_and_names_each_metric(
+    trials, measured, late, tmp_path, capsys
+) -> None:
     text = f"""
 [paper]
 min_detection_rate = 1.0
-max_latency_median_s = {measured["latency_median_s"] - 0.5}
 max_abs_error_median_s = 0.0
-
-[paper.heights.50]
-max_latency_max_s = 0.5
 
 [paper.heights.55]
 min_detection_rate = 0.5
+
+["{late}"]
+max_latency_median_s = 0.5
+
+["{late}".heights.50]
+max_latency_max_s = 0.4
 """
     rc = _score(trials, tmp_path, text, "--json")
     out = json.loads(capsys.readouterr().out)
     assert rc == 1
     missed = {(m["method"], m["height_mm"], m["metric"]) for m in out["misses"]}
-    assert ("paper", None, "latency_median_s") in missed
-    assert ("paper", 50.0, "latency_max_s") in missed
+    assert (late, None, "latency_median_s") in missed  # median of 0.5 and 1.5 s: 1.0 s
+    assert (late, 50.0, "latency_max_s") in missed
     assert ("paper", 55.0, "detection_rate") in missed  # no trial at 55 mm: no data
     assert ("paper", None, "detection_rate") not in missed
     if measured["abs_error_median_s"] > 0.0:
@@ -88,7 +120,23 @@ min_detection_rate = 0.5
     rc = _score(trials, tmp_path, text)
     lines = [ln for ln in capsys.readouterr().out.splitlines() if ln.startswith("FAIL: ")]
     assert rc == 1 and len(lines) == len(out["misses"])
-    assert any(ln.startswith("FAIL: paper at 50 mm: latency_max_s = ") for ln in lines)
+    assert any(ln.startswith(f"FAIL: {late} at 50 mm: latency_max_s = ") for ln in lines)
+
+
+@pytest.mark.parametrize(
+    "text",
+    ['[paper]\nmode = "offline"\nmax_latency_p95_s = 1.0\n', "[paper]\nmax_latency_max_s = 1.0\n"],
+)
+def test_a_latency_limit_on_an_offline_rule_is_refused(trials, tmp_path, capsys, text) -> None:
+    assert _score(trials, tmp_path, text) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "paper runs offline: it decides once the recording" in err[0], err
+
+
+def test_offline_scores_have_no_latency_and_say_why(measured) -> None:
+    assert measured["mode"] == "offline" and measured["hits"] == 2
+    assert measured["latency_median_s"] is None and measured["latency_max_s"] is None
+    assert measured["no_latency_reason"].startswith("offline: decided once the recording")
 
 
 @pytest.mark.parametrize(

@@ -112,7 +112,7 @@ def test_score_thresholds_fail_the_run(trial_files, capsys) -> None:
             "score",
             *map(str, trial_files),
             "--method",
-            "paper",
+            "accel-threshold",  # causal: its offline decisions have a latency
             "--max-latency",
             "0.0",
             "--profile",
@@ -120,7 +120,7 @@ def test_score_thresholds_fail_the_run(trial_files, capsys) -> None:
         ]
     )
     out = capsys.readouterr().out
-    assert rc == 1 and "FAIL: paper: latency_median_s = " in out
+    assert rc == 1 and "FAIL: accel-threshold: latency_median_s = " in out
     assert "limit max_latency_median_s (must be <= 0)" in out
 
 

@@ -117,12 +117,38 @@ def add_parser(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-ar
     p.set_defaults(func=run)
 
 
+#: What each budget limit bounds, for the help of its flag (units in the metavar).
+_LIMIT_HELP = {
+    "min_detection_rate": ("R", "fail (exit 1) if the detection rate (a fraction) is below R"),
+    "max_false_alarms_per_trial": ("N", "fail if false alarms per trial exceed N"),
+    "max_false_alarms_per_min": ("N", "fail if false alarms per minute of motor-on time exceed N"),
+    "max_abs_error_median_s": ("S", "fail if the median |timing error| exceeds S s"),
+    "max_abs_error_p95_s": ("S", "fail if the p95 |timing error| exceeds S s"),
+    "max_latency_median_s": ("S", "fail if the median latency exceeds S s (online methods)"),
+    "max_latency_p95_s": ("S", "fail if the p95 latency exceeds S s (online methods)"),
+    "max_latency_max_s": ("S", "fail if the largest latency exceeds S s (online methods)"),
+}
+
+
+def limit_flag(name: str) -> str:
+    """The flag of budget limit ``name``: the same name, dashed (``--max-latency-p95-s``)."""
+    return "--" + name.replace("_", "-")
+
+
 def _add_limit_arguments(p: argparse.ArgumentParser) -> None:
-    """The pass/fail options: a budget file and the threshold flags."""
+    """The pass/fail options: a budget file and one flag per budget limit, of the same
+    name and statistic."""
+    from paddysim.evaluation.limits import BUDGET_LIMITS
+
     p.add_argument("--budget", type=Path, metavar="FILE.toml", help="limits per method (exit 1)")
-    p.add_argument("--min-detection-rate", type=float, metavar="R", help="fail (exit 1) below R")
+    for name in BUDGET_LIMITS:
+        metavar, text = _LIMIT_HELP[name]
+        p.add_argument(limit_flag(name), type=float, metavar=metavar, help=text)
     p.add_argument(
-        "--max-latency", type=float, metavar="S", help="fail if the median latency exceeds S"
+        "--max-latency",
+        type=float,
+        metavar="S",
+        help="the same as --max-latency-median-s (fail if the median latency exceeds S s)",
     )
     p.add_argument(
         "--max-false-alarm-rate",
@@ -253,15 +279,17 @@ def _protected(inputs: list[Path]) -> list[Path]:
 
 def _flag_limits(args: argparse.Namespace) -> Any:
     """The threshold flags as :class:`paddysim.evaluation.limits.Limits` (range-checked)."""
-    from paddysim.evaluation.limits import Limits, check_limit_value
+    from paddysim.evaluation.limits import BUDGET_LIMITS, Limits, check_limit_value
 
-    flags = {
-        "min_detection_rate": ("--min-detection-rate", args.min_detection_rate),
-        "max_latency_median_s": ("--max-latency", args.max_latency),
-        "max_false_alarm_trial_fraction": ("--max-false-alarm-rate", args.max_false_alarm_rate),
-    }
+    flags = [(name, limit_flag(name), getattr(args, name)) for name in BUDGET_LIMITS]
+    flags += [
+        ("max_latency_median_s", "--max-latency", args.max_latency),
+        ("max_false_alarm_trial_fraction", "--max-false-alarm-rate", args.max_false_alarm_rate),
+    ]
+    if args.max_latency is not None and args.max_latency_median_s is not None:
+        raise UsageError("--max-latency and --max-latency-median-s set the same limit; give one")
     values = {}
-    for name, (flag, value) in flags.items():
+    for name, flag, value in flags:
         if value is None:
             continue
         try:
@@ -325,6 +353,28 @@ def _runs(args: argparse.Namespace, budget: Any) -> list[Any]:
     return runs
 
 
+def _refuse_offline_latency(runs: list[Any], flags: Any, budget: Any, profile: Any) -> None:
+    """UsageError when a latency limit applies to a run that decides at the end of the
+    recording (offline, not causal): it has no latency to check."""
+    from paddysim.evaluation.runs import decides_at_end
+
+    tables = {} if budget is None else {mb.method: mb for mb in budget.methods}
+    for run in runs:
+        if not decides_at_end(run, profile):
+            continue
+        named = [n for n, _ in flags.items() if n.startswith("max_latency")]
+        mb = tables.get(run.method)
+        if mb is not None:
+            limits = [mb.limits, *mb.heights.values()]
+            named += [n for lim in limits for n, _ in lim.items() if n.startswith("max_latency")]
+        if named:
+            raise UsageError(
+                f"{run.method} runs offline: it decides once the recording has ended, so it "
+                f"has no latency; drop {', '.join(dict.fromkeys(named))} for it or score it "
+                'online (--mode online, or mode = "online" in its budget table)'
+            )
+
+
 def _load_budget(path: Path | None) -> Any:
     if path is None:
         return None
@@ -357,6 +407,7 @@ def run(args: argparse.Namespace) -> int:
     except ValueError as exc:
         raise UsageError(f"--profile: {exc}") from None
     runs = _runs(args, budget)
+    _refuse_offline_latency(runs, flag_limits, budget, profile)
     files = _trial_files(args.inputs)
     try:
         report = score_files(

@@ -35,6 +35,7 @@ from typing import Any
 import numpy as np
 
 from detector.decision import Detection
+from detector.stats import wilson_interval
 from paddysim.evaluation.risk_scoring import brier_score, roc_auc
 
 SECONDS_PER_MINUTE = 60.0
@@ -155,6 +156,21 @@ class MethodScore:
     stranded_now_trials: int = 0  # trials judged
     stranded_now_detection_rate: float | None = None  # stranded trials detected within 4 s
     stranded_now_false_alarms_per_crossing: float | None = None  # outputs / crossing trials
+    # counts and 95 % Wilson intervals (detector.stats.wilson_interval) behind each rate
+    # (issue 28); an interval is None where its rate is
+    hits: int = 0  # trials with contact whose collision was detected
+    detection_rate_ci: tuple[float, float] | None = None
+    false_alarm_trial_fraction: float | None = None  # false_alarm_trials / n_trials
+    false_alarm_trial_fraction_ci: tuple[float, float] | None = None
+    stranded_now_stranded_trials: int = 0  # stranded trials judged
+    stranded_now_hits: int = 0  # ... of them detected within 4 s
+    stranded_now_detection_rate_ci: tuple[float, float] | None = None
+    stranded_now_crossing_trials: int = 0  # crossing trials judged
+    stranded_now_false_alarm_trials: int = 0  # ... of them with a stranded-now output
+    stranded_now_false_alarms_per_crossing_ci: tuple[float, float] | None = None
+    # why the latency metrics are None although there are hits (an offline method decides
+    # once the recording has ended), else None
+    no_latency_reason: str | None = None
     heights: dict[float, MethodScore] = field(default_factory=dict)
 
     @property
@@ -169,11 +185,44 @@ class MethodScore:
 
     def to_dict(self) -> dict[str, Any]:
         """JSON-ready dict; ``heights`` keyed by the height in mm as text ("50")."""
-        out = {f.name: getattr(self, f.name) for f in fields(self) if f.name != "heights"}
+        out = {f.name: _plain(getattr(self, f.name)) for f in fields(self) if f.name != "heights"}
         out["heights"] = {
-            f"{h:g}": {m: getattr(s, m) for m in METRICS} for h, s in sorted(self.heights.items())
+            f"{h:g}": {m: _plain(getattr(s, m)) for m in (*METRICS, *COUNT_KEYS)}
+            for h, s in sorted(self.heights.items())
         }
         return out
+
+
+def _plain(value: Any) -> Any:
+    """A JSON-ready value: an interval as a [low, high] list."""
+    return list(value) if isinstance(value, tuple) else value
+
+
+#: The counts and intervals behind the rates (issue 28), in ``to_dict``'s per-height
+#: tables too.
+COUNT_KEYS = (
+    "hits",
+    "detection_rate_ci",
+    "false_alarm_trial_fraction",
+    "false_alarm_trial_fraction_ci",
+    "stranded_now_stranded_trials",
+    "stranded_now_hits",
+    "stranded_now_detection_rate_ci",
+    "stranded_now_crossing_trials",
+    "stranded_now_false_alarm_trials",
+    "stranded_now_false_alarms_per_crossing_ci",
+    "no_latency_reason",
+)
+
+#: Why an offline method has no latency.
+OFFLINE_NO_LATENCY = (
+    "offline: decided once the recording has ended, so no latency (score it online for one)"
+)
+
+
+def rate_interval(k: int, n: int) -> tuple[float, float] | None:
+    """The 95 % Wilson interval of the rate k/n, or None when n is 0."""
+    return None if n == 0 else wilson_interval(k, n)
 
 
 def match_detections(
@@ -236,9 +285,12 @@ def score_trial(
         t_contact_s=t_contact,
         hit=hit is not None,
         t_collision_s=None if hit is None else hit.t_collision_s,
-        t_decision_s=None if hit is None else hit.t_decision_s,
+        t_decision_s=None if hit is None or math.isnan(hit.t_decision_s) else hit.t_decision_s,
         timing_error_s=None if hit is None else hit.t_collision_s - t_contact,  # type: ignore[operator]
-        latency_s=None if hit is None else hit.t_decision_s - t_contact,  # type: ignore[operator]
+        # no latency for a decision time of NaN (a method that decides at the end)
+        latency_s=(
+            None if hit is None or math.isnan(hit.t_decision_s) else hit.t_decision_s - t_contact  # type: ignore[operator]
+        ),
         false_alarms=false,
         motor_on_s=motor_on_s,
         stranded=stranded,
@@ -290,6 +342,8 @@ def _aggregate_one(method: str, wavelet: str, mode: str, scores: Sequence[TrialS
     motor_min = (
         None if not scores or any(m is None for m in motor) else sum(motor) / SECONDS_PER_MINUTE  # type: ignore[arg-type]
     )
+    fa_trials = sum(1 for s in scores if s.false_alarms > 0)
+    no_latency = OFFLINE_NO_LATENCY if mode == "offline" and hits and not latencies else None
     return MethodScore(
         method=method,
         wavelet=wavelet,
@@ -297,8 +351,13 @@ def _aggregate_one(method: str, wavelet: str, mode: str, scores: Sequence[TrialS
         n_trials=len(scores),
         contact_trials=len(contact),
         detection_rate=len(hits) / len(contact) if contact else None,
+        hits=len(hits),
+        detection_rate_ci=rate_interval(len(hits), len(contact)),
+        false_alarm_trial_fraction=fa_trials / len(scores) if scores else None,
+        false_alarm_trial_fraction_ci=rate_interval(fa_trials, len(scores)),
+        no_latency_reason=no_latency,
         false_alarms=false,
-        false_alarm_trials=sum(1 for s in scores if s.false_alarms > 0),
+        false_alarm_trials=fa_trials,
         false_alarms_per_trial=false / len(scores) if scores else None,
         false_alarms_per_min=false / motor_min if motor_min else None,
         motor_on_min=motor_min,
@@ -320,10 +379,17 @@ def _stranded_now_metrics(scores: Sequence[TrialScore]) -> dict[str, Any]:
     judged = [s for s in scores if s.stranded_now_hit is not None]
     stranded = [s.stranded_now_hit for s in judged if s.stranded]
     crossing = [s.stranded_now_hit for s in judged if not s.stranded]
+    hits, false = int(sum(stranded)), int(sum(crossing))  # type: ignore[arg-type]
     return {
         "stranded_now_trials": len(judged),
         "stranded_now_detection_rate": float(np.mean(stranded)) if stranded else None,
         "stranded_now_false_alarms_per_crossing": float(np.mean(crossing)) if crossing else None,
+        "stranded_now_stranded_trials": len(stranded),
+        "stranded_now_hits": hits,
+        "stranded_now_detection_rate_ci": rate_interval(hits, len(stranded)),
+        "stranded_now_crossing_trials": len(crossing),
+        "stranded_now_false_alarm_trials": false,
+        "stranded_now_false_alarms_per_crossing_ci": rate_interval(false, len(crossing)),
     }
 
 

@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import contextlib
 import functools
+import math
 from collections.abc import Callable, Iterable, Mapping, Sequence
 from concurrent.futures import ProcessPoolExecutor
 from concurrent.futures.process import BrokenProcessPool
@@ -201,6 +202,16 @@ def _stranded_now(profile: Profile | None, trace: Any) -> float | bool | None:
     return stranded_for_trace(trace, params)
 
 
+def decides_at_end(run: RunSpec, profile: Profile | None) -> bool:
+    """The run's method decides once the whole recording is in (offline mode, a method
+    that is not causal: the paper's rule): it has no latency."""
+    if run.is_plugin or run.mode != "offline":
+        return False
+    return not getattr(
+        make_detector(run.method, wavelet=run.wavelet, profile=profile), "causal", False
+    )
+
+
 def clock_detections(trace: Any, profile: Profile | None) -> tuple[Detection, ...]:
     """The clock baseline's detections on ``trace`` (the profile's delay; online and
     offline are the same: one alarm ``delay_s`` after motor start)."""
@@ -239,6 +250,8 @@ def _score_one_trial(
             )
             first_result = first_result or result
             detections = result.detections
+            if decides_at_end(run, profile):  # its decision time is the recording's end
+                detections = tuple(replace(d, t_decision_s=math.nan) for d in detections)
         out[run.key] = score_trial(
             tf.trial,
             tf.height_mm,
