@@ -215,7 +215,8 @@ def test_the_clock_is_scored_and_every_row_has_its_margin(
     assert main(argv) == 0
     text = capsys.readouterr().out
     assert "det-clk" in text and "FA-clk" in text and "6 s after motor start" in text
-    (line,) = [ln for ln in text.splitlines() if ln.split()[:1] == ["clock"]]
+    # the overall row (the per-height table's rows read "clock <height>")
+    (line,) = [ln for ln in text.splitlines() if ln.split()[:2] == ["clock", "online"]]
     assert line.split()[-2:] == ["+0.00", "+0.00"]
 
 

@@ -132,6 +132,19 @@ _WAVELET_OVERRIDES: dict[str, dict[str, float]] = {
 }
 
 
+#: The unit of each method's detection ``strength`` (what the number is), by the name of
+#: its :data:`detector.pipeline.METHODS` entry.
+STRENGTH_UNITS = {
+    "paper": "dB (accel band-power peak re the series variance)",
+    "paper-gyro": "dB (accel band-power peak re the series variance)",
+    "beta-threshold": "1/s (mean collision parameter beta)",
+    "accel-threshold": "m/s^2 (drop of the smoothed a_x)",
+    "cusum": "1 (CUSUM statistic)",
+    "logistic": "1 (probability)",
+    "clock": "s (the clock's delay)",
+}
+
+
 @dataclass(frozen=True, kw_only=True)
 class Detection:
     """One detected collision.

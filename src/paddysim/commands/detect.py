@@ -35,6 +35,7 @@ from pathlib import Path
 from typing import Any
 
 from detector import pipeline
+from detector.decision import STRENGTH_UNITS
 from detector.fileio import atomic_path
 from detector.io import FORMATS, ReadError, ReadOptions, parse_mount, read_trace
 from detector.io.rate import match_rate
@@ -93,10 +94,23 @@ def add_parser(subparsers: Any) -> None:
     p.add_argument(
         "--method",
         choices=METHODS,
-        help="detector (default: paper offline, the best online method online)",
+        help="detector (default: paper offline, the best online method online); the unit "
+        "of its strength: "
+        + "; ".join(f"{m} {u.split(' (')[0]}" for m, u in STRENGTH_UNITS.items()),
     )
-    p.add_argument("--wavelet", choices=WAVELET_NAMES, default=DEFAULT_WAVELET)
-    p.add_argument("--mode", choices=MODES, default="offline")
+    p.add_argument(
+        "--wavelet",
+        choices=WAVELET_NAMES,
+        default=DEFAULT_WAVELET,
+        help=f"mother wavelet of the band powers and the paper's rule (default {DEFAULT_WAVELET})",
+    )
+    p.add_argument(
+        "--mode",
+        choices=MODES,
+        default="offline",
+        help="offline: decide on the whole recording (the paper's rule: at its end, so no "
+        "latency); online: decide sample by sample, causally (default offline)",
+    )
     p.add_argument(
         "--profile",
         default="paddysim",
@@ -344,12 +358,13 @@ def _summary(
     }
 
 
-def _describe(det: dict[str, Any], online: bool) -> str:
+def _describe(det: dict[str, Any], online: bool, method: str = "") -> str:
     parts = [f"collision at {det['t_collision_s']:.2f} s"]
     if online and det["t_decision_s"] is not None:
         parts.append(f"decided at {det['t_decision_s']:.2f} s")
     if det["strength"] is not None:
-        parts.append(f"strength {det['strength']:.3g}")
+        unit = STRENGTH_UNITS.get(method, "").split(" (")[0]
+        parts.append(f"strength {det['strength']:.3g} {unit}".rstrip())
     if det.get("p_stranded") is not None:
         parts.append(_describe_risk(det))
     return ", ".join(parts)
@@ -383,7 +398,7 @@ def _print_human(
         f"(method {args.method}, wavelet {args.wavelet}, {args.mode})"
     )
     for det in detections:
-        print(f"  {_describe(det, args.mode == 'online')}")
+        print(f"  {_describe(det, args.mode == 'online', args.method)}")
     if t_contact_s is not None:
         print(f"ground truth ({TRIAL_METADATA}): contact at {t_contact_s:.2f} s")
     if stranded_line is not None:
@@ -490,7 +505,7 @@ def _live_event(args: argparse.Namespace, event: str, d: dict[str, Any]) -> None
     if args.json:
         print(json.dumps({"event": event, **d}), flush=True)
     elif event == "detection":
-        print(f"  {_describe(d, True)}", flush=True)
+        print(f"  {_describe(d, True, args.method)}", flush=True)
     else:
         print(f"  collision at {d['t_collision_s']:.2f} s: {_describe_risk(d)}", flush=True)
 

@@ -17,6 +17,7 @@ import argparse
 import csv
 import json
 import math
+import os
 import sys
 from pathlib import Path
 from typing import Any
@@ -30,6 +31,10 @@ from paddysim.commands._output import check_not_input, check_output
 from paddysim.errors import UsageError
 from paddysim.evaluation.metrics import ScoringParams
 from paddysim.evaluation.plugin import TIME_LIMIT_S as PLUGIN_TIME_LIMIT_S
+
+#: Fewest trials the default --workers scores in parallel processes (a worker's start-up,
+#: about a second, is several trials' scoring).
+AUTO_PARALLEL_MIN_TRIALS = 8
 
 #: ``--early`` / ``--late`` defaults, s: those of
 #: :class:`paddysim.evaluation.metrics.ScoringParams`.
@@ -60,8 +65,19 @@ def add_parser(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-ar
         "budget's methods, else that of paddysim detect in --mode: paper offline, "
         f"{default_method('online')} online)",
     )
-    p.add_argument("--wavelet", choices=WAVELET_NAMES, default=DEFAULT_WAVELET)
-    p.add_argument("--mode", choices=MODES, default="offline")
+    p.add_argument(
+        "--wavelet",
+        choices=WAVELET_NAMES,
+        default=DEFAULT_WAVELET,
+        help=f"mother wavelet of the band powers and the paper's rule (default {DEFAULT_WAVELET})",
+    )
+    p.add_argument(
+        "--mode",
+        choices=MODES,
+        default="offline",
+        help="offline: decide on the whole recording (the paper's rule: at its end, so no "
+        "latency); online: decide sample by sample, causally (default offline)",
+    )
     p.add_argument(
         "--profile",
         default="paddysim",
@@ -100,9 +116,10 @@ def add_parser(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-ar
     p.add_argument(
         "--workers",
         type=bounded_int(1, MAX_WORKERS),
-        default=1,
         metavar="N",
-        help=f"score trials in N processes, 1-{MAX_WORKERS} (default 1)",
+        help=f"local worker processes, 1-{MAX_WORKERS} (default: CPU count, as in sweep and "
+        f"replicate; fewer than {AUTO_PARALLEL_MIN_TRIALS} trials are scored in this process, "
+        "where starting workers would take longer than the scoring)",
     )
     p.add_argument(
         "--strict",
@@ -112,6 +129,13 @@ def add_parser(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-ar
     )
     p.add_argument("--json", action="store_true", help="print one JSON object")
     p.add_argument("--csv", type=Path, metavar="OUT.csv", help="write per-trial scores")
+    p.add_argument(
+        "--summary-csv",
+        type=Path,
+        metavar="OUT.csv",
+        help="write the score table: one row per method and per method and ridge height, "
+        "each rate with its counts and 95 %% Wilson interval",
+    )
     p.add_argument("--plot", type=Path, metavar="OUT.png", help="write a figure of the scores")
     _add_limit_arguments(p)
     p.set_defaults(func=run)
@@ -156,6 +180,12 @@ def _add_limit_arguments(p: argparse.ArgumentParser) -> None:
         metavar="R",
         help="fail if more than this fraction of trials has a false alarm",
     )
+
+
+def default_workers(trials: int) -> int:
+    """The default --workers for ``trials`` trials: one per core (as ``sweep`` and
+    ``replicate``), or 1 below :data:`AUTO_PARALLEL_MIN_TRIALS`."""
+    return (os.cpu_count() or 1) if trials >= AUTO_PARALLEL_MIN_TRIALS else 1
 
 
 def _methods(text: str) -> list[str]:
@@ -395,10 +425,13 @@ def run(args: argparse.Namespace) -> int:
     from paddysim.evaluation.plugin import PluginError
     from paddysim.evaluation.runs import score_files
 
-    for opt, suffix in (("plot", ".png"), ("csv", ".csv")):
+    for opt, suffix in (("plot", ".png"), ("csv", ".csv"), ("summary_csv", ".csv")):
         if getattr(args, opt) is not None:
-            out = check_output(getattr(args, opt), f"--{opt}", suffix)
-            check_not_input(out, f"--{opt}", _protected(args.inputs))
+            flag = "--" + opt.replace("_", "-")
+            out = check_output(getattr(args, opt), flag, suffix)
+            check_not_input(out, flag, _protected(args.inputs))
+    if args.csv is not None and args.summary_csv is not None:
+        check_not_input(args.summary_csv, "--summary-csv", [args.csv])
     flag_limits = _flag_limits(args)
     budget = _load_budget(args.budget)
     params = _window(args, budget)
@@ -416,7 +449,7 @@ def run(args: argparse.Namespace) -> int:
             params=params,
             profile=profile,
             progress=not args.json and sys.stderr.isatty(),
-            workers=args.workers,
+            workers=default_workers(len(files)) if args.workers is None else args.workers,
         )
     except PluginError as exc:
         raise UsageError(str(exc)) from None
@@ -460,10 +493,71 @@ def _write_outputs(args: argparse.Namespace, report: Any) -> None:
             writer = csv.DictWriter(f, fieldnames=list(rows[0]))
             writer.writeheader()
             writer.writerows(rows)
+    if args.summary_csv is not None:
+        from detector.fileio import atomic_path
+
+        rows = summary_rows(report.methods)
+        with atomic_path(args.summary_csv) as tmp, tmp.open("w", newline="") as f:
+            writer = csv.DictWriter(f, fieldnames=list(rows[0]))
+            writer.writeheader()
+            writer.writerows(rows)
     if args.plot is not None:
         from paddysim.evaluation.plots import plot_scores
 
         plot_scores(report.per_trial, args.plot, title=f"{args.wavelet}, {args.mode}")
+
+
+#: The columns of ``--summary-csv`` after method, mode, wavelet and height_mm.
+SUMMARY_COLUMNS = (
+    "n_trials",
+    "contact_trials",
+    "hits",
+    "detection_rate",
+    "detection_rate_ci",
+    "false_alarm_trials",
+    "false_alarm_trial_fraction",
+    "false_alarm_trial_fraction_ci",
+    "false_alarms",
+    "false_alarms_per_trial",
+    "false_alarms_per_min",
+    "abs_error_median_s",
+    "abs_error_p95_s",
+    "latency_median_s",
+    "latency_p95_s",
+    "latency_max_s",
+    "stranded_now_stranded_trials",
+    "stranded_now_hits",
+    "stranded_now_detection_rate",
+    "stranded_now_detection_rate_ci",
+    "stranded_now_crossing_trials",
+    "stranded_now_false_alarm_trials",
+    "stranded_now_false_alarms_per_crossing",
+    "stranded_now_false_alarms_per_crossing_ci",
+)
+
+
+def summary_rows(methods: list[Any]) -> list[dict[str, Any]]:
+    """The score table as CSV rows: each method overall (``height_mm`` "all"), then per
+    ridge height; an interval as ``*_low``/``*_high`` columns; ``empty_because`` says
+    why cells are empty."""
+    rows = []
+    for s in methods:
+        for height, sub in [("all", s), *sorted(s.heights.items())]:
+            row: dict[str, Any] = {
+                "method": s.method,
+                "mode": s.mode,
+                "wavelet": s.wavelet,
+                "height_mm": height if height == "all" else f"{height:g}",
+            }
+            for name in SUMMARY_COLUMNS:
+                value = getattr(sub, name)
+                if name.endswith("_ci"):
+                    row[f"{name}_low"], row[f"{name}_high"] = value or ("", "")
+                else:
+                    row[name] = "" if value is None else value
+            row["empty_because"] = "; ".join(empty_cell_reasons(sub))
+            rows.append(row)
+    return rows
 
 
 def _json(
@@ -508,6 +602,63 @@ def _signed(x: float | None, digits: int = 2) -> str:
     return "-" if x is None else f"{x:+.{digits}f}"
 
 
+def _ci(ci: Any) -> str:
+    """A 95 % interval as ``[0.34,1.00]`` (``-`` without one)."""
+    return "-" if ci is None else f"[{ci[0]:.2f},{ci[1]:.2f}]"
+
+
+def _rate(rate: float | None, k: int, n: int, ci: Any) -> str:
+    """A rate with its counts and interval: ``1.00 2/2 [0.34,1.00]``."""
+    return "-" if rate is None else f"{rate:.2f} {k}/{n} {_ci(ci)}"
+
+
+#: The columns of the score tables (header, width).
+_COLUMNS = (
+    ("det.rate k/n [95% CI]", 24),
+    ("FA-trials k/n [95% CI]", 24),
+    ("FA/trial", 8),
+    ("FA/min", 6),
+    ("|err|med", 8),
+    ("|err|p95", 8),
+    ("lat.med", 7),
+    ("lat.p95", 7),
+    ("lat.max", 7),
+)
+
+
+def _cells(s: Any) -> list[str]:
+    fa = s.false_alarm_trial_fraction
+    return [
+        _rate(s.detection_rate, s.hits, s.contact_trials, s.detection_rate_ci),
+        _rate(fa, s.false_alarm_trials, s.n_trials, s.false_alarm_trial_fraction_ci),
+        _fmt(s.false_alarms_per_trial),
+        _fmt(s.false_alarms_per_min),
+        _fmt(s.abs_error_median_s),
+        _fmt(s.abs_error_p95_s),
+        _fmt(s.latency_median_s),
+        _fmt(s.latency_p95_s),
+        _fmt(s.latency_max_s),
+    ]
+
+
+def _row(cells: list[str]) -> str:
+    return " ".join(f"{c:>{w}}" for c, (_, w) in zip(cells, _COLUMNS, strict=True))
+
+
+def empty_cell_reasons(s: Any) -> list[str]:
+    """Why cells of ``s``'s row are ``-``: one phrase per reason (empty: none is)."""
+    out = []
+    if s.contact_trials == 0:
+        out.append("det.rate, |err|, lat.: no trial with contact")
+    elif s.hits == 0:
+        out.append(f"|err|, lat.: no hit among {s.contact_trials} trials with contact")
+    elif s.no_latency_reason is not None:
+        out.append(f"lat.: {s.no_latency_reason}")
+    if s.false_alarms_per_min is None and s.n_trials:
+        out.append("FA/min: motor-on time unknown or zero")
+    return out
+
+
 def _print_table(args: argparse.Namespace, report: Any, params: Any, profile: Any) -> None:
     from paddysim.evaluation.force_quality import summarise
 
@@ -518,23 +669,23 @@ def _print_table(args: argparse.Namespace, report: Any, params: Any, profile: An
         f"[-{params.early_tolerance_s:g}, +{params.late_tolerance_s:g}] s around contact"
     )
     print(
+        "rates: k of n trials with their 95 % Wilson interval; det.rate over trials with "
+        "contact, FA-trials over all trials; times in s"
+    )
+    print(
         "vs clock: detection rate and FA/trial minus those of the clock (one alarm "
         f"{profile.clock.delay_s:g} s after motor start, sensing nothing) on the same trials"
     )
-    print(
-        f"{'method':>16} {'mode':>7} {'det.rate':>8} {'FA/trial':>8} {'FA/min':>6} "
-        f"{'|err|med':>8} {'|err|p95':>8} {'lat.med':>7} {'lat.p95':>7} {'lat.max':>7} "
-        f"{'det-clk':>7} {'FA-clk':>7}  (s)"
-    )
+    head = _row([h for h, _ in _COLUMNS])
+    print(f"{'method':>16} {'mode':>7} {head} {'det-clk':>7} {'FA-clk':>7}")
     for s in report.methods:
         print(
-            f"{s.method:>16} {s.mode:>7} {_fmt(s.detection_rate):>8} "
-            f"{_fmt(s.false_alarms_per_trial):>8} {_fmt(s.false_alarms_per_min):>6} "
-            f"{_fmt(s.abs_error_median_s):>8} {_fmt(s.abs_error_p95_s):>8} "
-            f"{_fmt(s.latency_median_s):>7} {_fmt(s.latency_p95_s):>7} {_fmt(s.latency_max_s):>7} "
+            f"{s.method:>16} {s.mode:>7} {_row(_cells(s))} "
             f"{_signed(s.detection_rate_over_clock):>7} "
             f"{_signed(s.false_alarms_per_trial_over_clock):>7}"
         )
+    _print_reasons(report.methods)
+    _print_heights(report.methods)
     for s in report.methods:
         if s.risk_trials:
             print(
@@ -544,10 +695,22 @@ def _print_table(args: argparse.Namespace, report: Any, params: Any, profile: An
                 f"min {_fmt(s.risk_lead_min_s)} s"
             )
         if s.stranded_now_trials:
+            detected = _rate(
+                s.stranded_now_detection_rate,
+                s.stranded_now_hits,
+                s.stranded_now_stranded_trials,
+                s.stranded_now_detection_rate_ci,
+            )
+            false = _rate(
+                s.stranded_now_false_alarms_per_crossing,
+                s.stranded_now_false_alarm_trials,
+                s.stranded_now_crossing_trials,
+                s.stranded_now_false_alarms_per_crossing_ci,
+            )
             print(
-                f"{s.method}: stranded now on {s.stranded_now_trials} trials: detected within "
-                f"4 s of the stranding rule {_fmt(s.stranded_now_detection_rate)}, false "
-                f"alarms per crossing trial {_fmt(s.stranded_now_false_alarms_per_crossing)}"
+                f"{s.method}: stranded now on {s.stranded_now_trials} trials: stranded trials "
+                f"detected within 4 s of the stranding rule {detected}, crossing trials with "
+                f"a false alarm {false}"
             )
     if report.estimation:
         est = summarise(report.estimation)["all"]
@@ -556,3 +719,33 @@ def _print_table(args: argparse.Namespace, report: Any, params: Any, profile: An
             f"contact): median correlation {_fmt(est['corr_median'])}, median lag "
             f"{_fmt(est['lag_median_s'])} s"
         )
+
+
+def _print_reasons(methods: list[Any]) -> None:
+    """One line per method with empty cells: why each is empty (said once)."""
+    for s in methods:
+        reasons = empty_cell_reasons(s)
+        if reasons:
+            print(f"  - in {s.method} ({s.mode}): " + "; ".join(reasons))
+
+
+def _print_heights(methods: list[Any]) -> None:
+    """The per-height table (the JSON's ``heights``): one row per method and height."""
+    if not any(s.heights for s in methods):
+        return
+    print("per ridge height:")
+    print(f"{'method':>16} {'h (mm)':>7} {_row([h for h, _ in _COLUMNS])}")
+    for s in methods:
+        for height, sub in sorted(s.heights.items()):
+            print(f"{s.method:>16} {height:>7g} {_row(_cells(sub))}")
+    for s in methods:
+        by_reason: dict[str, list[float]] = {}
+        for height, sub in sorted(s.heights.items()):
+            for reason in empty_cell_reasons(sub):
+                by_reason.setdefault(reason, []).append(height)
+        if by_reason:
+            parts = [
+                f"{', '.join(f'{h:g}' for h in hs)} mm: {reason}"
+                for reason, hs in by_reason.items()
+            ]
+            print(f"  - in {s.method} ({s.mode}): " + "; ".join(parts))

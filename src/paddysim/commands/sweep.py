@@ -88,7 +88,12 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
         f"trial (default with --heights: {RUN_UP_RANGE_M[0] * 1e3:g},"
         f"{RUN_UP_RANGE_M[1] * 1e3:g}; a preset keeps the paper's {PAPER_RUN_UP_M * 1e3:g})",
     )
-    p.add_argument("--orientation", choices=ORIENTATIONS, default="across")
+    p.add_argument(
+        "--orientation",
+        choices=ORIENTATIONS,
+        default="across",
+        help="ridge orientation relative to the path (default across)",
+    )
     p.add_argument(
         "--perturb",
         action="store_true",
