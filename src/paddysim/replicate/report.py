@@ -7,9 +7,13 @@ import math
 from collections.abc import Sequence
 from typing import Any
 
-from detector.decision import DecisionParams
+import numpy as np
+
+from detector.decision import DecisionParams, motor_edges
 from detector.fileio import atomic_path
 from detector.paper_filter import follow_ratio
+from detector.stats import wilson_interval
+from detector.trace import MOTOR_ON_LEVEL
 from paddysim import __version__
 from paddysim.evaluation.force_quality import summarise
 from paddysim.evaluation.metrics import MethodScore, ScoringParams
@@ -55,13 +59,94 @@ def stranding_section(outcomes: Sequence[HeightOutcome]) -> str:
             )
         )
     header = ("height (mm)", "stranded (sim)", "cleared (sim)", "stranded (paper)", "contact (s)")
+    comments = stranding_comments(outcomes)
     return (
         "## Stranding (paper sec. 2.2)\n\n"
         "The paper: every crossing succeeds up to 40 mm, 2 of 5 cross at 50 mm, the robot "
         "strands at 60 mm; 55 mm is not reported.\n\n"
         + md_table(header, rows)
         + "\n\n![Stranded fraction per ridge height, simulation and paper](stranding.png)\n"
+        + ("".join(f"\n* {c}" for c in comments) + "\n" if comments else "")
     )
+
+
+def stranding_comments(outcomes: Sequence[HeightOutcome]) -> list[str]:
+    """One comment per height where the simulated stranding count differs from the
+    paper's: both counts, the simulation's 95 % Wilson interval and whether it holds the
+    paper's fraction (with 5 trials per height, only a large difference is evidence)."""
+    out = []
+    for o in outcomes:
+        paper = PAPER_OUTCOMES.get(o.height_mm)
+        if paper is None or not o.ok:
+            continue
+        stranded, trials = paper
+        if o.stranded * trials == stranded * o.ok:  # the same fraction
+            continue
+        lo, hi = wilson_interval(o.stranded, o.ok)
+        fraction = stranded / trials
+        holds = lo <= fraction <= hi
+        more = "more" if o.stranded / o.ok > fraction else "fewer"
+        out.append(
+            f"**Disagrees at {o.height_mm:g} mm**: the simulation strands {o.stranded} of "
+            f"{o.ok} trials, the paper {stranded} of {trials} ({more} strandings here).  The "
+            f"simulated fraction's 95 % Wilson interval [{lo:.2f}, {hi:.2f}] "
+            + (
+                f"holds the paper's {fraction:.2f}: with this few trials the difference "
+                "may be chance."
+                if holds
+                else f"excludes the paper's {fraction:.2f}: the simulated ridge is "
+                + ("harder to cross" if more == "more" else "easier to cross")
+                + " at this height than the paper's tank was (its soil model is not tuned "
+                "on the paper's stranding outcomes)."
+            )
+        )
+    return out
+
+
+def _motor_edges(trace: Any) -> tuple[np.ndarray, np.ndarray]:
+    """The motor edges' times (s) and whether each is a start."""
+    if trace.motor is None:
+        return np.zeros(0), np.zeros(0, dtype=bool)
+    motor = np.asarray(trace.motor, dtype=float)
+    idx = np.flatnonzero(np.diff(motor) != 0.0) + 1
+    return motor_edges(trace.t, motor), motor[idx] > MOTOR_ON_LEVEL
+
+
+def fig7_comments(fig7: Sequence[Any], window: ScoringParams) -> list[str]:
+    """One comment per detection a Fig. 7 figure shows outside the hit window of its
+    trial's contact (a false alarm): when it lies, relative to the contact and to the
+    nearest motor edge, and its strength."""
+    out = []
+    for f in fig7:
+        t_c = f.case.row.summary.t_contact_s
+        trace = f.case.trace
+        edges, starts = _motor_edges(trace)
+        for d in f.case.result.detections:
+            if t_c is not None and (
+                -window.early_tolerance_s <= d.t_collision_s - t_c <= window.late_tolerance_s
+            ):
+                continue
+            if t_c is None:
+                where = "in a trial without contact"
+            else:
+                side = "before" if d.t_collision_s < t_c else "after"
+                where = (
+                    f"{abs(d.t_collision_s - t_c):.2f} s {side} contact (the hit window is "
+                    f"[-{window.early_tolerance_s:g}, +{window.late_tolerance_s:g}] s)"
+                )
+            edge = ""
+            if len(edges):
+                k = int(np.argmin(np.abs(edges - d.t_collision_s)))
+                dt = d.t_collision_s - float(edges[k])
+                kind = "start" if starts[k] else "stop"
+                edge = f", {abs(dt):.2f} s {'after' if dt >= 0 else 'before'} the motor {kind}"
+            out.append(
+                f"**False alarm in {f.label}**: the rule marks a collision at "
+                f"{d.t_collision_s:.2f} s, {where}{edge}; peak {d.strength:.1f} dB.  It is "
+                "counted as a false alarm in the detection table; the paper's figure shows "
+                "none, so this is a disagreement."
+            )
+    return out
 
 
 def cell_reason(
@@ -346,6 +431,7 @@ def figures_section(fig7: Sequence[Any], notes: Sequence[str]) -> str:
         )
     attached = {f"Fig. 7 {f.label}: {f.note}" for f in fig7}
     parts += [f"*{n}*\n" for n in notes if n not in attached]
+    parts += [f"* {c}" for c in fig7_comments(fig7, ScoringParams())]
     return "\n".join(parts)
 
 
