@@ -194,3 +194,24 @@ def test_ctrl_c_stops_within_a_second_records_what_finished_and_cleans_up(tmp_pa
     done = {f.name for f in (out / "trials").iterdir()}
     assert rows and all(r.summary.status == "ok" for r in rows)
     assert {Path(r.summary.file).name for r in rows} == done  # every file finished is recorded
+
+
+def test_a_full_disk_at_the_manifest_rewrite_is_one_line_naming_it(
+    tmp_path, capsys, monkeypatch
+) -> None:
+    import csv
+    import errno
+
+    out = tmp_path / "s"
+
+    def full(self, row):
+        raise OSError(errno.ENOSPC, os.strerror(errno.ENOSPC))
+
+    monkeypatch.setattr(csv.DictWriter, "writerow", full)  # the first finished trial's row
+    assert main(_argv(out, "--workers", "1")) == 2
+    line = _err_line(capsys)
+    assert str(out / sweep.MANIFEST_FILE) in line and "No space left on device" in line
+    assert not [p for p in out.rglob("*") if p.name.endswith(".part")]
+    monkeypatch.undo()
+    assert main(_argv(out, "--workers", "1")) == 0  # the disk has room again: it resumes
+    assert len(read_manifest(out / sweep.MANIFEST_FILE)) == 4

@@ -57,10 +57,10 @@ DEFAULT_OFFLINE_METHOD = "paper"
 CLOCK_METHOD = "clock"
 MODES = ("offline", "online")
 PAPER_DT_S = 1.0 / IMU_RATE_HZ  # s, the paper's sample interval (the thresholds' rate)
-#: Most samples a trace may have (55 min at 20 Hz): the offline wavelet transform and the
-#: series hold all of them, about 0.5 GB and 6 s at this length (measured, 2 cores); a
-#: 10 h recording would need tens of GB.
-MAX_TRACE_SAMPLES = 65_536
+#: Most samples a trace may have (1.8 h at 20 Hz): the offline wavelet transform and the
+#: series hold all of them, about 0.9 GB and 12 s at this length (measured, 2 cores); a
+#: 10 h recording would need several GB.
+MAX_TRACE_SAMPLES = 131_072
 _UNIFORM_RTOL = 0.01  # 1, largest relative deviation of a sample interval from dt
 
 
@@ -145,7 +145,7 @@ def _check_trace(trace: ImuTrace) -> list[str]:
         raise ValueError(
             f"the trace has {trace.n} samples ({trace.n * trace.dt:.0f} s); the detector takes "
             f"at most {MAX_TRACE_SAMPLES} (its wavelet transform holds the whole series in "
-            "memory: about 0.5 GB at the limit); cut the recording into runs"
+            "memory: about 0.9 GB at the limit); cut the recording into runs"
         )
     steps = np.diff(trace.t)
     dt = trace.dt

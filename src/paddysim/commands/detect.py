@@ -89,7 +89,8 @@ def add_parser(subparsers: Any) -> None:
         metavar="HZ",
         help="binary/serial: sample rate (default 20); other formats: resample to it "
         f"({MIN_RATE_HZ:g}-{MAX_RATE_HZ:g} Hz); a file faster than the detector's tuned "
-        f"{IMU_RATE_HZ:g} Hz is then low-passed and resampled to it, with a note",
+        f"{IMU_RATE_HZ:g} Hz is then low-passed and resampled to it, with a note (below "
+        "about 3 Hz the 0-1 s band holds no wavelet scale)",
     )
     p.add_argument(
         "--method",

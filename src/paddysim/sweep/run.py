@@ -750,11 +750,12 @@ def _run_locked(
                     ran += 1
                     tqdm.write(format_row(row))
                     bar.update(1)
-            except KeyboardInterrupt as exc:  # record what finished, remove what did not
-                for row in getattr(exc, "rows", []):
+            except BaseException as exc:  # Ctrl-C, a full disk: keep what finished, no parts
+                for row in getattr(exc, "rows", []):  # SweepInterrupted's finished trials
                     rows[row.trial_id] = row
-                finished.close()
-                write()
+                finished.close()  # stops the workers now
+                with contextlib.suppress(OSError):  # the disk may still be full
+                    write()
                 _remove_own_parts(out, plans)
                 raise
     ordered = [rows[p.trial_id] for p in plans if p.trial_id in rows]
