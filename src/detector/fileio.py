@@ -88,9 +88,10 @@ def atomic_path(path: str | os.PathLike[str]) -> Iterator[Path]:
     success.
 
     The target is ``path``, or the file a symbolic link at ``path`` leads to (the link
-    stays); an existing target keeps its permission bits (a new one gets the usual
-    ``0666 & ~umask``).  A device, FIFO, socket or directory at ``path`` is refused
-    (:class:`NotARegularFile`) before any work.  On any exception the temporary file is
+    stays); an existing target keeps its permission bits and, where the process may set
+    them, its owner and group (a new one gets the usual ``0666 & ~umask``).  A device,
+    FIFO, socket or directory at ``path`` is refused (:class:`NotARegularFile`) before
+    any work.  On any exception the temporary file is
     removed and the target is left as it was; an ``OSError`` of the writing that names no
     file (a full disk) or the temporary one is raised again naming ``path``.  Raises
     ``OSError`` early when the target directory is not writable.  (A hard-linked target
@@ -109,12 +110,15 @@ def atomic_path(path: str | os.PathLike[str]) -> Iterator[Path]:
     try:
         yield tmp
         try:
-            mode = stat.S_IMODE(os.stat(target).st_mode)
+            st = os.stat(target)
         except FileNotFoundError:
             umask = os.umask(0)
             os.umask(umask)
-            mode = 0o666 & ~umask  # mkstemp makes 0600; give a new file the usual mode
-        os.chmod(tmp, mode)
+            os.chmod(tmp, 0o666 & ~umask)  # mkstemp makes 0600; a new file: the usual mode
+        else:
+            with contextlib.suppress(OSError):  # only root may give a file away: best effort
+                os.chown(tmp, st.st_uid, st.st_gid)
+            os.chmod(tmp, stat.S_IMODE(st.st_mode))  # after chown, which may clear set-id bits
         output_target(target)  # nothing became a device or FIFO meanwhile
         os.replace(tmp, target)
     except BaseException as exc:
