@@ -132,6 +132,19 @@ _WAVELET_OVERRIDES: dict[str, dict[str, float]] = {
 }
 
 
+#: The unit of each method's detection ``strength`` (what the number is), by the name of
+#: its :data:`detector.pipeline.METHODS` entry.
+STRENGTH_UNITS = {
+    "paper": "dB (accel band-power peak re the series variance)",
+    "paper-gyro": "dB (accel band-power peak re the series variance)",
+    "beta-threshold": "1/s (mean collision parameter beta)",
+    "accel-threshold": "m/s^2 (drop of the smoothed a_x)",
+    "cusum": "1 (CUSUM statistic)",
+    "logistic": "1 (probability)",
+    "clock": "s (the clock's delay)",
+}
+
+
 @dataclass(frozen=True, kw_only=True)
 class Detection:
     """One detected collision.
@@ -208,7 +221,13 @@ def edge_distance(u: FloatArray, dt: float) -> FloatArray:
     n = np.arange(len(u))
     if idx.size == 0:
         return np.full(len(u), np.inf)
-    return dt * np.min(np.abs(n[:, None] - idx[None, :]), axis=1).astype(float)
+    # O(N log E): the nearest edge is the first at or after each sample or the one before
+    # (a flickering command has thousands of edges; an N x E table needs gigabytes)
+    after = np.searchsorted(idx, n)
+    right = idx[np.minimum(after, idx.size - 1)]
+    left = idx[np.maximum(after - 1, 0)]
+    nearest = np.minimum(np.abs(n - right), np.abs(n - left))
+    return dt * nearest.astype(float)
 
 
 def motor_edges(t: FloatArray, u: FloatArray) -> FloatArray:

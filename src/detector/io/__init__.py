@@ -43,6 +43,8 @@ class ReadOptions:
     motor_topic: str | None = None  # MCAP, rosbag2: the drive command (detector.io.ros_topics)
     wheel_topic: str | None = None  # MCAP, rosbag2: the wheels' JointState topic
     motor_threshold: float | None = None  # MCAP, rosbag2: "moving" level of the command
+    frame_id: str | None = None  # MCAP, rosbag2: the IMU publisher by header frame_id (several)
+    channel: int | None = None  # MCAP, rosbag2: the IMU publisher by channel id (several)
     units: str | None = None  # CSV: units for columns without one ("accel=g,gyro=deg/s")
     mount: Mount | None = None  # sensor mounting (None: sensor axes are robot axes)
     motor_on_s: float | None = None  # s from the first sample; overrides a recorded u_m
@@ -119,10 +121,11 @@ def read_trace(
         "wheel_topic": o.wheel_topic,
         "motor_threshold": o.motor_threshold,
     }
+    publisher = {"frame_id": o.frame_id, "channel_id": o.channel}
     if fmt == "mcap":
-        return read_mcap(path, dt=dt, **ros, **common)
+        return read_mcap(path, dt=dt, **ros, **publisher, **common)
     if fmt == "rosbag2":
-        return read_rosbag2(path, dt=dt, **ros, **common)
+        return read_rosbag2(path, dt=dt, **ros, **publisher, **common)
     if fmt == "csv":
         return read_csv(path, units=o.units, dt=dt, **common)
     if fmt == "witmotion-txt":

@@ -2,9 +2,16 @@
 
 Reads any MCAP with a ``sensor_msgs/msg/Imu`` channel in ROS 2 CDR (``ros2msg`` schema,
 ``cdr`` message encoding), as ``ros2 bag record --storage mcap`` and
-:func:`paddysim.trial.mcap_file.write_trial_mcap` write it (a simulated trial's
-metadata and ground truth are read by :mod:`paddysim.trial.mcap_file`, with
-:func:`open_mcap`).
+:func:`paddysim.trial.mcap_file.write_trial_mcap` write it, or in JSON (``json``
+message encoding, :mod:`detector.io.json_msgs`); another encoding (protobuf, ROS 1) is
+refused as unsupported, not as corrupt (a simulated trial's metadata and ground truth
+are read by :mod:`paddysim.trial.mcap_file`, with :func:`open_mcap`).
+
+Publishers: the IMU messages of one topic must come from one publisher, told apart by
+MCAP channel and header ``frame_id``; messages of several are refused (interleaved,
+they would read as one trace at twice the rate) unless one is chosen
+(``frame_id``/``channel_id`` of :func:`read_mcap`, ``--frame-id``/``--channel`` of
+``paddysim detect``).
 
 Time base: ``ImuTrace.t`` is the IMU header stamp in s from the first IMU sample;
 ``t0_stamp_s`` is that first stamp (epoch for real bags, 0 for simulated trials).  When
@@ -42,6 +49,7 @@ from detector.io.checks import (
     Mount,
     ReadError,
 )
+from detector.io.json_msgs import JsonDecoderFactory
 from detector.io.ros_topics import ChannelInfo
 from detector.trace import ImuTrace
 
@@ -50,6 +58,8 @@ MCAP_MAGIC = b"\x89MCAP0\r\n"
 
 #: Topic of the motor command (std_msgs/msg/Float64, u_m), as paddysim writes it.
 MOTOR_TOPIC = ros_topics.MOTOR_TOPIC
+#: Message encodings the reader decodes (ROS 2 CDR and JSON).
+READABLE_ENCODINGS = ("cdr", "json")
 #: The IMU topic preferred when a file has several IMU channels.
 DEFAULT_IMU_TOPIC = ros_topics.DEFAULT_IMU_TOPIC
 
@@ -181,7 +191,11 @@ def _open_reader(stream: IO[bytes], path: Path) -> McapReader:
     verify_mcap(path)
     stream.seek(0)
     try:
-        return make_reader(stream, validate_crcs=True, decoder_factories=[DecoderFactory()])
+        return make_reader(
+            stream,
+            validate_crcs=True,
+            decoder_factories=[DecoderFactory(), JsonDecoderFactory()],
+        )
     except CORRUPT_MCAP_ERRORS as exc:
         raise _corrupt(path.name, exc) from exc
 
@@ -202,6 +216,8 @@ def _summary_channels(reader: McapReader, path: Path) -> list[ChannelInfo]:
                 topic=channel.topic,
                 schema=schema.name if schema is not None else "",
                 count=counts.get(cid),
+                encoding=channel.message_encoding,
+                channel_id=cid,
             )
         )
     return out
@@ -283,6 +299,8 @@ def read_mcap(
     dt: float | None = None,
     mount: Mount | None = None,
     limits: CheckLimits = DEFAULT_LIMITS,
+    frame_id: str | None = None,
+    channel_id: int | None = None,
 ) -> ImuTrace:
     """Read the IMU trace of a ROS 2 MCAP file.
 
@@ -298,6 +316,8 @@ def read_mcap(
         dt: target sample interval, s (None: the median interval).
         mount: sensor mounting (None: the sensor axes are the robot axes).
         limits: input check limits.
+        frame_id, channel_id: the IMU publisher to read when the topic has several
+            (header ``frame_id``, MCAP channel id); None: the only one.
 
     Returns an :class:`ImuTrace` in SI units, robot axes, t in s from the first sample;
     ``meta`` has ``topic``, ``frame_id``, ``motor_topic``, ``wheel_topic`` and ``warnings``.
@@ -307,19 +327,23 @@ def read_mcap(
     name = p.name
     with _open_file(p) as f:
         reader = _open_reader(f, p)
+        channels = _summary_channels(reader, p)
         choice = ros_topics.choose_topics(
-            _summary_channels(reader, p),
+            channels,
             name=name,
             imu=topic,
             motor=motor_topic,
             wheels=wheel_topic,
             threshold=motor_threshold,
         )
+        _check_encodings([c for c in channels if c.topic == choice.imu], name)
         decoded = (
-            (channel.topic, message.log_time, msg)
+            (channel.topic, message.log_time, msg, int(channel.id))
             for _schema, channel, message, msg in _decoded(reader, choice.topics, name)
         )
         msgs = ros_topics.collect(decoded, choice)
+    if msgs.rows:
+        msgs = ros_topics.one_publisher(msgs, choice.imu, name, frame_id, channel_id)
     return ros_topics.assemble(
         msgs,
         choice,
@@ -331,3 +355,14 @@ def read_mcap(
         mount=mount,
         limits=limits,
     )
+
+
+def _check_encodings(channels: list[ChannelInfo], name: str) -> None:
+    """Raise ReadError when an IMU channel's messages are in an encoding not read here."""
+    for c in channels:
+        if c.encoding not in READABLE_ENCODINGS:
+            raise ReadError(
+                f"{name}: topic {c.topic} is in the unsupported message encoding "
+                f"{c.encoding!r} (readable: {', '.join(READABLE_ENCODINGS)}); convert it, "
+                "e.g. with `ros2 bag convert`"
+            )

@@ -25,7 +25,7 @@ Topics:
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from typing import Any
 
 import numpy as np
@@ -77,11 +77,14 @@ MOTOR_SCHEMAS = (
 
 @dataclass(frozen=True, kw_only=True)
 class ChannelInfo:
-    """One channel of a recording: topic, schema (type) name, message count (None if unknown)."""
+    """One channel of a recording: topic, schema (type) name, message count (None if
+    unknown), message encoding and channel id (MCAP's; 0 where the format has none)."""
 
     topic: str
     schema: str
     count: int | None
+    encoding: str = "cdr"
+    channel_id: int = 0
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -209,6 +212,7 @@ class ImuMessages:
 
     stamps: list[int] = field(default_factory=list)
     log_times: list[int] = field(default_factory=list)
+    publishers: list[tuple[int, str]] = field(default_factory=list)  # (channel id, frame_id)
     rows: list[list[float]] = field(default_factory=list)  # ax, ay, az, wx, wy, wz
     quats: list[list[float]] = field(default_factory=list)  # x, y, z, w
     orientation_valid: bool = True
@@ -224,9 +228,12 @@ def stamp_ns(header: Any) -> int:
 
 
 def collect(decoded: Any, choice: TopicChoice) -> ImuMessages:
-    """Gather ``(topic, log time ns, message)`` triples of the chosen topics."""
+    """Gather ``(topic, log time ns, message[, channel id])`` tuples of the chosen topics
+    (the channel id tells publishers on one topic apart; 0 when not given)."""
     out = ImuMessages()
-    for topic, log_time, msg in decoded:
+    for item in decoded:
+        topic, log_time, msg = item[:3]
+        channel_id = int(item[3]) if len(item) > 3 else 0
         if topic == choice.motor:
             out.motor_t.append(int(log_time))
             out.motor_v.append(motor_value(choice, msg))
@@ -238,6 +245,7 @@ def collect(decoded: Any, choice: TopicChoice) -> ImuMessages:
             continue
         out.stamps.append(stamp_ns(msg.header))
         out.log_times.append(int(log_time))
+        out.publishers.append((channel_id, str(msg.header.frame_id)))
         out.frame_id = out.frame_id or msg.header.frame_id
         a, w, q = msg.linear_acceleration, msg.angular_velocity, msg.orientation
         out.rows.append([a.x, a.y, a.z, w.x, w.y, w.z])
@@ -245,6 +253,45 @@ def collect(decoded: Any, choice: TopicChoice) -> ImuMessages:
         if msg.orientation_covariance[0] == -1.0:
             out.orientation_valid = False
     return out
+
+
+def one_publisher(
+    msgs: ImuMessages, topic: str, name: str, frame_id: str | None, channel_id: int | None
+) -> ImuMessages:
+    """``msgs`` of one IMU publisher: the only one, or the chosen (header ``frame_id``,
+    ``channel_id``); ReadError when several are interleaved and none is chosen (two
+    publishers on one topic would read as one trace at twice the rate)."""
+    found = list(dict.fromkeys(msgs.publishers))
+    keep = [
+        (c, f)
+        for c, f in found
+        if (frame_id is None or f == frame_id) and (channel_id is None or c == channel_id)
+    ]
+    described = ", ".join(f"channel {c} frame_id {f!r}" for c, f in found)
+    if not keep:
+        raise ReadError(f"{name}: topic {topic} has no publisher chosen; it has {described}")
+    if len(keep) > 1:
+        how = "--frame-id" if len({f for _, f in keep}) == len(keep) else "--channel"
+        raise ReadError(
+            f"{name}: topic {topic} has {len(keep)} publishers ({described}), interleaved they "
+            f"are no trace; choose one with {how}"
+        )
+    if len(found) == 1:
+        return msgs
+    mask = [p == keep[0] for p in msgs.publishers]
+
+    def pick(values: list) -> list:
+        return [v for v, m in zip(values, mask, strict=True) if m]
+
+    return replace(
+        msgs,
+        stamps=pick(msgs.stamps),
+        log_times=pick(msgs.log_times),
+        publishers=pick(msgs.publishers),
+        rows=pick(msgs.rows),
+        quats=pick(msgs.quats),
+        frame_id=keep[0][1],
+    )
 
 
 def assemble(

@@ -80,13 +80,14 @@ def rosbag_channels(reader: Any) -> list[ChannelInfo]:
 
 
 def _messages(reader: Any, topics: list[str], name: str) -> Any:
-    """``(topic, log time ns, decoded message)`` of ``topics``, in log-time order."""
+    """``(topic, log time ns, decoded message, connection id)`` of ``topics``, in
+    log-time order (a connection is a publisher's channel, as MCAP's channel id)."""
     connections = [c for c in reader.connections if c.topic in topics]
     topic = "?"
     try:
         for conn, log_ns, raw in reader.messages(connections=connections):
             topic = conn.topic
-            yield topic, int(log_ns), reader.deserialize(raw, conn.msgtype)
+            yield topic, int(log_ns), reader.deserialize(raw, conn.msgtype), int(conn.id)
     except ReadError:
         raise
     except Exception as exc:  # a truncated split file, a message that does not decode
@@ -107,6 +108,8 @@ def read_rosbag2(
     dt: float | None = None,
     mount: Mount | None = None,
     limits: CheckLimits = DEFAULT_LIMITS,
+    frame_id: str | None = None,
+    channel_id: int | None = None,
 ) -> ImuTrace:
     """Read the IMU trace of a rosbag2 directory or ``.db3`` file (arguments as
     :func:`detector.io.mcap_reader.read_mcap`'s).
@@ -134,6 +137,8 @@ def read_rosbag2(
             threshold=motor_threshold,
         )
         msgs = ros_topics.collect(_messages(reader, choice.topics, name), choice)
+        if msgs.rows:
+            msgs = ros_topics.one_publisher(msgs, choice.imu, name, frame_id, channel_id)
     finally:
         try:
             reader.close()

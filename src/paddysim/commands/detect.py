@@ -40,8 +40,10 @@ from pathlib import Path
 from typing import Any
 
 from detector import pipeline
+from detector.decision import STRENGTH_UNITS
 from detector.fileio import atomic_path
 from detector.io import FORMATS, ReadError, ReadOptions, parse_mount, read_trace
+from detector.io.rate import match_rate
 from detector.sensor import IMU_RATE_HZ
 from detector.sensor_correction import corrected
 from detector.trace import ImuTrace
@@ -80,15 +82,30 @@ def add_parser(subparsers: Any) -> None:
         type=float,
         metavar="HZ",
         help="binary/serial: sample rate (default 20); other formats: resample to it "
-        f"({MIN_RATE_HZ:g}-{MAX_RATE_HZ:g} Hz)",
+        f"({MIN_RATE_HZ:g}-{MAX_RATE_HZ:g} Hz); a file faster than the detector's tuned "
+        f"{IMU_RATE_HZ:g} Hz is then low-passed and resampled to it, with a note (below "
+        "about 3 Hz the 0-1 s band holds no wavelet scale)",
     )
     p.add_argument(
         "--method",
         choices=METHODS,
-        help="detector (default: paper offline, the best online method online)",
+        help="detector (default: paper offline, the best online method online); the unit "
+        "of its strength: "
+        + "; ".join(f"{m} {u.split(' (')[0]}" for m, u in STRENGTH_UNITS.items()),
     )
-    p.add_argument("--wavelet", choices=WAVELET_NAMES, default=DEFAULT_WAVELET)
-    p.add_argument("--mode", choices=MODES, default="offline")
+    p.add_argument(
+        "--wavelet",
+        choices=WAVELET_NAMES,
+        default=DEFAULT_WAVELET,
+        help=f"mother wavelet of the band powers and the paper's rule (default {DEFAULT_WAVELET})",
+    )
+    p.add_argument(
+        "--mode",
+        choices=MODES,
+        default="offline",
+        help="offline: decide on the whole recording (the paper's rule: at its end, so no "
+        "latency); online: decide sample by sample, causally (default offline)",
+    )
     p.add_argument(
         "--profile",
         default="paddysim",
@@ -174,6 +191,19 @@ def add_ros_topic_arguments(p: argparse.ArgumentParser) -> None:
         "of a joint velocity, or the number; default 0.001)",
     )
     p.add_argument("--wheel-topic", metavar="TOPIC", help="ROS: the wheels' JointState topic")
+    p.add_argument(
+        "--frame-id",
+        metavar="NAME",
+        help="ROS: read the IMU publisher with this header frame_id when the topic has "
+        "several (they are refused otherwise)",
+    )
+    p.add_argument(
+        "--channel",
+        type=int,
+        metavar="ID",
+        help="ROS: read the IMU publisher on this channel id (MCAP channel, rosbag2 "
+        "connection) when the topic has several",
+    )
 
 
 def ros_options(args: argparse.Namespace) -> dict[str, Any]:
@@ -186,6 +216,8 @@ def ros_options(args: argparse.Namespace) -> dict[str, Any]:
         "motor_topic": args.motor_topic,
         "wheel_topic": args.wheel_topic,
         "motor_threshold": thr,
+        "frame_id": args.frame_id,
+        "channel": args.channel,
     }
 
 
@@ -254,6 +286,7 @@ def run(args: argparse.Namespace) -> int:
         trace = read_trace(args.file, args.format, options)
     except ReadError as exc:
         raise UsageError(str(exc)) from None
+    trace, _ = match_rate(trace, IMU_RATE_HZ)  # a faster recording: to the tuned rate, noted
     trace = corrected(trace, args.loaded_profile)  # a fitted profile's sensor correction
 
     from detector import pipeline as pipe  # (tests swap in a stand-in)
@@ -370,7 +403,7 @@ def _plot(
     pipeline: Any, result: Any, trace: ImuTrace, out: Path, t_contact_s: float | None
 ) -> None:
     """Plot through a staging file with the real suffix, renamed into place atomically."""
-    with atomic_path(out) as tmp, tempfile.TemporaryDirectory(dir=out.parent) as stage:
+    with atomic_path(out) as tmp, tempfile.TemporaryDirectory(dir=tmp.parent) as stage:
         staged = Path(stage) / out.name
         pipeline.plot(result, trace, staged, t_contact_s=t_contact_s)
         os.replace(staged, tmp)
@@ -393,12 +426,13 @@ def _summary(
     }
 
 
-def _describe(det: dict[str, Any], online: bool) -> str:
+def _describe(det: dict[str, Any], online: bool, method: str = "") -> str:
     parts = [f"collision at {det['t_collision_s']:.2f} s"]
     if online and det["t_decision_s"] is not None:
         parts.append(f"decided at {det['t_decision_s']:.2f} s")
     if det["strength"] is not None:
-        parts.append(f"strength {det['strength']:.3g}")
+        unit = STRENGTH_UNITS.get(method, "").split(" (")[0]
+        parts.append(f"strength {det['strength']:.3g} {unit}".rstrip())
     if det.get("p_stranded") is not None:
         parts.append(_describe_risk(det))
     return ", ".join(parts)
@@ -432,7 +466,7 @@ def _print_human(
         f"(method {args.method}, wavelet {args.wavelet}, {args.mode})"
     )
     for det in detections:
-        print(f"  {_describe(det, args.mode == 'online')}")
+        print(f"  {_describe(det, args.mode == 'online', args.method)}")
     if t_contact_s is not None:
         print(f"ground truth ({TRIAL_METADATA}): contact at {t_contact_s:.2f} s")
     if stranded_line is not None:
@@ -541,7 +575,7 @@ def _live_event(args: argparse.Namespace, event: str, d: dict[str, Any]) -> None
     if args.json:
         print(json.dumps({"event": event, **d}), flush=True)
     elif event == "detection":
-        print(f"  {_describe(d, True)}", flush=True)
+        print(f"  {_describe(d, True, args.method)}", flush=True)
     else:
         print(f"  collision at {d['t_collision_s']:.2f} s: {_describe_risk(d)}", flush=True)
 

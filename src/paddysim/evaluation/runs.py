@@ -11,8 +11,10 @@ from __future__ import annotations
 
 import contextlib
 import functools
+import math
 from collections.abc import Callable, Iterable, Mapping, Sequence
 from concurrent.futures import ProcessPoolExecutor
+from concurrent.futures.process import BrokenProcessPool
 from dataclasses import asdict, dataclass, replace
 from pathlib import Path
 from typing import Any
@@ -36,7 +38,7 @@ from paddysim.evaluation.metrics import (
     stranded_now_hit,
     with_clock_margin,
 )
-from paddysim.evaluation.plugin import PluginError, cached_factory, run_plugin
+from paddysim.evaluation.plugin import TIME_LIMIT_S, PluginError, cached_factory, run_plugin
 from paddysim.evaluation.risk_scoring import stranding_fire_time
 from paddysim.trial.mcap_file import read_ground_truth, read_trial_metadata
 
@@ -95,6 +97,8 @@ class RunSpec:
     factory: Callable[[], Any] | None = None
     plugin: str | None = None  # "MODULE:FACTORY" of a plug-in
     name: str | None = None  # the name in the output (default: ``method``)
+    # s, a plug-in's limit per trial (paddysim.evaluation.plugin.TIME_LIMIT_S; None: none)
+    time_limit_s: float | None = TIME_LIMIT_S
 
     @property
     def key(self) -> str:
@@ -211,6 +215,16 @@ def _stranded_now(profile: Profile | None, trace: Any) -> float | bool | None:
     return stranded_for_trace(trace, params)
 
 
+def decides_at_end(run: RunSpec, profile: Profile | None) -> bool:
+    """The run's method decides once the whole recording is in (offline mode, a method
+    that is not causal: the paper's rule): it has no latency."""
+    if run.is_plugin or run.mode != "offline":
+        return False
+    return not getattr(
+        make_detector(run.method, wavelet=run.wavelet, profile=profile), "causal", False
+    )
+
+
 def clock_detections(trace: Any, profile: Profile | None) -> tuple[Detection, ...]:
     """The clock baseline's detections on ``trace`` (the profile's delay; online and
     offline are the same: one alarm ``delay_s`` after motor start)."""
@@ -237,13 +251,21 @@ def _score_one_trial(
     first_result = None
     for run in runs:
         if run.is_plugin:
-            detections = run_plugin(run.plugin_factory(), trace, spec=run.method, trial=tf.trial)
+            detections = run_plugin(
+                run.plugin_factory(),
+                trace,
+                spec=run.method,
+                trial=tf.trial,
+                time_limit_s=run.time_limit_s,
+            )
         else:
             result = detect(
                 trace, method=run.method, wavelet=run.wavelet, mode=run.mode, profile=profile
             )
             first_result = first_result or result
             detections = result.detections
+            if decides_at_end(run, profile):  # its decision time is the recording's end
+                detections = tuple(replace(d, t_decision_s=math.nan) for d in detections)
         out[run.key] = score_trial(
             tf.trial,
             tf.height_mm,
@@ -301,6 +323,23 @@ def _for_worker(run: RunSpec) -> RunSpec:
     return replace(run, factory=None)
 
 
+class WorkerDied(PluginError):
+    """A scoring worker process ended while scoring a trial (a plug-in that crashed or
+    killed its process, or the machine's memory ran out)."""
+
+
+def _worker_result(future: Any, tf: TrialFile) -> Any:
+    """The outcome of ``tf``'s job; :class:`WorkerDied` naming the trial when its worker
+    process died (the first unfinished trial in order: trials are handed out in order)."""
+    try:
+        return future.result()
+    except BrokenProcessPool:
+        raise WorkerDied(
+            f"a scoring worker process died while scoring trial {tf.trial} (a plug-in "
+            "that crashed or ended its process?); no scores were written"
+        ) from None
+
+
 def score_files(
     files: Iterable[TrialFile],
     runs: Sequence[RunSpec],
@@ -336,7 +375,10 @@ def score_files(
         if parallel:
             pool = stack.enter_context(ProcessPoolExecutor(min(workers, len(items))))
             stack.callback(pool.shutdown, wait=True, cancel_futures=True)  # first error: stop
-            results: Iterable[Any] = pool.map(job, items)
+            futures = [pool.submit(job, tf) for tf in items]
+            results: Iterable[Any] = (
+                _worker_result(f, tf) for f, tf in zip(futures, items, strict=True)
+            )
         else:
             results = map(job, items)
         if progress:
