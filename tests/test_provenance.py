@@ -5,7 +5,6 @@ from __future__ import annotations
 import json
 import pickle
 import shutil
-from dataclasses import replace
 from pathlib import Path
 
 import pytest
@@ -21,9 +20,91 @@ PROFILE = Path(__file__).resolve().parents[1] / "src" / "detector" / "profiles" 
 def test_fingerprint_sees_a_physics_change(monkeypatch) -> None:
     before = provenance.physics_fingerprint()
     assert len(before) == 16 and before == provenance.physics_fingerprint()
-    changed = replace(stamp.OutcomeParams(), contact_threshold=0.5)  # another contact rule
-    monkeypatch.setattr(stamp, "OutcomeParams", lambda: changed)
+    changed = {**stamp.outcome_defaults(), "contact_threshold": 0.5}  # another contact rule
+    monkeypatch.setattr(stamp, "outcome_defaults", lambda: changed)
     assert provenance.physics_fingerprint() != before
+
+
+def _imported_fingerprint() -> str:
+    """The fingerprint computed as before the start-up work: from the imported modules
+    (MuJoCo and all), with inspect.getsource and the dataclasses themselves."""
+    import hashlib
+    import inspect
+    import json
+    from dataclasses import asdict
+
+    from paddysim.engine import installed_version
+    from paddysim.physics import ridge
+    from paddysim.physics.scene import MODELS_DIR
+    from paddysim.trial import outcome
+
+    h = hashlib.sha256()
+    h.update(f"mujoco=={installed_version('mujoco')}".encode())
+    for path in sorted(MODELS_DIR.glob("*.xml")):
+        h.update(path.name.encode() + path.read_bytes())
+    defaults = {"trial": TrialConfig().to_dict(), "outcome": asdict(outcome.OutcomeParams())}
+    h.update(json.dumps(defaults, sort_keys=True, default=str).encode())
+    for module in (ridge, outcome):
+        h.update(inspect.getsource(module).encode())
+    return h.hexdigest()[:16]
+
+
+def test_fingerprint_without_mujoco_equals_the_imported_modules_one() -> None:
+    from dataclasses import asdict
+
+    from paddysim.physics.scene import MODELS_DIR
+    from paddysim.trial.outcome import OutcomeParams
+
+    assert stamp.physics_fingerprint() == _imported_fingerprint()
+    # each part, and the outcome defaults read from the source (not the import fallback)
+    assert stamp.models_dir() == MODELS_DIR
+    assert asdict(stamp._dataclass_from_source("paddysim.trial.outcome", "OutcomeParams")()) == (
+        asdict(OutcomeParams())
+    )
+
+
+def test_fingerprint_source_reading_sees_a_changed_default(tmp_path, monkeypatch) -> None:
+    """The source reading follows a default through an import (ROBOT_REAR_OFFSET from the
+    scene module): a changed constant there changes the defaults it reads."""
+    text = stamp.module_source("paddysim.physics.scene").replace(
+        "ROBOT_HALF_LENGTH = 0.1825", "ROBOT_HALF_LENGTH = 0.25"
+    )
+    assert "ROBOT_HALF_LENGTH = 0.25" in text
+    real = stamp.module_source
+    monkeypatch.setattr(
+        stamp,
+        "module_source",
+        lambda name: text if name == "paddysim.physics.scene" else real(name),
+    )
+    stamp._tree.cache_clear()
+    try:
+        assert stamp.outcome_defaults()["robot_rear_offset"] == 0.25
+    finally:
+        stamp._tree.cache_clear()
+
+
+def test_version_imports_neither_mujoco_nor_numpy() -> None:
+    """``paddysim --version`` (fingerprint included) in a fresh process loads no MuJoCo,
+    numpy, SciPy or Gymnasium."""
+    import subprocess
+    import sys
+
+    code = (
+        "import sys; from paddysim import cli; rc = cli.main(['--version']); "
+        "heavy = [m for m in ('mujoco', 'numpy', 'scipy', 'gymnasium', 'matplotlib') "
+        "if m in sys.modules]; print('HEAVY', heavy); sys.exit(rc)"
+    )
+    src = str(Path(__file__).resolve().parents[1] / "src")
+    out = subprocess.run(
+        [sys.executable, "-c", code],
+        capture_output=True,
+        text=True,
+        env={**__import__("os").environ, "PYTHONPATH": src},
+        check=True,
+        timeout=120,
+    ).stdout
+    assert f"physics fingerprint: {stamp.physics_fingerprint()}" in out
+    assert "HEAVY []" in out
 
 
 def test_fingerprint_sees_another_engine(monkeypatch) -> None:

@@ -4,6 +4,9 @@ sensor model (:mod:`paddysim.physics.imu`)."""
 
 from __future__ import annotations
 
+#: Standard gravity, m/s^2 (CGPM 1901; the unit "g" of the datasheets).
+STANDARD_GRAVITY = 9.80665
+
 #: Output rate, Hz: the paper's sample interval dt = 0.05 s (sec. 2.2); the rate the
 #: detector's thresholds were tuned at, the simulator's IMU rate and the default rate of
 #: the binary readers.

@@ -13,12 +13,11 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
+from detector.sensor import STANDARD_GRAVITY  # noqa: F401 (re-exported)
 from detector.wheels import WheelChannels
 
 FloatArray = NDArray[np.float64]
 
-#: Standard gravity, m/s^2 (CGPM 1901; the unit "g" of the datasheets).
-STANDARD_GRAVITY = 9.80665
 #: Motor command above which the motor counts as on (``ImuTrace.motor``, u_m is 0 or 1).
 MOTOR_ON_LEVEL = 0.5
 

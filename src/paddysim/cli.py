@@ -3,6 +3,11 @@
 Each module in :mod:`paddysim.commands` exposes ``add_parser(subparsers)`` (registers
 its subcommand and sets ``func`` to a ``run(args) -> int``).  Exit codes: 0 success,
 1 internal error, 2 bad input or usage (one line on stderr, never a traceback).
+
+Start-up: :func:`main` imports only the module of the subcommand named on the command
+line (``paddysim --version`` none), and each command module imports what its run needs
+only after its arguments parsed, so ``--version`` and ``--help`` do not wait for MuJoCo,
+SciPy, Matplotlib or the detector (``experiments/bench_startup.py``).
 """
 
 from __future__ import annotations
@@ -11,7 +16,7 @@ import argparse
 import importlib
 import sys
 
-from detector.io.checks import printable
+from detector.text import printable
 from paddysim.engine import engine_mismatch
 from paddysim.errors import UsageError
 
@@ -40,8 +45,8 @@ class _Parser(argparse.ArgumentParser):
         self.exit(2, f"paddysim: error: {message}\n")
 
 
-def build_parser() -> argparse.ArgumentParser:
-    """Return the top-level parser with every available subcommand registered."""
+def build_parser(commands: tuple[str, ...] = COMMANDS) -> argparse.ArgumentParser:
+    """Return the top-level parser with the subcommands ``commands`` (default: all)."""
     parser = _Parser(prog="paddysim", description=__doc__.splitlines()[0])
     parser.add_argument(
         "--version",
@@ -50,16 +55,31 @@ def build_parser() -> argparse.ArgumentParser:
         "fingerprint and the detector profile's trace digest, and exit",
     )
     sub = parser.add_subparsers(dest="command", required=True, parser_class=_Parser)
-    for name in COMMANDS:
+    for name in commands:
         importlib.import_module(f"paddysim.commands.{name}").add_parser(sub)
     return parser
 
 
+def _needed_commands(argv: list[str]) -> tuple[str, ...]:
+    """The subcommands whose parsers a parse of ``argv`` needs: the one named (the first
+    word that is not an option: the top level's options take no value), none for a
+    ``--version`` before any command, else all (``--help``, usage errors list them)."""
+    for word in argv:
+        if word in ("--", "-h", "--help"):
+            break
+        if word == "--version":
+            return ()
+        if not word.startswith("-"):
+            return (word,) if word in COMMANDS else COMMANDS
+    return COMMANDS
+
+
 def main(argv: list[str] | None = None) -> int:
     """Run the CLI in-process and return its exit code (tests call this directly)."""
-    parser = build_parser()
+    words = sys.argv[1:] if argv is None else list(argv)
+    parser = build_parser(_needed_commands(words))
     try:
-        args = parser.parse_args(argv)
+        args = parser.parse_args(words)
     except SystemExit as exc:  # --help, --version and usage errors: return argparse's code
         return exc.code if isinstance(exc.code, int) else (0 if exc.code is None else 2)
     mismatch = engine_mismatch()

@@ -47,6 +47,13 @@ PROFILE_DISTRIBUTIONS = ("mujoco", "numpy", "scipy")
 
 def installed_version(distribution: str) -> str | None:
     """The installed version of ``distribution`` (e.g. ``"4.1.0"``), or None if absent."""
+    return _distribution_version(distribution)
+
+
+@functools.cache
+def _distribution_version(distribution: str) -> str | None:
+    """:func:`installed_version`, looked up once per process (each look-up scans the
+    installed distributions, a few ms)."""
     try:
         return metadata.version(distribution)
     except metadata.PackageNotFoundError:
@@ -167,9 +174,9 @@ def git_commit() -> str | None:
 def tuned_blas_core() -> str | None:
     """The OpenBLAS kernel family the shipped profile's traces were made with
     (``provenance.blas_core``), or None where it is not recorded."""
-    from detector.profiles import load_profile
+    from detector.profile_provenance import builtin_provenance
 
-    core = load_profile("paddysim").provenance.get("blas_core")
+    core = builtin_provenance("paddysim").get("blas_core")
     return str(core) if core is not None else None
 
 
@@ -177,9 +184,9 @@ def tuned_blas_core() -> str | None:
 def tuned_engine() -> dict[str, str]:
     """The engine versions the shipped ``paddysim`` detector profile was tuned on
     (``provenance.engine``; {} for a profile that does not record them)."""
-    from detector.profiles import load_profile
+    from detector.profile_provenance import builtin_provenance
 
-    engine = load_profile("paddysim").provenance.get("engine", {})
+    engine = builtin_provenance("paddysim").get("engine", {})
     return {str(k): str(v) for k, v in engine.items()} if isinstance(engine, dict) else {}
 
 

@@ -29,6 +29,7 @@ import numpy as np
 from scipy.spatial.transform import Rotation
 
 from detector.sensor import HWT905_ACCEL_RANGE_G, HWT905_GYRO_RANGE_DPS
+from detector.text import printable  # noqa: F401 (re-exported; one home: detector.text)
 from detector.trace import STANDARD_GRAVITY, FloatArray, ImuTrace
 
 
@@ -38,15 +39,6 @@ class ReadError(ValueError):
 
 #: Longest excerpt of a file's own text (a header line) quoted in a message, characters.
 MAX_QUOTED_CHARS = 160
-
-
-def printable(text: str, limit: int | None = None) -> str:
-    """``text`` safe for a terminal line: control and other non-printable characters as
-    escapes (``\x00``, ``\n``, ``\u202e``), cut to ``limit`` characters with '...'."""
-    out = "".join(c if c.isprintable() else repr(c)[1:-1] for c in text)
-    if limit is not None and len(out) > limit:
-        out = out[:limit] + "..."
-    return out
 
 
 @dataclass(frozen=True, kw_only=True)

@@ -22,9 +22,6 @@ from paddysim.commands._options import run_up_mm
 from paddysim.errors import UsageError
 from paddysim.physics.params import ORIENTATIONS, PAPER_RUN_UP_M, RUN_UP_RANGE_M
 from paddysim.sweep import plan as sweep_plan
-from paddysim.sweep import run as sweep
-from paddysim.sweep.manifest import ManifestError, read_manifest
-from paddysim.sweep.summary import format_table, outcome_table, plot_outcomes
 
 #: Name of the outcome figure written into the sweep directory.
 OUTCOMES_PNG = "outcomes.png"
@@ -104,6 +101,11 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
 
 
 def _summarise(directory: Path) -> int:
+    # after parsing: the sweep runner, SciPy's statistics and Matplotlib (about 2 s)
+    from paddysim.sweep import run as sweep
+    from paddysim.sweep.manifest import ManifestError, read_manifest
+    from paddysim.sweep.summary import format_table, outcome_table, plot_outcomes
+
     if directory.exists() and not directory.is_dir():
         raise UsageError(f"--summary {directory} is a file; give a sweep directory")
     manifest = directory / sweep.MANIFEST_FILE
@@ -146,6 +148,8 @@ def run(args: argparse.Namespace) -> int:
     if args.summary is not None:
         return _summarise(args.summary)
     _check_bounds(args)
+    from paddysim.sweep import run as sweep
+
     spec = sweep_plan.spec_from_options(
         preset=args.preset,
         heights_mm=args.heights,

@@ -7,7 +7,7 @@ from __future__ import annotations
 from dataclasses import asdict, dataclass, field, replace
 from typing import Any
 
-from paddysim.physics.imu import ImuParams
+from paddysim.physics.imu_params import ImuParams
 from paddysim.physics.params import (
     MAX_RIDGE_HEIGHT_M,
     MOTOR_OFF_S,
@@ -18,7 +18,7 @@ from paddysim.physics.params import (
     Randomization,
     SceneParams,
 )
-from paddysim.physics.wheel_sensors import WheelSensorParams
+from paddysim.physics.wheel_sensor_params import WheelSensorParams
 
 
 @dataclass(frozen=True, kw_only=True)
