@@ -8,13 +8,20 @@ strings are known, so each is one ``struct.pack``.  The bytes are those of
 after the header, strings as uint32 length incl. NUL, no trailing padding), checked
 message by message in ``tests/test_recording.py``.  Types without an encoder here fall
 back to ``mcap_ros2``.
+
+:func:`encode_stamped_rows` and :func:`encode_float64_rows` encode many messages of one
+topic at once from arrays (one numpy buffer, sliced): the bytes of the one-message
+encoders, message by message (``tests/test_cdr_fixed.py``), without a dict per message.
 """
 
 from __future__ import annotations
 
 import struct
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from typing import Any
+
+import numpy as np
+from numpy.typing import ArrayLike
 
 from detector.io import ros2_msgs
 
@@ -121,3 +128,51 @@ ENCODERS: dict[str, Encoder] = {
     ros2_msgs.FLOAT64: encode_float64,
     ros2_msgs.STRING: encode_string,
 }
+
+
+_NS_PER_S = 1_000_000_000
+
+
+def _rows(buf: np.ndarray) -> list[bytes]:
+    """The rows of a (m, size) uint8 buffer as m bytes objects."""
+    raw, size = buf.tobytes(), buf.shape[1]
+    return [raw[i : i + size] for i in range(0, len(raw), size)]
+
+
+def encode_stamped_rows(
+    stamps_ns: Sequence[int], strings: Sequence[str], values: ArrayLike
+) -> list[bytes]:
+    """Messages laid out as a header stamp, the ``strings`` (the header's ``frame_id``
+    first; fixed for the topic), padding to 8 and a fixed number of doubles:
+    ``geometry_msgs/WrenchStamped`` (strings: frame; values: force, torque) and
+    ``nav_msgs/Odometry`` (frame, child frame; the 85 doubles of pose and twist), one per
+    row of ``values`` (m, n), stamped ``stamps_ns`` (m ints, ns).  Byte for byte what
+    :data:`ENCODERS` give for the same messages."""
+    vals = np.asarray(values, dtype=np.float64)
+    ns = np.asarray(stamps_ns, dtype=np.int64)
+    m, n = vals.shape
+    if ns.shape != (m,):
+        raise ValueError(f"{ns.shape[0]} stamps for {m} rows")
+    middle, offset = b"", _STAMP.size
+    for text in strings:
+        part, offset = _string(text, offset)
+        middle += part
+    middle += b"\0" * (-offset % 8)
+    start = len(_HEADER) + _STAMP.size + len(middle)
+    buf = np.empty((m, start + 8 * n), dtype=np.uint8)
+    buf[:, : len(_HEADER)] = np.frombuffer(_HEADER, dtype=np.uint8)
+    stamp = buf[:, len(_HEADER) : len(_HEADER) + _STAMP.size]
+    stamp[:, :4] = (ns // _NS_PER_S).astype("<i4").view(np.uint8).reshape(m, 4)
+    stamp[:, 4:] = (ns % _NS_PER_S).astype("<u4").view(np.uint8).reshape(m, 4)
+    buf[:, len(_HEADER) + _STAMP.size : start] = np.frombuffer(middle, dtype=np.uint8)
+    buf[:, start:] = vals.astype("<f8").view(np.uint8).reshape(m, 8 * n)
+    return _rows(buf)
+
+
+def encode_float64_rows(values: ArrayLike) -> list[bytes]:
+    """``std_msgs/msg/Float64`` messages, one per value: :func:`encode_float64`'s bytes."""
+    vals = np.asarray(values, dtype=np.float64).reshape(-1)
+    buf = np.empty((vals.size, len(_HEADER) + 8), dtype=np.uint8)
+    buf[:, : len(_HEADER)] = np.frombuffer(_HEADER, dtype=np.uint8)
+    buf[:, len(_HEADER) :] = vals.astype("<f8").view(np.uint8).reshape(-1, 8)
+    return _rows(buf)

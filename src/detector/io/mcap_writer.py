@@ -61,12 +61,15 @@ def ros_time(t_s: float) -> dict[str, int]:
 
 @dataclass(frozen=True)
 class Ros2Record:
-    """One message to write: log time (ns), topic, full type name, message (a dict)."""
+    """One message to write: log time (ns), topic, full type name, message (a dict), or
+    instead of the dict its CDR bytes already encoded (``data``, e.g. by
+    :func:`detector.io.cdr_fixed.encode_stamped_rows`)."""
 
     ns: int
     topic: str
     schema: str
-    message: dict[str, Any]
+    message: dict[str, Any] | None = None
+    data: bytes | None = None
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -164,7 +167,7 @@ def write_ros2_mcap(
                 log_time=r.ns,
                 publish_time=r.ns,
                 sequence=seq,
-                data=encoder(r.message),
+                data=r.data if r.data is not None else encoder(r.message),
             )
         for name, data in (metadata or {}).items():
             writer.add_metadata(name, data)

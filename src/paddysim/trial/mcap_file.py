@@ -30,7 +30,7 @@ from __future__ import annotations
 import json
 import math
 import os
-from collections.abc import Iterable, Iterator
+from collections.abc import Iterable
 from pathlib import Path
 from typing import Any
 
@@ -39,13 +39,13 @@ from scipy.spatial.transform import Rotation
 
 import paddysim
 from detector.io import ros2_msgs
+from detector.io.cdr_fixed import encode_float64_rows, encode_stamped_rows
 from detector.io.checks import ReadError
 from detector.io.mcap_reader import MOTOR_TOPIC, header_stamp_ns, open_mcap
 from detector.io.mcap_writer import (
     ImuCovariances,
     Ros2Record,
     imu_records,
-    ros_time,
     stamp_ns,
     write_ros2_mcap,
 )
@@ -132,56 +132,58 @@ def _motor_records(imu: ImuTrace, gt: GroundTruthSeries) -> list[Ros2Record]:
     ]
 
 
-def _vector(v: Any) -> dict[str, float]:
-    return {"x": float(v[0]), "y": float(v[1]), "z": float(v[2])}
+#: The ground-truth topics, in the order their messages of one instant are written.
+GT_ODOM_TOPIC = "/ground_truth/odom"
+GT_WRENCH_TOPICS = (
+    "/ground_truth/ridge_wrench",
+    "/ground_truth/buoyancy",
+    "/ground_truth/drag",
+    "/ground_truth/wheel_load/left",
+    "/ground_truth/wheel_load/right",
+)
+GT_RIDGE_NORMAL_TOPIC = "/ground_truth/ridge_normal"
 
 
-_ZERO = {"x": 0.0, "y": 0.0, "z": 0.0}
-_ZERO36 = [0.0] * 36  # 6x6 covariance: unknown
-
-
-def _ground_truth_records(gt: GroundTruthSeries, t0: float) -> Iterator[Ros2Record]:
+def _ground_truth_records(gt: GroundTruthSeries, t0: float) -> list[Ros2Record]:
+    """The ground-truth messages of every row: ``nav_msgs/Odometry`` (the twist in the
+    child frame, v_body = R^T v_world; ROS quaternion order x, y, z, w), the wrenches
+    (force; torque 0) and the ridge normal force, in that order per row.  Encoded per
+    topic from the arrays at once (:func:`detector.io.cdr_fixed.encode_stamped_rows`)."""
     quat_wxyz = np.asarray(gt.quat, dtype=float)
     m = len(gt.t)
-    # nav_msgs/Odometry: the twist is in the child frame, v_body = R^T v_world.
-    rot = Rotation.from_quat(quat_wxyz[:, [1, 2, 3, 0]]) if m else None
-    linvel_body = rot.inv().apply(gt.linvel) if rot is not None else np.zeros((0, 3))
-    for k in range(m):
-        t = t0 + float(gt.t[k])
-        ns = stamp_ns(t)
-        header = {"stamp": ros_time(t), "frame_id": WORLD_FRAME}
-        q = quat_wxyz[k]  # (w, x, y, z) in results.py; ROS wants (x, y, z, w)
-        odom = {
-            "header": header,
-            "child_frame_id": BASE_FRAME,
-            "pose": {
-                "pose": {
-                    "position": _vector(gt.pos[k]),
-                    "orientation": {"x": q[1], "y": q[2], "z": q[3], "w": q[0]},
-                },
-                "covariance": _ZERO36,
-            },
-            "twist": {
-                "twist": {"linear": _vector(linvel_body[k]), "angular": _vector(gt.angvel[k])},
-                "covariance": _ZERO36,
-            },
-        }
-        yield Ros2Record(ns=ns, topic="/ground_truth/odom", schema=ros2_msgs.ODOMETRY, message=odom)
-        for topic, force in (
-            ("/ground_truth/ridge_wrench", gt.ridge_force[k]),
-            ("/ground_truth/buoyancy", gt.buoyancy[k]),
-            ("/ground_truth/drag", gt.drag[k]),
-            ("/ground_truth/wheel_load/left", (0.0, 0.0, gt.wheel_load[k][0])),
-            ("/ground_truth/wheel_load/right", (0.0, 0.0, gt.wheel_load[k][1])),
-        ):
-            msg = {"header": header, "wrench": {"force": _vector(force), "torque": _ZERO}}
-            yield Ros2Record(ns=ns, topic=topic, schema=ros2_msgs.WRENCH_STAMPED, message=msg)
-        yield Ros2Record(
-            ns=ns,
-            topic="/ground_truth/ridge_normal",
-            schema=ros2_msgs.FLOAT64,
-            message={"data": float(gt.ridge_normal[k])},
+    if m == 0:
+        return []
+    rot = Rotation.from_quat(quat_wxyz[:, [1, 2, 3, 0]])
+    linvel_body = rot.inv().apply(gt.linvel)
+    ns = [stamp_ns(t0 + float(t)) for t in gt.t]
+    zeros3, zeros36 = np.zeros((m, 3)), np.zeros((m, 36))
+    odom = np.concatenate(
+        [gt.pos, quat_wxyz[:, [1, 2, 3, 0]], zeros36, linvel_body, gt.angvel, zeros36], axis=1
+    )
+    load = np.asarray(gt.wheel_load, dtype=float)
+    forces = (
+        gt.ridge_force,
+        gt.buoyancy,
+        gt.drag,
+        np.column_stack([np.zeros(m), np.zeros(m), load[:, 0]]),
+        np.column_stack([np.zeros(m), np.zeros(m), load[:, 1]]),
+    )
+    topics: list[tuple[str, str, list[bytes]]] = [
+        (
+            GT_ODOM_TOPIC,
+            ros2_msgs.ODOMETRY,
+            encode_stamped_rows(ns, (WORLD_FRAME, BASE_FRAME), odom),
         )
+    ]
+    for topic, force in zip(GT_WRENCH_TOPICS, forces, strict=True):
+        rows = encode_stamped_rows(ns, (WORLD_FRAME,), np.concatenate([force, zeros3], axis=1))
+        topics.append((topic, ros2_msgs.WRENCH_STAMPED, rows))
+    topics.append((GT_RIDGE_NORMAL_TOPIC, ros2_msgs.FLOAT64, encode_float64_rows(gt.ridge_normal)))
+    return [
+        Ros2Record(ns=ns[k], topic=topic, schema=schema, data=rows[k])
+        for k in range(m)
+        for topic, schema, rows in topics
+    ]
 
 
 def trial_metadata(result: TrialResult) -> dict[str, str]:
