@@ -10,6 +10,7 @@ from scipy.spatial.transform import Rotation
 from detector.io import ros2_msgs
 from detector.io.cdr_fixed import ENCODERS, encode_float64_rows, encode_stamped_rows
 from detector.io.mcap_writer import Ros2Record, imu_records, ros_time, stamp_ns
+from detector.io.wheel_io import joint_state_records
 from paddysim.physics.trial_config import TrialConfig
 from paddysim.trial.mcap_file import _ground_truth_records, _motor_records, imu_covariances
 from paddysim.trial.run import run_trial
@@ -73,6 +74,7 @@ def trial_records(trial):
     recs = [
         *imu_records(r.imu, covariances=imu_covariances(r.parameters, 20.0)),
         *_motor_records(r.imu, r.ground_truth),
+        *joint_state_records(r.imu),
         *reference_ground_truth_records(r.ground_truth, r.imu.t0_stamp_s),
     ]
     return recs
@@ -134,7 +136,13 @@ def test_fixed_encoders_equal_the_dynamic_encoder(trial_records) -> None:
             dynamic[rec.schema] = serialize_dynamic(rec.schema, text)[rec.schema]
         assert ENCODERS[rec.schema](rec.message) == dynamic[rec.schema](rec.message)
         seen.add(rec.schema)
-    assert {ros2_msgs.IMU, ros2_msgs.ODOMETRY, ros2_msgs.WRENCH_STAMPED, ros2_msgs.FLOAT64} <= seen
+    assert {
+        ros2_msgs.IMU,
+        ros2_msgs.ODOMETRY,
+        ros2_msgs.WRENCH_STAMPED,
+        ros2_msgs.FLOAT64,
+        ros2_msgs.JOINT_STATE,
+    } <= seen
 
 
 @pytest.mark.parametrize("frame", ["", "a", "ab", "abc", "imu_link", "wörld"])
@@ -157,6 +165,16 @@ def test_strings_of_every_length_align_like_the_dynamic_encoder(frame: str) -> N
     for name, msg in msgs.items():
         dyn = serialize_dynamic(name, ros2_msgs.DEFINITIONS[name])[name]
         assert ENCODERS[name](msg) == dyn(msg), name
+    dyn = serialize_dynamic(ros2_msgs.JOINT_STATE, ros2_msgs.DEFINITIONS[ros2_msgs.JOINT_STATE])
+    for names, n in ((["wheel_left", frame], 2), ([frame], 1), ([], 0), ([frame, "ab"], 0)):
+        msg = {
+            "header": header,
+            "name": names,
+            "position": [0.5 * k for k in range(n)],
+            "velocity": [-1.5] * n,
+            "effort": [2.0 + k for k in range(len(names))],
+        }
+        assert ENCODERS[ros2_msgs.JOINT_STATE](msg) == dyn[ros2_msgs.JOINT_STATE](msg), msg
 
 
 def _messages(path) -> list[tuple[str, int, int, int, bytes]]:
@@ -174,7 +192,6 @@ def test_trial_file_messages_equal_the_message_by_message_writer(trial, tmp_path
     """Every message of a trial file (topics, order, stamps, sequence numbers, bytes) is
     what the dict-per-message writer wrote."""
     from detector.io.mcap_writer import write_ros2_mcap
-    from detector.io.wheel_io import joint_state_records
     from paddysim.trial.mcap_file import write_trial_mcap
 
     r = trial

@@ -120,6 +120,33 @@ def encode_string(msg: dict[str, Any]) -> bytes:
     return _HEADER + data
 
 
+def encode_joint_state(msg: dict[str, Any]) -> bytes:
+    """``sensor_msgs/msg/JointState``: a header, ``name`` (string[]) and ``position``,
+    ``velocity``, ``effort`` (float64[]); each sequence a uint32 count (aligned to 4),
+    each double aligned to 8 (so an empty sequence has no padding after its count)."""
+    stamp = msg["header"]["stamp"]
+    parts = [_STAMP.pack(int(stamp["sec"]), int(stamp["nanosec"]))]
+    frame, offset = _string(msg["header"]["frame_id"], len(parts[0]))
+    parts.append(frame)
+    names = list(msg["name"])
+    pad = -offset % 4
+    parts.append(b"\0" * pad + _UINT32.pack(len(names)))
+    offset += pad + 4
+    for name in names:
+        text, offset = _string(name, offset)
+        parts.append(text)
+    for key in ("position", "velocity", "effort"):
+        values = [float(v) for v in msg[key]]
+        pad = -offset % 4
+        parts.append(b"\0" * pad + _UINT32.pack(len(values)))
+        offset += pad + 4
+        if values:
+            pad = -offset % 8
+            parts.append(b"\0" * pad + struct.pack(f"<{len(values)}d", *values))
+            offset += pad + 8 * len(values)
+    return _HEADER + b"".join(parts)
+
+
 #: Encoder per full type name; other types use ``mcap_ros2``'s dynamic encoder.
 ENCODERS: dict[str, Encoder] = {
     ros2_msgs.IMU: encode_imu,
@@ -127,6 +154,7 @@ ENCODERS: dict[str, Encoder] = {
     ros2_msgs.WRENCH_STAMPED: encode_wrench_stamped,
     ros2_msgs.FLOAT64: encode_float64,
     ros2_msgs.STRING: encode_string,
+    ros2_msgs.JOINT_STATE: encode_joint_state,
 }
 
 
