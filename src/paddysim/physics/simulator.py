@@ -292,6 +292,7 @@ class Simulator:
         self._gt_hydro: list[FloatArray] = []
         self._gt_times: list[FloatArray] = []
         self._gt_ctrl: list[FloatArray] = []
+        self._gt_rows: list[int] = []
         self._prev_site_vel = d.sensordata[self._imu_idx[:3]].copy()
         self._prev_vel_buf = np.empty((self.blocks_per_sample, 3))
         self._imu_in = np.empty((self.blocks_per_sample, 6))  # [accel, gyro] per block
@@ -413,7 +414,7 @@ class Simulator:
         hydro = np.concatenate(self._gt_hydro, axis=0)
         gt[:, gc["buoyancy"]] = hydro[:, :3]
         gt[:, gc["drag"]] = hydro[:, 3:]
-        gt[:, gc["ctrl"]] = np.concatenate(self._gt_ctrl, axis=0)
+        gt[:, gc["ctrl"]] = np.repeat(np.array(self._gt_ctrl), self._gt_rows, axis=0)
         gt[:, gc["time"]] = np.concatenate(self._gt_times)[:, None]
         return gt
 
@@ -538,7 +539,8 @@ class Simulator:
         self._gt_raw.append(raw[:rows])
         self._gt_hydro.append(hydro[:rows])
         self._gt_times.append(times[:rows])
-        self._gt_ctrl.append(np.broadcast_to(u, (rows, u.size)))
+        self._gt_ctrl.append(u)  # the period's command, held over its ``rows`` blocks
+        self._gt_rows.append(rows)
         self.sample_index += 1
 
     def _divergence_reason(self) -> str:
