@@ -5,9 +5,9 @@ Times ``paddysim --version``, ``paddysim --help`` and each subcommand's ``--help
 ``python -c pass`` (the interpreter alone) and ``python -c "import mujoco, numpy"`` (what
 any trial needs), all in one run so that the machine's load is the same for each.
 
-Targets (issue 31): ``--version`` <= 0.3 s, ``simulate --help`` <= 0.6 s.  Wall times on
-a shared machine vary with the other processes: the load average is printed with them,
-and the ratio to the bare interpreter varies less.
+Targets (issue 31): ``--version`` <= 0.3 s, ``simulate --help`` <= 0.6 s (wall).  Wall
+times on a shared machine vary with the other processes: the load average is printed
+with them, and each process's CPU time (user + system, ``getrusage``), which varies less.
 
     python experiments/bench_startup.py [--runs 7] [--src DIR --src DIR ...] [--json]
 
@@ -20,6 +20,7 @@ from __future__ import annotations
 import argparse
 import json
 import os
+import resource
 import statistics
 import subprocess
 import sys
@@ -43,12 +44,17 @@ CASES: tuple[tuple[str, list[str]], ...] = (
 TARGETS_S = {"paddysim --version": 0.3, "paddysim simulate --help": 0.6}
 
 
-def time_process(args: list[str], src: Path) -> float:
-    """Wall time (s) of one ``python args`` process with ``src`` first on the path."""
+def time_process(args: list[str], src: Path) -> tuple[float, float]:
+    """Wall time and CPU time (user + system; s) of one ``python args`` process with
+    ``src`` first on the path (its children, e.g. ``git describe``, included)."""
     env = {**os.environ, "PYTHONPATH": str(src)}
+    before = resource.getrusage(resource.RUSAGE_CHILDREN)
     t0 = time.perf_counter()
     subprocess.run([sys.executable, *args], env=env, stdout=subprocess.DEVNULL, check=True)
-    return time.perf_counter() - t0
+    wall = time.perf_counter() - t0
+    after = resource.getrusage(resource.RUSAGE_CHILDREN)
+    cpu = (after.ru_utime - before.ru_utime) + (after.ru_stime - before.ru_stime)
+    return wall, cpu
 
 
 def main() -> None:
@@ -59,41 +65,39 @@ def main() -> None:
     args = ap.parse_args()
     srcs = args.src or [SRC]
     load_before = os.getloadavg()[0]
-    times: dict[str, dict[str, list[float]]] = {str(s): {} for s in srcs}
+    times: dict[str, dict[str, list[tuple[float, float]]]] = {str(s): {} for s in srcs}
     for label, argv in CASES:
         for _ in range(args.runs):
             for src in srcs:  # interleaved: the trees see the same load
                 times[str(src)].setdefault(label, []).append(time_process(argv, src))
     load_after = os.getloadavg()[0]
     medians = {
-        src: {label: statistics.median(t) for label, t in per.items()} for src, per in times.items()
+        src: {
+            label: (statistics.median(w for w, _ in t), statistics.median(c for _, c in t))
+            for label, t in per.items()
+        }
+        for src, per in times.items()
     }
     if args.json:
-        print(json.dumps({"median_s": medians, "load": [load_before, load_after]}))
+        print(json.dumps({"median_wall_cpu_s": medians, "load": [load_before, load_after]}))
         return
     print(
         f"{args.runs} runs each, load average {load_before:.2f} -> {load_after:.2f}, "
-        f"{os.cpu_count()} cpus"
+        f"{os.cpu_count()} cpus; wall and CPU (user + system) s per process, medians"
     )
-    for src, per in times.items():
+    for src, per in medians.items():
         print(f"\nsources: {src}")
-        _table(per, medians[src])
+        _table(per)
 
 
-def _table(times: dict[str, list[float]], medians: dict[str, float]) -> None:
-    bare = medians["python -c pass"]
-    print(f"{'command':28s} {'median s':>9s} {'min s':>7s} {'x bare':>7s}  target")
-    for label, t in times.items():
+def _table(medians: dict[str, tuple[float, float]]) -> None:
+    print(f"{'command':28s} {'wall s':>7s} {'cpu s':>6s}  target (wall)")
+    for label, (wall, cpu) in medians.items():
         target = TARGETS_S.get(label)
         verdict = (
-            ""
-            if target is None
-            else (f"<= {target:g} s {'met' if medians[label] <= target else 'MISSED'}")
+            "" if target is None else f"<= {target:g} s {'met' if wall <= target else 'MISSED'}"
         )
-        print(
-            f"{label:28s} {medians[label]:9.3f} {min(t):7.3f} {medians[label] / bare:7.1f}  "
-            f"{verdict}"
-        )
+        print(f"{label:28s} {wall:7.3f} {cpu:6.3f}  {verdict}")
 
 
 if __name__ == "__main__":

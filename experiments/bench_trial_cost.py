@@ -10,7 +10,10 @@ trees are compared under the same load.
 Real-time factor = simulated s / CPU s.  The target (issue 31) is >= 60 as ``simulate``
 runs the trial; the floor is ``mj_step`` alone: simulated s / mj_step CPU s.
 
-    python experiments/bench_trial_cost.py [--repeat 5] [--height 50] [--src DIR ...]
+``--numpy`` also runs each tree with ``PADDYSIM_COMPILED=0`` (the numpy forms instead of
+the ``fast`` extra's compiled kernels; a row ``... numpy``).
+
+    python experiments/bench_trial_cost.py [--repeat 5] [--height 50] [--src DIR ...] [--numpy]
 """
 
 from __future__ import annotations
@@ -73,11 +76,10 @@ def _child(args: argparse.Namespace) -> None:
     print(json.dumps(measure(args.height, args.seed)))
 
 
-def _run_child(src: Path, args: argparse.Namespace) -> dict[str, float]:
+def _run_child(src: Path, compiled: bool, args: argparse.Namespace) -> dict[str, float]:
     cmd = [sys.executable, __file__, "--child", f"--height={args.height}", f"--seed={args.seed}"]
-    out = subprocess.run(
-        cmd, env={**os.environ, "PYTHONPATH": str(src)}, capture_output=True, text=True, check=True
-    )
+    env = {**os.environ, "PYTHONPATH": str(src), "PADDYSIM_COMPILED": "1" if compiled else "0"}
+    out = subprocess.run(cmd, env=env, capture_output=True, text=True, check=True)
     return json.loads(out.stdout.strip().splitlines()[-1])
 
 
@@ -87,17 +89,21 @@ def main() -> None:
     ap.add_argument("--height", type=float, default=50.0, help="ridge height, mm (default 50)")
     ap.add_argument("--seed", type=int, default=1)
     ap.add_argument("--src", type=Path, action="append", help="source tree(s) to time")
+    ap.add_argument("--numpy", action="store_true", help="also without the compiled kernels")
     ap.add_argument("--child", action="store_true", help=argparse.SUPPRESS)
     args = ap.parse_args()
     if args.child:
         _child(args)
         return
-    srcs = args.src or [SRC]
+    variants = [(src, True) for src in args.src or [SRC]]
+    if args.numpy:
+        variants += [(src, False) for src, _ in variants]
     load0 = os.getloadavg()[0]
-    runs: dict[str, list[dict[str, float]]] = {str(s): [] for s in srcs}
+    runs: dict[str, list[dict[str, float]]] = {}
     for _ in range(args.repeat):
-        for src in srcs:  # interleaved: every tree under the same load
-            runs[str(src)].append(_run_child(src, args))
+        for src, compiled in variants:  # interleaved: every tree under the same load
+            name = str(src)[-34:] + ("" if compiled else " numpy")
+            runs.setdefault(name, []).append(_run_child(src, compiled, args))
     load1 = os.getloadavg()[0]
     print(
         f"{args.height:g} mm trial, seed {args.seed}, {args.repeat} runs per tree (one process "

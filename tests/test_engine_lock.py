@@ -213,3 +213,19 @@ def test_replicate_report_header_names_the_engine() -> None:
     line = provenance_line(prov)
     assert f"mujoco {prov['engine']['mujoco']}" in line
     assert prov["physics_fingerprint"] in line and prov["profile"]["trace_digest"] in line
+
+
+def test_fast_version_lookup_agrees_with_importlib_metadata() -> None:
+    """The dist-info directory look-up (no importlib.metadata import) gives the versions
+    importlib.metadata gives, and None for a distribution that is not installed."""
+    from importlib import metadata
+
+    for name in (*engine.ENGINE_DISTRIBUTIONS, "gymnasium", "mcap-ros2-support", "MCAP"):
+        try:
+            expected = metadata.version(name)
+        except metadata.PackageNotFoundError:
+            expected = None
+        assert engine._distribution_version(name) == expected, name
+        found, other = engine._dist_info_versions(name)
+        assert expected is None or (found == [expected] and not other), name
+    assert engine._distribution_version("surely-not-installed-3f9a") is None

@@ -18,9 +18,9 @@ import ctypes
 import functools
 import os
 import platform
+import re
 import subprocess
 import sys
-from importlib import metadata
 from pathlib import Path
 
 #: The distributions whose version is part of an output's provenance: the physics engine
@@ -52,12 +52,59 @@ def installed_version(distribution: str) -> str | None:
 
 @functools.cache
 def _distribution_version(distribution: str) -> str | None:
-    """:func:`installed_version`, looked up once per process (each look-up scans the
-    installed distributions, a few ms)."""
+    """:func:`installed_version`, looked up once per process.
+
+    Fast path: the ``<name>-<version>.dist-info`` directory that installers write (the
+    packaging specification's "Recording installed projects"), found on ``sys.path``
+    with the name normalised as the specification does; importing
+    :mod:`importlib.metadata` alone costs about 0.1 s of CPU, most of ``paddysim
+    --version``.  Anything else (no such directory, several, an ``.egg-info``) asks
+    :func:`importlib.metadata.version` (``tests/test_engine_lock.py`` checks both agree).
+    """
+    found, other = _dist_info_versions(distribution)
+    if len(found) == 1 and not other:
+        return found[0]
+    if not found and not other:
+        return None  # no metadata of it on sys.path: not installed
+    from importlib import metadata
+
     try:
         return metadata.version(distribution)
     except metadata.PackageNotFoundError:
         return None
+
+
+def _dist_info_versions(distribution: str) -> tuple[list[str], bool]:
+    """The versions in the names of the ``.dist-info`` directories of ``distribution`` in
+    the first ``sys.path`` entry that has any metadata of it (the entry
+    ``importlib.metadata`` reads first), and whether that entry (or an earlier one, or a
+    zip file on the path) has metadata of another form (``.egg-info``)."""
+    want = _normalise(distribution)
+    for entry in sys.path:
+        if os.path.isfile(entry):  # a zip file on the path: leave it to importlib
+            return [], True
+        try:
+            names = os.listdir(entry or ".")
+        except OSError:
+            continue
+        found, other = [], False
+        for name in names:
+            stem, dot, suffix = name.rpartition(".")
+            project, _dash, version = stem.partition("-")
+            if not dot or suffix not in ("dist-info", "egg-info") or _normalise(project) != want:
+                continue
+            if suffix == "dist-info" and version:
+                found.append(version)
+            else:
+                other = True
+        if found or other:
+            return found, other
+    return [], False
+
+
+def _normalise(name: str) -> str:
+    """A project name as the packaging specification compares them."""
+    return re.sub(r"[-_.]+", "_", name).lower()
 
 
 def engine_versions() -> dict[str, str]:
