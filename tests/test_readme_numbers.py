@@ -24,9 +24,7 @@ pytestmark = pytest.mark.sim
 def _main_job() -> list[list[str]]:
     """The ``paddysim`` commands of the README's main job, as argument lists."""
     text = README.read_text(encoding="utf-8")
-    line = next(
-        ln for ln in text.splitlines() if "paddysim simulate" in ln and "pip install" in ln
-    )
+    line = next(ln for ln in text.splitlines() if "paddysim simulate" in ln and "pip install" in ln)
     parts = [shlex.split(p) for p in line.split("&&")]
     return [p[1:] for p in parts if p and p[0] == "paddysim"]
 
