@@ -31,7 +31,17 @@ from test_readers import (
     write_witmotion_bin,
 )
 
-JSON_KEYS = {"file", "method", "wavelet", "mode", "t0_stamp_s", "detections", "warnings"}
+#: ``provenance``: every --json output carries it (paddysim.trial.stamp, since b806cf2).
+JSON_KEYS = {
+    "file",
+    "method",
+    "wavelet",
+    "mode",
+    "t0_stamp_s",
+    "detections",
+    "warnings",
+    "provenance",
+}
 #: Online runs on a file also carry the stranded-now output (issue 18).
 ONLINE_JSON_KEYS = JSON_KEYS | {"t_stranded_s"}
 DETECTION_KEYS = {"t_collision_s", "t_decision_s", "strength"}
