@@ -21,8 +21,11 @@ and with a lean info (``info_keys=("end_reason",)``), and
 :class:`paddysim.envs.vector.GroupedVectorEnv` (the envs split over 2 worker processes).
 The machine's load average is printed too: on a shared 2-core machine the wall numbers
 of the async setting only mean something when the load is below about 1.
+``--cheetah`` (issue 31) instead compares one env (features off, full forward) with
+Gymnasium's ``HalfCheetah-v5`` under seeded random actions, in alternating rounds of the
+same run: steps per wall s and per CPU s of each, and their ratio (target >= 0.13x).
 
-    python experiments/bench_env.py [--steps 2000] [--seed 60000] [--vector]
+    python experiments/bench_env.py [--steps 2000] [--seed 60000] [--vector | --cheetah]
 """
 
 from __future__ import annotations
@@ -147,6 +150,58 @@ def main_vector(steps: int, seed: int) -> None:
     print(f"load average after: {os.getloadavg()[0]:.2f}")
 
 
+def _steps_per_s(env: gym.Env, steps: int, seed: int, action) -> tuple[float, float]:  # type: ignore[no-untyped-def]
+    """Steps per wall s and per CPU s of ``steps`` steps of ``env`` (resets counted)
+    with ``action()`` as the policy."""
+    env.reset(seed=seed)
+    episode = 0
+    t0, c0 = time.perf_counter(), time.process_time()
+    for _ in range(steps):
+        _, _, terminated, truncated, _ = env.step(action())
+        if terminated or truncated:
+            episode += 1
+            env.reset(seed=seed + episode)
+    return steps / (time.perf_counter() - t0), steps / (time.process_time() - c0)
+
+
+def main_cheetah(steps: int, seed: int, rounds: int = 3) -> None:
+    """One env (features off, full forward) against HalfCheetah-v5 with random actions,
+    alternating ``rounds`` times; medians of steps per wall s and per CPU s, and ratios."""
+    ours = gym.make(paddysim.RIDGE_CROSSING_ID)
+    cheetah = gym.make("HalfCheetah-v5")
+    cheetah.action_space.seed(seed)
+    forward = np.ones(2)
+    load0 = os.getloadavg()[0]
+    rows: dict[str, list[tuple[float, float]]] = {"ours": [], "cheetah": []}
+    for k in range(rounds):
+        rows["ours"].append(_steps_per_s(ours, steps, seed + 1000 * k, lambda: forward))
+        rows["cheetah"].append(
+            _steps_per_s(cheetah, steps, seed + 1000 * k, cheetah.action_space.sample)
+        )
+    med = {
+        name: (float(np.median([w for w, _ in r])), float(np.median([c for _, c in r])))
+        for name, r in rows.items()
+    }
+    print(
+        f"{steps} steps x {rounds} rounds each, alternating; load average {load0:.2f} -> "
+        f"{os.getloadavg()[0]:.2f} ({os.cpu_count()} cores)"
+    )
+    print(f"{'env':<44} {'steps/s':>8} {'steps/CPU-s':>12}")
+    print(
+        f"{'RidgeCrossing-v0, features off, full forward':<44} {med['ours'][0]:8.0f} "
+        f"{med['ours'][1]:12.0f}"
+    )
+    print(
+        f"{'HalfCheetah-v5, random actions':<44} {med['cheetah'][0]:8.0f} {med['cheetah'][1]:12.0f}"
+    )
+    print(
+        f"ratio ours / HalfCheetah: {med['ours'][0] / med['cheetah'][0]:.3f}x wall, "
+        f"{med['ours'][1] / med['cheetah'][1]:.3f}x CPU (target >= 0.13x)"
+    )
+    ours.close()
+    cheetah.close()
+
+
 def lockstep_bound(cpu: np.ndarray) -> float:
     """Speed-up of 2 lockstep workers fed the two halves of a one-env run."""
     half = cpu.size // 2
@@ -160,7 +215,11 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--steps", type=int, default=2000, help="env steps per setting")
     ap.add_argument("--seed", type=int, default=60000, help="first reset seed")
     ap.add_argument("--vector", action="store_true", help="2, 4, 8 envs: async and grouped")
+    ap.add_argument("--cheetah", action="store_true", help="one env against HalfCheetah-v5")
     args = ap.parse_args(argv)
+    if args.cheetah:
+        main_cheetah(args.steps, args.seed)
+        return 0
     if args.vector:
         main_vector(args.steps, args.seed)
         return 0
