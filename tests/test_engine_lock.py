@@ -257,3 +257,19 @@ def test_importing_paddysim_first_pins_the_cpu_kernels() -> None:
         timeout=120,
     ).stdout
     assert out.strip() == "[]"
+
+
+def test_fast_version_lookup_agrees_with_importlib_metadata() -> None:
+    """The dist-info directory look-up (no importlib.metadata import) gives the versions
+    importlib.metadata gives, and None for a distribution that is not installed."""
+    from importlib import metadata
+
+    for name in (*engine.ENGINE_DISTRIBUTIONS, "gymnasium", "mcap-ros2-support", "MCAP"):
+        try:
+            expected = metadata.version(name)
+        except metadata.PackageNotFoundError:
+            expected = None
+        assert engine._distribution_version(name) == expected, name
+        found, other = engine._dist_info_versions(name)
+        assert expected is None or (found == [expected] and not other), name
+    assert engine._distribution_version("surely-not-installed-3f9a") is None
