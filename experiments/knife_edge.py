@@ -29,8 +29,8 @@ from pathlib import Path
 
 import paddysim  # noqa: F401  (first: the OpenBLAS kernels the traces are tuned with)
 from detector.stats import wilson_interval
-from paddysim.physics.params import SceneParams
 from paddysim.physics.trial_config import TrialConfig
+from paddysim.seeds import seed_range
 from paddysim.sweep.plan import trial_seed
 
 OUT = Path(__file__).resolve().parent / "results" / "knife_edge"
@@ -126,7 +126,12 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--variants", default="base,bow+0.2,bow-0.2,tol/10")
     ap.add_argument("--heights", default="50", help="ridge heights, mm, comma-separated")
     ap.add_argument("--trials", type=int, default=100, help="trials per height and variant")
-    ap.add_argument("--seed", type=int, default=72_000, help="calibration sweep seed")
+    ap.add_argument(
+        "--seed",
+        type=int,
+        default=seed_range("calibration").first,
+        help="sweep seed (default: the registry's calibration block)",
+    )
     ap.add_argument("--set", default="{}", help="SceneParams overrides (JSON) for every variant")
     ap.add_argument("--workers", type=int, default=2)
     ap.add_argument("--out", type=Path, default=None, help="write the outcomes as JSON here")
@@ -139,7 +144,6 @@ def main(argv: list[str] | None = None) -> int:
         for i in range(1, args.trials + 1)
         for v in variants
     ]
-    SceneParams()  # fail early on a broken install
     t0 = time.perf_counter()
     with ProcessPoolExecutor(args.workers) as pool:
         rows = list(pool.map(_run, jobs, chunksize=2))

@@ -111,6 +111,21 @@ REGISTRY: tuple[SeedRange, ...] = (
         kind="env",
         purpose="policy training and choices (61000-61049: comparing configurations)",
     ),
+    SeedRange(
+        name="calibration",
+        first=72_000,
+        last=72_999,
+        kind="sweep",
+        purpose="physics calibration probes: choosing model parameters against the paper's "
+        "outcomes (experiments/knife_edge.py; docs/calibration.md, issue 31)",
+    ),
+    SeedRange(
+        name="calibration_check",
+        first=73_000,
+        last=73_999,
+        kind="sweep",
+        purpose="the calibration's fresh check, looked at once after the parameters are chosen",
+    ),
 )
 
 
