@@ -234,29 +234,21 @@ def test_importing_paddysim_first_pins_the_cpu_kernels() -> None:
         "import paddysim, numpy, json; from paddysim import engine; "
         "print(json.dumps([engine.blas_cores(), engine.numpy_simd()]))"
     )
-    out = subprocess.run(
-        [sys.executable, "-c", probe],
-        env=env,
-        capture_output=True,
-        text=True,
-        check=True,
-        timeout=120,
-    ).stdout
-    cores, simd = json.loads(out)
+
+    def python(code: str) -> str:
+        done = subprocess.run(
+            [sys.executable, "-c", code], env=env, capture_output=True, text=True, timeout=120
+        )
+        assert done.returncode == 0, done.stderr
+        return done.stdout
+
+    cores, simd = json.loads(python(probe))
     assert set(cores.values()) == {engine.BLAS_CORETYPE} and simd == engine.NUMPY_SIMD
     recorded = load_profile("paddysim").provenance
     assert recorded["blas_core"] == engine.BLAS_CORETYPE
     assert recorded["numpy_simd"] == engine.NUMPY_SIMD
     late = "import numpy, paddysim, os; print(paddysim.engine.pin_cpu_kernels())"
-    out = subprocess.run(
-        [sys.executable, "-c", late],
-        env=env,
-        capture_output=True,
-        text=True,
-        check=True,
-        timeout=120,
-    ).stdout
-    assert out.strip() == "[]"
+    assert python(late).strip() == "[]"
 
 
 def test_fast_version_lookup_agrees_with_importlib_metadata() -> None:

@@ -93,19 +93,7 @@ def add_parser(subparsers: Any) -> None:
         "of its strength: "
         + "; ".join(f"{m} {u.split(' (')[0]}" for m, u in STRENGTH_UNITS.items()),
     )
-    p.add_argument(
-        "--wavelet",
-        choices=WAVELET_NAMES,
-        default=DEFAULT_WAVELET,
-        help=f"mother wavelet of the band powers and the paper's rule (default {DEFAULT_WAVELET})",
-    )
-    p.add_argument(
-        "--mode",
-        choices=MODES,
-        default="offline",
-        help="offline: decide on the whole recording (the paper's rule: at its end, so no "
-        "latency); online: decide sample by sample, causally (default offline)",
-    )
+    add_wavelet_and_mode_arguments(p)
     p.add_argument(
         "--profile",
         default="paddysim",
@@ -170,6 +158,23 @@ def detection_dict(det: Any, risk: Any = None, *, online: bool = False) -> dict[
             None if risk is None else bool(getattr(risk, "uses_wheels", False))
         )
     return out
+
+
+def add_wavelet_and_mode_arguments(p: argparse.ArgumentParser) -> None:
+    """``--wavelet`` and ``--mode``, shared with ``score``."""
+    p.add_argument(
+        "--wavelet",
+        choices=WAVELET_NAMES,
+        default=DEFAULT_WAVELET,
+        help=f"mother wavelet of the band powers and the paper's rule (default {DEFAULT_WAVELET})",
+    )
+    p.add_argument(
+        "--mode",
+        choices=MODES,
+        default="offline",
+        help="offline: decide on the whole recording (the paper's rule: at its end, so no "
+        "latency); online: decide sample by sample, causally (default offline)",
+    )
 
 
 def add_ros_topic_arguments(p: argparse.ArgumentParser) -> None:

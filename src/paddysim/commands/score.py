@@ -30,10 +30,14 @@ from typing import Any
 from detector.io import ReadError
 from detector.io.mcap_reader import MCAP_MAGIC
 from detector.pipeline import METHODS, MODES, default_method
-from detector.wavelets import DEFAULT_WAVELET, WAVELET_NAMES
+from detector.wavelets import WAVELET_NAMES
 from paddysim.commands._bounds import MAX_WORKERS, bounded_float, bounded_int
 from paddysim.commands._output import check_not_input, check_output
-from paddysim.commands.detect import add_ros_topic_arguments, ros_options
+from paddysim.commands.detect import (
+    add_ros_topic_arguments,
+    add_wavelet_and_mode_arguments,
+    ros_options,
+)
 from paddysim.errors import UsageError
 from paddysim.evaluation.metrics import ScoringParams
 from paddysim.evaluation.plugin import TIME_LIMIT_S as PLUGIN_TIME_LIMIT_S
@@ -80,19 +84,7 @@ def add_parser(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-ar
         "budget's methods, else that of paddysim detect in --mode: paper offline, "
         f"{default_method('online')} online)",
     )
-    p.add_argument(
-        "--wavelet",
-        choices=WAVELET_NAMES,
-        default=DEFAULT_WAVELET,
-        help=f"mother wavelet of the band powers and the paper's rule (default {DEFAULT_WAVELET})",
-    )
-    p.add_argument(
-        "--mode",
-        choices=MODES,
-        default="offline",
-        help="offline: decide on the whole recording (the paper's rule: at its end, so no "
-        "latency); online: decide sample by sample, causally (default offline)",
-    )
+    add_wavelet_and_mode_arguments(p)
     p.add_argument(
         "--profile",
         default="paddysim",
