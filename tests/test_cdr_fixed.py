@@ -12,7 +12,12 @@ from detector.io.cdr_fixed import ENCODERS, encode_float64_rows, encode_stamped_
 from detector.io.mcap_writer import Ros2Record, imu_records, ros_time, stamp_ns
 from detector.io.wheel_io import joint_state_records
 from paddysim.physics.trial_config import TrialConfig
-from paddysim.trial.mcap_file import _ground_truth_records, _motor_records, imu_covariances
+from paddysim.trial.mcap_file import (
+    _ground_truth_records,
+    _motor_records,
+    _view_records,
+    imu_covariances,
+)
 from paddysim.trial.run import run_trial
 
 
@@ -201,6 +206,7 @@ def test_trial_file_messages_equal_the_message_by_message_writer(trial, tmp_path
         *_motor_records(r.imu, r.ground_truth),
         *joint_state_records(r.imu),
         *reference_ground_truth_records(r.ground_truth, r.imu.t0_stamp_s),
+        *_view_records(r),  # the Foxglove view's transforms and markers, as written
     ]
     write_ros2_mcap(tmp_path / "old.mcap", reference)
     new, old = _messages(tmp_path / "new.mcap"), _messages(tmp_path / "old.mcap")
