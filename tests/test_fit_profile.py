@@ -135,6 +135,7 @@ def test_fit_profile_cli_writes_a_profile_detect_uses(slow_robot_run, tmp_path, 
         prof.speed_aid.wheel_radius_m * prof.stranded.free_speed
     )
     assert any(line.startswith("wheel radius: needs") for line in report["not_fitted"])
+    assert report["provenance"]["engine"]["mujoco"]  # which engine fitted it (issue 25)
     assert main(["detect", str(slow_robot_run), "--profile", str(out), "--json"]) == 0
     assert json.loads(capsys.readouterr().out)["method"] == "paper"
 

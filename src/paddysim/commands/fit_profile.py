@@ -116,7 +116,10 @@ def run(args: argparse.Namespace) -> int:
         out.unlink(missing_ok=True)
         raise UsageError(f"the fitted profile does not validate: {exc}") from None
     if args.json:
-        print(json.dumps({"out": str(out), **report.profile.provenance}, default=float))
+        from paddysim.trial.stamp import output_provenance
+
+        doc = {"out": str(out), **report.profile.provenance, "provenance": output_provenance()}
+        print(json.dumps(doc, default=float))
     else:
         _print(report, out)
     return 0
