@@ -178,6 +178,22 @@ BLOCKS: tuple[SeedRange, ...] = (
         purpose="issue 18 policy table after re-tuning the risk thresholds on 100 training "
         "episodes (docs/env.md), scored once",
     ),
+    SeedRange(
+        name="fit_profile_demo_fit",
+        first=18_950,
+        last=18_952,
+        kind="trial",
+        purpose="experiments/fit_profile_demo.py: the perturbed robot's free driving that "
+        "fit-profile fits to",
+    ),
+    SeedRange(
+        name="fit_profile_demo_test",
+        first=38_950,
+        last=39_249,
+        kind="trial",
+        purpose="experiments/fit_profile_demo.py: the same robot at 0 / 50 / 60 mm "
+        "(38950 + 100 x height index + trial), default against fitted profile",
+    ),
 )
 
 
