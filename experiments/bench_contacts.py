@@ -18,6 +18,7 @@ the same seeds, so compare ratios and rows measured in one run.
 from __future__ import annotations
 
 import argparse
+import json
 import time
 from collections import defaultdict
 from dataclasses import replace
@@ -27,22 +28,25 @@ import numpy as np
 
 import paddysim  # noqa: F401  (first: the OpenBLAS kernels the traces are tuned with)
 import paddysim.physics.simulator as simmod
-from paddysim.physics.params import FloatShape
 from paddysim.physics.simulator import Simulator
 from paddysim.physics.trial_config import TrialConfig
 
 PHASES = ("free water", "first contact", "pushing")
 
 
-def _config(geometry: str, height_m: float) -> TrialConfig:
+def _config(geometry: str, height_m: float, overrides: dict) -> TrialConfig:
     config = TrialConfig(height_m=height_m, duration_s=12.0, motor_off_s=12.0)
-    robot = replace(config.scene.robot, floats=FloatShape(collision=geometry))
-    return replace(config, scene=replace(config.scene, robot=robot))
+    scene = config.scene.with_overrides(overrides) if geometry != "mesh" else config.scene
+    robot = replace(scene.robot, floats=replace(scene.robot.floats, collision=geometry))
+    return replace(config, scene=replace(scene, robot=robot))
 
 
-def run(geometry: str, seed: int, height_m: float = 0.05) -> dict[str, dict[str, float]]:
-    """One trial: per phase, mean us / step, contacts and constraint rows per step."""
-    cfg = _config(geometry, height_m)
+def run(
+    geometry: str, seed: int, height_m: float = 0.05, overrides: dict | None = None
+) -> dict[str, dict[str, float]]:
+    """One trial: per phase, mean us / step, contacts and constraint rows per step
+    (``overrides``: SceneParams overrides applied to the ``primitives`` runs)."""
+    cfg = _config(geometry, height_m, overrides or {})
     sim = Simulator(cfg.scene_params(), imu=cfg.imu, randomization=cfg.randomization)
     records: list[tuple[float, float, int, int]] = []
     real_step = mujoco.mj_step
@@ -86,13 +90,15 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--seeds", default="1,2,3", help="trial seeds, comma-separated")
     ap.add_argument("--repeat", type=int, default=2, help="runs per seed")
+    ap.add_argument("--set", default="{}", help="SceneParams overrides (JSON) for the boxes runs")
     args = ap.parse_args()
+    overrides = json.loads(args.set)
     seeds = [int(s) for s in args.seeds.split(",")]
     table: dict[str, dict[str, list[dict[str, float]]]] = defaultdict(lambda: defaultdict(list))
     for seed in seeds:
         for _ in range(args.repeat):
             for geometry in ("mesh", "primitives"):  # interleaved: the same machine state
-                for phase, row in run(geometry, seed).items():
+                for phase, row in run(geometry, seed, overrides=overrides).items():
                     table[geometry][phase].append(row)
     print(f"50 mm, seeds {seeds}, {args.repeat} runs each (medians over seeds and runs)")
     print(
