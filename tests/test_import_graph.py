@@ -27,7 +27,8 @@ LAYERS: dict[str, int] = {
     "paddysim.evaluation": 4,
     "paddysim.envs": 5,
     "paddysim.replicate": 6,
-    "paddysim.commands": 7,
+    "paddysim.studies": 7,
+    "paddysim.commands": 8,
 }
 #: The root modules (everything else lives in a layer's package).
 ROOT_MODULES = {
@@ -35,6 +36,7 @@ ROOT_MODULES = {
     "paddysim.__main__",
     "paddysim.cli",
     "paddysim.engine",
+    "paddysim.markdown",
     "paddysim.errors",
     "paddysim.paper",
     "paddysim.seeds",

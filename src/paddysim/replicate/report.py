@@ -17,6 +17,7 @@ from detector.trace import MOTOR_ON_LEVEL
 from paddysim import __version__
 from paddysim.evaluation.force_quality import summarise
 from paddysim.evaluation.metrics import MethodScore, ScoringParams
+from paddysim.markdown import md_table
 from paddysim.paper import PAPER_OUTCOMES, PAPER_TABLE3
 from paddysim.sweep.summary import HeightOutcome, outcome_table
 from paddysim.trial.stamp import output_provenance
@@ -24,13 +25,6 @@ from paddysim.trial.stamp import output_provenance
 #: A measured response counts as "yes" in Table 3 when at least this fraction of the trials
 #: shows it [design: a majority; the paper states no criterion].
 TABLE3_MAJORITY = 0.5
-
-
-def md_table(header: Sequence[str], rows: Sequence[Sequence[str]]) -> str:
-    """A Markdown table."""
-    lines = ["| " + " | ".join(header) + " |", "|" + "---|" * len(header)]
-    lines += ["| " + " | ".join(r) + " |" for r in rows]
-    return "\n".join(lines)
 
 
 def _f(x: float | None, digits: int = 2) -> str:
