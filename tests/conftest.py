@@ -2,6 +2,14 @@
 
 from __future__ import annotations
 
+import functools
+import importlib.abc
+import importlib.util
+import sys
+from collections.abc import Callable, Generator
+from types import ModuleType
+from typing import Any
+
 # isort: off
 # paddysim first: it asks OpenBLAS for the kernels the traces are tuned with (read when numpy
 # loads) and sets MUJOCO_GL=egl when headless (read when mujoco loads)
@@ -10,6 +18,96 @@ import numpy as np
 import pytest
 
 # isort: on
+
+# -- the test tiers: a test that steps MuJoCo must be marked ``sim`` (docs/testing.md) -----
+#
+# ``mujoco.mj_step`` is wrapped (when mujoco is first imported, so a run that never loads
+# it pays nothing) to note which test steps the physics, in its setup, call or teardown.
+# A test that does and is not marked ``sim`` fails with a line saying so, so the fast tier
+# (``-m "not sim"``) cannot silently grow MuJoCo runs.  Trials run in worker processes
+# (a sweep's spawned pool, a vector env's subprocesses) are not seen: those tests are
+# marked by their file.
+
+#: The test whose setup, call or teardown is running (None between tests).
+_RUNNING: list[str | None] = [None]
+#: The tests that stepped MuJoCo in this process.
+_STEPPED: set[str] = set()
+
+
+def _probe(mujoco: ModuleType) -> None:
+    """Wrap ``mujoco.mj_step`` so that each call notes the running test."""
+    step: Callable[..., Any] = mujoco.mj_step
+
+    @functools.wraps(step)
+    def mj_step(*args: Any, **kwargs: Any) -> Any:
+        if _RUNNING[0] is not None:
+            _STEPPED.add(_RUNNING[0])
+        return step(*args, **kwargs)
+
+    mujoco.mj_step = mj_step
+
+
+class _MujocoImport(importlib.abc.MetaPathFinder):
+    """Finds ``mujoco`` once, and wraps its ``mj_step`` as soon as it has loaded."""
+
+    def find_spec(self, name: str, path: Any = None, target: Any = None) -> Any:
+        if name != "mujoco":
+            return None
+        sys.meta_path.remove(self)
+        spec = importlib.util.find_spec(name)
+        if spec is None or spec.loader is None:
+            return spec
+        exec_module = spec.loader.exec_module
+
+        def exec_and_probe(module: ModuleType) -> None:
+            exec_module(module)
+            _probe(module)
+
+        spec.loader.exec_module = exec_and_probe  # type: ignore[method-assign]
+        return spec
+
+
+if "mujoco" in sys.modules:
+    _probe(sys.modules["mujoco"])
+else:
+    sys.meta_path.insert(0, _MujocoImport())
+
+
+@pytest.hookimpl(wrapper=True)
+def pytest_runtest_protocol(item: pytest.Item, nextitem: pytest.Item | None) -> Generator:
+    _RUNNING[0] = item.nodeid
+    try:
+        return (yield)
+    finally:
+        _RUNNING[0] = None
+
+
+@pytest.hookimpl(wrapper=True)
+def pytest_runtest_makereport(item: pytest.Item, call: pytest.CallInfo) -> Generator:
+    report = yield
+    if (
+        call.when == "teardown"
+        and report.passed
+        and item.nodeid in _STEPPED
+        and item.get_closest_marker("sim") is None
+    ):
+        report.outcome = "failed"
+        report.longrepr = (
+            f"{item.nodeid} steps MuJoCo (mujoco.mj_step) but is not marked sim: mark it "
+            "(@pytest.mark.sim, or pytestmark = pytest.mark.sim for the file; docs/testing.md)"
+        )
+    return report
+
+
+@pytest.hookimpl(tryfirst=True)
+def pytest_collection_modifyitems(config: pytest.Config, items: list[pytest.Item]) -> None:
+    """A ``slow`` test runs MuJoCo for long, so it is a ``sim`` test too: the fast tier
+    ``-m "not sim"`` (which replaces the default ``-m "not slow"``) must not pick it up."""
+    unmarked = [
+        i.nodeid for i in items if i.get_closest_marker("slow") and not i.get_closest_marker("sim")
+    ]
+    if unmarked:
+        raise pytest.UsageError(f"marked slow but not sim: {', '.join(unmarked)}")
 
 
 @pytest.fixture
