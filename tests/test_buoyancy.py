@@ -57,6 +57,7 @@ def test_out_of_water_and_fully_submerged() -> None:
     np.testing.assert_allclose(wet.centroid[0], [0, 0, -0.5], atol=1e-12)
 
 
+@pytest.mark.sim
 @pytest.mark.parametrize(
     ("z", "pitch"), [(0.085, 0.0), (0.09, 0.08), (0.07, -0.12), (0.30, 0.0), (-0.2, 0.0)]
 )

@@ -19,6 +19,8 @@ from paddysim.sweep.plan import spec_from_options, trial_seed
 from paddysim.sweep.run import runner_config
 from paddysim.trial.run import run_trial
 
+pytestmark = pytest.mark.sim  # every test here steps MuJoCo or uses a fixture that does
+
 
 def _pitch_nose_up(quat: np.ndarray) -> np.ndarray:
     """Nose-up pitch (rad) of base_link from (w, x, y, z) quaternions (REP-103: -theta_y)."""

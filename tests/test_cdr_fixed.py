@@ -85,6 +85,7 @@ def trial_records(trial):
     return recs
 
 
+@pytest.mark.sim
 def test_ground_truth_array_encoding_equals_the_message_by_message_one(trial) -> None:
     """The trial file's ground-truth messages (encoded per topic from the arrays) are the
     records of the dict-per-message writer: same order, stamps, topics, bytes."""
@@ -132,6 +133,7 @@ def test_array_encoders_equal_the_one_message_encoders(frames) -> None:
     assert floats == [ENCODERS[ros2_msgs.FLOAT64]({"data": float(x)}) for x in values[:, 0]]
 
 
+@pytest.mark.sim
 def test_fixed_encoders_equal_the_dynamic_encoder(trial_records) -> None:
     dynamic = {}
     seen = set()
@@ -193,6 +195,7 @@ def _messages(path) -> list[tuple[str, int, int, int, bytes]]:
         ]
 
 
+@pytest.mark.sim
 def test_trial_file_messages_equal_the_message_by_message_writer(trial, tmp_path) -> None:
     """Every message of a trial file (topics, order, stamps, sequence numbers, bytes) is
     what the dict-per-message writer wrote."""

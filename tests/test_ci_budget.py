@@ -22,6 +22,8 @@ from paddysim.cli import main
 from paddysim.evaluation.budget import CI_TRIALS_PER_HEIGHT, ci_sweep_spec, load_budget, tomllib
 from paddysim.sweep.run import run_sweep
 
+pytestmark = pytest.mark.sim  # every test here steps MuJoCo or uses a fixture that does
+
 BUDGET = Path(__file__).resolve().parents[1] / "experiments" / "budget.toml"
 
 

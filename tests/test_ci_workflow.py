@@ -23,6 +23,8 @@ import yaml
 
 from paddysim.sweep.cache_key import KEY_PREFIX
 
+pytestmark = pytest.mark.sim  # every test here steps MuJoCo or uses a fixture that does
+
 ROOT = Path(__file__).resolve().parents[1]
 WORKFLOW = ROOT / "docs" / "ci" / "paddysim-score.yml"
 #: The tiny sweep of the local runs: two trials (instead of the CI budget sweep's 16).

@@ -9,6 +9,8 @@ from mcap.reader import make_reader
 
 from paddysim.cli import main
 
+pytestmark = pytest.mark.sim  # every test here steps MuJoCo or uses a fixture that does
+
 KEYS = {"height_mm", "seed", "t_contact_s", "stranded", "cleared", "duration_s", "wall_s", "file"}
 
 

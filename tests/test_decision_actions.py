@@ -10,6 +10,8 @@ from paddysim.envs import RIDGE_CROSSING_ID
 from paddysim.envs.decision_actions import BACK_OFF, KEEP, BackOffMacro
 from paddysim.envs.policies import FORWARD, REVERSE, STOP
 
+pytestmark = pytest.mark.sim  # every test here steps MuJoCo or uses a fixture that does
+
 
 def _env() -> gym.Env:
     return gym.make(RIDGE_CROSSING_ID, ridge_height_m=0.0, settle_s=0.5)

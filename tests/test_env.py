@@ -24,6 +24,8 @@ from paddysim.physics.imu import ImuParams
 from paddysim.physics.params import DRIVE_SPEED_MPS, PAPER_RUN_UP_M, SceneParams, TankParams
 from paddysim.trial.outcome import OutcomeParams, StrandingWindow, is_stranded, window_progress
 
+pytestmark = pytest.mark.sim  # every test here steps MuJoCo or uses a fixture that does
+
 FORWARD = np.ones(2)
 STOP = np.zeros(2)
 TERMS = ("reward_progress", "reward_goal", "reward_ctrl", "reward_strand", "reward_abort")

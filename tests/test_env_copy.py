@@ -13,6 +13,8 @@ import pytest
 from paddysim.envs import RidgeCrossingEnv
 from paddysim.physics.params import PAPER_RUN_UP_M
 
+pytestmark = pytest.mark.sim  # every test here steps MuJoCo or uses a fixture that does
+
 FORWARD = np.ones(2)
 
 

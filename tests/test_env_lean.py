@@ -10,6 +10,8 @@ from gymnasium.utils.env_checker import check_env
 from paddysim.envs import RIDGE_CROSSING_ID, RidgeCrossingEnv
 from paddysim.envs.ridge_crossing import INFO_KEYS_FEATURES, INFO_KEYS_REWARD
 
+pytestmark = pytest.mark.sim  # every test here steps MuJoCo or uses a fixture that does
+
 FORWARD = np.ones(2)
 
 

@@ -29,6 +29,8 @@ from paddysim.physics.wheel_sensors import (
     noise_rng,
 )
 
+pytestmark = pytest.mark.sim  # every test here steps MuJoCo or uses a fixture that does
+
 FORWARD = np.ones(2)
 
 

@@ -19,6 +19,8 @@ from paddysim.physics.render import RenderUnavailable, TrialRenderer
 from paddysim.physics.simulator import Simulator
 from paddysim.physics.trial_config import TrialConfig
 
+pytestmark = pytest.mark.sim  # every test here steps MuJoCo or uses a fixture that does
+
 FORWARD = np.ones(2)
 W, H = 160, 120  # small frames: rendering runs on the CPU (llvmpipe) here
 

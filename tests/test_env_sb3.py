@@ -7,6 +7,8 @@ import gymnasium as gym
 import numpy as np
 import pytest
 
+pytestmark = pytest.mark.sim  # every test here steps MuJoCo or uses a fixture that does
+
 pytest.importorskip("stable_baselines3")
 
 

@@ -119,6 +119,7 @@ def slow_robot_run(tmp_path_factory) -> Path:
     return path
 
 
+@pytest.mark.sim
 def test_fit_profile_cli_writes_a_profile_detect_uses(slow_robot_run, tmp_path, capsys) -> None:
     out = tmp_path / "myrobot.json"
     argv = ["fit-profile", str(slow_robot_run), "--out", str(out), "--max-iter", "3", "--json"]
@@ -140,6 +141,7 @@ def test_fit_profile_cli_writes_a_profile_detect_uses(slow_robot_run, tmp_path, 
     assert json.loads(capsys.readouterr().out)["method"] == "paper"
 
 
+@pytest.mark.sim
 def test_fit_profile_cli_bad_inputs(slow_robot_run, tmp_path, capsys, rng) -> None:
     def one_line(argv, *needles):
         assert main(argv) == 2

@@ -101,6 +101,7 @@ def _segment_distance(p, a, b) -> float:
     return float(np.linalg.norm(p - (a + t * ab)))
 
 
+@pytest.mark.sim
 def test_compiled_floats_collide_as_boxes_with_the_outline() -> None:
     """Rays cast at the compiled model hit float geoms at the outline (within 0.5 mm), and
     every float geom that collides is a box; mass and inertia equal the mesh model's."""

@@ -23,6 +23,8 @@ from paddysim.trial.mcap_file import read_ground_truth, read_trial_metadata
 from paddysim.trial.run import simulate_to_file
 from paddysim.trial.scene_view import robot_geometry
 
+pytestmark = pytest.mark.sim  # every test here steps MuJoCo or uses a fixture that does
+
 ROOT = Path(__file__).resolve().parents[1]
 LAYOUT = ROOT / "docs" / "foxglove" / "paddysim-layout.json"
 SEED = seed_range("default_run").first + 271

@@ -11,6 +11,8 @@ from paddysim.physics.simulator import Simulator
 from paddysim.physics.trial_config import TrialConfig
 from paddysim.trial.run import run_trial
 
+pytestmark = pytest.mark.sim  # every test here steps MuJoCo or uses a fixture that does
+
 needs_numba = pytest.mark.skipif(not kernels.AVAILABLE, reason="numba not available")
 
 

@@ -72,6 +72,7 @@ def fresh_trial():
     return trial
 
 
+@pytest.mark.sim
 def test_a_x_follows_x_on_a_fresh_no_obstacle_trial(fresh_trial) -> None:
     """The shipped profile's paper filter meets the documented criterion on a fresh MuJoCo
     trial; the gyro-aided filter, which removes gravity from a_x, does not."""
@@ -141,6 +142,7 @@ def test_the_paper_rule_reads_its_own_section() -> None:
     assert detect(trace, method="paper-gyro", profile=muted_gyro, use_gyro=False).detections == ()
 
 
+@pytest.mark.sim
 def test_the_noise_is_the_smoothest_that_follows_x(fresh_trial) -> None:
     """The tuning's choose_paper_noise takes the first candidate of its grid (smoothest
     first) that meets the criterion, and refuses trials with contact."""

@@ -79,6 +79,7 @@ def test_drawn_values_lie_in_their_ranges_and_fill_them() -> None:
     assert abs(np.mean(values("imu_noise") < 1.0) - 0.5) < 0.1
 
 
+@pytest.mark.sim
 def test_applied_perturbation_reaches_the_model() -> None:
     p = draw_perturbation(PerturbationRanges(), 3)
     config = apply_perturbation(SHORT, p)
@@ -110,6 +111,7 @@ def test_applied_perturbation_reaches_the_model() -> None:
     assert not config.randomization.perturb  # applied once, not again
 
 
+@pytest.mark.sim
 def test_perturbation_off_is_the_nominal_trial_bit_for_bit() -> None:
     """The identity perturbation and perturb=False both give the nominal trace exactly."""
     nominal = run_trial(SHORT, 21)
@@ -121,6 +123,7 @@ def test_perturbation_off_is_the_nominal_trial_bit_for_bit() -> None:
     assert nominal.parameters["perturbation"] is None and nominal.summary.perturbation == ""
 
 
+@pytest.mark.sim
 def test_perturbed_trial_records_its_draws_and_keeps_the_nominal_draws(tmp_path: Path) -> None:
     path = tmp_path / "p.mcap"
     summary = simulate_to_file(PERTURBED, 21, path)
@@ -140,6 +143,7 @@ def test_perturbed_trial_records_its_draws_and_keeps_the_nominal_draws(tmp_path:
     np.testing.assert_array_equal(perturbed.imu.accel, again.imu.accel)
 
 
+@pytest.mark.sim
 def test_perturbed_sweep_writes_the_draws_into_the_manifest(tmp_path: Path) -> None:
     spec = SweepSpec(trials_per_height={0.0: 2}, seed=3, duration_s=1.0, perturb=True)
     result = run_sweep(spec, tmp_path / "s", workers=1, progress=False)

@@ -5,6 +5,7 @@ policy from the reset."""
 from __future__ import annotations
 
 import gymnasium as gym
+import pytest
 
 from paddysim.envs import RIDGE_CROSSING_ID
 from paddysim.envs.policies import (
@@ -15,6 +16,8 @@ from paddysim.envs.policies import (
     run_episode,
     run_policies,
 )
+
+pytestmark = pytest.mark.sim  # every test here steps MuJoCo or uses a fixture that does
 
 
 def test_replayed_back_off_equals_the_policy_run() -> None:

@@ -111,6 +111,7 @@ def test_profile_was_tuned_on_the_current_physics() -> None:
     )
 
 
+@pytest.mark.sim
 def test_reference_traces_match_the_tuned_physics() -> None:
     """The fingerprint covers the files the physics is defined in; the trace digest catches
     a change anywhere else (simulator, hydrodynamics, IMU model): three reference trials
@@ -123,6 +124,7 @@ def test_reference_traces_match_the_tuned_physics() -> None:
     )
 
 
+@pytest.mark.sim
 def test_shipped_profile_detects_fresh_mujoco_trials() -> None:
     """A handful of fresh simulated trials (nominal and perturbed): the
     fast online method must not fall below its documented held-out detection rate (the

@@ -34,6 +34,8 @@ from paddysim.replicate.run import (
 )
 from paddysim.sweep.run import run_sweep
 
+pytestmark = pytest.mark.sim  # every test here steps MuJoCo or uses a fixture that does
+
 FIG7 = ("fig7_case1_0mm.png", "fig7_case2_50mm.png", "fig7_case3_60mm.png")
 
 

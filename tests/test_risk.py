@@ -225,6 +225,7 @@ FRESH_SEEDS = (41000, 41001)
 MIN_SEPARATION = 0.05
 
 
+@pytest.mark.sim
 def test_fresh_mujoco_trials_separate_40_from_60_mm() -> None:
     """Default-run: the shipped profile's detector + risk model on fresh simulated trials."""
     from detector.decision import run_online

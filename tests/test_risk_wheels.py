@@ -63,6 +63,7 @@ def _dets(imu) -> tuple[Detection, ...]:
     return run_online(make_detector(DEFAULT_ONLINE_METHOD, profile=PROFILE).online(imu.dt), imu)
 
 
+@pytest.mark.sim
 def test_without_wheels_the_imu_only_model_gives_the_old_estimate(trials) -> None:
     """A trace without wheel channels: the IMU-only model, with exactly its old numbers."""
     r = trials[(60, FRESH_SEEDS[0])]
@@ -90,6 +91,7 @@ def test_without_wheels_the_imu_only_model_gives_the_old_estimate(trials) -> Non
     assert made and made[0].p_stranded == old.p_stranded
 
 
+@pytest.mark.sim
 def test_wheel_model_ranks_60_above_40_mm_and_online_matches_offline(trials) -> None:
     """Fresh trials: p_stranded of the wheel model at 60 mm above 40 mm on both seeds
     (held-out, docs/risk.md: AUC 0.75 over 40-60 mm, higher for the 40 vs 60 mm extremes;
@@ -122,6 +124,7 @@ def test_wheel_model_ranks_60_above_40_mm_and_online_matches_offline(trials) -> 
         assert p[(60, seed)] > p[(40, seed)], p
 
 
+@pytest.mark.sim
 def test_stranded_now_on_fresh_trials(trials) -> None:
     """Stranded now fires on the 60 mm trials that strand (within 4 s of the ground-truth
     stranding) and never on the 40 mm ones that cross.  Held-out (docs/risk.md, 40-60 mm):
@@ -158,6 +161,7 @@ def test_stranded_now_on_fresh_trials(trials) -> None:
     assert stranded_for_trace(replace(trials[(60, FRESH_SEEDS[0])].imu, wheels=None)) is None
 
 
+@pytest.mark.sim
 def test_stranded_rule_is_causal(trials) -> None:
     imu = trials[(60, FRESH_SEEDS[0])].imu
     params = PROFILE.stranded
@@ -182,6 +186,7 @@ MIN_FORCE_CORR = 0.0
 MAX_MEAN_SPEED_ERROR = 0.15
 
 
+@pytest.mark.sim
 def test_speed_aided_ekf_on_a_fresh_50_mm_trial() -> None:
     from paddysim.evaluation.force_quality import force_quality
     from paddysim.physics.trial_config import TrialConfig

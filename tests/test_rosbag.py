@@ -19,6 +19,8 @@ from paddysim.seeds import seed_range
 from paddysim.trial.mcap_file import read_trial_metadata
 from paddysim.trial.run import simulate_to_file
 
+pytestmark = pytest.mark.sim  # every test here steps MuJoCo or uses a fixture that does
+
 #: A fresh 50 mm trial of the default test run's seeds.
 SEED = seed_range("default_run").first + 270
 

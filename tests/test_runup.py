@@ -34,6 +34,8 @@ from paddysim.sweep.run import run_sweep
 from paddysim.trial.mcap_file import read_trial_metadata
 from paddysim.trial.run import run_trial
 
+pytestmark = pytest.mark.sim  # every test here steps MuJoCo or uses a fixture that does
+
 #: A short trial (fixed schedule, motor 2-5 s): enough to reach a ridge 0.10-0.15 m ahead.
 SHORT = TrialConfig.for_duration(5.0, height_m=0.05)
 

@@ -13,6 +13,8 @@ from paddysim.physics.simulator import Simulator
 from paddysim.physics.trial_config import TrialConfig
 from paddysim.trial.run import run_trial
 
+pytestmark = pytest.mark.sim  # every test here steps MuJoCo or uses a fixture that does
+
 G = 9.81  # m/s^2, the scene's gravity (models/scene.xml)
 
 

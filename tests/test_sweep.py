@@ -310,6 +310,7 @@ def simulator() -> None:
     pytest.importorskip("paddysim.trial.run")
 
 
+@pytest.mark.sim
 @pytest.mark.usefixtures("simulator")
 def test_real_simulator_identical_with_one_and_two_workers(tmp_path: Path) -> None:
     one = run_sweep(REAL, tmp_path / "one", workers=1, progress=False)
@@ -327,6 +328,7 @@ def test_real_simulator_identical_with_one_and_two_workers(tmp_path: Path) -> No
     assert a != b
 
 
+@pytest.mark.sim
 @pytest.mark.usefixtures("simulator")
 def test_real_simulator_on_dask_equals_local(tmp_path: Path) -> None:
     distributed = pytest.importorskip("distributed")
@@ -378,6 +380,7 @@ def test_outcome_table_counts_and_means() -> None:
 # -- CLI ----------------------------------------------------------------------------------
 
 
+@pytest.mark.sim
 def test_cli_sweep_and_summary(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
     out = tmp_path / "s"
     args = ["sweep", "--out", str(out), "--heights", "0,50", "--trials", "2", "--seed", "3"]

@@ -18,7 +18,7 @@ import pytest
 ROOT = Path(__file__).resolve().parents[1]
 pytestmark = pytest.mark.sim
 
-STEPPING = '''
+STEPPING = """
 import mujoco
 import pytest
 
@@ -43,7 +43,7 @@ def test_marked_steps():
 
 def test_no_physics():
     assert 1 + 1 == 2
-'''
+"""
 
 INI = """[pytest]
 addopts = -p no:cacheprovider --strict-markers

@@ -39,6 +39,8 @@ from paddysim.trial.mcap_file import write_trial_mcap
 from paddysim.trial.results import TrialResult, TrialSummary
 from paddysim.trial.run import drive_trial, run_trial
 
+pytestmark = pytest.mark.sim  # every test here steps MuJoCo or uses a fixture that does
+
 with warnings.catch_warnings():  # the independent reader: mcap-ros2-support's own
     warnings.simplefilter("ignore", DeprecationWarning)  # (deprecated, still shipped)
     from mcap_ros2.reader import read_ros2_messages
