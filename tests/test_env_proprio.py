@@ -85,7 +85,7 @@ def test_off_is_the_old_env_and_on_only_adds_the_wheel_rows(detector_features: b
     on = _episode(on_env, 5, 90)
     assert len(default) == len(off) == len(on) > 60
     n_old = N_OBS_IMU + N_OBS_DETECTOR * detector_features
-    feats = on_env._features
+    feats = on_env.observer.features
     wheel_risk = feats is not None and feats.risk is not None and feats.risk.uses_wheels
     for a, b, c in zip(default, off, on, strict=True):
         assert a[0].tobytes() == b[0].tobytes()
@@ -113,7 +113,7 @@ def test_wheel_rows_are_the_simulated_sensors() -> None:
     sim = env._sim
     assert sim is not None
     channels = sim.wheel_channels()
-    settle = env._settle_steps
+    settle = env.task.settle_steps
     k_t = MotorParams().stall_torque / WheelSensorParams().stall_current
     ref_speed = channels.velocity[settle : settle + len(eps)]
     ref_effort = channels.effort[settle : settle + len(eps)]
@@ -172,10 +172,10 @@ def test_risk_row_gets_the_wheel_channels(monkeypatch: pytest.MonkeyPatch) -> No
 
     monkeypatch.setattr(risk_mod, "OnlineRisk", WheelRisk)
     env = RidgeCrossingEnv(proprioception=True, detector_features=True, settle_s=0.5)
-    if env._risk_profile() is None:
+    if env.observer.risk_profile() is None:
         pytest.skip("the paddysim profile has no risk model")
     eps = _episode(env, 1, 20)
-    assert len(seen) == env._settle_steps + len(eps)  # every sample from the reset on
+    assert len(seen) == env.task.settle_steps + len(eps)  # every sample from the reset on
     lay = sample_layout(detector_features=True, proprioception=True)
     last = eps[-1][0]
     k_t = MotorParams().stall_torque / WheelSensorParams().stall_current

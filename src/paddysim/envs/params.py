@@ -228,3 +228,26 @@ def arguments_table() -> str:
     for name, default, doc in rows:
         lines.append(f"| {'`' + name + '`':<{w0}} | {'`' + default + '`':<{w1}} | {doc} |")
     return "\n".join(lines)
+
+
+def arguments_doc() -> str:
+    """The "Arguments" section of ``RidgeCrossingEnv.__doc__``: keywords, the argument
+    table (:func:`arguments_table`) and ``info_keys``."""
+    return _ARGUMENTS_HEAD + arguments_table() + _ARGUMENTS_TAIL
+
+
+_ARGUMENTS_HEAD = """\
+## Arguments
+
+All keyword-only.  The task keywords are the fields of :class:`~paddysim.envs.params.
+RidgeCrossingParams` (units and sources in its field comments); an unknown keyword
+raises ``TypeError`` naming it and a bad value ``ValueError`` naming the argument.
+
+"""
+_ARGUMENTS_TAIL = """
+
+``info_keys`` (not a task parameter): the ``info`` keys to return, in that order
+(default None: all of them).  A lean info such as ``("ridge_height", "end_reason")``
+cuts what a vector env pickles and merges per step; observations, rewards and episode
+ends do not change.  Unknown keys raise ``ValueError`` (:meth:`available_info_keys`
+lists the valid ones)."""

@@ -62,6 +62,14 @@ def draw_run_up(run_up_range: tuple[float, float], seed: int) -> float:
     if lo == hi:
         return lo
     rng = np.random.default_rng(np.random.SeedSequence(seed, spawn_key=(RUN_UP_STREAM,)))
+    return uniform_run_up((lo, hi), rng)
+
+
+def uniform_run_up(run_up_range: tuple[float, float], rng: np.random.Generator) -> float:
+    """A run-up uniform in ``run_up_range`` (m), drawn from ``rng``: one ``rng.uniform``,
+    also from a degenerate range (so that ``rng``'s later draws do not depend on the range;
+    the env's episodes draw it from their ``np_random`` this way)."""
+    lo, hi = check_run_up_range(run_up_range)
     return float(rng.uniform(lo, hi))
 
 
