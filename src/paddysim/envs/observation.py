@@ -171,6 +171,10 @@ def load_risk_profile(*, wheels: bool) -> Any:
     return profile if has_model else None
 
 
+#: ``Observer``'s risk profile before its first use.
+_NOT_LOADED = object()
+
+
 class Observer:
     """The observation stream of one env: a per-episode history of per-sample vectors.
 
@@ -199,7 +203,7 @@ class Observer:
         self.wheel_hi = wheel_bounds(motor, wheel_sensors)
         lo, hi = sample_bounds(
             imu,
-            wheel_bounds(motor, wheel_sensors),
+            self.wheel_hi,
             detector_features=params.detector_features,
             proprioception=params.proprioception,
         )
@@ -210,10 +214,11 @@ class Observer:
         self.features: DetectorFeatures | None = None
         self.wheels: WheelSensorStream | None = None
         self._frames: deque[FloatArray] = deque(maxlen=params.history)
+        self._profile: Any = _NOT_LOADED
 
     def risk_profile(self) -> Any:
         """The detector profile of the risk row, loaded once (None without a risk model)."""
-        if not hasattr(self, "_profile"):
+        if self._profile is _NOT_LOADED:
             self._profile = load_risk_profile(wheels=self.params.proprioception)
         return self._profile
 
