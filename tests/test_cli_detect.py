@@ -1,14 +1,12 @@
 """``paddysim detect``: output formats, exit codes, no partial outputs.
 
-The CLI's plumbing is tested against a stand-in ``detector.pipeline`` (fast and exact);
-the end-to-end tests use the real one.
+The CLI's plumbing is tested with stand-ins for ``detector.pipeline.detect`` and ``plot``
+(fast and exact; monkeypatched attributes); the end-to-end tests use the real ones.
 """
 
 from __future__ import annotations
 
-import importlib
 import json
-import sys
 import types
 from dataclasses import dataclass, field
 
@@ -17,8 +15,6 @@ import pytest
 from mcap.reader import make_reader
 from mcap_ros2.decoder import DecoderFactory
 
-import detector
-import paddysim.evaluation.runs  # noqa: F401  (imported with the real pipeline, before a test swaps in the stand-in)
 from detector import pipeline
 from detector.io.mcap_reader import read_mcap
 from paddysim.cli import main
@@ -70,9 +66,10 @@ class FakeResult:
 
 @pytest.fixture
 def fake_pipeline(monkeypatch):
-    """A stand-in detector.pipeline recording its calls; one detection at 7.0 s."""
+    """``detector.pipeline.detect`` and ``plot`` replaced by stand-ins recording their
+    calls; one detection at 7.0 s."""
     calls: list[dict] = []
-    module = types.ModuleType("detector.pipeline")
+    fake = types.SimpleNamespace(calls=calls, fail_plot=False)
 
     def detect(
         trace, *, method, wavelet, mode, model=None, decision=None, use_gyro=None, profile=None
@@ -94,19 +91,12 @@ def fake_pipeline(monkeypatch):
         calls.append({"plot": out_path, "t_contact_s": t_contact_s})
         with open(out_path, "wb") as f:
             f.write(b"\x89PNG\r\n\x1a\n fake")
-        if getattr(module, "fail_plot", False):
+        if fake.fail_plot:
             raise RuntimeError("plot failed half-way")
 
-    real = importlib.import_module("detector.pipeline")
-    for name in ("METHODS", "MODES", "DEFAULT_ONLINE_METHOD", "default_method", "make_detector"):
-        if hasattr(real, name):
-            setattr(module, name, getattr(real, name))
-    module.detect = detect
-    module.plot = plot
-    module.calls = calls
-    monkeypatch.setitem(sys.modules, "detector.pipeline", module)
-    monkeypatch.setattr(detector, "pipeline", module, raising=False)
-    return module
+    monkeypatch.setattr(pipeline, "detect", detect)
+    monkeypatch.setattr(pipeline, "plot", plot)
+    return fake
 
 
 @pytest.fixture
@@ -142,7 +132,7 @@ def test_json_output_has_exactly_the_documented_keys(mcap_file, fake_pipeline, c
 
 @pytest.mark.parametrize(
     ("mode", "expected"),
-    [("offline", "paper"), ("online", getattr(pipeline, "DEFAULT_ONLINE_METHOD", "paper"))],
+    [("offline", "paper"), ("online", pipeline.DEFAULT_ONLINE_METHOD)],
 )
 def test_default_method_depends_on_the_mode(mcap_file, fake_pipeline, capsys, mode, expected):
     assert main(["detect", str(mcap_file), "--json", "--mode", mode]) == 0

@@ -12,6 +12,7 @@ import numpy as np
 import pytest
 
 from _trial_files import write_clear_set
+from detector.decision import accepts_wheels
 from detector.io import ReadError, read_trace
 from detector.io.mcap_writer import Ros2Record, imu_records, stamp_ns, write_ros2_mcap
 from detector.io.ros2_msgs import JOINT_STATE
@@ -20,7 +21,6 @@ from detector.profiles import load_profile
 from detector.trace import ImuTrace
 from detector.wheels import WHEEL_JOINT_NAMES
 from paddysim.evaluation.plugin import run_plugin
-from paddysim.evaluation.plugin_wheels import accepts_wheels
 from paddysim.physics.params import MotorParams, PerturbationRanges, Randomization
 from paddysim.physics.perturbation import (
     PERTURBATION_STREAM,

@@ -1,5 +1,6 @@
 """The collision decision's types: the paper rule's parameters (:class:`DecisionParams`), a
-detection and a detector's result, the detector protocols, and the driver that feeds a
+detection and a detector's result, the detector protocols (with :func:`accepts_wheels`,
+which tells whether a ``push`` takes the wheel channels), and the driver that feeds a
 causal detector a trace sample by sample (:func:`run_online`).
 
 Every method of :mod:`detector.pipeline` (the paper's rule, the baselines, the logistic
@@ -8,8 +9,10 @@ detector) returns these; times in s from the first sample.
 
 from __future__ import annotations
 
+import inspect
+from collections.abc import Callable
 from dataclasses import dataclass, field
-from typing import Protocol, runtime_checkable
+from typing import Any, Protocol, runtime_checkable
 
 import numpy as np
 
@@ -196,6 +199,25 @@ class OnlineDetecting(Protocol):
         """Add the sample at ``t`` (s; accel m/s^2 and gyro rad/s, sensor frame, (3,));
         return the detections decided at this sample."""
         ...
+
+
+#: The keyword a ``push`` (an online detector's, a plug-in's, a risk estimator's) declares
+#: to receive the wheel channels ``(speed_left, speed_right, effort_left, effort_right)``
+#: (rad/s, rad/s, N m, N m; :meth:`detector.wheels.WheelChannels.sample`), or None.
+WHEELS_KEYWORD = "wheels"
+_ACCEPTING = (inspect.Parameter.POSITIONAL_OR_KEYWORD, inspect.Parameter.KEYWORD_ONLY)
+
+
+def accepts_wheels(push: Callable[..., Any]) -> bool:
+    """True when ``push`` declares a ``wheels`` parameter (positional-or-keyword or
+    keyword-only; a bare ``**kwargs`` does not count, so an :class:`OnlineDetecting` that
+    predates the wheel channels keeps its four-argument call)."""
+    try:
+        parameters = inspect.signature(push).parameters
+    except (TypeError, ValueError):  # no signature (a builtin or C callable): the old call
+        return False
+    p = parameters.get(WHEELS_KEYWORD)
+    return p is not None and p.kind in _ACCEPTING
 
 
 @runtime_checkable

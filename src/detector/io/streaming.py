@@ -2,10 +2,11 @@
 
 :func:`run_stream` is the loop of ``paddysim detect --serial``: each
 :class:`detector.io.serial_stream.StreamSample` gets its motor command from the given
-start/stop times (:func:`detector.io.checks.motor_from_times`, the readers' rule), goes to
-the detector's ``push`` and, optionally, to a stranding-risk estimator; every decision is
-handed to a callback as it is made.  The samples are kept so that the session can be
-written out afterwards (:meth:`LiveRecord.trace`).  Ctrl-C (KeyboardInterrupt) ends a
+start/stop times (:func:`detector.io.checks.motor_from_times`, the readers' rule) and goes
+to an :class:`detector.assessment.OnlineAssessment` (the detector and, optionally, a
+stranding-risk estimator); every decision is handed to a callback as it is made.  The
+samples are kept so that the session can be written out afterwards
+(:meth:`LiveRecord.trace`).  Ctrl-C (KeyboardInterrupt) ends a
 session normally.  Times in s from the first sample; accel m/s^2, gyro rad/s, robot axes.
 """
 
@@ -17,8 +18,10 @@ from typing import Any
 
 import numpy as np
 
+from detector.assessment import OnlineAssessment, OnlineRiskEstimating, Sample
 from detector.decision import Detection, OnlineDetecting
 from detector.io.checks import motor_from_times
+from detector.risk import RiskEstimate
 from detector.trace import FloatArray, ImuTrace
 
 
@@ -36,7 +39,7 @@ class LiveRecord:
     gyro: list[FloatArray] = field(default_factory=list)
     motor: list[float] = field(default_factory=list)
     detections: list[Detection] = field(default_factory=list)
-    risks: list[Any] = field(default_factory=list)
+    risks: list[RiskEstimate] = field(default_factory=list)
     interrupted: bool = False
 
     @property
@@ -60,19 +63,21 @@ class LiveRecord:
 
 def run_stream(
     samples: Iterable[Any],
-    detector: OnlineDetecting,
+    detector: OnlineDetecting | OnlineAssessment,
     *,
     motor_on_s: float | None = None,
     motor_off_s: float | None = None,
-    risk: Any | None = None,
+    risk: OnlineRiskEstimating | None = None,
     on_detection: Callable[[Detection], None] | None = None,
-    on_risk: Callable[[Any], None] | None = None,
+    on_risk: Callable[[RiskEstimate], None] | None = None,
 ) -> LiveRecord:
     """Run ``detector`` over ``samples`` (objects with ``t``, ``accel``, ``gyro``).
 
     Args:
         samples: the stream, in time order.
-        detector: a causal detector (``push(t, accel, gyro, u_m) -> list[Detection]``).
+        detector: a causal detector (``push(t, accel, gyro, u_m) -> list[Detection]``),
+            or a whole :class:`detector.assessment.OnlineAssessment` (then ``risk`` must
+            be None).
         motor_on_s, motor_off_s: motor start and stop, s (None: on from the start / to
             the end).
         risk: an online stranding-risk estimator (``push(t, accel, gyro, u_m,
@@ -81,6 +86,12 @@ def run_stream(
 
     Returns the :class:`LiveRecord`; a KeyboardInterrupt ends the loop (``interrupted``).
     """
+    if isinstance(detector, OnlineAssessment):
+        if risk is not None:
+            raise ValueError("run_stream: give the risk estimator in the OnlineAssessment")
+        assessment = detector
+    else:
+        assessment = OnlineAssessment(detector, risk=risk)
     record = LiveRecord()
     try:
         for sample in samples:
@@ -89,16 +100,17 @@ def run_stream(
             record.accel.append(sample.accel)
             record.gyro.append(sample.gyro)
             record.motor.append(u_m)
-            found = detector.push(sample.t, sample.accel, sample.gyro, u_m)
-            for det in found:
+            step = assessment.push(
+                Sample(t=sample.t, accel=sample.accel, gyro=sample.gyro, u_m=u_m)
+            )
+            for det in step.detections:
                 record.detections.append(det)
                 if on_detection is not None:
                     on_detection(det)
-            if risk is not None:
-                for est in risk.push(sample.t, sample.accel, sample.gyro, u_m, found):
-                    record.risks.append(est)
-                    if on_risk is not None:
-                        on_risk(est)
+            for est in step.risks:
+                record.risks.append(est)
+                if on_risk is not None:
+                    on_risk(est)
     except KeyboardInterrupt:
         record.interrupted = True
     return record

@@ -40,10 +40,14 @@ from pathlib import Path
 from typing import Any
 
 from detector import pipeline
-from detector.decision import STRENGTH_UNITS
+from detector.assessment import Assessment, OnlineAssessment, StrandedNow, assess
+from detector.decision import STRENGTH_UNITS, Detection, DetectionResult
 from detector.fileio import atomic_path
 from detector.io import FORMATS, ReadError, ReadOptions, parse_mount, read_trace
 from detector.io.rate import match_rate
+from detector.io.streaming import LiveRecord
+from detector.profiles import Profile
+from detector.risk import RiskEstimate
 from detector.sensor import IMU_RATE_HZ
 from detector.sensor_correction import corrected
 from detector.trace import ImuTrace
@@ -128,7 +132,7 @@ class _LiveResult:
     method: str
     wavelet: str
     mode: str
-    detections: tuple[Any, ...]
+    detections: tuple[Detection, ...]
     series: dict[str, Any] = field(default_factory=dict)
     warnings: tuple[str, ...] = ()
 
@@ -140,7 +144,9 @@ def _finite(v: Any) -> float | None:
     return f if math.isfinite(f) else None
 
 
-def detection_dict(det: Any, risk: Any = None, *, online: bool = False) -> dict[str, Any]:
+def detection_dict(
+    det: Detection, risk: RiskEstimate | None = None, *, online: bool = False
+) -> dict[str, Any]:
     """The JSON form of a detection (s from the first sample; None when undefined).
 
     Online detections also carry ``p_stranded`` and ``t_risk_s`` from ``risk`` (a
@@ -154,9 +160,7 @@ def detection_dict(det: Any, risk: Any = None, *, online: bool = False) -> dict[
     if online:
         out["p_stranded"] = None if risk is None else _finite(risk.p_stranded)
         out["t_risk_s"] = None if risk is None else _finite(risk.t_risk_s)
-        out["risk_uses_wheels"] = (
-            None if risk is None else bool(getattr(risk, "uses_wheels", False))
-        )
+        out["risk_uses_wheels"] = None if risk is None else bool(risk.uses_wheels)
     return out
 
 
@@ -293,11 +297,8 @@ def run(args: argparse.Namespace) -> int:
         raise UsageError(str(exc)) from None
     trace, _ = match_rate(trace, IMU_RATE_HZ)  # a faster recording: to the tuned rate, noted
     trace = corrected(trace, args.loaded_profile)  # a fitted profile's sensor correction
-
-    from detector import pipeline as pipe  # (tests swap in a stand-in)
-
     try:
-        result = pipe.detect(
+        result = pipeline.detect(
             trace,
             method=args.method,
             wavelet=args.wavelet,
@@ -309,29 +310,38 @@ def run(args: argparse.Namespace) -> int:
         raise UsageError(f"detector: {exc}") from None
     warnings = [*trace.meta.get("warnings", []), *result.warnings]
     online = args.mode == "online"
-    risks = _risks(args.loaded_profile, trace, result.detections) if online else []
-    if mcap_out is not None:
-        _write_mcap(args, trace, result, mcap_out)
+    found = None  # the risk estimates and the stranded-now output (online, --write-mcap)
+    if online or mcap_out is not None:
+        found = assess(trace, result.detections, args.loaded_profile)
+    if mcap_out is not None and found is not None:
+        _write_mcap(args, trace, result, found, mcap_out)
     t_contact_s = _true_contact(trace)
     if plot_out is not None:
-        _plot(pipe, result, trace, plot_out, t_contact_s)
+        _plot(result, trace, plot_out, t_contact_s)
+    online_found = found if online else None
+    risks = online_found.risks if online_found is not None else (None,) * len(result.detections)
     detections = [
-        detection_dict(d, r, online=online)
-        for d, r in zip(result.detections, risks or [None] * len(result.detections), strict=True)
+        detection_dict(d, r, online=online) for d, r in zip(result.detections, risks, strict=True)
     ]
-    t_stranded = _stranded(args.loaded_profile, trace) if online else None
+    stranded = online_found.stranded if online_found is not None else None
     if args.json:
         summary = _summary(args, float(trace.t0_stamp_s), detections, warnings)
-        if online:
-            summary["t_stranded_s"] = _finite(t_stranded)
+        if stranded is not None:
+            summary["t_stranded_s"] = _finite(stranded.t_stranded_s)
         print(json.dumps(summary))
     else:
-        stranded_line = _describe_stranded(trace, t_stranded) if online else None
+        stranded_line = _describe_stranded(trace, stranded) if stranded is not None else None
         _print_human(args, trace, detections, warnings, t_contact_s, stranded_line)
     return 0
 
 
-def _write_mcap(args: argparse.Namespace, trace: ImuTrace, result: Any, out: Path) -> None:
+def _write_mcap(
+    args: argparse.Namespace,
+    trace: ImuTrace,
+    result: DetectionResult,
+    found: Assessment,
+    out: Path,
+) -> None:
     """``--write-mcap``: the input's topics (ROS inputs), the estimates, each detection with
     its p_stranded (the profile's risk model, in either mode) and the stranded-now output."""
     from detector.io.mcap_writer import write_detection_mcap
@@ -341,8 +351,7 @@ def _write_mcap(args: argparse.Namespace, trace: ImuTrace, result: Any, out: Pat
         inputs, metadata = input_records(args.file, str(trace.meta.get("format", "")))
     except ReadError as exc:
         raise UsageError(str(exc)) from None
-    profile = args.loaded_profile
-    judged = getattr(profile, "stranded", None) is not None and trace.wheels is not None
+    stranded = found.stranded
     write_detection_mcap(
         out,
         trace,
@@ -350,48 +359,19 @@ def _write_mcap(args: argparse.Namespace, trace: ImuTrace, result: Any, out: Pat
         source=str(args.file),
         inputs=inputs,
         input_metadata=metadata,
-        risks=_risks(profile, trace, result.detections) or None,
-        t_stranded_s=_stranded(profile, trace) if judged else False,
+        risks=list(found.risks),
+        t_stranded_s=stranded.t_stranded_s if stranded.judged else False,  # False: no topic
     )
 
 
-def _stranded(profile: Any, trace: ImuTrace) -> float | None:
-    """The stranded-now time (s) of the profile's rule, or None (no rule, no wheels)."""
-    params = getattr(profile, "stranded", None)
-    if params is None or trace.wheels is None:
-        return None
-    from detector.stranded import stranded_for_trace
-
-    return stranded_for_trace(trace, params)
-
-
-def _describe_stranded(trace: ImuTrace, t_stranded: float | None) -> str | None:
+def _describe_stranded(trace: ImuTrace, stranded: StrandedNow) -> str | None:
     """The human line of the stranded-now output (None without wheel channels: the output
     of recordings without them is unchanged)."""
     if trace.wheels is None:
         return None
-    if t_stranded is None:
+    if stranded.t_stranded_s is None:
         return "stranded now: never"
-    return f"stranded now: at {t_stranded:.2f} s"
-
-
-def _risk_model(profile: Any, has_wheels: bool = False) -> Any:
-    """The profile's stranding-risk model for a recording with or without wheel channels
-    (``risk_wheels`` or the IMU-only ``risk``), or None (no ``risk`` section)."""
-    choose = getattr(profile, "risk_model", None)
-    if choose is not None:
-        return choose(has_wheels)
-    return getattr(profile, "risk", None)
-
-
-def _risks(profile: Any, trace: ImuTrace, detections: Any) -> list[Any]:
-    """One risk estimate per detection (empty without a risk model)."""
-    model = _risk_model(profile, trace.wheels is not None)
-    if model is None or not detections:
-        return []
-    from detector.risk import risk_for_trace
-
-    return list(risk_for_trace(trace, tuple(detections), model))
+    return f"stranded now: at {stranded.t_stranded_s:.2f} s"
 
 
 def _true_contact(trace: ImuTrace) -> float | None:
@@ -404,9 +384,7 @@ def _true_contact(trace: ImuTrace) -> float | None:
     return float(value) if isinstance(value, float) else None
 
 
-def _plot(
-    pipeline: Any, result: Any, trace: ImuTrace, out: Path, t_contact_s: float | None
-) -> None:
+def _plot(result: DetectionResult, trace: ImuTrace, out: Path, t_contact_s: float | None) -> None:
     """Plot through a staging file with the real suffix, renamed into place atomically."""
     with atomic_path(out) as tmp, tempfile.TemporaryDirectory(dir=tmp.parent) as stage:
         staged = Path(stage) / out.name
@@ -479,17 +457,17 @@ def _print_human(
     print(_verdict(detections))
 
 
-def _online_detector(args: argparse.Namespace, rate_hz: float) -> Any:
-    """A causal detector for samples 1 / rate_hz apart (``Detector.online(dt)``)."""
-    from detector import pipeline
-
+def _online_assessment(args: argparse.Namespace, rate_hz: float) -> OnlineAssessment:
+    """The live assessment for samples 1 / rate_hz apart: the causal detector of
+    ``--method`` (``Detector.online(dt)``) and the profile's IMU-only risk model."""
     detector = pipeline.make_detector(
         args.method, wavelet=args.wavelet, use_gyro=args.use_gyro, profile=args.loaded_profile
     )
-    return detector.online(1.0 / rate_hz)
+    dt = 1.0 / rate_hz
+    return OnlineAssessment.for_profile(args.loaded_profile, dt, detector=detector.online(dt))
 
 
-def _profile(args: argparse.Namespace) -> Any:
+def _profile(args: argparse.Namespace) -> Profile:
     """The detector profile named by ``--profile`` (UsageError when unknown or bad)."""
     from detector.profiles import load_profile
 
@@ -510,24 +488,22 @@ def _run_serial(args: argparse.Namespace, options: ReadOptions, mcap_out: Path |
     except ReadError as exc:
         raise UsageError(str(exc)) from None
     warnings: list[str] = []
-    if getattr(args.loaded_profile, "sensor", None) is not None:
+    if args.loaded_profile.sensor is not None:
         _warn(args, warnings, "the profile's sensor correction is not applied to live streams")
     if options.motor_on_s is None and options.motor_off_s is None:
         _warn(
             args, warnings, "live input without --motor-on/--motor-off: motor assumed on (u_m = 1)"
         )
-    detector = _online_detector(args, rate)
-    risk = _online_risk(args.loaded_profile, rate)
+    assessment = _online_assessment(args, rate)
     stream = SampleStream(serial_reader(port), rate_hz=rate, mount=options.mount)
     banner = f"{args.serial}: listening at {args.baud} baud, {rate:g} Hz (Ctrl-C ends)"
     print(banner, file=sys.stderr if args.json else sys.stdout, flush=True)
     try:
         record = run_stream(
             stream,
-            detector,
+            assessment,
             motor_on_s=options.motor_on_s,
             motor_off_s=options.motor_off_s,
-            risk=risk,
             on_detection=lambda det: _live_event(args, "detection", detection_dict(det)),
             on_risk=lambda est: _live_event(args, "risk", _risk_dict(est)),
         )
@@ -557,17 +533,7 @@ def _warn(args: argparse.Namespace, warnings: list[str], text: str) -> None:
         print(f"paddysim: warning: {text}", file=sys.stderr)
 
 
-def _online_risk(profile: Any, rate_hz: float) -> Any:
-    """A causal risk estimator for the live loop, or None without a risk model."""
-    model = _risk_model(profile)
-    if model is None:
-        return None
-    from detector.risk import OnlineRisk
-
-    return OnlineRisk(1.0 / rate_hz, model)
-
-
-def _risk_dict(est: Any) -> dict[str, float | None]:
+def _risk_dict(est: RiskEstimate) -> dict[str, float | None]:
     return {
         "t_collision_s": _finite(est.t_collision_s),
         "p_stranded": _finite(est.p_stranded),
@@ -585,7 +551,7 @@ def _live_event(args: argparse.Namespace, event: str, d: dict[str, Any]) -> None
         print(f"  collision at {d['t_collision_s']:.2f} s: {_describe_risk(d)}", flush=True)
 
 
-def _live_detections(record: Any) -> list[dict[str, Any]]:
+def _live_detections(record: LiveRecord) -> list[dict[str, Any]]:
     """The session's detections, each with its risk estimate (matched on t_collision_s)."""
     by_time = {float(r.t_collision_s): r for r in record.risks}
     return [
@@ -596,7 +562,7 @@ def _live_detections(record: Any) -> list[dict[str, Any]]:
 
 def _write_live_mcap(
     args: argparse.Namespace,
-    record: Any,
+    record: LiveRecord,
     t0_wall_s: float | None,
     warnings: list[str],
     out: Path,

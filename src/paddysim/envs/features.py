@@ -6,23 +6,23 @@ rule) and turns its state after each sample into observation rows 0-4 of the fea
 flag).  The band powers are the ones the detector computed for its rule
 (``OnlineDetector.latest_powers``): no second wavelet transform.
 
-Row 5 is the stranding risk (issue 9): the newest ``p_stranded`` of
-:class:`detector.risk.OnlineRisk`, fed the detections of the profile's default online
-method (``detector.pipeline.DEFAULT_ONLINE_METHOD``, which decides within about a second
-of contact, where the paper's rule takes 3.5-4.5 s), or -1 before the first estimate and
+Row 5 is the stranding risk (issue 9): the newest ``p_stranded`` of the profile's
+:class:`detector.assessment.OnlineAssessment`: :class:`detector.risk.OnlineRisk` fed the
+detections of the profile's default online method
+(``detector.pipeline.DEFAULT_ONLINE_METHOD``, which decides within about a second of
+contact, where the paper's rule takes 3.5-4.5 s), or -1 before the first estimate and
 when the profile has no risk model.  Units SI; times in s since the simulator's reset.
 """
 
 from __future__ import annotations
 
-from typing import Any
-
 import numpy as np
 from numpy.typing import NDArray
 
+from detector.assessment import OnlineAssessment, Sample, WheelSample, risk_model_for
 from detector.model import IAX, IBETA
 from detector.paper_rule import OnlineDetector
-from paddysim.evaluation.plugin_wheels import accepts_wheels
+from detector.profiles import Profile
 
 FloatArray = NDArray[np.float64]
 
@@ -53,7 +53,9 @@ def idle_features() -> FloatArray:
 
 
 class RiskFeature:
-    """The stranding-risk estimate of the newest online detection (issue 9).
+    """The stranding-risk estimate of the newest online detection (issue 9): the
+    profile's :class:`detector.assessment.OnlineAssessment` (its default online method's
+    detector and its risk model; no stranded-now rule).
 
     Args:
         dt: IMU sample interval, s.
@@ -65,16 +67,12 @@ class RiskFeature:
             IMU-only ``risk`` (:meth:`detector.profiles.Profile.risk_model`).
     """
 
-    def __init__(self, dt: float, t0: float, profile: Any, *, wheels: bool = False) -> None:
-        from detector.pipeline import DEFAULT_ONLINE_METHOD, make_detector
-        from detector.risk import OnlineRisk
-
-        self.model = profile.risk_model(has_wheels=wheels)
+    def __init__(self, dt: float, t0: float, profile: Profile, *, wheels: bool = False) -> None:
+        self.model = risk_model_for(profile, has_wheels=wheels)
         self._t0 = t0
-        self.detector = make_detector(DEFAULT_ONLINE_METHOD, profile=profile).online(dt)
-        self.risk = OnlineRisk(dt, self.model) if self.model is not None else None
-        self._detector_wheels = self.risk is not None and accepts_wheels(self.detector.push)
-        self._risk_wheels = self.risk is not None and accepts_wheels(self.risk.push)
+        self.assessment = OnlineAssessment.for_profile(
+            profile, dt, wheels=wheels, judge_stranded=False
+        )
 
     @property
     def uses_wheels(self) -> bool:
@@ -87,37 +85,30 @@ class RiskFeature:
         accel: FloatArray,
         gyro: FloatArray,
         u_m: float,
-        wheels: tuple[float, float, float, float] | None = None,
+        wheels: WheelSample | None = None,
     ) -> None:
         """Feed one sample (t s since reset) to the detector and the risk estimator.
 
         ``wheels``: ``(speed_left, speed_right, effort_left, effort_right)`` (rad/s, N m,
         the plug-in convention of :meth:`detector.wheels.WheelChannels.sample`), or None
         without proprioception; passed on to whichever of the two declares a ``wheels``
-        parameter (:func:`paddysim.evaluation.plugin_wheels.accepts_wheels`; an IMU-only estimator
-        gets the old call).
+        parameter (:func:`detector.decision.accepts_wheels`; an IMU-only estimator gets
+        the old call).
         """
-        if self.risk is None:
+        if self.assessment.risk is None:
             return
-        if self._detector_wheels:
-            found = self.detector.push(t, accel, gyro, u_m, wheels=wheels)
-        else:
-            found = self.detector.push(t, accel, gyro, u_m)
-        if self._risk_wheels:
-            self.risk.push(t, accel, gyro, u_m, found, wheels=wheels)
-        else:
-            self.risk.push(t, accel, gyro, u_m, found)
+        self.assessment.push(Sample(t=t, accel=accel, gyro=gyro, u_m=u_m, wheels=wheels))
 
     @property
     def p_stranded(self) -> float | None:
         """Newest estimate's probability of stranding, or None before the first one."""
-        latest = self.risk.latest if self.risk is not None else None
+        latest = self.assessment.latest_risk
         return None if latest is None else float(latest.p_stranded)
 
     @property
     def t_risk(self) -> float | None:
         """When the newest estimate was made, s of control, or None."""
-        latest = self.risk.latest if self.risk is not None else None
+        latest = self.assessment.latest_risk
         return None if latest is None else float(latest.t_risk_s) - self._t0
 
 
@@ -139,7 +130,7 @@ class DetectorFeatures:
         wavelet: str,
         accel_full_scale: float,
         t0: float,
-        risk_profile: Any = None,
+        risk_profile: Profile | None = None,
         *,
         wheels: bool = False,
     ) -> None:
@@ -159,7 +150,7 @@ class DetectorFeatures:
         accel: FloatArray,
         gyro: FloatArray,
         u_m: float,
-        wheels: tuple[float, float, float, float] | None = None,
+        wheels: WheelSample | None = None,
     ) -> None:
         """Feed one sample (t s since reset; sensor-frame accel m/s^2, gyro rad/s; u_m;
         ``wheels`` as :meth:`RiskFeature.push`, None without proprioception)."""

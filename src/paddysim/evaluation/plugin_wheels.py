@@ -6,30 +6,17 @@ argument) is called ``push(t, accel, gyro, u_m, wheels=w)`` with ``w`` =
 ``(speed_left, speed_right, effort_left, effort_right)`` (rad/s, rad/s, N m, N m: the
 encoder speeds and the motor torques from the measured currents, see
 :class:`detector.wheels.WheelChannels`), or ``None`` when the recording has no wheel
-channels.  Every other detector keeps the four-argument call.
+channels.  Every other detector keeps the four-argument call
+(:func:`detector.decision.accepts_wheels` tells them apart).
 """
 
 from __future__ import annotations
 
-import inspect
 from collections.abc import Callable
 from typing import Any
 
+from detector.decision import WHEELS_KEYWORD, accepts_wheels
 from detector.trace import ImuTrace
-
-#: The keyword a plug-in's ``push`` declares to receive the wheel channels.
-WHEELS_KEYWORD = "wheels"
-_ACCEPTING = (inspect.Parameter.POSITIONAL_OR_KEYWORD, inspect.Parameter.KEYWORD_ONLY)
-
-
-def accepts_wheels(push: Callable[..., Any]) -> bool:
-    """True when ``push`` declares a ``wheels`` parameter (see the module docstring)."""
-    try:
-        parameters = inspect.signature(push).parameters
-    except (TypeError, ValueError):  # no signature (a builtin or C callable): the old call
-        return False
-    p = parameters.get(WHEELS_KEYWORD)
-    return p is not None and p.kind in _ACCEPTING
 
 
 def wheel_keyword(push: Callable[..., Any], trace: ImuTrace) -> Callable[[int], dict[str, Any]]:

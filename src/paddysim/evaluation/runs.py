@@ -21,6 +21,7 @@ from typing import Any
 
 import numpy as np
 
+from detector.assessment import TraceAssessor
 from detector.decision import Detection, run_online
 from detector.io import ReadOptions, read_trace
 from detector.pipeline import CLOCK_METHOD, detect, make_detector
@@ -192,29 +193,6 @@ def _estimation(tf: TrialFile, truth: _TrialTruth, result: Any) -> ForceQuality 
     )
 
 
-def _risk_fn(profile: Profile | None, trace: Any) -> Callable[[Detection], Any] | None:
-    """Detection -> its stranding-risk estimate (None: no risk model in the profile)."""
-    choose = getattr(profile, "risk_model", None)
-    has_wheels = getattr(trace, "wheels", None) is not None
-    model = choose(has_wheels) if choose is not None else getattr(profile, "risk", None)
-    if model is None:
-        return None
-    from detector.risk import risk_for_trace
-
-    return lambda det: risk_for_trace(trace, (det,), model)[0]
-
-
-def _stranded_now(profile: Profile | None, trace: Any) -> float | bool | None:
-    """The stranded-now time of the profile's rule on ``trace`` (s, None: never); False
-    when not judged (no rule in the profile, or no wheel channels)."""
-    params = getattr(profile, "stranded", None)
-    if params is None or getattr(trace, "wheels", None) is None:
-        return False
-    from detector.stranded import stranded_for_trace
-
-    return stranded_for_trace(trace, params)
-
-
 def decides_at_end(run: RunSpec, profile: Profile | None) -> bool:
     """The run's method decides once the whole recording is in (offline mode, a method
     that is not causal: the paper's rule): it has no latency."""
@@ -241,10 +219,9 @@ def _score_one_trial(
     """Every run spec on one trial; ValueError (not PluginError) = unusable trace."""
     trace = corrected(read_trace(tf.path, tf.fmt, tf.options or ReadOptions()), profile)
     truth = _TrialTruth(path=tf.path)
-    risk = _risk_fn(profile, trace)
-    t_now = _stranded_now(profile, trace)
-    judged = t_now is not False
-    ground_truth = not tf.labelled and (risk is not None or judged) and tf.stranded
+    assessor = TraceAssessor(trace, profile)
+    risk = assessor.risk if assessor.risk_model is not None else None
+    ground_truth = not tf.labelled and (risk is not None or assessor.judged) and tf.stranded
     t_strand = truth.strand_time() if ground_truth else None
     common = {"motor_on_s": motor_on_time_s(trace.motor, trace.dt), "stranded": tf.stranded}
     out: dict[str, TrialScore] = {}
@@ -279,8 +256,9 @@ def _score_one_trial(
     clock = clock_detections(trace, profile)
     ref = score_trial(tf.trial, tf.height_mm, tf.t_contact_s, clock, params, **common)
     out = {key: with_clock_margin(s, ref) for key, s in out.items()}
-    if judged:
-        now = None if t_now is False else t_now
+    stranded = assessor.stranded_now()
+    if stranded.judged:
+        now = stranded.t_stranded_s
         hit_now = stranded_now_hit(tf.stranded, now, t_strand)
         out = {
             key: replace(s, t_stranded_now_s=now, stranded_now_hit=hit_now)
