@@ -9,9 +9,14 @@ measurement Jacobian H: innovation ``y = y_k - h(x)``, ``S = H P H^T + R``,
 symmetrisation. See ``docs/detector.md`` for why RK4 and not Van Loan.
 
 Two interfaces that give bit-identical results (the batch loop calls ``step``):
-    * :func:`estimate` over a whole recording;
+    * :func:`estimate` over a whole recording (:func:`run_filter` with a measurement
+      model per sample, e.g. the speed-aided filter of :mod:`detector.speed_ekf`);
     * :func:`initial_state` then :func:`step` (or :func:`predict` + :func:`update`)
       one sample at a time, for online use.
+
+The update takes its :class:`MeasurementModel`: the accelerometer's X' and Z' rows and any
+directly measured state components (gyro pitch rate, fused pitch angle, encoder speed)
+with their noise; a configuration's fixed rows are :attr:`EkfConfig.measurement`.
 
 Input convention: the command ``u_k`` given with sample k is held (zero-order hold)
 over the interval from t_k to t_{k+1}; the first sample is updated without a
@@ -21,6 +26,7 @@ prediction (the initial state is the prior at t_0).
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -40,6 +46,46 @@ from detector.model import (
     measurement_noise,
     process_noise,
 )
+
+
+@dataclass(frozen=True, kw_only=True)
+class MeasurementModel:
+    """The measurement rows of one update and their noise: ``y = h(z) + noise``.
+
+    Rows 0-1 are the accelerometer's X' and Z' specific force (m/s^2,
+    :func:`accel_observation`); then one row per entry of ``direct``, a state component
+    measured directly (``h = x[i]``, ``H = e_i``): the gyro's pitch rate (``IOMEGA``,
+    rad/s), the fused pitch angle (``ITHETA``, rad), the encoders' forward speed (``IV``,
+    m/s).
+
+    Attributes:
+        direct: state indices of the direct rows, in row order.
+        r_diag: noise variance of every row, shape (m,), in the rows' units squared.
+        R: the noise covariance diag(r_diag), (m, m) (derived).
+        hp_first: form the innovation covariance as ``(H P) H^T + R`` and solve for K
+            and S^-1 y separately (the speed-aided filter's arithmetic) instead of
+            ``H (P H^T) + R`` with one solve; the same mathematics, rounded differently,
+            kept so that each filter's numbers stay bit for bit what they were.
+    """
+
+    direct: tuple[int, ...] = ()
+    r_diag: FloatArray
+    hp_first: bool = False
+    R: FloatArray = field(init=False, repr=False)
+
+    def __post_init__(self) -> None:
+        if np.shape(self.r_diag) != (2 + len(self.direct),):
+            raise ValueError(
+                f"MeasurementModel: r_diag must have {2 + len(self.direct)} entries, "
+                f"got shape {np.shape(self.r_diag)}"
+            )
+        object.__setattr__(self, "R", np.diag(self.r_diag))
+
+    @property
+    def m(self) -> int:
+        """Number of measurement rows."""
+        return 2 + len(self.direct)
+
 
 #: Largest |lambda| h per RK4 step chosen automatically (1): RK4's local error is then
 #: ~(0.5)^5 / 120 = 3e-4 relative, and far from its stability limit (2.8).
@@ -71,6 +117,7 @@ class EkfConfig:
     F0: FloatArray = field(init=False, repr=False)  # Jacobian at v = 0, beta = 0, (6, 6)
     eye: FloatArray = field(init=False, repr=False)  # identity, (6, 6)
     r_diag: FloatArray = field(init=False, repr=False)  # diagonal of R, (m,)
+    measurement: MeasurementModel = field(init=False, repr=False)  # the rows above and R
 
     def __post_init__(self) -> None:
         if not (math.isfinite(self.dt) and self.dt > 0.0):
@@ -90,6 +137,8 @@ class EkfConfig:
         object.__setattr__(self, "F0", dynamics_jacobian(np.zeros(N_STATE), self.params))
         object.__setattr__(self, "eye", np.eye(N_STATE))
         object.__setattr__(self, "r_diag", np.diagonal(self.R).copy())
+        direct = (IOMEGA,) * self.use_gyro + (ITHETA,) * self.use_angle
+        object.__setattr__(self, "measurement", MeasurementModel(direct=direct, r_diag=self.r_diag))
 
     @property
     def m(self) -> int:
@@ -261,38 +310,42 @@ def accel_observation(x: FloatArray, g: float, m: int) -> tuple[FloatArray, list
 
 
 def _update(
-    x: FloatArray, P: FloatArray, y: FloatArray, config: EkfConfig
+    x: FloatArray,
+    P: FloatArray,
+    y: FloatArray,
+    config: EkfConfig,
+    measurement: MeasurementModel | None = None,
 ) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray, float]:
-    """Discrete update; returns (x+, P+, innovation, S, NIS) for :func:`update`."""
+    """Discrete update with ``measurement`` (default: the configuration's rows); returns
+    (x+, P+, innovation, S, NIS) for :func:`update`."""
     p = config.params
-    R = config.R
-    m = R.shape[0]
-    theta = float(x[ITHETA])
+    meas = config.measurement if measurement is None else measurement
+    m = meas.m
     H, hx = accel_observation(x, p.g, m)
-    row = 2
-    if config.use_gyro:
-        H[row, IOMEGA] = 1.0
-        hx.append(float(x[IOMEGA]))
-        row += 1
-    if config.use_angle:
-        H[row, ITHETA] = 1.0
-        hx.append(theta)
+    for row, i in enumerate(meas.direct, start=2):
+        H[row, i] = 1.0
+        hx.append(float(x[i]))
     innovation = y - np.array(hx)
-    PHt = P @ H.T
-    S = H @ PHt
-    S += R
-    rhs = np.empty((m, N_STATE + 1))
-    rhs[:, :N_STATE] = PHt.T
-    rhs[:, N_STATE] = innovation
-    sol = np.linalg.solve(S, rhs)  # S^-1 [H P, y]: K^T and S^-1 y without an inverse
-    K = sol[:, :N_STATE].T
-    nis = float(innovation @ sol[:, N_STATE])
+    if meas.hp_first:
+        S = H @ P @ H.T + meas.R
+        K = np.linalg.solve(S, H @ P).T
+        nis = float(innovation @ np.linalg.solve(S, innovation))
+    else:
+        PHt = P @ H.T
+        S = H @ PHt
+        S += meas.R
+        rhs = np.empty((m, N_STATE + 1))
+        rhs[:, :N_STATE] = PHt.T
+        rhs[:, N_STATE] = innovation
+        sol = np.linalg.solve(S, rhs)  # S^-1 [H P, y]: K^T and S^-1 y without an inverse
+        K = sol[:, :N_STATE].T
+        nis = float(innovation @ sol[:, N_STATE])
     x_post = x + K @ innovation
     if p.beta_nonnegative and x_post[IBETA] < 0.0:
         x_post[IBETA] = 0.0  # projection onto beta >= 0 (mean only)
     IKH = config.eye - K @ H
     P_post = IKH @ P @ IKH.T
-    P_post += (K * config.r_diag) @ K.T  # Joseph form: (I-KH) P (I-KH)^T + K R K^T
+    P_post += (K * meas.r_diag) @ K.T  # Joseph form: (I-KH) P (I-KH)^T + K R K^T
     P_sym = P_post + P_post.T
     P_sym *= 0.5
     return x_post, P_sym, innovation, S, nis
@@ -378,29 +431,63 @@ def estimate(
         raise ValueError(f"motor command must have shape ({n},), got {u.shape}")
     if not (np.all(np.isfinite(y)) and np.all(np.isfinite(u))):
         raise ValueError("measurements and motor command must be finite (no NaN or inf)")
-    m = config.m
+    meas = config.measurement
+    return run_filter(
+        config, u, lambda k: (y[k], meas), t=t0 + dt * np.arange(n), m_max=config.m, t0=t0
+    )
+
+
+#: One sample's measurement for :func:`run_filter`: y_k (shape (m,)) and its model.
+SampleMeasurement = tuple[FloatArray, MeasurementModel]
+
+
+def run_filter(
+    config: EkfConfig,
+    u: FloatArray,
+    measurement: Callable[[int], SampleMeasurement],
+    *,
+    t: FloatArray,
+    m_max: int,
+    t0: float = 0.0,
+) -> Estimates:
+    """The batch filter loop: predict (not before the first sample), then update sample
+    ``k`` with ``measurement(k)`` (its y_k and :class:`MeasurementModel`, which may change
+    from sample to sample).
+
+    Args:
+        config: the filter (its rows say which optional rows the estimates record).
+        u: motor command per sample, shape (N,).
+        measurement: sample index -> (y_k, its model).
+        t: sample times, s, shape (N,) (the estimates' ``t``).
+        m_max: the most rows of any sample: innovations and S are padded with NaN to it.
+        t0: time of the initial prior, s.
+    """
+    n = u.shape[0]
     xs = np.empty((n, N_STATE))
     pd = np.empty((n, N_STATE))
-    innov = np.empty((n, m))
-    Ss = np.empty((n, m, m))
+    innov = np.full((n, m_max), np.nan)
+    Ss = np.full((n, m_max, m_max), np.nan)
     nis = np.empty(n)
     state = initial_state(config, t0=t0)
     x, P = state.x, state.P
-    u_list = u.tolist()
+    u_list = np.asarray(u, dtype=float).tolist()
     for k in range(n):
         # identical arithmetic to step(): predict (not before the first sample), update
         if k > 0:
             x, P = _propagate(x, P, u_list[k - 1], config)
-        x, P, innov[k], Ss[k], nis[k] = _update(x, P, y[k], config)
+        y_k, meas = measurement(k)
+        x, P, iv, S, nis[k] = _update(x, P, y_k, config, meas)
+        innov[k, : iv.size] = iv
+        Ss[k, : iv.size, : iv.size] = S
         xs[k] = x
         pd[k] = np.diagonal(P)
     return Estimates(
-        t=t0 + dt * np.arange(n),
+        t=t,
         x=xs,
         P_diag=pd,
         innovations=innov,
         S=Ss,
         nis=nis,
-        use_gyro=use_gyro,
-        use_angle=use_angle,
+        use_gyro=config.use_gyro,
+        use_angle=config.use_angle,
     )

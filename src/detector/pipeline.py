@@ -8,7 +8,8 @@ rule, :mod:`detector.paper_filter`), "paper-gyro" (the same rule on the gyro-aid
 likelihood-identified filter), "beta-threshold", "accel-threshold" and "cusum" (see
 :mod:`detector.baselines`), the fast online classifier "logistic"
 (:mod:`detector.logistic`) and "clock", the negative control that senses nothing (one
-alarm a fixed delay after motor start).
+alarm a fixed delay after motor start), each registered in :data:`METHOD_REGISTRY`
+(name -> constructor; :func:`make_detector` builds from it).
 Modes: "offline" (whole trace) and "online" (the causal detector fed sample by
 sample). The series in the result (estimates and band powers) are always computed
 over the whole trace, for plots and scoring; online detections never use them.
@@ -17,7 +18,10 @@ over the whole trace, for plots and scoring; online detections never use them.
 from __future__ import annotations
 
 import os
+from collections.abc import Callable
+from dataclasses import dataclass
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -37,17 +41,6 @@ from detector.sensor import IMU_RATE_HZ
 from detector.trace import MOTOR_ON_LEVEL, ImuTrace
 from detector.wavelets import DEFAULT_WAVELET, WAVELET_NAMES, get_wavelet
 
-METHODS = (
-    "paper",
-    "paper-gyro",
-    "beta-threshold",
-    "accel-threshold",
-    "cusum",
-    "logistic",
-    "clock",
-)
-#: The methods that run the paper's rule (and take its ``DecisionParams``).
-RULE_METHODS = ("paper", "paper-gyro")
 #: The best online method (held-out scores in docs/detector.md): ``paddysim detect
 #: --mode online`` and ``paddysim score --mode online`` without ``--method``.  The
 #: offline default stays the paper's rule.
@@ -72,6 +65,127 @@ def default_method(mode: str) -> str:
     return DEFAULT_ONLINE_METHOD if mode == "online" else DEFAULT_OFFLINE_METHOD
 
 
+@dataclass(frozen=True, kw_only=True)
+class MethodArgs:
+    """What a method's constructor gets: :func:`make_detector`'s arguments with the
+    profile's defaults filled in (see :class:`Method`).
+
+    Attributes:
+        wavelet: the mother wavelet.
+        model: the filter's robot model (None: the code defaults).
+        decision: the paper rule's thresholds (None: the code defaults).
+        use_gyro: add the gyro's pitch-rate row to the EKF.
+        profile: the profile, for the method's own section (None: the code defaults).
+    """
+
+    wavelet: str
+    model: ModelParams | None
+    decision: DecisionParams | None
+    use_gyro: bool
+    profile: Profile | None
+
+
+@dataclass(frozen=True, kw_only=True)
+class Method:
+    """A registered detection method (:data:`METHOD_REGISTRY`).
+
+    Attributes:
+        build: the constructor, from the resolved :class:`MethodArgs`.
+        paper_filter: the model and rule come from the profile's ``paper_filter``
+            section (the paper's two-accelerometer filter: no gyro unless
+            ``use_gyro=True`` is given); else from its top-level ``model``, ``decision``
+            and ``use_gyro``.
+        gyro: ``use_gyro=None`` means the gyro row (else: the profile's choice).
+        rule: the method runs the paper's rule (and takes its ``DecisionParams``).
+    """
+
+    build: Callable[[MethodArgs], Detector]
+    paper_filter: bool = False
+    gyro: bool = False
+    rule: bool = False
+
+
+def _section(profile: Profile | None, name: str) -> Any:
+    """The profile's parameter section ``name`` (None without a profile: code defaults)."""
+    return getattr(profile, name) if profile is not None else None
+
+
+def _ekf_kw(a: MethodArgs) -> dict[str, Any]:
+    return {"model": a.model, "wavelet": a.wavelet, "use_gyro": a.use_gyro}
+
+
+def _rule(name: str) -> Callable[[MethodArgs], Detector]:
+    def build(a: MethodArgs) -> Detector:
+        return PaperDetector(
+            model=a.model, decision=a.decision, wavelet=a.wavelet, use_gyro=a.use_gyro, name=name
+        )
+
+    return build
+
+
+#: Method name -> its constructor and where its parameters come from: the one list of
+#: the detector's methods (:data:`METHODS` is its keys, in this order).
+METHOD_REGISTRY: dict[str, Method] = {
+    "paper": Method(build=_rule("paper"), paper_filter=True, rule=True),
+    "paper-gyro": Method(build=_rule("paper-gyro"), gyro=True, rule=True),
+    "beta-threshold": Method(
+        build=lambda a: BetaThresholdDetector(
+            **_ekf_kw(a), params=_section(a.profile, "beta_threshold")
+        )
+    ),
+    "accel-threshold": Method(
+        build=lambda a: AccelThresholdDetector(
+            **_ekf_kw(a), params=_section(a.profile, "accel_threshold")
+        )
+    ),
+    "cusum": Method(
+        build=lambda a: CusumDetector(**_ekf_kw(a), params=_section(a.profile, "cusum"))
+    ),
+    "logistic": Method(
+        build=lambda a: LogisticDetector(
+            **_ekf_kw(a),
+            params=_section(a.profile, "logistic"),
+            features=_section(a.profile, "features"),
+        )
+    ),
+    CLOCK_METHOD: Method(
+        build=lambda a: ClockDetector(**_ekf_kw(a), params=_section(a.profile, "clock"))
+    ),
+}
+METHODS = tuple(METHOD_REGISTRY)
+#: The methods that run the paper's rule (and take its ``DecisionParams``).
+RULE_METHODS = tuple(name for name, m in METHOD_REGISTRY.items() if m.rule)
+
+
+def _resolve(
+    spec: Method,
+    wavelet: str,
+    model: ModelParams | None,
+    decision: DecisionParams | None,
+    use_gyro: bool | None,
+    profile: Profile | None,
+) -> MethodArgs:
+    """The arguments of ``spec``'s constructor: the explicit ones, else the profile's."""
+    if spec.paper_filter:
+        pf = profile.paper_filter if profile is not None else PaperFilter()
+        return MethodArgs(
+            wavelet=wavelet,
+            model=model if model is not None else pf.model,
+            decision=decision if decision is not None else pf.decision_for(wavelet),
+            use_gyro=bool(use_gyro),
+            profile=profile,
+        )
+    if spec.gyro:  # the gyro row unless switched off explicitly
+        use_gyro = True if use_gyro is None else use_gyro
+    if profile is not None:
+        model = model if model is not None else profile.model
+        decision = decision if decision is not None else profile.decision_for(wavelet)
+        use_gyro = profile.use_gyro if use_gyro is None else use_gyro
+    return MethodArgs(
+        wavelet=wavelet, model=model, decision=decision, use_gyro=bool(use_gyro), profile=profile
+    )
+
+
 def make_detector(
     method: str,
     *,
@@ -81,7 +195,8 @@ def make_detector(
     use_gyro: bool | None = None,
     profile: Profile | None = None,
 ) -> Detector:
-    """The detector called ``method`` (one of :data:`METHODS`).
+    """The detector called ``method`` (one of :data:`METHODS`, built by its
+    :data:`METHOD_REGISTRY` entry).
 
     ``profile`` (:mod:`detector.profiles`) supplies every parameter not given explicitly:
     the model, the rule for ``wavelet``, ``use_gyro``, the baselines' thresholds and the
@@ -90,46 +205,10 @@ def make_detector(
     gyro unless ``use_gyro=False`` is given) and the EKF baselines from its top-level
     model.  Without a profile the code defaults apply (the "synthetic" profile).
     """
-    if method == "paper":
-        pf = profile.paper_filter if profile is not None else PaperFilter()
-        return PaperDetector(
-            model=model if model is not None else pf.model,
-            decision=decision if decision is not None else pf.decision_for(wavelet),
-            wavelet=wavelet,
-            use_gyro=bool(use_gyro),
-            name="paper",
-        )
-    if method == "paper-gyro":  # the gyro row unless switched off explicitly
-        use_gyro = True if use_gyro is None else use_gyro
-    if profile is not None:
-        model = model if model is not None else profile.model
-        decision = decision if decision is not None else profile.decision_for(wavelet)
-        use_gyro = profile.use_gyro if use_gyro is None else use_gyro
-    gyro = bool(use_gyro)
-    if method == "paper-gyro":
-        return PaperDetector(
-            model=model, decision=decision, wavelet=wavelet, use_gyro=gyro, name="paper-gyro"
-        )
-    kw = {"model": model, "wavelet": wavelet, "use_gyro": gyro}
-    if method == "beta-threshold":
-        return BetaThresholdDetector(
-            **kw, params=profile.beta_threshold if profile is not None else None
-        )
-    if method == "accel-threshold":
-        return AccelThresholdDetector(
-            **kw, params=profile.accel_threshold if profile is not None else None
-        )
-    if method == "cusum":
-        return CusumDetector(**kw, params=profile.cusum if profile is not None else None)
-    if method == CLOCK_METHOD:
-        return ClockDetector(**kw, params=profile.clock if profile is not None else None)
-    if method == "logistic":
-        return LogisticDetector(
-            **kw,
-            params=profile.logistic if profile is not None else None,
-            features=profile.features if profile is not None else None,
-        )
-    raise ValueError(f"unknown method {method!r}; choose one of {', '.join(METHODS)}")
+    spec = METHOD_REGISTRY.get(method)
+    if spec is None:
+        raise ValueError(f"unknown method {method!r}; choose one of {', '.join(METHODS)}")
+    return spec.build(_resolve(spec, wavelet, model, decision, use_gyro, profile))
 
 
 def _check_trace(trace: ImuTrace) -> list[str]:

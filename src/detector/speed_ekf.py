@@ -19,7 +19,9 @@ speed on flat ground).  The drive model's gain is re-based on the free-running g
 ``v_free`` (``b = c v_free``), so that ``beta = 0`` while the robot drives freely and
 ``m beta v = m (b u - c v - a_x tau)``-like excess drag shows as a force; all three
 calibrated on training trials
-(``experiments/score_speed_ekf.py``); with the motor off the row is left out.  The
+(``experiments/score_speed_ekf.py``); with the motor off the row is left out.  The filter
+is :func:`detector.ekf.run_filter` with this row's :class:`detector.ekf.MeasurementModel`
+(one per sample: the row and its noise change with the motor and the load).  The
 default paper filter is not changed: this is a separate estimator, selected with the
 profile's optional ``speed_aid`` section (:func:`estimate_speed_aided`).
 """
@@ -32,8 +34,8 @@ from typing import Any
 
 import numpy as np
 
-from detector.ekf import EkfConfig, Estimates, _propagate, accel_observation, initial_state
-from detector.model import IBETA, IOMEGA, IV, N_STATE, FloatArray, ModelParams
+from detector.ekf import EkfConfig, Estimates, MeasurementModel, SampleMeasurement, run_filter
+from detector.model import IBETA, IV, FloatArray, ModelParams
 from detector.trace import MOTOR_ON_LEVEL, ImuTrace
 
 
@@ -63,37 +65,6 @@ class SpeedAidParams:
     def to_dict(self) -> dict[str, Any]:
         """JSON form (the profile's ``speed_aid`` section)."""
         return asdict(self)
-
-
-def _update(
-    x: FloatArray,
-    P: FloatArray,
-    y: FloatArray,
-    r_diag: FloatArray,
-    params: ModelParams,
-    use_gyro: bool,
-) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray, float]:
-    """Discrete update with rows [X', Z', (gyro), (v)] (the last only when len(y) says so)."""
-    m = y.size
-    H, hx = accel_observation(x, params.g, m)
-    row = 2
-    if use_gyro:
-        H[row, IOMEGA] = 1.0
-        hx.append(float(x[IOMEGA]))
-        row += 1
-    if row < m:
-        H[row, IV] = 1.0
-        hx.append(float(x[IV]))
-    innovation = y - np.array(hx)
-    S = H @ P @ H.T + np.diag(r_diag)
-    K = np.linalg.solve(S, H @ P).T
-    nis = float(innovation @ np.linalg.solve(S, innovation))
-    x_post = x + K @ innovation
-    if params.beta_nonnegative and x_post[IBETA] < 0.0:
-        x_post[IBETA] = 0.0
-    IKH = np.eye(N_STATE) - K @ H
-    P_post = IKH @ P @ IKH.T + (K * r_diag) @ K.T
-    return x_post, 0.5 * (P_post + P_post.T), innovation, S, nis
 
 
 def speed_measurement(trace: ImuTrace, aid: SpeedAidParams) -> tuple[FloatArray, FloatArray] | None:
@@ -139,36 +110,18 @@ def estimate_speed_aided(
     y_imu = np.column_stack(cols)
     speed = speed_measurement(trace, aid)
     r_imu = np.diagonal(config.R).copy()
-    n, m_max = trace.n, y_imu.shape[1] + 1
-    xs = np.empty((n, N_STATE))
-    pd = np.empty((n, N_STATE))
-    innov = np.full((n, m_max), np.nan)
-    Ss = np.full((n, m_max, m_max), np.nan)
-    nis = np.empty(n)
-    state = initial_state(config, t0=float(trace.t[0]))
-    x, P = state.x, state.P
-    for k in range(n):
-        if k > 0:
-            x, P = _propagate(x, P, float(u[k - 1]), config)
+    imu_rows = config.measurement.direct
+    imu_only = MeasurementModel(direct=imu_rows, r_diag=r_imu, hp_first=True)
+
+    def measurement(k: int) -> SampleMeasurement:
         if speed is not None and u[k] > MOTOR_ON_LEVEL:
-            y = np.append(y_imu[k], speed[0][k])
             r = np.append(r_imu, speed[1][k] ** 2)
-        else:
-            y, r = y_imu[k], r_imu
-        x, P, iv, S, nis[k] = _update(x, P, y, r, params, use_gyro)
-        innov[k, : iv.size] = iv
-        Ss[k, : iv.size, : iv.size] = S
-        xs[k] = x
-        pd[k] = np.diagonal(P)
-    return Estimates(
-        t=np.asarray(trace.t, dtype=float),
-        x=xs,
-        P_diag=pd,
-        innovations=innov,
-        S=Ss,
-        nis=nis,
-        use_gyro=use_gyro,
-    )
+            aided = MeasurementModel(direct=(*imu_rows, IV), r_diag=r, hp_first=True)
+            return np.append(y_imu[k], speed[0][k]), aided
+        return y_imu[k], imu_only
+
+    t = np.asarray(trace.t, dtype=float)
+    return run_filter(config, u, measurement, t=t, m_max=y_imu.shape[1] + 1, t0=float(t[0]))
 
 
 def force_estimate(est: Estimates, mass_kg: float) -> FloatArray:
