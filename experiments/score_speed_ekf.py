@@ -35,8 +35,8 @@ from detector.model import measurements_from_arrays
 from detector.profiles import PROFILE_DIR, load_profile
 from detector.speed_ekf import SpeedAidParams, estimate_speed_aided
 from detector.trace import MOTOR_ON_LEVEL
-from paddysim.evaluation import risk_trials as tr
 from paddysim.evaluation.force_quality import force_quality
+from paddysim.studies import risk_trials as tr
 from paddysim.trial.cache import CACHE_DIR
 from paddysim.trial.provenance import git_head
 

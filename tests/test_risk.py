@@ -20,7 +20,7 @@ from detector.risk import (
 )
 from detector.stats import brier, fit_logistic, fit_platt, reliability, roc_auc
 from detector.trace import ImuTrace
-from paddysim.evaluation.risk_trials import detector_signature
+from paddysim.studies.risk_trials import detector_signature
 from paddysim.trial.provenance import physics_fingerprint
 
 G = 9.80665  # m/s^2

@@ -244,7 +244,7 @@ def test_profile_accepts_and_refuses_the_new_sections() -> None:
 def test_shipped_wheel_outputs_match_the_physics_and_the_detector() -> None:
     """Fails when the physics or the detector changed since risk_wheels and stranded were
     fitted (re-run experiments/train_risk_wheels.py)."""
-    from paddysim.evaluation.risk_trials import detector_signature
+    from paddysim.studies.risk_trials import detector_signature
     from paddysim.trial.provenance import physics_fingerprint
 
     for section in (PROFILE.risk_wheels, PROFILE.stranded):

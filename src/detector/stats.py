@@ -1,6 +1,7 @@
 """The project's statistics toolkit (numpy/scipy only): L2 logistic regression, Platt
 scaling, ROC AUC, Brier score and reliability bins, for every script and score that needs
-them (the stranding-risk model, its scores in ``paddysim score``, the training scripts).
+them (the stranding-risk model, its scores in ``paddysim score``, the training scripts),
+and the nested cross-validation and bootstrap of the risk model's information bound.
 
 L2 convention of :func:`fit_logistic`: it minimises the *summed* log-loss plus
 ``l2 / 2 |w|^2`` (the intercept is not penalised); the risk model's ``l2`` in the profile
@@ -15,6 +16,7 @@ so the profile's numbers would no longer reproduce.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -136,3 +138,82 @@ def wilson_interval(k: int, n: int, *, confidence: float = 0.95) -> tuple[float,
         return (float("nan"), float("nan"))
     ci = binomtest(k, n).proportion_ci(confidence_level=confidence, method="wilson")
     return float(ci.low), float(ci.high)
+
+
+# -- cross-validation and the bootstrap (the stranding-risk information bound) ----------
+
+
+def stratified_folds(y: FloatArray, k: int, rng: np.random.Generator) -> np.ndarray:
+    """Fold index in ``0 .. k-1`` per row, stratified by the labels ``y`` in {0, 1}: each
+    class shuffled by ``rng`` and dealt round-robin, shape (n,)."""
+    f = np.empty(len(y), dtype=int)
+    for cls in (0.0, 1.0):
+        idx = np.flatnonzero(y == cls)
+        rng.shuffle(idx)
+        f[idx] = np.arange(idx.size) % k
+    return f
+
+
+def fit_predict(Xtr: FloatArray, ytr: FloatArray, Xte: FloatArray, l2: float) -> FloatArray:
+    """p of the rows ``Xte`` from :func:`fit_logistic` (penalty ``l2``) on ``Xtr``, ``ytr``,
+    both standardised by the training rows' mean and standard deviation."""
+    mean = Xtr.mean(axis=0)
+    scale = Xtr.std(axis=0)
+    scale = np.where(scale > 0, scale, 1.0)
+    w, w0 = fit_logistic((Xtr - mean) / scale, ytr, l2=l2)
+    z = (Xte - mean) / scale @ w + w0
+    return 1.0 / (1.0 + np.exp(-np.clip(z, -50, 50)))
+
+
+def nested_cv(
+    X: FloatArray,
+    y: FloatArray,
+    scored: np.ndarray,
+    rng: np.random.Generator,
+    k: int,
+    grid: tuple[float, ...],
+) -> tuple[FloatArray, list[float]]:
+    """Nested cross-validation of :func:`fit_predict`: the out-of-fold p of every row
+    (``k`` stratified outer folds), the L2 penalty chosen per outer fold from ``grid`` by
+    an inner 5-fold CV (max inner ROC AUC - Brier on the inner held-out rows where
+    ``scored``).  Returns (p, shape (n,); the penalty chosen per outer fold)."""
+    p = np.full(len(y), np.nan)
+    chosen = []
+    outer = stratified_folds(y, k, rng)
+    for f in range(k):
+        tr, te = outer != f, outer == f
+        inner = stratified_folds(y[tr], 5, rng)
+        Xi, yi, si = X[tr], y[tr], scored[tr]
+        best, best_l2 = -np.inf, grid[0]
+        for l2 in grid:
+            q = np.full(len(yi), np.nan)
+            for g in range(5):
+                q[inner == g] = fit_predict(Xi[inner != g], yi[inner != g], Xi[inner == g], l2)
+            obj = roc_auc(yi[si], q[si]) - brier(yi[si], q[si])
+            if obj > best:
+                best, best_l2 = obj, l2
+        chosen.append(best_l2)
+        p[te] = fit_predict(X[tr], y[tr], X[te], best_l2)
+    return p, chosen
+
+
+def bootstrap_ci(
+    y: FloatArray, s: FloatArray, rng: np.random.Generator, n: int = 1000
+) -> tuple[float, float]:
+    """95 % percentile-bootstrap interval of the ROC AUC of scores ``s`` for labels ``y``
+    (rows resampled ``n`` times by ``rng``; resamples with one class are skipped)."""
+    vals = []
+    for _ in range(n):
+        i = rng.integers(0, len(y), len(y))
+        a = roc_auc(y[i], s[i])
+        if math.isfinite(a):
+            vals.append(a)
+    return float(np.percentile(vals, 2.5)), float(np.percentile(vals, 97.5))
+
+
+def quadratic_features(X: FloatArray) -> FloatArray:
+    """The standardised columns of ``X`` (n, k) with all their pairwise products and
+    squares appended, shape (n, k + k (k + 1) / 2)."""
+    Z = (X - X.mean(axis=0)) / np.where(X.std(axis=0) > 0, X.std(axis=0), 1.0)
+    iu = np.triu_indices(Z.shape[1])
+    return np.column_stack([Z, (Z[:, :, None] * Z[:, None, :])[:, iu[0], iu[1]]])
