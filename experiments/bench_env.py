@@ -26,6 +26,8 @@ Gymnasium's ``HalfCheetah-v5`` under seeded random actions, in alternating round
 same run: steps per wall s and per CPU s of each, and their ratio (target >= 0.13x).
 
     python experiments/bench_env.py [--steps 2000] [--seed 60000] [--vector | --cheetah]
+
+The measuring parts are :mod:`paddysim.studies.env_bench`.
 """
 
 from __future__ import annotations
@@ -39,34 +41,10 @@ import numpy as np
 
 import paddysim  # registers the env id
 from paddysim.envs.vector import GroupedVectorEnv, make_env_fns
+from paddysim.studies.env_bench import CpuClock, lockstep_bound, time_forward
 
 #: The lean info of the vector measurements.
 LEAN_INFO = ("end_reason",)
-
-
-class CpuClock(gym.Wrapper):
-    """Records the CPU time (s) of every step, a triggered reset counted in its step."""
-
-    def __init__(self, env: gym.Env) -> None:
-        super().__init__(env)
-        self.step_cpu: list[float] = []
-
-    def reset(self, **kwargs):
-        c = time.process_time()
-        out = self.env.reset(**kwargs)
-        if self.step_cpu:
-            self.step_cpu[-1] += time.process_time() - c
-        return out
-
-    def step(self, action):
-        c = time.process_time()
-        out = self.env.step(action)
-        self.step_cpu.append(time.process_time() - c)
-        return out
-
-    def cpu_times(self) -> list[float]:
-        """CPU s of each step so far."""
-        return list(self.step_cpu)
 
 
 def bench_single(steps: int, seed: int, features: bool) -> tuple[float, np.ndarray]:
@@ -104,22 +82,10 @@ def bench_async(
         detector_features=features,
         info_keys=info_keys,
     )
-    rate, main_cpu = _time_forward(envs, steps, seed, num_envs)
+    rate, main_cpu = time_forward(envs, steps, seed, num_envs)
     cpu = np.concatenate([np.array(c) for c in envs.call("cpu_times")])
     envs.close()
     return rate, float(cpu.mean()), main_cpu
-
-
-def _time_forward(envs, steps: int, seed: int, num_envs: int) -> tuple[float, float]:
-    """Reset ``envs`` with ``seed`` and drive them full forward for ``steps`` env steps in
-    all: wall env steps/s and the main process's CPU s per vector step."""
-    forward = np.ones((num_envs, 2))
-    envs.reset(seed=seed)
-    n = steps // num_envs
-    t0, c0 = time.perf_counter(), time.process_time()
-    for _ in range(n):
-        envs.step(forward)
-    return n * num_envs / (time.perf_counter() - t0), (time.process_time() - c0) / n
 
 
 def bench_grouped(
@@ -128,7 +94,7 @@ def bench_grouped(
     """Wall steps/s (summed over the envs) of a GroupedVectorEnv (lean info, features
     off) and the main process's CPU s per vector step."""
     envs = GroupedVectorEnv(make_env_fns(num_envs, info_keys=LEAN_INFO), num_workers=num_workers)
-    rate, main_cpu = _time_forward(envs, steps, seed, num_envs)
+    rate, main_cpu = time_forward(envs, steps, seed, num_envs)
     envs.close()
     return rate, main_cpu
 
@@ -200,13 +166,6 @@ def main_cheetah(steps: int, seed: int, rounds: int = 3) -> None:
     )
     ours.close()
     cheetah.close()
-
-
-def lockstep_bound(cpu: np.ndarray) -> float:
-    """Speed-up of 2 lockstep workers fed the two halves of a one-env run."""
-    half = cpu.size // 2
-    a, b = cpu[:half], cpu[half : 2 * half]
-    return float((a.sum() + b.sum()) / np.maximum(a, b).sum())
 
 
 def main(argv: list[str] | None = None) -> int:
