@@ -3,7 +3,7 @@
 ``experiments/train_risk.py``, ``train_risk_wheels.py``, ``score_speed_ekf.py`` and
 ``risk_bound.py`` train and score on the same simulated trials: training, validation and
 test splits of the seed registry (:mod:`paddysim.seeds`), nominal and perturbed physics,
-the run-up drawn (issue 19).  Here are those splits, the cached trials
+the run-up drawn.  Here are those splits, the cached trials
 (:mod:`paddysim.trial.cache`, one identity with the tuning script's), each trial's matched
 detection (the scorer's hit rule, :func:`paddysim.evaluation.metrics.match_detections`),
 the signature of the detector parameters the risk features are anchored on, and the
@@ -43,21 +43,21 @@ VAL_PER_HEIGHT = 8
 TEST_HEIGHTS_MM = (40, 42.5, 45, 47.5, 50, 52.5, 55, 57.5, 60)
 TEST_PER_HEIGHT = 10
 TEST_EXTRA_AT_50 = 10  # more trials where outcomes mix (AUC within 50 mm)
-#: Seeds of this round start this far into each range: the drawn-run-up round (issue 19)
+#: Seeds of this round start this far into each range: the drawn-run-up round
 #: uses seeds no earlier round, and no trial of experiments/tune_detector.py, simulated.
 ROUND_OFFSET = 4_000
 SEED_BASE = {
     split: seed_range(name).first + ROUND_OFFSET
     for split, name in (("train", "training"), ("val", "validation"), ("test", "test"))
 }
-#: The test block of the wheel round (issue 18): the round's first test block
+#: The test block of the wheel round: the round's first test block
 #: (34000-34059 / 39000-39059, 6 per height) was looked at for the IMU-only model; the
 #: wheel models are reported on a fresh block (seed registry blocks
 #: ``risk_wheels_test_nominal`` / ``_perturbed``, 10 per height, 20 at 50 mm).
 SEED_BASE["test"] = seed_range("risk_wheels_test_nominal").first
 PERTURBED_OFFSET = 5_000  # perturbed trials: seeds base + 5000 + i (same range)
 
-KNOWN_BY_S = 1.0  # s after the true contact (issue 9 target)
+KNOWN_BY_S = 1.0  # s after the true contact (the risk target)
 TRUTH_JITTER_S = 0.1  # s, std of the contact-time error of the "truth" pseudo-detector
 MIN_KNOWN = 0.90  # fraction of the matched trials whose risk is known by contact + 1 s
 #: What the risk scripts read of a cached trial (:func:`paddysim.trial.cache.trial_record`).
