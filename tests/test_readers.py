@@ -18,13 +18,9 @@ from detector.io.checks import STANDARD_GRAVITY, CheckLimits
 from detector.io.csv_reader import read_csv
 from detector.io.mcap_reader import read_mcap
 from detector.io.mcap_writer import write_detection_mcap
-from detector.io.witmotion import (
-    DEFAULT_SCALES,
-    encode_sample,
-    quantise,
-    read_witmotion_bin,
-    read_witmotion_txt,
-)
+from detector.io.witmotion.binary import read_witmotion_bin
+from detector.io.witmotion.protocol import DEFAULT_SCALES, encode_sample, quantise
+from detector.io.witmotion.text import read_witmotion_txt
 from detector.trace import ImuTrace
 
 DT = 0.05  # s, 20 Hz as in the paper

@@ -16,7 +16,7 @@ import pytest
 
 from detector.io.checks import parse_mount
 from detector.io.serial_stream import SampleStream
-from detector.io.witmotion import encode_sample
+from detector.io.witmotion.protocol import encode_sample
 from detector.synthetic import collision_trace
 
 RATE_HZ = 20.0  # the paper's IMU rate

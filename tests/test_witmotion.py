@@ -10,12 +10,12 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from detector.io.checks import STANDARD_GRAVITY
-from detector.io.witmotion import (
+from detector.io.witmotion.parser import WitFrameParser
+from detector.io.witmotion.protocol import (
     DEFAULT_SCALES,
     FRAME_LEN,
     TYPE_MAG,
     TYPE_TIME,
-    WitFrameParser,
     checksum,
     encode_frame,
     encode_sample,

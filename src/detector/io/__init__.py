@@ -64,7 +64,7 @@ def detect_format(path: str | os.PathLike[str]) -> str:
     """
     from detector.io.mcap_reader import MCAP_MAGIC
     from detector.io.rosbag_reader import ROSBAG2_METADATA, SQLITE_MAGIC
-    from detector.io.witmotion import FRAME_LEN, KNOWN_TYPES, checksum
+    from detector.io.witmotion.protocol import FRAME_LEN, KNOWN_TYPES, checksum
 
     p = Path(path)
     if p.is_dir():
@@ -101,7 +101,8 @@ def read_trace(
     from detector.io.csv_reader import read_csv
     from detector.io.mcap_reader import read_mcap
     from detector.io.rosbag_reader import read_rosbag2
-    from detector.io.witmotion import read_witmotion_bin, read_witmotion_txt
+    from detector.io.witmotion.binary import read_witmotion_bin
+    from detector.io.witmotion.text import read_witmotion_txt
 
     o = options or ReadOptions()
     if fmt not in FORMATS:

@@ -24,7 +24,8 @@ from typing import Any
 import numpy as np
 
 from detector.io.checks import Mount, RawSamples, ReadError, apply_mount
-from detector.io.witmotion import DEFAULT_SCALES, ParserStats, WitFrameParser, WitScales
+from detector.io.witmotion.parser import ParserStats, WitFrameParser
+from detector.io.witmotion.protocol import DEFAULT_SCALES, WitScales
 from detector.sensor import IMU_RATE_HZ
 from detector.trace import FloatArray
 

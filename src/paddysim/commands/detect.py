@@ -534,7 +534,7 @@ def _run_serial(args: argparse.Namespace, options: ReadOptions, mcap_out: Path |
     finally:
         port.close()
     if stream.stats.problems or stream.stats.garbage_bytes:
-        from detector.io.witmotion import stats_warning
+        from detector.io.witmotion.parser import stats_warning
 
         warning = stats_warning(stream.stats)
         if warning:
