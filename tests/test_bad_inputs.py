@@ -19,8 +19,9 @@ from _trial_files import write_synthetic_trial
 from detector.fileio import new_directory
 from paddysim.cli import main
 from paddysim.sweep import plan as sweep_plan
-from paddysim.sweep import run as sweep
+from paddysim.sweep.directory import MANIFEST_FILE, file_is_complete
 from paddysim.sweep.manifest import ManifestRow, read_manifest, write_manifest
+from paddysim.sweep.run import SweepResult
 from paddysim.trial.mcap_file import read_trial_metadata
 from paddysim.trial.results import TrialSummary
 
@@ -67,7 +68,7 @@ def sweep_dir(tmp_path_factory) -> Path:
                 summary=TrialSummary(height_mm=h, seed=k, t_contact_s=t_c, file=rel),
             )
         )
-    write_manifest(d / sweep.MANIFEST_FILE, rows)
+    write_manifest(d / MANIFEST_FILE, rows)
     return d
 
 
@@ -262,9 +263,9 @@ def test_a_file_shorter_than_the_trial_is_not_finished(tmp_path) -> None:
     plan = sweep_plan.SweepSpec(trials_per_height={0.0: 1}, duration_s=4.0).plans()[0]
     path = tmp_path / "t.mcap"
     fake_trial(plan, plan.seed, path)
-    assert sweep.file_is_complete(path, 4.0) == ""
-    assert sweep.file_is_complete(path, 6.0) == "holds 3.95 s of a 6 s trial"
-    assert sweep.file_is_complete(tmp_path / "none.mcap", 4.0) == "file missing"
+    assert file_is_complete(path, 4.0) == ""
+    assert file_is_complete(path, 6.0) == "holds 3.95 s of a 6 s trial"
+    assert file_is_complete(tmp_path / "none.mcap", 4.0) == "file missing"
 
 
 def test_sweep_mismatch_says_what_differs(tmp_path, capsys) -> None:
@@ -498,8 +499,8 @@ def test_replicate_skips_an_unreadable_trial_and_strict_fails(
         sweep_out = Path(sweep_out)
         sweep_out.parent.mkdir(parents=True, exist_ok=True)
         d.rename(sweep_out)
-        rows = read_manifest(sweep_out / sweep.MANIFEST_FILE)
-        return sweep.SweepResult(
+        rows = read_manifest(sweep_out / MANIFEST_FILE)
+        return SweepResult(
             out_dir=sweep_out, rows=rows, skipped=len(rows), ran=0, failed=0, wall_s=0.0
         )
 

@@ -95,11 +95,11 @@ def test_the_running_engine_is_the_locked_one() -> None:
 
 def _other_mujoco(monkeypatch, version: str = "99.1.0") -> None:
     """Pretend another MuJoCo is installed (every module that asks for the version)."""
-    from paddysim.sweep import run as sweep_run
+    from paddysim.sweep import record as sweep_record
 
     real = engine.installed_version
     fake = lambda name: version if name == "mujoco" else real(name)  # noqa: E731
-    for module in (engine, stamp, sweep_run):
+    for module in (engine, stamp, sweep_record):
         monkeypatch.setattr(module, "installed_version", fake)
 
 
@@ -175,17 +175,19 @@ def test_sweep_records_its_provenance_and_refuses_other_physics(tmp_path, monkey
     """sweep.json names the engine and physics; a resume on other physics (another MuJoCo,
     so another fingerprint) is refused: one directory holds trials of one physics."""
     from paddysim.sweep import run as sweep
+    from paddysim.sweep.directory import SWEEP_FILE
+    from paddysim.sweep.record import SweepMismatch
     from test_sweep import SMALL, fake_trial
 
     out = tmp_path / "s"
     sweep.run_sweep(SMALL, out, workers=1, trial_fn=fake_trial, progress=False)
-    record = json.loads((out / sweep.SWEEP_FILE).read_text(encoding="utf-8"))
+    record = json.loads((out / SWEEP_FILE).read_text(encoding="utf-8"))
     assert record["provenance"]["physics_fingerprint"] == stamp.physics_fingerprint()
     assert record["provenance"]["engine"]["mujoco"] == engine.installed_version("mujoco")
     again = sweep.run_sweep(SMALL, out, workers=1, trial_fn=fake_trial, progress=False)
     assert again.ran == 0  # same physics: resumes (nothing left to run)
     _other_mujoco(monkeypatch, "97.0.0")
-    with pytest.raises(sweep.SweepMismatch, match=r"other physics .*MuJoCo 97\.0\.0"):
+    with pytest.raises(SweepMismatch, match=r"other physics .*MuJoCo 97\.0\.0"):
         sweep.run_sweep(SMALL, out, workers=1, trial_fn=fake_trial, progress=False)
 
 

@@ -24,10 +24,12 @@ from detector.fileio import atomic_path
 from paddysim.cli import main
 from paddysim.errors import UsageError
 from paddysim.paper import PAPER_OUTCOMES
+from paddysim.sweep import executors
 from paddysim.sweep import plan as sweep_plan
 from paddysim.sweep import run as sweep
 from paddysim.sweep.manifest import ManifestRow, read_manifest
 from paddysim.sweep.plan import SweepSpec, TrialPlan
+from paddysim.sweep.record import SweepMismatch, resolve_callable
 from paddysim.sweep.run import run_sweep
 from paddysim.sweep.summary import format_table, outcome_table
 from paddysim.trial.results import TrialSummary
@@ -201,9 +203,9 @@ def test_resume_refuses_a_different_sweep(tmp_path: Path) -> None:
     out = tmp_path / "s"
     run_sweep(SMALL, out, workers=1, trial_fn=fake_trial, progress=False)
     other = SweepSpec(trials_per_height={0.0: 2, 50.0: 2}, seed=4, duration_s=2.0)
-    with pytest.raises(sweep.SweepMismatch, match=r"different parameters.*seed"):
+    with pytest.raises(SweepMismatch, match=r"different parameters.*seed"):
         run_sweep(other, out, workers=1, trial_fn=fake_trial, progress=False)
-    with pytest.raises(sweep.SweepMismatch, match="trial_fn"):
+    with pytest.raises(SweepMismatch, match="trial_fn"):
         run_sweep(SMALL, out, workers=1, trial_fn=slow_fake_trial, progress=False)
 
 
@@ -219,8 +221,8 @@ def test_a_sweep_recorded_under_the_former_module_names_resumes(tmp_path: Path) 
     record_file.write_text(json.dumps(record))
     again = run_sweep(SMALL, out, workers=1, trial_fn=fake_trial, progress=False)
     assert (again.ran, again.skipped) == (0, 4)
-    assert sweep.resolve_callable("paddysim.sweep:simulate_trial") is sweep.simulate_trial
-    with pytest.raises(sweep.SweepMismatch, match="config_fn"):
+    assert resolve_callable("paddysim.sweep:simulate_trial") is sweep.simulate_trial
+    with pytest.raises(SweepMismatch, match="config_fn"):
         record["config_fn"] = "paddysim.sweep:runner_config"
         record_file.write_text(json.dumps(record))
         run_sweep(SMALL, out, workers=1, trial_fn=fake_trial, progress=False)
@@ -291,7 +293,7 @@ def test_unreachable_scheduler_is_a_usage_error_and_writes_nothing(
     tmp_path: Path, monkeypatch: pytest.MonkeyPatch
 ) -> None:
     pytest.importorskip("distributed")
-    monkeypatch.setattr(sweep, "SCHEDULER_CONNECT_TIMEOUT_S", 0.5)
+    monkeypatch.setattr(executors, "SCHEDULER_CONNECT_TIMEOUT_S", 0.5)
     with pytest.raises(
         UsageError, match=r"cannot connect to the Dask scheduler at tcp://127\.0\.0\.1:1"
     ):

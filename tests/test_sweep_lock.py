@@ -16,10 +16,10 @@ import pytest
 
 from detector.fileio import atomic_path
 from paddysim.cli import main
-from paddysim.sweep import run as sweep
+from paddysim.sweep.directory import LOCK_FILE, MANIFEST_FILE, SWEEP_FILE, directory_lock
 from paddysim.sweep.manifest import read_manifest
 from paddysim.sweep.plan import TrialPlan
-from paddysim.sweep.run import directory_lock, run_sweep
+from paddysim.sweep.run import run_sweep
 from paddysim.trial.results import TrialSummary
 from test_sweep import SMALL, fake_trial
 
@@ -104,7 +104,7 @@ def test_an_empty_directory_is_accepted(tmp_path, capsys) -> None:
     out = tmp_path / "empty"
     out.mkdir()
     assert main(_argv(out, "--workers", "1")) == 0
-    assert len(read_manifest(out / sweep.MANIFEST_FILE)) == 4
+    assert len(read_manifest(out / MANIFEST_FILE)) == 4
 
 
 def test_a_second_sweep_on_a_locked_directory_exits_2_naming_the_holder(tmp_path, capsys):
@@ -118,8 +118,8 @@ def test_a_second_sweep_on_a_locked_directory_exits_2_naming_the_holder(tmp_path
         line = _err_line(capsys)
     assert f"in use by another sweep (pid {os.getpid()} on " in line
     after = _snapshot(out)
-    after.pop(sweep.LOCK_FILE)
-    before.pop(sweep.LOCK_FILE)
+    after.pop(LOCK_FILE)
+    before.pop(LOCK_FILE)
     assert after == before  # the holder's temporary file is still there
     assert main(_argv(out, "--workers", "1")) == 0  # released: the same sweep resumes
 
@@ -132,7 +132,7 @@ def test_two_sweeps_at_once_one_is_refused(tmp_path) -> None:
     first = subprocess.Popen(cmd, env=env, stderr=subprocess.PIPE, stdout=subprocess.DEVNULL)
     try:
         deadline = time.monotonic() + 60.0
-        while not (out / sweep.SWEEP_FILE).exists():
+        while not (out / SWEEP_FILE).exists():
             assert time.monotonic() < deadline and first.poll() is None
             time.sleep(0.02)
         second = subprocess.run(cmd, env=env, capture_output=True, text=True, timeout=60)
@@ -145,7 +145,7 @@ def test_two_sweeps_at_once_one_is_refused(tmp_path) -> None:
             first.kill()
         first.wait()
         first.stderr.close()
-    rows = read_manifest(out / sweep.MANIFEST_FILE)
+    rows = read_manifest(out / MANIFEST_FILE)
     assert [r.summary.status for r in rows] == ["ok"] * 4
 
 
@@ -166,7 +166,7 @@ def test_ctrl_c_stops_within_a_second_records_what_finished_and_cleans_up(tmp_pa
         stderr=subprocess.PIPE,
         start_new_session=True,
     )
-    manifest = out / sweep.MANIFEST_FILE
+    manifest = out / MANIFEST_FILE
     try:
         deadline = time.monotonic() + 60.0
         while time.monotonic() < deadline:
@@ -210,8 +210,8 @@ def test_a_full_disk_at_the_manifest_rewrite_is_one_line_naming_it(
     monkeypatch.setattr(csv.DictWriter, "writerow", full)  # the first finished trial's row
     assert main(_argv(out, "--workers", "1")) == 2
     line = _err_line(capsys)
-    assert str(out / sweep.MANIFEST_FILE) in line and "No space left on device" in line
+    assert str(out / MANIFEST_FILE) in line and "No space left on device" in line
     assert not [p for p in out.rglob("*") if p.name.endswith(".part")]
     monkeypatch.undo()
     assert main(_argv(out, "--workers", "1")) == 0  # the disk has room again: it resumes
-    assert len(read_manifest(out / sweep.MANIFEST_FILE)) == 4
+    assert len(read_manifest(out / MANIFEST_FILE)) == 4

@@ -356,8 +356,8 @@ def _unique_files(files: list[Any]) -> list[Any]:
 def _protected(inputs: list[Path]) -> list[Path]:
     """The files an output must not replace: each input file, and each sweep
     directory's manifest, sweep record and trial files."""
+    from paddysim.sweep import directory as sweep
     from paddysim.sweep import plan as sweep_plan
-    from paddysim.sweep import run as sweep
 
     out: list[Path] = []
     for path in inputs:

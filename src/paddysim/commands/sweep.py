@@ -118,13 +118,13 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
 
 def _summarise(directory: Path) -> int:
     # after parsing: the sweep runner, SciPy's statistics and Matplotlib (about 2 s)
-    from paddysim.sweep import run as sweep
+    from paddysim.sweep.directory import MANIFEST_FILE
     from paddysim.sweep.manifest import ManifestError, read_manifest
     from paddysim.sweep.summary import format_table, outcome_table, plot_outcomes
 
     if directory.exists() and not directory.is_dir():
         raise UsageError(f"--summary {directory} is a file; give a sweep directory")
-    manifest = directory / sweep.MANIFEST_FILE
+    manifest = directory / MANIFEST_FILE
     try:
         rows = read_manifest(manifest)
     except FileNotFoundError:
@@ -165,6 +165,8 @@ def run(args: argparse.Namespace) -> int:
         return _summarise(args.summary)
     _check_bounds(args)
     from paddysim.sweep import run as sweep
+    from paddysim.sweep.directory import MANIFEST_FILE
+    from paddysim.sweep.record import resolve_callable
 
     spec = sweep_plan.spec_from_options(
         preset=args.preset,
@@ -183,7 +185,7 @@ def run(args: argparse.Namespace) -> int:
 
         print(sweep_cache_key(spec))
         return 0
-    trial_fn = None if args.trial_fn is None else sweep.resolve_callable(args.trial_fn)
+    trial_fn = None if args.trial_fn is None else resolve_callable(args.trial_fn)
     result = sweep.run_sweep(
         spec,
         args.out,
@@ -194,7 +196,7 @@ def run(args: argparse.Namespace) -> int:
     )
     print(
         f"{result.ran} run, {result.skipped} skipped, {result.failed} failed "
-        f"in {result.wall_s:.1f} s; manifest {result.out_dir / sweep.MANIFEST_FILE}"
+        f"in {result.wall_s:.1f} s; manifest {result.out_dir / MANIFEST_FILE}"
     )
     status = _summarise(result.out_dir)
     if result.failed:
