@@ -1,0 +1,56 @@
+"""``paddysim score --json``: the one JSON object (scores, window, clock, failures and
+misses, force estimation, trial counts, provenance) and a baseline change as a dict."""
+
+from __future__ import annotations
+
+from typing import Any
+
+
+def json_report(
+    report: Any, params: Any, misses: list[Any], failures: list[str], profile: Any
+) -> dict[str, Any]:
+    from paddysim.evaluation.force_quality import summarise
+    from paddysim.trial.stamp import output_provenance
+
+    estimation = None
+    if report.estimation is not None:
+        estimation = {
+            "summary": summarise(report.estimation),
+            "trials": [q.to_dict() for q in report.estimation],
+        }
+    return {
+        "methods": [s.to_dict() for s in report.methods],
+        "window": {"early_s": params.early_tolerance_s, "late_s": params.late_tolerance_s},
+        "clock": {"delay_s": profile.clock.delay_s, "provenance": profile.clock.provenance},
+        "failures": failures,
+        "misses": [
+            {
+                "method": m.method,
+                "height_mm": m.height_mm,
+                "metric": m.metric,
+                "limit": m.limit,
+                "measured": m.measured,
+                "threshold": m.threshold,
+            }
+            for m in misses
+        ],
+        "estimation": estimation,
+        "trials": report.n_files - len(report.skipped),
+        "trials_given": report.n_files,
+        "skipped": report.skipped,
+        "provenance": output_provenance(),
+    }
+
+
+def change_dict(c: Any) -> dict[str, Any]:
+    return {
+        "method": c.method,
+        "height_mm": c.height_mm,
+        "metric": c.metric,
+        "before": c.before,
+        "after": c.after,
+        "change": c.delta,
+        "budgeted": c.budgeted,
+        "tolerance": c.tolerance,
+        "regressed": c.regressed,
+    }
