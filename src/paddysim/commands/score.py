@@ -13,8 +13,8 @@ table with intervals and the budget lines) and ``--baseline PREV.json`` (an earl
 ``--json`` output: each metric's change; exit 1 when a budgeted metric got worse beyond
 the budget's ``[tolerance]``, :mod:`paddysim.evaluation.baseline`).  The rules live in
 :mod:`paddysim.evaluation.metrics` and :mod:`paddysim.evaluation.limits`; this module
-registers the options and runs the scoring: the options are checked in
-:mod:`paddysim.commands._score_args`, the inputs gathered in
+registers and checks the options and runs the scoring: what to run is
+:mod:`paddysim.commands._score_runs`, the inputs are gathered in
 :mod:`paddysim.commands._score_inputs`, the JSON built in
 :mod:`paddysim.commands._score_report`, the tables printed by
 :mod:`paddysim.commands._score_table` and the files written by
@@ -25,6 +25,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import os
 import sys
 from pathlib import Path
 from typing import Any
@@ -33,18 +34,23 @@ from detector.pipeline import METHODS, MODES, default_method
 from detector.wavelets import WAVELET_NAMES
 from paddysim.commands._bounds import MAX_WORKERS, bounded_float, bounded_int
 from paddysim.commands._output import check_not_input, check_output
-from paddysim.commands._score_args import (
-    AUTO_PARALLEL_MIN_TRIALS,
-    DEFAULT_EARLY_S,
-    DEFAULT_LATE_S,
-    limit_flag,
-)
 from paddysim.commands.detect import (
     add_ros_topic_arguments,
     add_wavelet_and_mode_arguments,
 )
 from paddysim.errors import UsageError
+from paddysim.evaluation.metrics import ScoringParams
 from paddysim.evaluation.plugin import TIME_LIMIT_S as PLUGIN_TIME_LIMIT_S
+
+#: Fewest trials the default --workers scores in parallel processes (a worker's start-up,
+#: about a second, is several trials' scoring).
+AUTO_PARALLEL_MIN_TRIALS = 8
+
+#: ``--early`` / ``--late`` defaults, s: those of
+#: :class:`paddysim.evaluation.metrics.ScoringParams`.
+_DEFAULT_WINDOW = ScoringParams()
+DEFAULT_EARLY_S = _DEFAULT_WINDOW.early_tolerance_s
+DEFAULT_LATE_S = _DEFAULT_WINDOW.late_tolerance_s
 
 
 def add_parser(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
@@ -174,6 +180,11 @@ _LIMIT_HELP = {
 }
 
 
+def limit_flag(name: str) -> str:
+    """The flag of budget limit ``name``: the same name, dashed (``--max-latency-p95-s``)."""
+    return "--" + name.replace("_", "-")
+
+
 def _add_limit_arguments(p: argparse.ArgumentParser) -> None:
     """The pass/fail options: a budget file and one flag per budget limit, of the same
     name and statistic."""
@@ -197,6 +208,50 @@ def _add_limit_arguments(p: argparse.ArgumentParser) -> None:
     )
 
 
+def default_workers(trials: int) -> int:
+    """The default --workers for ``trials`` trials: one per core (as ``sweep`` and
+    ``replicate``), or 1 below :data:`AUTO_PARALLEL_MIN_TRIALS`."""
+    return (os.cpu_count() or 1) if trials >= AUTO_PARALLEL_MIN_TRIALS else 1
+
+
+def _flag_limits(args: argparse.Namespace) -> Any:
+    """The threshold flags as :class:`paddysim.evaluation.limits.Limits` (range-checked)."""
+    from paddysim.evaluation.limits import BUDGET_LIMITS, Limits, check_limit_value
+
+    flags = [(name, limit_flag(name), getattr(args, name)) for name in BUDGET_LIMITS]
+    flags += [
+        ("max_latency_median_s", "--max-latency", args.max_latency),
+        ("max_false_alarm_trial_fraction", "--max-false-alarm-rate", args.max_false_alarm_rate),
+    ]
+    if args.max_latency is not None and args.max_latency_median_s is not None:
+        raise UsageError("--max-latency and --max-latency-median-s set the same limit; give one")
+    values = {}
+    for name, flag, value in flags:
+        if value is None:
+            continue
+        try:
+            values[name] = check_limit_value(name, value, label=flag)
+        except ValueError as exc:
+            raise UsageError(str(exc)) from None
+    return Limits(**values)
+
+
+def _window(args: argparse.Namespace, budget: Any) -> Any:
+    from paddysim.evaluation.metrics import ScoringParams
+
+    flags = args.early is not None or args.late is not None
+    if budget is not None and budget.window is not None:
+        if flags:
+            raise UsageError("--early/--late and the budget's [window] both set the hit window")
+        return budget.window
+    early = DEFAULT_EARLY_S if args.early is None else args.early
+    late = DEFAULT_LATE_S if args.late is None else args.late
+    try:
+        return ScoringParams(early_tolerance_s=early, late_tolerance_s=late)
+    except ValueError:
+        raise UsageError(f"--early and --late must be times >= 0 s, got {early}, {late}") from None
+
+
 def _load_budget(path: Path | None) -> Any:
     if path is None:
         return None
@@ -213,16 +268,10 @@ def _load_budget(path: Path | None) -> Any:
 def run(args: argparse.Namespace) -> int:
     """Score; print a table (or JSON); apply the limits; return the exit code."""
     from detector.profiles import load_profile
-    from paddysim.commands._score_args import (
-        default_workers,
-        hit_window,
-        refuse_offline_latency,
-        run_specs,
-        threshold_limits,
-    )
     from paddysim.commands._score_inputs import labelled_files, protected_files, trial_files
     from paddysim.commands._score_outputs import write_ci_reports, write_outputs
     from paddysim.commands._score_report import change_dict, json_report
+    from paddysim.commands._score_runs import refuse_offline_latency, run_specs
     from paddysim.commands._score_table import print_table
     from paddysim.evaluation.baseline import compare
     from paddysim.evaluation.limits import all_checks
@@ -246,10 +295,10 @@ def run(args: argparse.Namespace) -> int:
             check_not_input(out, flag, protected)
     if args.csv is not None and args.summary_csv is not None:
         check_not_input(args.summary_csv, "--summary-csv", [args.csv])
-    flag_limits = threshold_limits(args)
+    flag_limits = _flag_limits(args)
     budget = _load_budget(args.budget)
     baseline = _load_baseline(args.baseline)
-    params = hit_window(args, budget)
+    params = _window(args, budget)
     try:
         profile = load_profile(args.profile)
     except ValueError as exc:
