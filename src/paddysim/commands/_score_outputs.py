@@ -39,6 +39,7 @@ def write_ci_reports(
 
 
 def write_outputs(args: argparse.Namespace, report: Any) -> None:
+    """--csv, --summary-csv and --plot (the CSV files written atomically)."""
     if args.csv is not None:
         from detector.fileio import atomic_path
         from paddysim.evaluation.runs import trial_rows

@@ -9,6 +9,7 @@ from typing import Any
 def json_report(
     report: Any, params: Any, misses: list[Any], failures: list[str], profile: Any
 ) -> dict[str, Any]:
+    """The ``--json`` object of a scoring ``report`` (times in s)."""
     from paddysim.evaluation.force_quality import summarise
     from paddysim.trial.stamp import output_provenance
 
@@ -43,6 +44,7 @@ def json_report(
 
 
 def change_dict(c: Any) -> dict[str, Any]:
+    """A metric's change against the baseline, as in the ``--json`` object."""
     return {
         "method": c.method,
         "height_mm": c.height_mm,

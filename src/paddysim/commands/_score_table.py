@@ -74,6 +74,7 @@ def empty_cell_reasons(s: Any) -> list[str]:
 
 
 def print_table(args: argparse.Namespace, report: Any, params: Any, profile: Any) -> None:
+    """Print the score table of ``report``, the per-height table and the notes."""
     from paddysim.evaluation.force_quality import summarise
 
     first = report.methods[0]

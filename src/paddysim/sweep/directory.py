@@ -57,6 +57,7 @@ def own_temporary_files(out_dir: Path, plans: list[TrialPlan]) -> list[Path]:
 
 
 def remove_own_parts(out_dir: Path, plans: list[TrialPlan]) -> int:
+    """Remove :func:`own_temporary_files`; return how many were removed."""
     removed = 0
     for path in own_temporary_files(out_dir, plans):
         with contextlib.suppress(FileNotFoundError):

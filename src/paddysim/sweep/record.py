@@ -68,6 +68,8 @@ def resolve_callable(name: str) -> Callable[..., Any]:
 
 
 def make_record(spec: SweepSpec, plans: list[TrialPlan], trial_fn: Any, config_fn: Any) -> dict:
+    """The sweep record of ``spec``'s ``plans`` run with ``trial_fn`` and ``config_fn``
+    (``sweep.json`` without the version and provenance; times in s, heights in mm)."""
     # "perturb" and "run_up_m" only when set, so the records of nominal sweeps in the
     # paper's layout made before they existed match
     extra: dict[str, Any] = {"perturb": True} if spec.perturb else {}
@@ -93,6 +95,8 @@ def make_record(spec: SweepSpec, plans: list[TrialPlan], trial_fn: Any, config_f
 
 
 def check_same_sweep(path: Path, record: dict) -> None:
+    """Raise :class:`SweepMismatch` unless the sweep record at ``path`` is ``record``
+    (recorded on the same physics; former names of the default functions allowed)."""
     try:
         old = json.loads(path.read_text(encoding="utf-8"))
     except (OSError, ValueError) as exc:

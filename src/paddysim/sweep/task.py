@@ -39,10 +39,12 @@ class TrialTask:
 
 
 def failed_summary(plan: TrialPlan, error: str) -> TrialSummary:
+    """The summary of ``plan``'s trial when it failed with ``error`` (one line)."""
     return TrialSummary(height_mm=plan.height_mm, seed=plan.seed, status="failed", error=error)
 
 
 def failed_row(plan: TrialPlan, error: str) -> ManifestRow:
+    """The manifest row of ``plan``'s trial when it failed with ``error``."""
     return ManifestRow(trial_id=plan.trial_id, summary=failed_summary(plan, error))
 
 
