@@ -144,22 +144,25 @@ def test_the_paper_rule_reads_its_own_section() -> None:
 def test_the_noise_is_the_smoothest_that_follows_x(fresh_trial) -> None:
     """The tuning's choose_paper_noise takes the first candidate of its grid (smoothest
     first) that meets the criterion, and refuses trials with contact."""
-    from paddysim.evaluation import tuning as script
+    from paddysim.studies.tuning.noise import choose_paper_noise, follow_ratios
+    from paddysim.trial.record import TrialRecord
 
-    trial = script.Trial(
-        spec=script.TrialSpec(height_mm=0.0, seed=FRESH_SEED),
+    trial = TrialRecord(
+        height_mm=0.0,
+        seed=FRESH_SEED,
+        perturbed=False,
         imu=fresh_trial.imu,
         t_contact_s=None,
         stranded=False,
-        motor_on_s=FRESH_DURATION_S - 2.0,
-        motor_start_s=2.0,
+        motor_on_s=2.0,
+        drive_s=FRESH_DURATION_S - 2.0,
         run_up_m=0.3,
     )
-    model, record = script.choose_paper_noise([trial])
+    model, record = choose_paper_noise([trial])
     assert record["ratio_worst"] <= FOLLOW_CRITERION.max_ratio
-    assert script.follow_ratios([trial], model)[0] == pytest.approx(record["ratio_worst"])
+    assert follow_ratios([trial], model)[0] == pytest.approx(record["ratio_worst"])
     tried = record["tried"]
     assert tried[-1][:2] == [model.q_a, model.q_theta]
     assert all(worst > FOLLOW_CRITERION.max_ratio for _, _, worst in tried[:-1])
     with pytest.raises(ValueError, match="no-obstacle"):
-        script.choose_paper_noise([replace(trial, t_contact_s=5.0)])
+        choose_paper_noise([replace(trial, t_contact_s=5.0)])

@@ -221,8 +221,8 @@ def test_the_levers_test_block_is_the_registered_fresh_block() -> None:
     """experiments/tune_detector.py scores the levers on seed blocks ``paper_levers_test_*``
     only: inside the test range, disjoint from the round's training, validation and test
     sets and from the earlier test block."""
-    from paddysim.evaluation import tuning as script
     from paddysim.seeds import seed_range
+    from paddysim.studies.tuning import trials as script
 
     specs = script.lever_test_specs()
     for perturbed, name in ((False, "nominal"), (True, "perturbed")):

@@ -22,7 +22,7 @@ from detector.profiles import (
 from detector.synthetic import collision_trace
 from paddysim.cli import main
 from paddysim.evaluation.metrics import ScoringParams, match_detections
-from paddysim.evaluation.tuning import TrialSpec, trial_config
+from paddysim.studies.tuning.trials import TrialSpec, trial_config
 from paddysim.trial.provenance import physics_fingerprint, trace_digest
 from paddysim.trial.run import run_trial
 

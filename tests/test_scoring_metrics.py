@@ -14,7 +14,7 @@ from paddysim.evaluation.metrics import (
     match_detections,
     score_trial,
 )
-from paddysim.evaluation.runs import motor_on_time_s
+from paddysim.evaluation.runs import drive_time_s
 
 W = ScoringParams()  # the default window, [-0.25, +1.0] s
 
@@ -40,12 +40,12 @@ def test_every_detection_but_the_hit_is_a_false_alarm() -> None:
 def _scores() -> list:
     motor = 12.0  # s of motor-on time per trial
     return [
-        score_trial("a", 50, 5.0, [_d(5.5, 5.9)], W, motor_on_s=motor),  # err .5 lat .9
-        score_trial("b", 50, 5.0, [_d(4.9, 5.3), _d(10.0, 11)], W, motor_on_s=motor),  # 1 FA
-        score_trial("c", 50, 5.0, [_d(3.0, 4.0)], W, motor_on_s=motor),  # early alarm: miss+FA
-        score_trial("d", 60, 6.0, [_d(6.2, 8.0)], W, motor_on_s=motor),  # err .2 lat 2.0
-        score_trial("e", 60, 6.0, [], W, motor_on_s=motor),  # miss
-        score_trial("f", 0, None, [_d(3.0, 4.0), _d(9.0, 9.5)], W, motor_on_s=motor),  # 2 FA
+        score_trial("a", 50, 5.0, [_d(5.5, 5.9)], W, drive_s=motor),  # err .5 lat .9
+        score_trial("b", 50, 5.0, [_d(4.9, 5.3), _d(10.0, 11)], W, drive_s=motor),  # 1 FA
+        score_trial("c", 50, 5.0, [_d(3.0, 4.0)], W, drive_s=motor),  # early alarm: miss+FA
+        score_trial("d", 60, 6.0, [_d(6.2, 8.0)], W, drive_s=motor),  # err .2 lat 2.0
+        score_trial("e", 60, 6.0, [], W, drive_s=motor),  # miss
+        score_trial("f", 0, None, [_d(3.0, 4.0), _d(9.0, 9.5)], W, drive_s=motor),  # 2 FA
     ]
 
 
@@ -107,7 +107,7 @@ def test_empty_and_unknown_motor_time() -> None:
     assert agg.false_alarms_per_trial is None and agg.false_alarms_per_min is None
     s = score_trial("x", 0, None, [_d(1.0, 2.0)], W)  # motor time unknown
     assert aggregate("m", "paul", "offline", [s]).false_alarms_per_min is None
-    assert motor_on_time_s(np.array([0, 1, 1, 1, 0.0]), 0.05) == pytest.approx(0.15)
+    assert drive_time_s(np.array([0, 1, 1, 1, 0.0]), 0.05) == pytest.approx(0.15)
 
 
 def test_limits_range_checks() -> None:

@@ -106,17 +106,17 @@ def _check(args: argparse.Namespace) -> None:
 def run(args: argparse.Namespace) -> int:
     """Run the trial; print a summary (or JSON); return the exit code."""
     _check(args)
-    from paddysim.physics.params import Randomization
-    from paddysim.physics.trial_config import TrialConfig
     from paddysim.sweep.plan import run_up_range_m
+    from paddysim.trial.config import trial_config
     from paddysim.trial.run import simulate_to_file
 
     run_up = RUN_UP_RANGE_M if args.run_up is None else run_up_range_m(args.run_up)
-    config = TrialConfig.for_duration(
-        args.duration,
-        height_m=args.height * 1e-3,
+    config = trial_config(
+        args.height * 1e-3,
+        perturbed=args.perturb,
+        run_up_range_m=run_up,
+        duration_s=args.duration,
         orientation=args.orientation,
-        randomization=Randomization(perturb=args.perturb, run_up_range=run_up),
     )
     try:
         summary = simulate_to_file(config, args.seed, args.out)

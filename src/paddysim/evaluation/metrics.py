@@ -75,7 +75,7 @@ class TrialScore:
     timing_error_s: float | None
     latency_s: float | None
     false_alarms: int
-    motor_on_s: float | None = None  # s of motor-on time in the trial (None: unknown)
+    drive_s: float | None = None  # s, the trial's motor-on duration (None: unknown)
     stranded: bool | None = None  # the trial's ground-truth outcome (None: unknown)
     p_stranded: float | None = None  # the hit's stranding-risk estimate, in [0, 1]
     t_risk_s: float | None = None  # when that estimate was made, s
@@ -265,14 +265,14 @@ def score_trial(
     detections: Sequence[Detection],
     params: ScoringParams,
     *,
-    motor_on_s: float | None = None,
+    drive_s: float | None = None,
     stranded: bool | None = None,
     t_strand_s: float | None = None,
     risk: Callable[[Detection], Any] | None = None,
 ) -> TrialScore:
     """Score one detector's detections on one trial.
 
-    ``motor_on_s``: the trial's motor-on time, s; ``stranded`` and ``t_strand_s``: its
+    ``drive_s``: the trial's motor-on duration, s; ``stranded`` and ``t_strand_s``: its
     outcome and when the stranding rule fired (s); ``risk``: gives the stranding-risk
     estimate (``p_stranded``, ``t_risk_s``) of the hit, or None.
     """
@@ -292,7 +292,7 @@ def score_trial(
             None if hit is None or math.isnan(hit.t_decision_s) else hit.t_decision_s - t_contact  # type: ignore[operator]
         ),
         false_alarms=false,
-        motor_on_s=motor_on_s,
+        drive_s=drive_s,
         stranded=stranded,
         p_stranded=None if est is None else float(est.p_stranded),
         t_risk_s=t_risk,
@@ -338,7 +338,7 @@ def _aggregate_one(method: str, wavelet: str, mode: str, scores: Sequence[TrialS
     abs_errors = [abs(e) for e in errors]
     latencies = [s.latency_s for s in hits if s.latency_s is not None]
     false = sum(s.false_alarms for s in scores)
-    motor = [s.motor_on_s for s in scores]
+    motor = [s.drive_s for s in scores]
     motor_min = (
         None if not scores or any(m is None for m in motor) else sum(motor) / SECONDS_PER_MINUTE  # type: ignore[arg-type]
     )

@@ -40,7 +40,8 @@ from paddysim.evaluation.metrics import (
 )
 from paddysim.evaluation.plugin import TIME_LIMIT_S, PluginError, cached_factory, run_plugin
 from paddysim.evaluation.risk_scoring import stranding_fire_time
-from paddysim.trial.mcap_file import read_ground_truth, read_trial_metadata
+from paddysim.trial.mcap_file import read_trial_metadata
+from paddysim.trial.record import TrialRecord
 
 # -- running detectors on trial files ---------------------------------------------------
 
@@ -141,44 +142,23 @@ class ScoreReport:
         return {m.method: m for m in self.methods}
 
 
-def motor_on_time_s(motor: np.ndarray | None, dt: float) -> float | None:
-    """Motor-on time of a trace, s (samples with u_m > MOTOR_ON_LEVEL times the interval dt)."""
+def drive_time_s(motor: np.ndarray | None, dt: float) -> float | None:
+    """Motor-on duration of a trace, s (samples with u_m > MOTOR_ON_LEVEL times the interval dt)."""
     if motor is None:
         return None
     return float(np.count_nonzero(np.asarray(motor) > MOTOR_ON_LEVEL) * dt)
 
 
-@dataclass
-class _TrialTruth:
-    """A trial's metadata and ground truth, read once when first needed."""
-
-    path: Path
-    _meta: dict[str, Any] | None = None
-    _gt: dict[str, Any] | None = None
-
-    @property
-    def meta(self) -> dict[str, Any]:
-        if self._meta is None:
-            self._meta = read_trial_metadata(self.path)
-        return self._meta
-
-    @property
-    def gt(self) -> dict[str, Any]:
-        if self._gt is None:
-            self._gt = read_ground_truth(self.path)
-        return self._gt
-
-    def strand_time(self) -> float | None:
-        """When the ground-truth stranding rule first fires, s (None: never)."""
-        par = self.meta.get("parameters", {})
-        on, off = par.get("motor_on_s"), par.get("motor_off_s")
-        if on is None or off is None:
-            return None
-        return stranding_fire_time(self.gt, float(on), float(off))
+def strand_time(truth: TrialRecord) -> float | None:
+    """When a trial's ground-truth stranding rule first fires, s (None: never, or the
+    record has no motor schedule or no ground truth)."""
+    if truth.motor_on_s is None or truth.motor_off_s is None or truth.gt is None:
+        return None
+    return stranding_fire_time(dict(truth.gt), truth.motor_on_s, truth.motor_off_s)
 
 
-def _estimation(tf: TrialFile, truth: _TrialTruth, result: Any) -> ForceQuality | None:
-    mass = robot_mass_kg(truth.meta)
+def _estimation(tf: TrialFile, truth: TrialRecord, result: Any) -> ForceQuality | None:
+    mass = robot_mass_kg({"parameters": truth.parameters})
     if mass is None or result is None or result.estimates is None:
         return None
     return force_quality(
@@ -187,7 +167,7 @@ def _estimation(tf: TrialFile, truth: _TrialTruth, result: Any) -> ForceQuality 
         t=result.estimates.t,
         states=result.estimates.x,
         mass_kg=mass,
-        gt=truth.gt,
+        gt=dict(truth.gt or {}),
         had_contact=tf.t_contact_s is not None,
     )
 
@@ -240,13 +220,14 @@ def _score_one_trial(
 ) -> tuple[dict[str, TrialScore], ForceQuality | None]:
     """Every run spec on one trial; ValueError (not PluginError) = unusable trace."""
     trace = corrected(read_trace(tf.path, tf.fmt, tf.options or ReadOptions()), profile)
-    truth = _TrialTruth(path=tf.path)
     risk = _risk_fn(profile, trace)
     t_now = _stranded_now(profile, trace)
     judged = t_now is not False
     ground_truth = not tf.labelled and (risk is not None or judged) and tf.stranded
-    t_strand = truth.strand_time() if ground_truth else None
-    common = {"motor_on_s": motor_on_time_s(trace.motor, trace.dt), "stranded": tf.stranded}
+    needs_truth = not tf.labelled and (bool(ground_truth) or estimation)
+    truth = TrialRecord.from_file(tf.path) if needs_truth else None
+    t_strand = strand_time(truth) if ground_truth and truth is not None else None
+    common = {"drive_s": drive_time_s(trace.motor, trace.dt), "stranded": tf.stranded}
     out: dict[str, TrialScore] = {}
     first_result = None
     for run in runs:
@@ -290,6 +271,7 @@ def _score_one_trial(
     if estimation and not tf.labelled:
         if first_result is None:
             first_result = detect(trace, method="paper", mode="offline", profile=profile)
+        assert truth is not None  # read above: estimation on a simulated trial
         quality = _estimation(tf, truth, first_result)
     return out, quality
 

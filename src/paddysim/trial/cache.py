@@ -8,10 +8,13 @@ cache directory.  A lookup tries the current fingerprint first, then each equiva
 ``<label>_<key>.pkl`` too (the tuning script's former naming).  Directories are given by
 the caller (no default location on any machine).
 
-A record (:func:`trial_record`) holds plain types and the detector's own classes only
-(``ImuTrace`` with its wheel channels), so any importer reads it: the IMU trace, the
-outcome, the schedule the trial ran, its draws and its ground truth at the simulator's
-60 Hz (float32).  Records are written atomically.
+A stored record (:func:`trial_record`, :meth:`paddysim.trial.record.TrialRecord.to_cache`)
+holds plain types and the detector's own classes only (``ImuTrace`` with its wheel
+channels), so any importer reads it: the IMU trace, the outcome, the schedule the trial
+ran, its draws and its ground truth at the simulator's 60 Hz (float32); read it back as a
+:class:`~paddysim.trial.record.TrialRecord` with ``TrialRecord.from_cache``.  Records of
+the first format (the motor-on duration stored as ``motor_on_s``, the instant as
+``motor_start_s``) are read too.  Records are written atomically.
 """
 
 from __future__ import annotations
@@ -29,6 +32,7 @@ import numpy as np
 
 from detector.fileio import atomic_path
 from paddysim.physics.trial_config import TrialConfig
+from paddysim.trial.record import FIRST_FORMAT_NAMES, TrialRecord
 from paddysim.trial.results import TrialResult
 from paddysim.trial.run import run_trial
 
@@ -36,14 +40,17 @@ from paddysim.trial.run import run_trial
 CACHE_DIR = Path("experiments") / "results" / "trial_cache"
 #: The former per-script caches, read (never written) when they sit beside the cache.
 FORMER_CACHE_NAMES = ("tune_cache", "risk_cache")
-#: Keys of every record :func:`trial_record` writes.
-RECORD_KEYS = (
+#: What :meth:`TrialCache.trial` requires of a cached record by default: every field of a
+#: :class:`~paddysim.trial.record.TrialRecord` both stored formats hold (the schedule by
+#: its current names: a first-format record holds them under its own, see
+#: :data:`~paddysim.trial.record.FIRST_FORMAT_NAMES`).
+READ_KEYS = (
     "imu",
     "t_contact_s",
     "stranded",
     "cleared",
     "motor_on_s",
-    "motor_start_s",
+    "drive_s",
     "run_up_m",
     "perturbation",
     "ridge_scale",
@@ -58,36 +65,16 @@ def trial_key(fingerprint: str, config: TrialConfig, seed: int) -> str:
 
 
 def trial_record(result: TrialResult) -> dict[str, Any]:
-    """What the cache keeps of a trial: the IMU trace (with the wheel channels), the
-    outcome, the schedule it ran (stretched by its run-up: ``motor_on_s`` is the motor-on
-    time, s, ``motor_start_s`` when the motor went on, s), the run-up (m), the perturbation
-    drawn (a dict, or None), the ridge scale, and the ground truth (60 Hz, float32): base
-    position (m, W), orientation quaternion (w, x, y, z; W <- body), linear velocity (m/s,
-    W), body angular velocity (rad/s), ridge normal force (N), net ridge force (N, W) and the
-    wheel loads (N)."""
-    gt = result.ground_truth
-    params = result.parameters
-    return {
-        "imu": result.imu,
-        "t_contact_s": result.summary.t_contact_s,
-        "stranded": bool(result.summary.stranded),
-        "cleared": bool(result.summary.cleared),
-        "motor_on_s": params["motor_off_s"] - params["motor_on_s"],
-        "motor_start_s": params["motor_on_s"],
-        "run_up_m": float(params["run_up_m"]),
-        "perturbation": params.get("perturbation"),
-        "ridge_scale": float(params["ridge_scale"]),
-        "gt": {
-            "t": np.asarray(gt.t, dtype=float),
-            "pos": np.asarray(gt.pos, dtype=np.float32),
-            "quat": np.asarray(gt.quat, dtype=np.float32),
-            "linvel": np.asarray(gt.linvel, dtype=np.float32),
-            "angvel": np.asarray(gt.angvel, dtype=np.float32),
-            "ridge_normal": np.asarray(gt.ridge_normal, dtype=np.float32),
-            "ridge_force": np.asarray(gt.ridge_force, dtype=np.float32),
-            "wheel_load": np.asarray(gt.wheel_load, dtype=np.float32),
-        },
-    }
+    """What the cache keeps of a trial: :meth:`TrialRecord.from_result` stored as a plain
+    dict (:meth:`TrialRecord.to_cache`)."""
+    return TrialRecord.from_result(result).to_cache()
+
+
+def has_keys(record: dict[str, Any], needs: Collection[str]) -> bool:
+    """True when a stored record holds every key in ``needs`` (current names; a
+    first-format record's schedule under its own names)."""
+    first = "format" not in record
+    return all(k in record or (first and FIRST_FORMAT_NAMES.get(k, k) in record) for k in needs)
 
 
 @dataclass(frozen=True)
@@ -132,7 +119,7 @@ class TrialCache:
             if not path.is_file():
                 continue
             record = pickle.loads(path.read_bytes())
-            if isinstance(record, dict) and all(k in record for k in needs):
+            if isinstance(record, dict) and has_keys(record, needs):
                 return record
         return None
 
@@ -145,7 +132,7 @@ class TrialCache:
         return path
 
     def trial(
-        self, config: TrialConfig, seed: int, needs: Collection[str] = RECORD_KEYS
+        self, config: TrialConfig, seed: int, needs: Collection[str] = READ_KEYS
     ) -> dict[str, Any]:
         """The record of a trial: from the cache when it holds one with ``needs``, else
         simulated (:func:`paddysim.trial.run.run_trial`) and stored."""

@@ -36,8 +36,8 @@ from detector.profiles import (
     save_profile,
 )
 from paddysim.engine import profile_record
-from paddysim.physics.params import RUN_UP_RANGE_M, Randomization
 from paddysim.physics.trial_config import TrialConfig
+from paddysim.trial.config import trial_config
 from paddysim.trial.stamp import physics_fingerprint
 
 
@@ -52,8 +52,7 @@ class ReferenceTrial:
     def config(self) -> TrialConfig:
         """The trial's configuration: the full schedule, the run-up drawn from
         ``RUN_UP_RANGE_M`` (as every tuning trial's), perturbed physics when set."""
-        randomization = Randomization(run_up_range=RUN_UP_RANGE_M, perturb=self.perturbed)
-        return TrialConfig(height_m=self.height_mm * 1e-3, randomization=randomization)
+        return trial_config(self.height_mm * 1e-3, perturbed=self.perturbed)
 
 
 #: The trials whose traces are hashed into the profile (training seeds used nowhere else).
