@@ -48,7 +48,7 @@ FOLLOW_CRITERION = FollowCriterion()
 #: placeholders (:class:`detector.model.ModelParams`: about 0.1 m/s at u_m = 1, pitching
 #: at 1.33 Hz) with a stiff pitch (small q_theta: the pitch stays near level, so X' is explained by
 #: a_x) and a large a_x process noise (q_a: a_x follows X').  Chosen by
-#: ``experiments/tune_detector.py: choose_paper_noise`` on the no-obstacle training trials
+#: ``paddysim.studies.tuning.noise.choose_paper_noise`` on the no-obstacle training trials
 #: (seeds 13000-13009 nominal and 18000-18009 perturbed, drawn run-ups): the smoothest
 #: candidate of its grid whose worst trial meets :data:`FOLLOW_CRITERION` (follow ratio
 #: worst 0.065, median 0.032 over the 20 trials).
