@@ -8,7 +8,8 @@ mean t_c, mean speed, mean X' visibility ratio) and ``OUT/stranding_curve.png`` 
 with the paper's observations), both atomically, and prints the table.  Seeds are the
 sweep's (``paddysim.sweep.plan.trial_seed(seed, height_mm, index)``); two worker processes.
 
-The X' visibility ratio is :func:`paddysim.evaluation.visibility.collision_visibility`.
+The X' visibility ratio is :func:`paddysim.evaluation.visibility.collision_visibility`;
+the curve is computed by :mod:`paddysim.studies.stranding_curve`.
 """
 
 from __future__ import annotations
@@ -17,97 +18,13 @@ import argparse
 import csv
 import itertools
 import sys
-from concurrent.futures import ProcessPoolExecutor
-from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 
 from detector.fileio import atomic_path
-from paddysim.evaluation.visibility import collision_visibility
 from paddysim.paper import PAPER_OUTCOMES
-
-
-@dataclass(frozen=True, kw_only=True)
-class CurveRow:
-    """One height of the stranding curve."""
-
-    height_mm: float
-    trials: int
-    stranded: int
-    cleared: int
-    mean_t_contact_s: float
-    mean_speed_mps: float
-    mean_visibility_x: float
-
-    @property
-    def fraction(self) -> float:
-        """Stranded fraction, 0..1."""
-        return self.stranded / self.trials
-
-
-def _one(
-    job: tuple[float, int, float, str | None],
-) -> tuple[float, bool, bool, float, float, float]:
-    from paddysim.physics import scene as scene_module
-    from paddysim.physics.trial_config import TrialConfig
-    from paddysim.trial.run import run_trial
-
-    height_mm, seed, duration, models = job
-    if models:  # a variant scene.xml/robot.xml (calibration experiments only)
-        scene_module.SCENE_XML = Path(models) / "scene.xml"
-    r = run_trial(TrialConfig(height_m=height_mm / 1e3, duration_s=duration), seed)
-    s = r.summary
-    vis = collision_visibility(r.imu, s.t_contact_s)
-    return (
-        height_mm,
-        s.stranded,
-        s.cleared,
-        float("nan") if s.t_contact_s is None else s.t_contact_s,
-        s.mean_speed_before_contact_mps,
-        float("nan") if vis is None else vis.ratios[0],
-    )
-
-
-def stranding_curve(
-    heights_mm: list[float],
-    trials: int,
-    *,
-    seed: int = 0,
-    duration_s: float = 18.0,
-    workers: int = 2,
-    models: str | None = None,
-) -> list[CurveRow]:
-    """Run ``trials`` default-parameter trials per height (mm) and tabulate the outcomes."""
-    from paddysim.sweep.plan import trial_seed
-
-    jobs = [
-        (h, trial_seed(seed, h, i), duration_s, models)
-        for h in heights_mm
-        for i in range(1, trials + 1)
-    ]
-    with ProcessPoolExecutor(workers) as ex:
-        res = list(ex.map(_one, jobs))
-    rows = []
-    for h in heights_mm:
-        rs = [r for r in res if r[0] == h]
-        rows.append(
-            CurveRow(
-                height_mm=h,
-                trials=len(rs),
-                stranded=sum(r[1] for r in rs),
-                cleared=sum(r[2] for r in rs),
-                mean_t_contact_s=_nanmean([r[3] for r in rs]),
-                mean_speed_mps=_nanmean([r[4] for r in rs]),
-                mean_visibility_x=_nanmean([r[5] for r in rs]),
-            )
-        )
-    return rows
-
-
-def _nanmean(values: list[float]) -> float:
-    arr = np.asarray(values, dtype=float)
-    return float(np.mean(arr[np.isfinite(arr)])) if np.isfinite(arr).any() else float("nan")
+from paddysim.studies.stranding_curve import CurveRow, stranding_curve
 
 
 def write_csv(rows: list[CurveRow], path: Path) -> None:
