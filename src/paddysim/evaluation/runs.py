@@ -40,8 +40,7 @@ from paddysim.evaluation.metrics import (
 )
 from paddysim.evaluation.plugin import TIME_LIMIT_S, PluginError, cached_factory, run_plugin
 from paddysim.evaluation.risk_scoring import stranding_fire_time
-from paddysim.trial.mcap_file import read_trial_metadata
-from paddysim.trial.record import TrialRecord
+from paddysim.trial.record import NoTrialMetadata, TrialRecord
 
 # -- running detectors on trial files ---------------------------------------------------
 
@@ -67,21 +66,22 @@ class TrialFile:
 
 
 def trial_file(path: str | Path, trial: str | None = None) -> TrialFile:
-    """Read a trial's ground truth from its MCAP metadata (ValueError when absent)."""
+    """Read a trial's ground truth from its MCAP metadata (:meth:`TrialRecord.from_file`;
+    ValueError when absent)."""
     p = Path(path)
-    meta = read_trial_metadata(p)
-    if "summary" not in meta:
+    try:
+        record = TrialRecord.from_file(p, ground_truth=False)
+    except NoTrialMetadata:
         raise ValueError(
             f"{p}: no paddysim.trial metadata (not a simulated trial?); score other "
             "recordings with --labels"
-        )
-    summary = meta["summary"]
+        ) from None
     return TrialFile(
         trial=trial or p.stem,
         path=p,
-        height_mm=float(summary.get("height_mm", float("nan"))),
-        t_contact_s=summary.get("t_contact_s"),
-        stranded=summary.get("stranded"),
+        height_mm=record.height_mm,
+        t_contact_s=record.t_contact_s,
+        stranded=record.stranded,
     )
 
 

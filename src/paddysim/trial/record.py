@@ -45,6 +45,10 @@ RECORD_KEYS = (
 FIRST_FORMAT_NAMES = {"drive_s": "motor_on_s", "motor_on_s": "motor_start_s"}
 
 
+class NoTrialMetadata(ValueError):
+    """A file without the ``paddysim.trial`` metadata record (not a simulated trial)."""
+
+
 def trial_label(height_mm: float, seed: int, perturbed: bool) -> str:
     """A trial's short name for tables and scores: ``h50_s12345`` (``_p``: perturbed)."""
     return f"h{height_mm:g}_s{seed}{'_p' if perturbed else ''}"
@@ -182,12 +186,12 @@ class TrialRecord:
         (read it with :func:`detector.io.read_trace`, as a real recording is read).
 
         Raises:
-            ValueError: the file has no ``paddysim.trial`` metadata.
+            NoTrialMetadata: the file has no ``paddysim.trial`` metadata.
         """
         p = Path(path)
         meta = read_trial_metadata(p)
         if "summary" not in meta:
-            raise ValueError(f"{p}: no paddysim.trial metadata (not a simulated trial?)")
+            raise NoTrialMetadata(f"{p}: no paddysim.trial metadata (not a simulated trial?)")
         summary, par = meta["summary"], meta.get("parameters", {})
         on, off = par.get("motor_on_s"), par.get("motor_off_s")
         return cls(

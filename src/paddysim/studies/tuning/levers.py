@@ -8,6 +8,7 @@ import itertools
 import math
 from collections.abc import Sequence
 from dataclasses import replace
+from typing import Any
 
 import numpy as np
 
@@ -44,7 +45,9 @@ LEVER_GUARDS_S = (1.0, 2.0, 3.0)
 LEVER_EDGE_DROP_DB = (2.0, 4.0, 6.0, 9.0, 12.0)
 
 
-def lever_cache(model: ModelParams, trials: Sequence[TrialRecord], d: DecisionParams, wavelet: str):
+def lever_cache(
+    model: ModelParams, trials: Sequence[TrialRecord], d: DecisionParams, wavelet: str
+) -> list[tuple[TrialRecord, Any, Any]]:
     """(trial, estimates, band powers) of the paper filter ``model`` on each trial, the
     powers computed for ``d``'s guard (the "coi" guard's power depends on the motor edges
     and ``coi_margin``)."""
@@ -58,7 +61,12 @@ def lever_cache(model: ModelParams, trials: Sequence[TrialRecord], d: DecisionPa
     return out
 
 
-def search_rule(cache, start: DecisionParams, grids: Sequence[Sequence[dict]], lobe_s: float):
+def search_rule(
+    cache: Sequence[tuple[TrialRecord, Any, Any]],
+    start: DecisionParams,
+    grids: Sequence[Sequence[dict]],
+    lobe_s: float,
+) -> tuple[DecisionParams, float]:
     """Coordinate search of the rule on precomputed ``cache``: each grid a list of field
     overrides tried on the best so far (``recentre_lag`` on the lag); returns (best, obj)."""
     best, best_obj = start, -math.inf

@@ -15,7 +15,7 @@ from pathlib import Path
 import numpy as np
 
 from detector.fileio import atomic_path
-from detector.identify import DEFAULT_FIT, identify
+from detector.identify import DEFAULT_FIT, IdentificationResult, identify
 from detector.model import ModelParams
 from detector.paper_filter import FOLLOW_CRITERION, FollowCriterion, follow_ratio
 from detector.paper_rule import run_filter
@@ -27,7 +27,7 @@ from paddysim.trial.record import TrialRecord
 from paddysim.trial.stamp import physics_fingerprint
 
 
-def identify_model(trials: Sequence[TrialRecord], cache: Path):
+def identify_model(trials: Sequence[TrialRecord], cache: Path) -> IdentificationResult:
     """Noise intensities at the default dynamics, then dynamics and noise together (cached
     under the physics fingerprint)."""
     path = cache / f"identification_{physics_fingerprint()}.pkl"
@@ -39,7 +39,7 @@ def identify_model(trials: Sequence[TrialRecord], cache: Path):
     return fit
 
 
-def _identify(traces: list[ImuTrace]):
+def _identify(traces: list[ImuTrace]) -> IdentificationResult:
     noise = ("q_a", "q_z", "q_theta", "r_accel", "r_gyro")
     first = identify(traces, use_gyro=True, fit=noise)
     return identify(traces, use_gyro=True, initial=first.params, fit=DEFAULT_FIT + noise)

@@ -35,7 +35,7 @@ FAILURES: list[tuple[str, str]] = []
 
 def run_method(
     trials: Sequence[TrialRecord], profile: Profile, method: str, wavelet: str, mode: str
-):
+) -> list[Sequence[Detection]]:
     """Detections of ``method`` on every trial (none where the detector fails: the trial
     is recorded in :data:`FAILURES` and scored as a miss)."""
     out = []
