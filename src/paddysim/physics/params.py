@@ -115,7 +115,9 @@ class FloatShape:
       the end vertices on the round itself [design, issue 31].
     """
 
-    collision: Literal["mesh", "primitives"] = "mesh"
+    # [design, issue 31: boxes meet the step-cost targets that the mesh misses (first
+    # contact 1.07x against 1.95x free water, docs/calibration.md "Physics round")]
+    collision: Literal["mesh", "primitives"] = "primitives"
     half_width: float = 0.12  # m, half the float's 240 mm width (y) [paper]
     bottom_z: float = -0.065  # m, float bottom below base_link (20 mm above the bed) [paper]
     top_z: float = 0.005  # m, float top [design: 70 mm tall]
@@ -128,8 +130,10 @@ class FloatShape:
     facet_depth: float = 0.02  # m, how far each facet box reaches inward [design]
     # the 15 mm core box collides too ("primitives" only).  The two rounds meet tangent at
     # the float's bottom and top, so they cover the float without it; the core's edges
-    # stand 0.57 mm (bow side) and 0.81 mm (stern side) proud of the rounds [design]
-    core_collides: bool = True
+    # stand 0.57 mm (bow side) and 0.81 mm (stern side) proud of the rounds, a keel that
+    # made the 50 mm outcome turn on +-0.2 mm of bow position; off: mass only [design,
+    # issue 31: docs/calibration.md "The knife edge is the floats' core edges"]
+    core_collides: bool = False
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -170,7 +174,10 @@ class RidgeParams:
     # m, from the front of the robot to the ridge's near face; the trial's value (fixed, or
     # drawn per trial within ``Randomization.run_up_range``) [design]
     run_up: float = PAPER_RUN_UP_M
-    cell_size: float = 0.025  # m, cell pitch in both horizontal directions [design: 15-25 mm]
+    # m, cell pitch in both horizontal directions [design: 15-25 mm; cal: 20 mm with the
+    # smooth floats, the 50 mm stranding rate 0.45 at 20 mm against 0.28 at 25 mm,
+    # calibration block 72000, docs/calibration.md "Physics round"]
+    cell_size: float = 0.020
     # Vertical (compaction) spring of each cell: force per cell = stiffness * elastic part,
     # elastic part limited to +- yield_vertical (then it flows plastically).
     # N/m per cell: the elastic part is numerical (the flow is what matters); chosen so
@@ -178,11 +185,13 @@ class RidgeParams:
     # with implicit damping at the 8.33 ms step (1500 N/m gave 2.08: the cells chattered
     # at their yield force and the ridge flowed too easily) [cal]
     stiffness_vertical: float = 1100.0
-    # m, elastic range (yield force = k * yield): 0.748 N per 25 mm cell = 1.20 kPa (a
-    # loose, freshly demolded top), hardening to 5.0 kPa; surface bearing capacity of loose
-    # submerged beads 0.9-4.4 kPa [cal: 0.68 mm at the 8.33 ms step (k 1100 N/m);
-    # 0.45 mm at 5.56 ms and 0.4 mm at 2 ms (k 1500 N/m); docs/calibration.md]
-    yield_vertical: float = 0.00068
+    # m, elastic range (yield force = k * yield): 0.858 N per 20 x 19.4 mm cell = 2.2 kPa
+    # (a loose, freshly demolded top), hardening to 9 kPa at the largest compaction;
+    # surface bearing capacity of loose submerged beads 0.9-4.4 kPa [cal: 0.78 mm with the
+    # smooth box floats, issue 31, calibration block 72000; before: 0.68 mm with 25 mm
+    # cells and the core's keel at the 8.33 ms step, 0.45 mm at 5.56 ms and 0.4 mm at
+    # 2 ms (k 1500 N/m); docs/calibration.md]
+    yield_vertical: float = 0.00078
     damping_vertical: float = 6.0  # N s/m per cell, viscous flow of saturated beads [cal]
     stiffness_horizontal: float = 1100.0  # N/m per cell [cal: as stiffness_vertical]
     yield_horizontal: float = 0.00068  # m [cal: as yield_vertical]
@@ -192,8 +201,11 @@ class RidgeParams:
     hardening: float = 4.0  # [cal: 4.0 at the 5.56 ms step, 3.5 at 2 ms]
     # Hardening of the horizontal (bulldozing) yield force with plastic push, same form.
     # 0: a bulldozed column flows at a constant force (no Bekker hardening in shear); the
-    # resistance still grows as more cells are engaged ahead of the float [cal]
-    hardening_horizontal: float = 0.0
+    # resistance still grows as more cells are engaged ahead of the float; 1.0: the
+    # bulldozed column stiffens as it is pushed, which with 20 mm cells brings the 50 mm
+    # stranding rate to the paper's (0.51 [0.41, 0.61] of 100 trials; 2.0 and 3.0 give no
+    # more at 25 mm: 0.42, 0.37) [cal: issue 31, calibration block 72000]
+    hardening_horizontal: float = 1.0
     max_compaction: float = 0.8  # -, largest vertical plastic compaction as a fraction of h [est]
     # -, the cells' own friction; the effective value of a contact is the larger of the two
     # geoms' (robot lobes 0.9; hull, deck, motor box 0.25) except for the floats, whose
