@@ -218,17 +218,26 @@ def test_profile_reads_the_lever_fields() -> None:
 
 
 def test_the_levers_test_block_is_the_registered_fresh_block() -> None:
-    """experiments/tune_detector.py scores the levers on seed blocks ``paper_levers_test_*``
-    only: inside the test range, disjoint from the round's training, validation and test
+    """experiments/tune_detector.py scores the levers on seed blocks ``levers_test_*``
+    (the physics round's) only: inside the test range, disjoint from the round's training, validation and test
     sets and from the earlier test block."""
     from paddysim.evaluation import tuning as script
     from paddysim.seeds import seed_range
 
     specs = script.lever_test_specs()
     for perturbed, name in ((False, "nominal"), (True, "perturbed")):
-        block = seed_range(f"paper_levers_test_{name}")
+        block = seed_range(f"levers_test_{name}")
         seeds = {s.seed for s in specs if s.perturbed == perturbed}
         assert seeds in (set(), set(range(block.first, block.last + 1))), name
     others = {s.seed for specs_ in script.plan_sets(True).values() for s in specs_}
     assert not others & {s.seed for s in specs}
     assert sum(s.height_mm == 0 for s in specs if not s.perturbed) == 20
+    # and the round's own test sets lie in its registered blocks, from their first seed
+    for perturb in (True, False):
+        for perturbed, name in ((False, "nominal"), (True, "perturbed")):
+            block = seed_range(f"tuning_test_{name}")
+            test = script.plan_sets(perturb)["test"]
+            seeds = sorted(s.seed for s in test if s.perturbed == perturbed)
+            if seeds:
+                assert seeds == list(range(block.first, block.first + len(seeds))), name
+                assert seeds[-1] <= block.last, name

@@ -163,6 +163,37 @@ BLOCKS: tuple[SeedRange, ...] = (
         purpose="the same block, perturbed physics (nominal seed + 5000)",
     ),
     SeedRange(
+        name="tuning_test_nominal",
+        first=34_250,
+        last=34_369,
+        kind="trial",
+        purpose="issue 31 physics round: tune_detector's held-out tables (range test, "
+        "ROUND_OFFSET 3500 + TEST_BLOCK_OFFSET 750), nominal physics, scored once: 20 at "
+        "0 mm and 8 per height 30-60 mm (34250-34309), 40 and 16 with --no-perturb",
+    ),
+    SeedRange(
+        name="tuning_test_perturbed",
+        first=39_250,
+        last=39_309,
+        kind="trial",
+        purpose="the same block, perturbed physics (nominal seed + 5000; 20 at 0 mm, 8 per height)",
+    ),
+    SeedRange(
+        name="levers_test_nominal",
+        first=34_400,
+        last=34_459,
+        kind="trial",
+        purpose="issue 31 physics round: the paper rule's guard and per-event thresholds, "
+        "scored once (range test), nominal physics, 20 at 0 mm and 8 per height 30-60 mm",
+    ),
+    SeedRange(
+        name="levers_test_perturbed",
+        first=39_400,
+        last=39_459,
+        kind="trial",
+        purpose="the same block, perturbed physics",
+    ),
+    SeedRange(
         name="env_held_out_wheels",
         first=50_300,
         last=50_399,

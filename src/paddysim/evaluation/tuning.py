@@ -31,9 +31,11 @@ SEED_RANGES = {
 }
 
 
-#: Seeds of this tuning round start this far into each range: the drawn-run-up round
-#: (issue 19) uses seeds no earlier round simulated or looked at (earlier rounds: offset 0).
-ROUND_OFFSET = 2000
+#: Seeds of this tuning round start this far into each range, so it uses seeds no earlier
+#: round simulated or looked at: 0 before the drawn run-ups, 2000 for the drawn-run-up
+#: round (issue 19), 3500 for the physics round (issue 31; the risk round's 4000 offset
+#: holds the seeds 14000-14099 and 24000-24099 above it).
+ROUND_OFFSET = 3500
 
 
 HEIGHTS_MM = (0, 30, 40, 50, 55, 60)  # training and validation heights
@@ -120,10 +122,11 @@ def trial_set(first_seed: int, counts: dict[float, int], *, perturbed: bool) -> 
     return specs
 
 
-#: The test block of this round: 1000 past ROUND_OFFSET.  The first block (32000-32059,
-#: 37000-37059) was scored before the rule's search got its second pass (a local optimum
-#: found on training and validation trials), so the tables report a block not looked at.
-TEST_BLOCK_OFFSET = 1000
+#: The test block of this round past ROUND_OFFSET: seed blocks ``tuning_test_nominal`` /
+#: ``_perturbed`` (34250 / 39250), between the risk round's blocks.  Earlier rounds' test
+#: blocks: 32000 / 37000 (scored before the rule's search got its second pass), then
+#: 33000 / 38000 (offset 2000 + 1000).
+TEST_BLOCK_OFFSET = 750
 
 
 def _split(name: str, counts: dict[float, int], perturb: bool) -> list[TrialSpec]:
@@ -219,12 +222,13 @@ def choose_paper_noise(
 
 
 def lever_test_specs() -> list[TrialSpec]:
-    """The levers' fresh test block (seed blocks ``paper_levers_test_nominal`` and
-    ``_perturbed``): the test set's height counts from each block's first seed."""
+    """The levers' fresh test block (seed blocks ``levers_test_nominal`` and
+    ``_perturbed`` of the physics round; the issue 20 round used ``paper_levers_test_*``):
+    the test set's height counts from each block's first seed."""
     counts = {0.0: 20, **{float(h): 8 for h in TEST_CONTACT_HEIGHTS_MM}}
     blocks = {
-        False: seed_range("paper_levers_test_nominal"),
-        True: seed_range("paper_levers_test_perturbed"),
+        False: seed_range("levers_test_nominal"),
+        True: seed_range("levers_test_perturbed"),
     }
     specs = []
     for perturbed, block in blocks.items():
