@@ -219,8 +219,8 @@ def test_profile_reads_the_lever_fields() -> None:
 
 def test_the_levers_test_block_is_the_registered_fresh_block() -> None:
     """experiments/tune_detector.py scores the levers on seed blocks ``levers_test_*``
-    (the physics round's) only: inside the test range, disjoint from the round's training, validation and test
-    sets and from the earlier test block."""
+    (the physics round's) only: inside the test range, disjoint from the round's training,
+    validation and test sets and from the earlier test block."""
     from paddysim.evaluation import tuning as script
     from paddysim.seeds import seed_range
 
