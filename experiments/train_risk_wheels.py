@@ -3,9 +3,9 @@ stranding-risk model with wheel features (profile section ``risk_wheels``), besi
 IMU-only model (``risk``, unchanged), and the stranded-now rule (section ``stranded``).
 
 Trials: those of experiments/train_risk.py (same cache, same seeds: training
-14000-14129 / 19000-19129, validation 24000-24071 / 29000-29071, each with the wheel
-channels), and its fresh test block 34500-34599 / 39500-39599 (seed registry
-``risk_wheels_test``), scored once after every choice was made.
+14750-14879 / 19750-19879, validation 24750-24821 / 29750-29821, each with the wheel
+channels), and its test block 34750-34849 / 39750-39849 (seed registry ``risk_test``),
+scored once after every choice was made.
 
 1. The online detector (``logistic``, the profile's) runs on every trial; its hit (the
    scorer's rule) anchors the features, as in train_risk.py (same contact offset: the

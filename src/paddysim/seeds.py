@@ -194,6 +194,21 @@ BLOCKS: tuple[SeedRange, ...] = (
         purpose="the same block, perturbed physics",
     ),
     SeedRange(
+        name="risk_test_nominal",
+        first=34_750,
+        last=34_849,
+        kind="trial",
+        purpose="issue 31 physics round's risk test block (range test), nominal physics, "
+        "40-60 mm: the wheel and IMU-only risk models, stranded now, scored once",
+    ),
+    SeedRange(
+        name="risk_test_perturbed",
+        first=39_750,
+        last=39_849,
+        kind="trial",
+        purpose="the same block, perturbed physics (nominal seed + 5000)",
+    ),
+    SeedRange(
         name="env_held_out_wheels",
         first=50_300,
         last=50_399,

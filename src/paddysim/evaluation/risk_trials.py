@@ -43,18 +43,19 @@ VAL_PER_HEIGHT = 8
 TEST_HEIGHTS_MM = (40, 42.5, 45, 47.5, 50, 52.5, 55, 57.5, 60)
 TEST_PER_HEIGHT = 10
 TEST_EXTRA_AT_50 = 10  # more trials where outcomes mix (AUC within 50 mm)
-#: Seeds of this round start this far into each range: the drawn-run-up round (issue 19)
-#: uses seeds no earlier round, and no trial of experiments/tune_detector.py, simulated.
-ROUND_OFFSET = 4_000
+#: Seeds of this round start this far into each range, seeds no earlier round and no
+#: trial of experiments/tune_detector.py simulated: 4000 for the drawn-run-up round
+#: (issue 19), 4750 for the physics round (issue 31).
+ROUND_OFFSET = 4_750
 SEED_BASE = {
     split: seed_range(name).first + ROUND_OFFSET
     for split, name in (("train", "training"), ("val", "validation"), ("test", "test"))
 }
-#: The test block of the wheel round (issue 18): the round's first test block
-#: (34000-34059 / 39000-39059, 6 per height) was looked at for the IMU-only model; the
-#: wheel models are reported on a fresh block (seed registry blocks
-#: ``risk_wheels_test_nominal`` / ``_perturbed``, 10 per height, 20 at 50 mm).
-SEED_BASE["test"] = seed_range("risk_wheels_test_nominal").first
+#: The test block of the physics round (issue 31): seed registry blocks
+#: ``risk_test_nominal`` / ``_perturbed`` (10 per height, 20 at 50 mm).  Earlier rounds'
+#: blocks: 34000-34059 / 39000-39059 (IMU-only model, issue 19), then
+#: ``risk_wheels_test_*`` (34500 / 39500, the wheel round, issue 18).
+SEED_BASE["test"] = seed_range("risk_test_nominal").first
 PERTURBED_OFFSET = 5_000  # perturbed trials: seeds base + 5000 + i (same range)
 
 KNOWN_BY_S = 1.0  # s after the true contact (issue 9 target)
