@@ -70,3 +70,21 @@ def test_quadratic_features_are_standardised_columns_and_their_products() -> Non
     assert np.allclose(Q[:, 3], Z[:, 0] ** 2)  # (0, 0), then (0, 1), ...
     assert np.allclose(Q[:, 4], Z[:, 0] * Z[:, 1])
     assert np.allclose(Q[:, -1], Z[:, 2] ** 2)
+
+
+def test_choose_known_keeps_the_rule_and_says_when_it_cannot(capsys) -> None:
+    """The risk studies' choice: the best objective among horizons known by contact + 1 s
+    in >= 90 % of validation trials; none known that often -> the best among the horizons
+    known most often, with one line on stderr."""
+    from paddysim.studies.risk_trials import choose_known
+
+    cands = [(0.95, 0.1, "a"), (0.91, 0.3, "b"), (0.80, 0.9, "c")]
+    assert choose_known(cands, "t") == "b"
+    assert capsys.readouterr().err == ""
+    cands = [(0.896, 0.1, "a"), (0.896, 0.2, "b"), (0.82, 0.9, "c")]
+    assert choose_known(cands, "t") == "b"
+    assert "no horizon gives an estimate" in capsys.readouterr().err
+    import pytest
+
+    with pytest.raises(ValueError, match="no candidate"):
+        choose_known([], "t")

@@ -28,10 +28,10 @@ from paddysim.markdown import md_table
 from paddysim.physics.runup import RUN_UP_BANDS_M
 from paddysim.studies.risk_trials import (
     KNOWN_BY_S,
-    MIN_KNOWN,
     PERTURBED_OFFSET,
     SEED_BASE,
     TEST_HEIGHTS_MM,
+    choose_known,
     detections,
     fit_risk_model,
     matched,
@@ -93,9 +93,10 @@ def choose_model(
     offset: float,
 ) -> tuple[RiskModel, Rows, list[dict[str, Any]]]:
     """The best (horizon, l2) of the grid by validation AUC - Brier among the horizons
-    known by contact + 1 s in >= MIN_KNOWN of the validation trials: (its model, the
+    known by contact + 1 s in >= MIN_KNOWN of the validation trials (or, when none is,
+    among those known most often: :func:`choose_known`): (its model, the
     validation rows at its horizon, every grid point's validation scores)."""
-    best: tuple[float, RiskModel, Rows] | None = None
+    candidates: list[tuple[float, float, tuple[RiskModel, Rows]]] = []
     grid: list[dict[str, Any]] = []
     for horizon in HORIZONS_S:
         if horizon + offset > RiskFeatureParams().max_horizon_s:
@@ -117,13 +118,9 @@ def choose_model(
                 f"  horizon {horizon:.1f} s, l2 {l2:g}: val AUC {s['auc']:.3f} Brier "
                 f"{s['brier']:.3f} known {known:.2f}"
             )
-            if known >= MIN_KNOWN and (best is None or obj > best[0]):
-                best = (obj, m, r_va)
-    if best is None:
-        raise SystemExit(
-            "train_risk: no horizon gives an estimate by contact + 1 s in 90 % of validation trials"
-        )
-    return best[1], best[2], grid
+            candidates.append((known, obj, (m, r_va)))
+    model, r_va = choose_known(candidates, "train_risk")
+    return model, r_va, grid
 
 
 def calibrate(model: RiskModel, r_va: Rows) -> RiskModel:

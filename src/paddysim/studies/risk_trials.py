@@ -14,10 +14,11 @@ from __future__ import annotations
 
 import hashlib
 import json
+import sys
 from concurrent.futures import ProcessPoolExecutor
 from dataclasses import asdict, dataclass
 from pathlib import Path
-from typing import Any
+from typing import Any, TypeVar
 
 import numpy as np
 from tqdm import tqdm
@@ -34,6 +35,8 @@ from paddysim.seeds import seed_range
 from paddysim.trial.cache import TrialCache, open_cache, same_trial, trial_record
 from paddysim.trial.provenance import cache_fingerprints
 from paddysim.trial.run import run_trial
+
+T = TypeVar("T")
 
 # Trial sets: (heights mm, trials per height, nominal and perturbed each)
 TRAIN_HEIGHTS_MM = (30, 35, 40, 42.5, 45, 47.5, 50, 52.5, 55, 57.5, 60, 65, 70)
@@ -61,6 +64,30 @@ PERTURBED_OFFSET = 5_000  # perturbed trials: seeds base + 5000 + i (same range)
 KNOWN_BY_S = 1.0  # s after the true contact (the risk target)
 TRUTH_JITTER_S = 0.1  # s, std of the contact-time error of the "truth" pseudo-detector
 MIN_KNOWN = 0.90  # fraction of the matched trials whose risk is known by contact + 1 s
+
+
+def choose_known(candidates: list[tuple[float, float, T]], study: str) -> T:
+    """The payload of the best objective among ``candidates`` ``(known, objective,
+    payload)`` whose ``known`` (fraction of validation trials with the estimate by contact
+    + KNOWN_BY_S) is at least MIN_KNOWN.  When none is, the rule cannot be met by this
+    detector's timing: the best objective among the candidates known most often is taken
+    instead, and one line on stderr says so (the held-out table reports the fraction known).
+    ValueError without candidates."""
+    if not candidates:
+        raise ValueError(f"{study}: no candidate model")
+    pool = [c for c in candidates if c[0] >= MIN_KNOWN]
+    if not pool:
+        most = max(c[0] for c in candidates)
+        pool = [c for c in candidates if c[0] == most]
+        print(
+            f"{study}: no horizon gives an estimate by contact + {KNOWN_BY_S:g} s in "
+            f"{MIN_KNOWN:.0%} of validation trials; the best known is {most:.3f}: chosen among "
+            "those horizons",
+            file=sys.stderr,
+        )
+    return max(pool, key=lambda c: c[1])[2]
+
+
 #: What the risk scripts read of a cached trial (:func:`paddysim.trial.cache.trial_record`).
 RISK_RECORD_KEYS = (
     "imu",

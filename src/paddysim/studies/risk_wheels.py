@@ -274,7 +274,7 @@ def choose_risk_wheels(
     """The best (feature set, horizon, l2) by validation AUC - Brier among the horizons
     known by contact + 1 s in >= MIN_KNOWN of the validation trials, Platt-recalibrated
     on validation: (the model, its feature set's name, every grid point's scores)."""
-    best: tuple[float, RiskModel, str] | None = None
+    candidates: list[tuple[float, float, tuple[RiskModel, str]]] = []
     grid: list[dict[str, Any]] = []
     val_rows: dict[float, dict[str, np.ndarray]] = {}
     n_val_contact = sum(t["t_contact_s"] is not None for t in val)
@@ -294,11 +294,8 @@ def choose_risk_wheels(
                 f"  {set_name:10s} h {horizon:.1f} l2 {l2:g}: val AUC {s['auc']:.3f} "
                 f"Brier {s['brier']:.3f} known {known:.2f}"
             )
-            if known >= tr.MIN_KNOWN and (best is None or obj > best[0]):
-                best = (obj, m, set_name)
-    if best is None:
-        raise SystemExit("train_risk_wheels: no horizon known by contact + 1 s in 90 % of trials")
-    _, wmodel, set_name = best
+            candidates.append((known, obj, (m, set_name)))
+    wmodel, set_name = tr.choose_known(candidates, "train_risk_wheels")
     r_va = val_rows[wmodel.horizon_s]
     a, b = fit_platt(np.array([wmodel.logit(x) for x in r_va["X"]]), r_va["y"])
     wmodel = replace(wmodel, platt_a=a, platt_b=b)
