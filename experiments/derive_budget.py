@@ -4,7 +4,7 @@ The limits of the project's detection budget come from a held-out sweep (sweep s
 ``budget_held_out`` of the seed registry), never from the CI sweep they are applied to
 (``ci_budget``).  Score the held-out sweep once per mode, then derive:
 
-    paddysim sweep --out heldout --heights 0,40,50,60 --trials 8 --seed 30201 --workers 2
+    paddysim sweep --out heldout --heights 0,40,50,60 --trials 8 --seed 30202 --workers 2
     paddysim score heldout --method paper,paper-gyro,clock --json > offline.json
     paddysim score heldout --method logistic,cusum,clock --mode online --json > online.json
     python experiments/derive_budget.py offline.json online.json --out experiments/budget.toml
