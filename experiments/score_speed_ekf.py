@@ -1,12 +1,13 @@
 """Calibrate and score the speed-aided EKF (``detector.speed_ekf``, issue 18 item 2).
 
-1. Calibrate on the training trials of experiments/train_risk.py (14000-14129 /
-   19000-19129): the effective rolling radius = median ground-truth body speed / median
-   encoder wheel speed, the free-running effort = median effort and the free-running
-   ground speed = radius x median wheel speed, over flat driving (motor on for > 1 s,
-   > 0.5 s before the contact); then choose the speed noise and the slip gain on every
-   third training trial at 30-60 mm (median correlation, the grid below).
-2. Score on the test block 34500-34599 / 39500-39599 (trials with contact): per trial
+1. Calibrate on the training trials of experiments/train_risk.py
+   (``paddysim.studies.risk_trials``, e.g. 14750-14879 / 19750-19879): the effective
+   rolling radius = median ground-truth body speed / median encoder wheel speed, the
+   free-running effort = median effort and the free-running ground speed = radius x
+   median wheel speed, over flat driving (motor on for > 1 s, > 0.5 s before the
+   contact); then choose the speed noise and the slip gain on every third training trial
+   at 30-60 mm (median correlation, the grid below).
+2. Score on the risk studies' test block (34750-34849 / 39750-39849; trials with contact): per trial
    the Pearson correlation of ``m beta v`` with the true resisting ridge force
    (:func:`paddysim.evaluation.force_quality.force_quality`), for the gyro-aided EKF of the profile
    (no speed row) and the speed-aided one; median per physics.  References beside them:
@@ -87,6 +88,14 @@ def references(trial: dict[str, Any]) -> tuple[float, float]:
     n = max(1, round(1.0 / imu.dt))
     ma = np.convolve(f, np.ones(n) / n)[: imu.n]
     return float(np.corrcoef(step, f)[0, 1]), float(np.corrcoef(ma, f)[0, 1])
+
+
+def _seeds(split: str) -> str:
+    """The seed ranges of a risk split, nominal / perturbed (e.g. "14750-14879 / 19750-19879")."""
+    seeds = [j.seed for j in tr.trial_jobs(split)]
+    half = len(seeds) // 2
+    nominal, perturbed = seeds[:half], seeds[half:]
+    return f"{min(nominal)}-{max(nominal)} / {min(perturbed)}-{max(perturbed)}"
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -180,9 +189,9 @@ def main(argv: list[str] | None = None) -> int:
             provenance={
                 "script": "experiments/score_speed_ekf.py",
                 "git_head": git_head(REPO),
-                "calibration": "training 14000-14129 / 19000-19129, flat driving",
+                "calibration": f"training {_seeds('train')}, flat driving",
                 "grid": grid,
-                "heldout": {"seeds": "34500-34599 / 39500-39599", **summary},
+                "heldout": {"seeds": _seeds("test"), **summary},
             },
         )
         path = PROFILE_DIR / f"{args.profile}.json"

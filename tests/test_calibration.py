@@ -75,14 +75,20 @@ def test_40mm_ridge_is_crossed(extremes) -> None:
 
 
 def test_60mm_ridge_strands_by_riding_up(extremes) -> None:
-    """Stranded with the nose lifted and the wheels (nearly) unloaded: high-centred."""
+    """Stranded with the nose lifted and the wheels mostly unloaded: high-centred.
+
+    With the box floats and 20 mm cells the lobes still strike the bed now and then under a
+    high-centred robot: the wheels carry 0.21-0.39 of their free-driving load over the last
+    2 s (trials 1-3 of sweep seed 0, 12 s and 24 s trials, measured), against
+    1.0 while driving; a robot bulldozing or climbing loads them fully.  Half the free
+    load separates the two."""
     r = extremes[60.0]
     s, gt = r.summary, r.ground_truth
     assert s.t_contact_s is not None
     assert s.stranded and not s.cleared
     late = gt.t > 10.0
     free = gt.t < 4.0  # driving before the ridge (motor on at 2 s)
-    assert gt.wheel_load[late].sum(axis=1).mean() < 0.3 * gt.wheel_load[free].sum(axis=1).mean()
+    assert gt.wheel_load[late].sum(axis=1).mean() < 0.5 * gt.wheel_load[free].sum(axis=1).mean()
     assert _pitch_nose_up(gt.quat[late]).mean() > 0.05  # rad: the body rode up onto the ridge
 
 

@@ -238,8 +238,11 @@ def test_time_limit_on_the_ridge_counts_as_stranded() -> None:
     """Stopping while touching the ridge is no safe abort: left there, the robot strands."""
     env = RidgeCrossingEnv(ridge_height_m=0.07, run_up_m=PAPER_RUN_UP_M, time_limit_s=8.0)
     _, info = env.reset(seed=1)
-    while True:  # push 1 s into the ridge (it rides up onto it), then stop there
-        pushed = info["t_contact"] is not None and info["t"] >= info["t_contact"] + 1.0
+    # push 0.5 s into the ridge, then stop there (after a 1 s push into the 20 mm cells'
+    # stiffer column the stranding rule already fires at 5.15 s, before the time limit:
+    # terminated, which is another test's case)
+    while True:
+        pushed = info["t_contact"] is not None and info["t"] >= info["t_contact"] + 0.5
         _, _, terminated, truncated, info = env.step(STOP if pushed else FORWARD)
         if terminated or truncated:
             break
