@@ -92,11 +92,9 @@ def test_without_wheels_the_imu_only_model_gives_the_old_estimate(trials) -> Non
 
 
 @pytest.mark.sim
-def test_wheel_model_ranks_60_above_40_mm_and_online_matches_offline(trials) -> None:
-    """Fresh trials: p_stranded of the wheel model at 60 mm above 40 mm on both seeds
-    (held-out, docs/risk.md: AUC 0.75 over 40-60 mm, higher for the 40 vs 60 mm extremes;
-    measured here 0.94 vs 0.42 and 0.76 vs 0.71, the IMU-only model 0.42 vs 0.48 and
-    0.68 vs 0.65); the streaming estimator with wheels gives the offline numbers."""
+def test_wheel_model_online_matches_offline(trials) -> None:
+    """Fresh trials: the streaming estimator with wheels gives the offline p_stranded of
+    the wheel model (its ranking of 60 above 40 mm: the slow test below)."""
     model = PROFILE.risk_model(True)
     assert model is PROFILE.risk_wheels and model.uses_wheels
     p = {}
@@ -120,8 +118,45 @@ def test_wheel_model_ranks_60_above_40_mm_and_online_matches_offline(trials) -> 
                 wheels=imu.wheels.sample(k),
             )
         assert made[0].p_stranded == pytest.approx(est.p_stranded, abs=1e-12)
-    for seed in FRESH_SEEDS:
-        assert p[(60, seed)] > p[(40, seed)], p
+    assert all(0.0 < v < 1.0 for v in p.values()), p
+
+
+#: Fresh seeds of the ranking test (the default_run block), 8 per height.
+RANK_SEEDS = tuple(range(41300, 41308))
+
+
+def _p_wheels(job: tuple[int, int]) -> float | None:
+    from paddysim.physics.trial_config import TrialConfig
+    from paddysim.trial.run import run_trial
+
+    h_mm, seed = job
+    config = TrialConfig(height_m=h_mm * 1e-3, duration_s=14.0, motor_off_s=14.0)
+    imu = run_trial(config, seed).imu
+    dets = _dets(imu)[:1]
+    if not dets:
+        return None
+    (est,) = risk_for_trace(imu, dets, PROFILE.risk_model(True))
+    return est.p_stranded
+
+
+@pytest.mark.sim
+@pytest.mark.slow
+def test_wheel_model_ranks_60_above_40_mm_on_fresh_trials() -> None:
+    """The shipped wheel model ranks 60 mm trials (all strand) above 40 mm ones (none
+    strands): ROC AUC of the 8 x 8 pairs on fresh seeds at least 0.7 (measured on the
+    physics round's physics: 0.80; the IMU-only model 0.78; held-out over 40-60 mm in 2.5 mm
+    steps: 0.72, docs/risk.md).  A single pair may invert: the estimate is due 0.6 s after
+    the contact, before the ridge's load has separated the two."""
+    from concurrent.futures import ProcessPoolExecutor
+
+    jobs = [(h, s) for h in (40, 60) for s in RANK_SEEDS]
+    with ProcessPoolExecutor(2) as ex:
+        p = dict(zip(jobs, ex.map(_p_wheels, jobs), strict=True))
+    assert all(v is not None for v in p.values()), p
+    high = [p[(60, s)] for s in RANK_SEEDS]
+    low = [p[(40, s)] for s in RANK_SEEDS]
+    auc = sum((a > b) + 0.5 * (a == b) for a in high for b in low) / (len(high) * len(low))
+    assert auc >= 0.7, (auc, p)
 
 
 @pytest.mark.sim
