@@ -209,11 +209,14 @@ def test_stranded_rule_is_causal(trials) -> None:
     assert rule.push(0.0, imu.accel[0], imu.gyro[0], 1.0, wheels=None) is None
 
 
-#: The speed-aided EKF on a fresh 50 mm trial (seed 41300, fixed run-up, 12 s).  Held-out
-#: (docs/detector.md, 200 trials at 40-60 mm): the correlation of m beta v with the true
-#: resisting force has median 0.15 (0.29 at 50 mm) and is > 0 in 95 % of the 50 mm trials,
-#: and it beats the gyro-aided filter without the speed row on 96 % of the trials; measured
-#: here: 0.26 against 0.18.  The bound is 0 (no better than chance would fail).
+#: The speed-aided EKF on fresh 50 mm trials (seeds 41300-41304, fixed run-up, 12 s).
+#: Held-out (experiments/results/speed_ekf, 200 trials at 40-60 mm, the physics round's
+#: physics): the correlation of m beta v with the true resisting force has median 0.31 and
+#: is > 0 in 98 % of the trials; it beats the gyro-aided filter without the speed row on
+#: 92.5 % (95 % at 50 mm).  Measured here: 0.14, 0.34, 0.27, 0.24, 0.23 against 0.39,
+#: -0.36, -0.26, 0.30, -0.76 (medians 0.24 and -0.26): a single trial may go the other way,
+#: so the comparison is of medians.  The bound is 0 (no better than chance would fail).
+SPEED_AID_SEEDS = tuple(range(41300, 41305))
 MIN_FORCE_CORR = 0.0
 #: Mean speed over flat driving against the true body speed: within 15 % (measured -6.7 %;
 #: the lobe gait makes the instantaneous body speed swing by +-0.05 m/s around 0.10 m/s,
@@ -222,41 +225,44 @@ MAX_MEAN_SPEED_ERROR = 0.15
 
 
 @pytest.mark.sim
-def test_speed_aided_ekf_on_a_fresh_50_mm_trial() -> None:
+def test_speed_aided_ekf_on_fresh_50_mm_trials() -> None:
     from paddysim.evaluation.force_quality import force_quality
     from paddysim.physics.trial_config import TrialConfig
     from paddysim.trial.run import run_trial
 
-    r = run_trial(TrialConfig(height_m=0.05, duration_s=12.0, motor_off_s=12.0), FRESH_SEEDS[0])
-    imu, gt = r.imu, r.ground_truth
     aid = PROFILE.speed_aid
     assert aid is not None
-    est = estimate_speed_aided(imu, PROFILE.model, aid, use_gyro=PROFILE.use_gyro)
-    v_true = np.interp(imu.t, gt.t, np.gradient(np.asarray(gt.pos)[:, 0], gt.t))
-    on = np.flatnonzero(imu.motor > 0.5)
-    flat = (imu.t > imu.t[on[0]] + 1.0) & (imu.t < r.summary.t_contact_s - 0.5)
-    err = float(est.x[flat, IV].mean() / v_true[flat].mean() - 1.0)
-    assert abs(err) <= MAX_MEAN_SPEED_ERROR, err
-    g = {
-        "t": np.asarray(gt.t),
-        "quat": np.asarray(gt.quat),
-        "ridge_force": np.asarray(gt.ridge_force),
-        "ridge_force_t": np.asarray(gt.t),
-    }
-    y = measurements_from_arrays(imu.accel, imu.gyro, use_gyro=PROFILE.use_gyro)
-    ref = estimate(y, imu.motor, imu.dt, PROFILE.model, use_gyro=PROFILE.use_gyro)
-    corr = {}
-    for name, e in (("aided", est), ("plain", ref)):
-        q = force_quality(
-            trial="f", height_mm=50.0, t=imu.t, states=e.x, mass_kg=3.45, gt=g, had_contact=True
-        )
-        corr[name] = q.corr
-    assert corr["aided"] is not None and corr["aided"] > MIN_FORCE_CORR, corr
-    assert corr["aided"] > corr["plain"], corr
-    # without wheel channels the option is the gyro-aided filter, bit for bit
-    bare = replace(imu, wheels=None)
-    plain = estimate_speed_aided(bare, PROFILE.model, aid, use_gyro=PROFILE.use_gyro)
-    np.testing.assert_allclose(plain.x, ref.x, rtol=1e-9, atol=1e-12)
+    corr: dict[str, list[float]] = {"aided": [], "plain": []}
+    for seed in SPEED_AID_SEEDS:
+        r = run_trial(TrialConfig(height_m=0.05, duration_s=12.0, motor_off_s=12.0), seed)
+        imu, gt = r.imu, r.ground_truth
+        est = estimate_speed_aided(imu, PROFILE.model, aid, use_gyro=PROFILE.use_gyro)
+        v_true = np.interp(imu.t, gt.t, np.gradient(np.asarray(gt.pos)[:, 0], gt.t))
+        on = np.flatnonzero(imu.motor > 0.5)
+        flat = (imu.t > imu.t[on[0]] + 1.0) & (imu.t < r.summary.t_contact_s - 0.5)
+        err = float(est.x[flat, IV].mean() / v_true[flat].mean() - 1.0)
+        assert abs(err) <= MAX_MEAN_SPEED_ERROR, (seed, err)
+        g = {
+            "t": np.asarray(gt.t),
+            "quat": np.asarray(gt.quat),
+            "ridge_force": np.asarray(gt.ridge_force),
+            "ridge_force_t": np.asarray(gt.t),
+        }
+        y = measurements_from_arrays(imu.accel, imu.gyro, use_gyro=PROFILE.use_gyro)
+        ref = estimate(y, imu.motor, imu.dt, PROFILE.model, use_gyro=PROFILE.use_gyro)
+        for name, e in (("aided", est), ("plain", ref)):
+            q = force_quality(
+                trial="f", height_mm=50.0, t=imu.t, states=e.x, mass_kg=3.45, gt=g,
+                had_contact=True,
+            )  # fmt: skip
+            assert q.corr is not None, (seed, name)
+            corr[name].append(q.corr)
+        # without wheel channels the option is the gyro-aided filter, bit for bit
+        bare = replace(imu, wheels=None)
+        plain = estimate_speed_aided(bare, PROFILE.model, aid, use_gyro=PROFILE.use_gyro)
+        np.testing.assert_allclose(plain.x, ref.x, rtol=1e-9, atol=1e-12)
+    assert min(corr["aided"]) > MIN_FORCE_CORR, corr
+    assert np.median(corr["aided"]) > np.median(corr["plain"]), corr
 
 
 def test_profile_accepts_and_refuses_the_new_sections() -> None:
