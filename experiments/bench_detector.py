@@ -16,11 +16,11 @@ import time
 import numpy as np
 import pywt
 
-from detector.ekf import EkfConfig, estimate, initial_state, step
-from detector.model import ModelParams, measurements_from_arrays
+from detector.estimation.ekf import EkfConfig, estimate, initial_state, step
+from detector.estimation.model import ModelParams, measurements_from_arrays
+from detector.estimation.synthetic import collision_trace
 from detector.pipeline import detect
-from detector.synthetic import collision_trace
-from detector.wavelets import WAVELET_NAMES, cwt, get_wavelet, scale_grid
+from detector.spectral.wavelets import WAVELET_NAMES, cwt, get_wavelet, scale_grid
 
 DT = 0.05  # s
 J = 168  # 169 scales (paper 4.1)
@@ -90,7 +90,7 @@ def bench_pipeline(rng: np.random.Generator) -> None:
                 f"pipeline offline, paper, {wavelet:6s}, gyro={use_gyro!s:5s}, "
                 f"18 s trace ({trace.n} samples): {t * 1e3:6.1f} ms"
             )
-    from detector.paper_rule import PaperDetector
+    from detector.decision.paper_rule import PaperDetector
 
     det = PaperDetector(use_gyro=True).online(trace.dt)
     per = np.empty(trace.n)

@@ -15,7 +15,7 @@ range), nominal and perturbed, every score cross-validated where anything is fit
     offset, heading, wheel phase, bed, water, motor speed, ...), linear and quadratic;
 (c) ground-truth kinematics in [t_contact, t_contact + h] (base pitch, forward progress
     and velocity, heave, ridge normal and net force, wheel loads) for h = 0.5 ... 2.0 s;
-(d) the IMU features of ``detector.risk`` anchored on the true contact time, same h
+(d) the IMU features of ``detector.assessment.risk`` anchored on the true contact time, same h
     (linear and quadratic);
 (e) a flexible classifier on the raw IMU window: L2 logistic regression on the
     standardised, 10 Hz-averaged window [t_c - 1 s, t_c + h] of all six IMU channels (and

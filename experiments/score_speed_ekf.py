@@ -1,4 +1,4 @@
-"""Calibrate and score the speed-aided EKF (``detector.speed_ekf``, issue 18 item 2).
+"""Calibrate and score the speed-aided EKF (``detector.estimation.speed_ekf``, issue 18 item 2).
 
 1. Calibrate on the training trials of experiments/train_risk.py (14000-14129 /
    19000-19129): the effective rolling radius = median ground-truth body speed / median
@@ -29,11 +29,11 @@ from typing import Any
 
 import numpy as np
 
-from detector.ekf import estimate
+from detector.estimation.ekf import estimate
+from detector.estimation.model import measurements_from_arrays
+from detector.estimation.speed_ekf import SpeedAidParams, estimate_speed_aided
 from detector.fileio import atomic_path
-from detector.model import measurements_from_arrays
 from detector.profiles import PROFILE_DIR, load_profile
-from detector.speed_ekf import SpeedAidParams, estimate_speed_aided
 from detector.trace import MOTOR_ON_LEVEL
 from paddysim.evaluation.force_quality import force_quality
 from paddysim.studies import risk_trials as tr

@@ -36,9 +36,9 @@ from typing import Any
 
 import numpy as np
 
+from detector.assessment.risk import FEATURE_NAMES
 from detector.pipeline import DEFAULT_ONLINE_METHOD
 from detector.profiles import load_profile
-from detector.risk import FEATURE_NAMES
 from paddysim.studies.risk import (
     calibrate,
     choose_model,

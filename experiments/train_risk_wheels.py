@@ -13,7 +13,7 @@ channels), and its fresh test block 34500-34599 / 39500-39599 (seed registry
 2. Risk: for each feature set (wheels only; IMU + wheels), horizon and L2 penalty, fit on
    the training trials, score on validation (AUC - Brier among the horizons known by
    contact + 1 s in >= 90 % of the validation trials); Platt on validation.
-3. Stranded now: a grid of the rule's thresholds (detector.stranded) on the training
+3. Stranded now: a grid of the rule's thresholds (detector.assessment.stranded) on the training
    trials, objective = detected within 4 s of the ground-truth stranding time minus 3 x
    false alarms per crossing trial; the best 40 are compared on validation by the same
    objective.  The clock null: "stranded" at a fixed

@@ -8,7 +8,7 @@ looked at once).  Half of the training, validation and test trials use perturbed
 (``Randomization(perturb=True)``) when the simulator offers it.
 
 1. Identify the drive and pitch model by maximum likelihood of the EKF innovations on
-   no-obstacle training trials (``detector.identify``), with the gyro's pitch rate.
+   no-obstacle training trials (``detector.estimation.identify``), with the gyro's pitch rate.
 2. Tune that gyro-aided filter's process noise for the paper's rule, then per mother wavelet
    the rule's peak and drop thresholds and its timing refinement (training trials): method
    ``paper-gyro`` (``tune_filter``, ``tune_rule``).
@@ -18,7 +18,7 @@ looked at once).  Half of the training, validation and test trials use perturbed
    q_beta chosen on validation trials (``tune_paper_rule``).
 3. One threshold per baseline; the clock's delay: the median contact delay after motor
    start (training trials).
-4. Fit the logistic classifier (``detector.logistic``) on training trials; choose its L2
+4. Fit the logistic classifier (``detector.decision.logistic``) on training trials; choose its L2
    weight, alarm threshold, confirmation count and re-arm time on validation trials.
 5. Score every method on the test trials, nominal and perturbed, per height; write the
    profile (with the physics fingerprint) and the tables into docs/detector.md.

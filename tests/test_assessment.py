@@ -1,4 +1,4 @@
-"""``detector.assessment``: the risk and stranded-now step after a detection, offline and
+"""``detector.assessment.step``: the risk and stranded-now step after a detection, offline and
 online; the method registry and the EKF's measurement model it stands beside."""
 
 from __future__ import annotations
@@ -8,7 +8,7 @@ from dataclasses import replace
 import numpy as np
 import pytest
 
-from detector.assessment import (
+from detector.assessment.step import (
     NO_STRANDED_RULE,
     NO_WHEEL_CHANNELS,
     OnlineAssessment,
@@ -17,9 +17,10 @@ from detector.assessment import (
     assess,
 )
 from detector.decision import Detection, accepts_wheels, run_online
-from detector.ekf import EkfConfig, MeasurementModel, _update, initial_state
+from detector.estimation.ekf import EkfConfig, MeasurementModel, _update, initial_state
+from detector.estimation.model import IOMEGA, IV
+from detector.estimation.synthetic import collision_trace
 from detector.io.streaming import run_stream
-from detector.model import IOMEGA, IV
 from detector.pipeline import (
     DEFAULT_ONLINE_METHOD,
     METHOD_REGISTRY,
@@ -28,7 +29,6 @@ from detector.pipeline import (
     make_detector,
 )
 from detector.profiles import load_profile
-from detector.synthetic import collision_trace
 from detector.wheels import WheelChannels
 
 PROFILE = load_profile("paddysim")

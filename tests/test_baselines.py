@@ -1,4 +1,4 @@
-"""Tests of the baseline detectors (detector.baselines).
+"""Tests of the baseline detectors (detector.decision.baselines).
 
 "Clear" collision: the true beta steps to 10 1/s (the robot nearly stops, as when
 stranding) at t_c; thresholds were tuned on seeds 100-109, these are held-out seeds.
@@ -12,7 +12,8 @@ from dataclasses import replace
 import numpy as np
 import pytest
 
-from detector.baselines import (
+from detector.decision import Detector, OnlineDetecting, run_online
+from detector.decision.baselines import (
     CLOCK_DELAY_S,
     AccelThresholdDetector,
     AccelThresholdParams,
@@ -22,10 +23,9 @@ from detector.baselines import (
     CusumDetector,
     motor_start_s,
 )
-from detector.decision import Detector, OnlineDetecting, run_online
+from detector.estimation.synthetic import collision_trace
 from detector.pipeline import detect
 from detector.profiles import load_profile
-from detector.synthetic import collision_trace
 
 T_C = 8.0  # s
 CLEAR_BETA = 10.0  # 1/s
@@ -92,7 +92,7 @@ def test_the_clock_alarms_once_at_motor_start_plus_its_delay() -> None:
     for t_c in (T_C, None):
         trace = _trace(4, t_c)
         t_on = motor_start_s(trace.t, trace.motor)
-        assert t_on == pytest.approx(2.0)  # detector.synthetic.MOTOR_ON
+        assert t_on == pytest.approx(2.0)  # detector.estimation.synthetic.MOTOR_ON
         det = ClockDetector(params=params)
         (online,) = run_online(det.online(trace.dt), trace)
         assert online.t_collision_s == online.t_decision_s

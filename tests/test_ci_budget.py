@@ -17,7 +17,7 @@ from pathlib import Path
 import pytest
 
 from detector.pipeline import METHODS, MODES, default_method
-from detector.wavelets import WAVELET_NAMES
+from detector.spectral.wavelets import WAVELET_NAMES
 from paddysim.cli import main
 from paddysim.evaluation.budget import CI_TRIALS_PER_HEIGHT, ci_sweep_spec, load_budget, tomllib
 from paddysim.sweep.run import run_sweep

@@ -53,8 +53,8 @@ def test_slug_follows_github() -> None:
     assert slug("## 5. `paddysim replicate --out DIR [--trials N]`"[3:]) == (
         "5-paddysim-replicate---out-dir---trials-n"
     )
-    assert slug("Speed-aided EKF (`detector.speed_ekf`, issue 18)") == (
-        "speed-aided-ekf-detectorspeed_ekf-issue-18"
+    assert slug("Speed-aided EKF (`detector.estimation.speed_ekf`, issue 18)") == (
+        "speed-aided-ekf-detectorestimationspeed_ekf-issue-18"
     )
 
 

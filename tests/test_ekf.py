@@ -1,4 +1,4 @@
-"""Tests of the continuous-discrete EKF (detector.ekf)."""
+"""Tests of the continuous-discrete EKF (detector.estimation.ekf)."""
 
 from __future__ import annotations
 
@@ -8,9 +8,9 @@ import numpy as np
 import pytest
 from scipy.stats import chi2
 
-from detector.ekf import EkfConfig, estimate, initial_state, predict, step, update
-from detector.model import IBETA, ModelParams, measurements_from_arrays
-from detector.synthetic import collision_trace, motor_profile, simulate_model
+from detector.estimation.ekf import EkfConfig, estimate, initial_state, predict, step, update
+from detector.estimation.model import IBETA, ModelParams, measurements_from_arrays
+from detector.estimation.synthetic import collision_trace, motor_profile, simulate_model
 
 DT = 0.05
 
@@ -181,7 +181,7 @@ def test_inlined_equations_match_the_model(use_gyro: bool) -> None:
     """ekf.py inlines f, F, h and H for speed: one predict and one update must equal a
     textbook RK4 of model.dynamics / dynamics_jacobian and the update built from
     model.observe / observe_jacobian / measurement_noise."""
-    from detector.model import (
+    from detector.estimation.model import (
         dynamics,
         dynamics_jacobian,
         measurement_noise,

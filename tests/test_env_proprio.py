@@ -162,7 +162,7 @@ def test_risk_row_gets_the_wheel_channels(monkeypatch: pytest.MonkeyPatch) -> No
     """An estimator whose ``push`` declares ``wheels`` receives ``(speed_l, speed_r,
     effort_l, effort_r)`` (rad/s, N m) of every sample with proprioception on, and None
     without it (the plug-in convention)."""
-    import detector.risk as risk_mod
+    import detector.assessment.risk as risk_mod
 
     seen: list[Any] = []
     base = risk_mod.OnlineRisk

@@ -1,4 +1,4 @@
-"""Tests of detector.figures: the Fig. 6 and Fig. 7 PNGs, written atomically."""
+"""Tests of detector.spectral.figures: the Fig. 6 and Fig. 7 PNGs, written atomically."""
 
 from __future__ import annotations
 
@@ -10,8 +10,8 @@ import pytest
 from matplotlib.figure import Figure
 from matplotlib.image import imread
 
-from detector.figures import plot_collision_analysis, plot_mother_wavelets
-from detector.wavelets import Morlet
+from detector.spectral.figures import plot_collision_analysis, plot_mother_wavelets
+from detector.spectral.wavelets import Morlet
 
 DT = 0.05  # s
 PNG_SIGNATURE = b"\x89PNG\r\n\x1a\n"

@@ -13,11 +13,11 @@ import numpy as np
 import pytest
 from scipy.spatial.transform import Rotation
 
+from detector.estimation.sensor_correction import SensorCorrection, corrected, levelling_rotation
+from detector.estimation.synthetic import collision_trace
 from detector.io import read_trace
-from detector.profile_fit import FitOptions, fit_profile
 from detector.profiles import load_profile
-from detector.sensor_correction import SensorCorrection, corrected, levelling_rotation
-from detector.synthetic import collision_trace
+from detector.profiles.fit import FitOptions, fit_profile
 from paddysim.cli import main
 from paddysim.physics.perturbation import Perturbation, apply_perturbation
 from paddysim.physics.trial_config import TrialConfig

@@ -7,7 +7,7 @@ import math
 import numpy as np
 import pytest
 
-from detector.model import IBETA, IV
+from detector.estimation.model import IBETA, IV
 from paddysim.evaluation.force_quality import (
     force_quality,
     lagged_correlation,

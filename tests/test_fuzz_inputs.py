@@ -24,7 +24,7 @@ from detector.io import ReadError
 from detector.io.mcap_reader import read_mcap
 from detector.pipeline import METHODS, MODES
 from detector.profiles import PROFILE_DIR, Profile, ProfileError, load_profile
-from detector.wavelets import WAVELET_NAMES
+from detector.spectral.wavelets import WAVELET_NAMES
 from paddysim.evaluation.budget import BudgetError, load_budget, parse_budget
 from paddysim.evaluation.limits import Budget
 from paddysim.trial.mcap_file import read_ground_truth, read_trial_metadata

@@ -1,4 +1,4 @@
-"""Tests of the model identification (detector.identify)."""
+"""Tests of the model identification (detector.estimation.identify)."""
 
 from __future__ import annotations
 
@@ -7,9 +7,9 @@ from dataclasses import replace
 import numpy as np
 import pytest
 
-from detector.identify import identify, negative_log_likelihood
-from detector.model import ModelParams
-from detector.synthetic import simulate_model
+from detector.estimation.identify import identify, negative_log_likelihood
+from detector.estimation.model import ModelParams
+from detector.estimation.synthetic import simulate_model
 
 DT = 0.05
 # Truth differs from the defaults (the identification's starting point) in every

@@ -8,8 +8,8 @@ import numpy as np
 import pytest
 
 from detector.decision import run_online
-from detector.features import FeatureParams, WindowFeatures, feature_names, lobe_period
-from detector.logistic import (
+from detector.decision.features import FeatureParams, WindowFeatures, feature_names, lobe_period
+from detector.decision.logistic import (
     AlarmLogic,
     LogisticDetector,
     LogisticParams,
@@ -17,9 +17,9 @@ from detector.logistic import (
     fit_standardised_logistic,
     probability,
 )
+from detector.estimation.synthetic import collision_trace
 from detector.pipeline import DEFAULT_ONLINE_METHOD, METHODS, detect
 from detector.profiles import load_profile
-from detector.synthetic import collision_trace
 
 DT = 0.05  # s
 

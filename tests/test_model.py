@@ -7,7 +7,7 @@ import math
 import numpy as np
 import pytest
 
-from detector.model import (
+from detector.estimation.model import (
     IAX,
     IBETA,
     IOMEGA,
@@ -122,7 +122,7 @@ def test_local_observability_misses_the_speed_beta_direction() -> None:
     # At any state the drive model sees only (c + beta) v: the direction
     # (dv, dbeta) = (v, -(c + beta)) leaves da_x/dt unchanged and stays constant,
     # so the local observability matrix has rank 5 (docs/detector.md).
-    from detector.model import observability
+    from detector.estimation.model import observability
 
     p = ModelParams()
     x = np.zeros((40, 6))
@@ -135,7 +135,7 @@ def test_local_observability_misses_the_speed_beta_direction() -> None:
 
 
 def test_gyro_adds_information_on_the_weakest_direction() -> None:
-    from detector.model import observability
+    from detector.estimation.model import observability
 
     p = ModelParams()
     t = 0.05 * np.arange(80)

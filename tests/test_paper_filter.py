@@ -9,16 +9,16 @@ import numpy as np
 import pytest
 
 from detector.decision import run_online
-from detector.paper_filter import (
+from detector.decision.paper_filter import (
     FOLLOW_CRITERION,
     SIMULATED_PAPER_FILTER_MODEL,
     PaperFilter,
     follow_ratio,
     legacy_paper_filter,
 )
+from detector.estimation.synthetic import collision_trace
 from detector.pipeline import METHODS, RULE_METHODS, detect, make_detector
 from detector.profiles import Profile, load_profile, profile_from_dict, profile_to_dict
-from detector.synthetic import collision_trace
 from paddysim.seeds import seed_range
 
 #: A fresh no-obstacle trial of the default run (fresh range 41000-41999, a seed no other

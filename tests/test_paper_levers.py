@@ -1,5 +1,5 @@
-"""Issue 20's two levers on the paper's rule (detector.paper_rule): the guard that follows the
-cone of influence of the motor edges, and per-event thresholds.
+"""Issue 20's two levers on the paper's rule (detector.decision.paper_rule): the guard that
+follows the cone of influence of the motor edges, and per-event thresholds.
 
 Synthetic series at 20 Hz (the rule's inputs directly, no EKF): motor on 3-20 s of a
 24 s trace; a_x steps by 0.3 m/s^2 at motor start (the resting pitch through gravity) and
@@ -14,11 +14,11 @@ from dataclasses import replace
 import numpy as np
 import pytest
 
-from detector.band_power import band_powers
 from detector.decision import DecisionParams, edge_distance
-from detector.paper_rule import OnlineDetector, apply_rule, detect_offline
+from detector.decision.band_power import band_powers
+from detector.decision.paper_rule import OnlineDetector, apply_rule, detect_offline
 from detector.profiles import ProfileError, profile_from_dict
-from detector.wavelets import get_wavelet
+from detector.spectral.wavelets import get_wavelet
 
 DT = 0.05  # s
 T = np.arange(0.0, 24.0, DT)  # s

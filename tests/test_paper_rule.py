@@ -1,6 +1,6 @@
-"""Tests of the paper's decision rule (detector.paper_rule), offline and online.
+"""Tests of the paper's decision rule (detector.decision.paper_rule), offline and online.
 
-Scenario (src/detector/synthetic.py): motor on 2-14 s of an 18 s trace at 20 Hz, lobe
+Scenario (src/detector/estimation/synthetic.py): motor on 2-14 s of an 18 s trace at 20 Hz, lobe
 pitching at 1.33 Hz, a soft collision (true beta steps to 5 1/s) at t_c. The
 thresholds were tuned on seeds 100-109; these tests use held-out seeds 0-9.
 """
@@ -13,8 +13,8 @@ import numpy as np
 import pytest
 
 from detector.decision import DecisionParams, Detector, OnlineDetecting, motor_edges, run_online
-from detector.paper_rule import PaperDetector
-from detector.synthetic import collision_trace
+from detector.decision.paper_rule import PaperDetector
+from detector.estimation.synthetic import collision_trace
 from detector.trace import ImuTrace
 
 SEEDS = range(10)
@@ -200,7 +200,7 @@ def test_pipeline_plot_writes_png(tmp_path) -> None:
 def test_steepest_rise_timing_finds_a_step() -> None:
     """timing="steepest_rise" puts the collision at a nose-up step of a_x (the ride-up),
     where the default (deepest deceleration) would pick the trough before it."""
-    from detector.paper_rule import collision_time
+    from detector.decision.paper_rule import collision_time
 
     t = 0.05 * np.arange(400)
     a_x = np.where(t >= 10.0, 1.5, 0.0) - 0.3 * ((t > 8.5) & (t < 9.1))

@@ -11,6 +11,7 @@ import pytest
 from scipy.stats import binom, poisson
 
 from detector.decision import run_online
+from detector.estimation.synthetic import collision_trace
 from detector.pipeline import detect, make_detector
 from detector.profiles import (
     Profile,
@@ -19,7 +20,6 @@ from detector.profiles import (
     profile_to_dict,
     save_profile,
 )
-from detector.synthetic import collision_trace
 from paddysim.cli import main
 from paddysim.evaluation.metrics import ScoringParams, match_detections
 from paddysim.studies.tuning.trials import TrialSpec, trial_config

@@ -12,9 +12,9 @@ import pytest
 from scipy.signal import resample_poly
 
 from detector import pipeline
+from detector.estimation.synthetic import collision_trace
 from detector.io.rate import match_rate
 from detector.profiles import load_profile
-from detector.synthetic import collision_trace
 from paddysim.cli import main
 from test_readers import write_csv
 

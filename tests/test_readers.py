@@ -171,8 +171,9 @@ def test_formats_are_detected_from_content(tmp_path, trace):
 
 
 def quantised_collision_trace(seed: int = 1) -> ImuTrace:
-    """The detector tests' collision scenario (src/detector/synthetic.py), on register counts."""
-    from detector.synthetic import collision_trace
+    """The detector tests' collision scenario (src/detector/estimation/synthetic.py), on
+    register counts."""
+    from detector.estimation.synthetic import collision_trace
 
     tr = collision_trace(np.random.default_rng(seed), t_c=8.0).trace
     s = DEFAULT_SCALES
@@ -233,7 +234,7 @@ def test_every_format_gives_the_same_detector_result(tmp_path, method):
 
 
 def test_every_format_gives_the_same_paper_detector_result(tmp_path):
-    from detector.paper_rule import PaperDetector
+    from detector.decision.paper_rule import PaperDetector
 
     traces = read_all_formats(tmp_path, quantised_collision_trace())
     results = {name: PaperDetector().detect(tr) for name, tr in traces.items()}

@@ -1,4 +1,4 @@
-"""Tests of the stranding-risk estimator (detector.risk, detector.stats)."""
+"""Tests of the stranding-risk estimator (detector.assessment.risk, detector.stats)."""
 
 from __future__ import annotations
 
@@ -8,9 +8,7 @@ from dataclasses import replace
 import numpy as np
 import pytest
 
-from detector.decision import Detection
-from detector.profiles import Profile, load_profile, profile_from_dict, profile_to_dict
-from detector.risk import (
+from detector.assessment.risk import (
     FEATURE_NAMES,
     OnlineRisk,
     RiskFeatureParams,
@@ -18,6 +16,8 @@ from detector.risk import (
     risk_features,
     risk_for_trace,
 )
+from detector.decision import Detection
+from detector.profiles import Profile, load_profile, profile_from_dict, profile_to_dict
 from detector.stats import brier, fit_logistic, fit_platt, reliability, roc_auc
 from detector.trace import ImuTrace
 from paddysim.studies.risk_trials import detector_signature

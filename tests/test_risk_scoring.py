@@ -80,7 +80,7 @@ def test_aggregate_risk_metrics() -> None:
 @pytest.fixture
 def risk_profile(tmp_path):
     """The synthetic profile with a constant risk model (p = sigmoid(0.4) everywhere)."""
-    risk = pytest.importorskip("detector.risk")
+    risk = pytest.importorskip("detector.assessment.risk")
     from detector.profiles import Profile, load_profile, save_profile
 
     if "risk" not in {f.name for f in dataclasses.fields(Profile)}:

@@ -10,25 +10,25 @@ from dataclasses import replace
 import numpy as np
 import pytest
 
-from detector.decision import Detection
-from detector.ekf import estimate
-from detector.model import IV, measurements_from_arrays
-from detector.profiles import ProfileError, load_profile, profile_from_dict, profile_to_dict
-from detector.risk import (
+from detector.assessment.risk import (
     FEATURE_NAMES,
     WHEEL_FEATURE_NAMES,
     OnlineRisk,
     risk_features,
     risk_for_trace,
 )
-from detector.speed_ekf import estimate_speed_aided
-from detector.stranded import (
+from detector.assessment.stranded import (
     OnlineStranded,
     StrandedParams,
     first_fire,
     stranded_for_trace,
     stranded_statistics,
 )
+from detector.decision import Detection
+from detector.estimation.ekf import estimate
+from detector.estimation.model import IV, measurements_from_arrays
+from detector.estimation.speed_ekf import estimate_speed_aided
+from detector.profiles import ProfileError, load_profile, profile_from_dict, profile_to_dict
 from paddysim.seeds import seed_range
 
 #: Fresh default-run trial seeds (range default_run, 41000-41999; no other test uses them).

@@ -14,10 +14,10 @@ import tty
 import numpy as np
 import pytest
 
+from detector.estimation.synthetic import collision_trace
 from detector.io.checks import parse_mount
 from detector.io.serial_stream import SampleStream
 from detector.io.witmotion.protocol import encode_sample
-from detector.synthetic import collision_trace
 
 RATE_HZ = 20.0  # the paper's IMU rate
 REPLAY_S = 13.0  # s of capture replayed: the seed-1 collision is decided at ~8 s and ~12 s
@@ -71,7 +71,8 @@ def test_stream_arrival_stamps_and_end_on_oserror():
 
 
 def _start(slave_name: str, *extra: str) -> subprocess.Popen:
-    # The capture comes from the filter's own model (src/detector/synthetic.py): its profile.
+    # The capture comes from the filter's own model (src/detector/estimation/synthetic.py):
+    # its profile.
     argv = [
         sys.executable,
         "-m",

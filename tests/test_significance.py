@@ -1,4 +1,4 @@
-"""Tests of detector.significance: AR(1) red-noise significance (T&C sec. 4-5)."""
+"""Tests of detector.spectral.significance: AR(1) red-noise significance (T&C sec. 4-5)."""
 
 from __future__ import annotations
 
@@ -9,14 +9,14 @@ import pytest
 from scipy.signal import lfilter
 from scipy.stats import chi2
 
-from detector.significance import (
+from detector.spectral.significance import (
     ar1_coefficient,
     power_significance,
     red_noise_spectrum,
     scale_average_significance,
     time_average_significance,
 )
-from detector.wavelets import (
+from detector.spectral.wavelets import (
     MexicanHat,
     Morlet,
     MotherWavelet,

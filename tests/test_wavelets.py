@@ -1,4 +1,4 @@
-"""Tests of detector.wavelets: the Torrence & Compo (1998) CWT."""
+"""Tests of detector.spectral.wavelets: the Torrence & Compo (1998) CWT."""
 
 from __future__ import annotations
 
@@ -9,7 +9,7 @@ import pytest
 import pywt
 from scipy.integrate import quad
 
-from detector.wavelets import (
+from detector.spectral.wavelets import (
     WAVELET_NAMES,
     MexicanHat,
     Morlet,

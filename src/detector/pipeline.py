@@ -4,10 +4,10 @@
     plot(result, trace, "fig7.png", t_contact_s=5.2)
 
 Methods: "paper" (the paper's two-accelerometer EKF + wavelet band powers + its Table 3
-rule, :mod:`detector.paper_filter`), "paper-gyro" (the same rule on the gyro-aided,
+rule, :mod:`detector.decision.paper_filter`), "paper-gyro" (the same rule on the gyro-aided,
 likelihood-identified filter), "beta-threshold", "accel-threshold" and "cusum" (see
-:mod:`detector.baselines`), the fast online classifier "logistic"
-(:mod:`detector.logistic`) and "clock", the negative control that senses nothing (one
+:mod:`detector.decision.baselines`), the fast online classifier "logistic"
+(:mod:`detector.decision.logistic`) and "clock", the negative control that senses nothing (one
 alarm a fixed delay after motor start), each registered in :data:`METHOD_REGISTRY`
 (name -> constructor; :func:`make_detector` builds from it).
 Modes: "offline" (whole trace) and "online" (the causal detector fed sample by
@@ -25,28 +25,28 @@ from typing import Any
 
 import numpy as np
 
-from detector.baselines import (
+from detector.decision import DecisionParams, DetectionResult, Detector, motor_edges, run_online
+from detector.decision.baselines import (
     AccelThresholdDetector,
     BetaThresholdDetector,
     ClockDetector,
     CusumDetector,
 )
-from detector.decision import DecisionParams, DetectionResult, Detector, motor_edges, run_online
-from detector.logistic import LogisticDetector
-from detector.model import ModelParams
-from detector.paper_filter import PaperFilter
-from detector.paper_rule import PaperDetector
+from detector.decision.logistic import LogisticDetector
+from detector.decision.paper_filter import PaperFilter
+from detector.decision.paper_rule import PaperDetector
+from detector.estimation.model import ModelParams
 from detector.profiles import Profile
 from detector.sensor import IMU_RATE_HZ
+from detector.spectral.wavelets import DEFAULT_WAVELET, WAVELET_NAMES, get_wavelet
 from detector.trace import MOTOR_ON_LEVEL, ImuTrace
-from detector.wavelets import DEFAULT_WAVELET, WAVELET_NAMES, get_wavelet
 
 #: The best online method (held-out scores in docs/detector.md): ``paddysim detect
 #: --mode online`` and ``paddysim score --mode online`` without ``--method``.  The
 #: offline default stays the paper's rule.
 DEFAULT_ONLINE_METHOD = "logistic"
 DEFAULT_OFFLINE_METHOD = "paper"
-#: The negative control every method's score is compared with (``detector.baselines``).
+#: The negative control every method's score is compared with (``detector.decision.baselines``).
 CLOCK_METHOD = "clock"
 MODES = ("offline", "online")
 PAPER_DT_S = 1.0 / IMU_RATE_HZ  # s, the paper's sample interval (the thresholds' rate)
@@ -269,7 +269,7 @@ def detect(
         wavelet: "paul", "morlet" or "mexhat" (the paper's rule and the band powers).
         mode: "offline" or "online".
         model: robot model (default ``ModelParams()``: placeholders, re-identify them
-            with :func:`detector.identify.identify`).
+            with :func:`detector.estimation.identify.identify`).
         decision: thresholds of the paper's rule (default: tuned per mother wavelet).
         use_gyro: add the gyro's pitch rate to the EKF's measurements (None: the
             method's choice: never for "paper", always for "paper-gyro", the profile's for
@@ -314,7 +314,7 @@ def plot(
     t_contact_s: float | None = None,
 ) -> Path:
     """Draw the paper's Fig. 7 layout for ``result`` (PNG, written atomically)."""
-    from detector.figures import plot_collision_analysis  # matplotlib only when plotting
+    from detector.spectral.figures import plot_collision_analysis  # matplotlib only when plotting
 
     s = result.series
     edges = motor_edges(s["t"], s["motor"]) if "motor" in s else np.array([])

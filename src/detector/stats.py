@@ -6,7 +6,7 @@ and the nested cross-validation and bootstrap of the risk model's information bo
 L2 convention of :func:`fit_logistic`: it minimises the *summed* log-loss plus
 ``l2 / 2 |w|^2`` (the intercept is not penalised); the risk model's ``l2`` in the profile
 is in this convention.  The logistic *collision* detector's own trainer,
-:func:`detector.logistic.fit_logistic`, keeps its per-sample convention (the *mean*
+:func:`detector.decision.logistic.fit_logistic`, keeps its per-sample convention (the *mean*
 log-loss plus ``l2 |w|^2``, on features it standardises itself), in which the profile's
 logistic ``l2`` was chosen: the two conventions are the same objective up to the factor
 n (``l2_sum = 2 n l2_mean``), but L-BFGS-B's stopping rule is not scale-invariant, and the
@@ -24,7 +24,7 @@ from scipy.optimize import minimize
 from scipy.special import expit, log_expit
 from scipy.stats import binomtest, rankdata
 
-from detector.model import FloatArray
+from detector.trace import FloatArray
 
 
 def fit_logistic(X: FloatArray, y: FloatArray, *, l2: float = 1.0) -> tuple[FloatArray, float]:

@@ -3,7 +3,7 @@
 :func:`run_stream` is the loop of ``paddysim detect --serial``: each
 :class:`detector.io.serial_stream.StreamSample` gets its motor command from the given
 start/stop times (:func:`detector.io.checks.motor_from_times`, the readers' rule) and goes
-to an :class:`detector.assessment.OnlineAssessment` (the detector and, optionally, a
+to an :class:`detector.assessment.step.OnlineAssessment` (the detector and, optionally, a
 stranding-risk estimator); every decision is handed to a callback as it is made.  The
 samples are kept so that the session can be written out afterwards
 (:meth:`LiveRecord.trace`).  Ctrl-C (KeyboardInterrupt) ends a
@@ -18,10 +18,10 @@ from typing import Any
 
 import numpy as np
 
-from detector.assessment import OnlineAssessment, OnlineRiskEstimating, Sample
+from detector.assessment.risk import RiskEstimate
+from detector.assessment.step import OnlineAssessment, OnlineRiskEstimating, Sample
 from detector.decision import Detection, OnlineDetecting
 from detector.io.checks import motor_from_times
-from detector.risk import RiskEstimate
 from detector.trace import FloatArray, ImuTrace
 
 
@@ -76,12 +76,13 @@ def run_stream(
     Args:
         samples: the stream, in time order.
         detector: a causal detector (``push(t, accel, gyro, u_m) -> list[Detection]``),
-            or a whole :class:`detector.assessment.OnlineAssessment` (then ``risk`` must
+            or a whole :class:`detector.assessment.step.OnlineAssessment` (then ``risk`` must
             be None).
         motor_on_s, motor_off_s: motor start and stop, s (None: on from the start / to
             the end).
         risk: an online stranding-risk estimator (``push(t, accel, gyro, u_m,
-            detections) -> list of estimates``, :class:`detector.risk.OnlineRisk`), or None.
+            detections) -> list of estimates``,
+            :class:`detector.assessment.risk.OnlineRisk`), or None.
         on_detection, on_risk: called with each detection / estimate as it is made.
 
     Returns the :class:`LiveRecord`; a KeyboardInterrupt ends the loop (``interrupted``).

@@ -3,7 +3,7 @@
 The paper's Table 2 (the estimator's parameters) was lost, so every parameter set is
 identified or tuned on data and carries a record of how:
 
-* ``"synthetic"``: the code defaults, tuned on ``src/detector/synthetic.py`` traces (the
+* ``"synthetic"``: the code defaults, tuned on ``src/detector/estimation/synthetic.py`` traces (the
   filter's own model): docs/detector.md.
 * ``"paddysim"``: identified and tuned on simulated trials (``experiments/tune_detector.py``:
   the drive and pitch model identified on no-obstacle trials, the rule's thresholds tuned on
@@ -12,13 +12,13 @@ identified or tuned on data and carries a record of how:
 
 Two filter configurations of the paper's rule live in a profile: the section
 ``paper_filter`` (method ``paper``: the paper's two-accelerometer filter, its model, its
-rule per wavelet and how they were chosen, :mod:`detector.paper_filter`) and the top-level
+rule per wavelet and how they were chosen, :mod:`detector.decision.paper_filter`) and the top-level
 ``model`` / ``use_gyro`` / ``decision`` (method ``paper-gyro``: the gyro-aided,
 likelihood-identified filter, whose model the EKF baselines share).
 
 A profile is a JSON file (``profiles/<name>.json`` in this package, or any path); the
 fields not in the file keep their code defaults (a file without ``paper_filter``, written
-before it existed, gets :func:`detector.paper_filter.legacy_paper_filter`: the simulator's
+before it existed, gets :func:`detector.decision.paper_filter.legacy_paper_filter`: the simulator's
 two-accelerometer model with the rule's wavelet defaults).
 """
 
@@ -30,24 +30,24 @@ from dataclasses import asdict, dataclass, field, replace
 from pathlib import Path
 from typing import Any
 
-from detector.baselines import (
+from detector.assessment.risk import RiskModel
+from detector.assessment.stranded import StrandedParams
+from detector.decision import DecisionParams
+from detector.decision.baselines import (
     AccelThresholdParams,
     BetaThresholdParams,
     ClockParams,
     CusumParams,
 )
-from detector.decision import DecisionParams
-from detector.features import FeatureParams
+from detector.decision.features import FeatureParams
+from detector.decision.logistic import LogisticParams
+from detector.decision.paper_filter import PaperFilter, legacy_paper_filter
+from detector.estimation.model import ModelParams
+from detector.estimation.sensor_correction import SensorCorrection
+from detector.estimation.speed_ekf import SpeedAidParams
 from detector.fileio import atomic_path
-from detector.logistic import LogisticParams
-from detector.model import ModelParams
-from detector.paper_filter import PaperFilter, legacy_paper_filter
 from detector.profiles.validate import ProfileError, build, check_value
-from detector.risk import RiskModel
-from detector.sensor_correction import SensorCorrection
-from detector.speed_ekf import SpeedAidParams
-from detector.stranded import StrandedParams
-from detector.wavelets import WAVELET_NAMES
+from detector.spectral.wavelets import WAVELET_NAMES
 
 PROFILE_DIR = Path(__file__).resolve().parent
 BUILTIN = ("synthetic", "paddysim")
@@ -68,16 +68,17 @@ class Profile:
         accel_threshold, beta_threshold, cusum: the baselines' parameters.
         clock: the clock baseline's delay after motor start and its provenance (a profile
             without a ``clock`` section has the code default).
-        features: windows of the causal features (:mod:`detector.features`).
-        logistic: the fast online classifier (:mod:`detector.logistic`).
-        risk: the stranding-risk model (:mod:`detector.risk`, docs/risk.md), or None: the
+        features: windows of the causal features (:mod:`detector.decision.features`).
+        logistic: the fast online classifier (:mod:`detector.decision.logistic`).
+        risk: the stranding-risk model (:mod:`detector.assessment.risk`, docs/risk.md), or None: the
             IMU-only model (and the fallback for recordings without wheel channels).
         risk_wheels: the risk model with wheel-channel features, or None (docs/risk.md).
-        stranded: the stranded-now rule (:mod:`detector.stranded`), or None.
-        speed_aid: the speed-aided EKF's wheel-speed row (:mod:`detector.speed_ekf`), or
+        stranded: the stranded-now rule (:mod:`detector.assessment.stranded`), or None.
+        speed_aid: the speed-aided EKF's wheel-speed row (:mod:`detector.estimation.speed_ekf`), or
             None (docs/detector.md).
         sensor: a fitted levelling rotation and gyro bias applied to every trace before
-            detection (:mod:`detector.sensor_correction`, ``paddysim fit-profile``), or None.
+            detection (:mod:`detector.estimation.sensor_correction`, ``paddysim
+            fit-profile``), or None.
         provenance: how the values were obtained (free-form, JSON).
     """
 
@@ -205,7 +206,7 @@ def _decisions(data: Any, where: str, base: dict[str, DecisionParams]) -> dict[s
 
 def paper_filter_from_dict(data: Any) -> PaperFilter:
     """The ``paper_filter`` section; fields not given keep the values of
-    :func:`detector.paper_filter.legacy_paper_filter` (the simulator's model).  Raises
+    :func:`detector.decision.paper_filter.legacy_paper_filter` (the simulator's model).  Raises
     :class:`ProfileError` naming the key, like the other sections."""
     if not isinstance(data, dict):
         raise ProfileError(f"profile paper_filter: expected an object, got {data!r}")

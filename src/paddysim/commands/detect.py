@@ -16,7 +16,7 @@ carry ``p_stranded`` (probability that the collision strands the robot, from the
 profile's risk model; null without one), ``t_risk_s`` (when that estimate was made) and
 ``risk_uses_wheels`` (the estimate came from the profile's ``risk_wheels`` model: the
 recording has wheel channels; else the IMU-only ``risk`` model), and the summary carries
-``t_stranded_s`` (the stranded-now output, :mod:`detector.stranded`: the first time the
+``t_stranded_s`` (the stranded-now output, :mod:`detector.assessment.stranded`: the first time the
 robot was judged high-centred or blocked; null when never, or without wheel channels or
 the profile's ``stranded`` rule).
 With ``--serial --json`` the output is JSON Lines: ``{"event": "detection", ...}`` per
@@ -40,18 +40,18 @@ from pathlib import Path
 from typing import Any
 
 from detector import pipeline
-from detector.assessment import Assessment, OnlineAssessment, StrandedNow, assess
+from detector.assessment.risk import RiskEstimate
+from detector.assessment.step import Assessment, OnlineAssessment, StrandedNow, assess
 from detector.decision import STRENGTH_UNITS, Detection, DetectionResult
+from detector.estimation.sensor_correction import corrected
 from detector.fileio import atomic_path
 from detector.io import FORMATS, ReadError, ReadOptions, parse_mount, read_trace
 from detector.io.rate import match_rate
 from detector.io.streaming import LiveRecord
 from detector.profiles import Profile
-from detector.risk import RiskEstimate
 from detector.sensor import IMU_RATE_HZ
-from detector.sensor_correction import corrected
+from detector.spectral.wavelets import DEFAULT_WAVELET, WAVELET_NAMES
 from detector.trace import ImuTrace
-from detector.wavelets import DEFAULT_WAVELET, WAVELET_NAMES
 from paddysim.commands._bounds import MAX_RATE_HZ, MIN_RATE_HZ, bounded_int
 from paddysim.commands._output import check_not_input, check_output
 from paddysim.errors import UsageError
@@ -150,7 +150,7 @@ def detection_dict(
     """The JSON form of a detection (s from the first sample; None when undefined).
 
     Online detections also carry ``p_stranded`` and ``t_risk_s`` from ``risk`` (a
-    :class:`detector.risk.RiskEstimate`, or None without a risk model).
+    :class:`detector.assessment.risk.RiskEstimate`, or None without a risk model).
     """
     out: dict[str, Any] = {
         "t_collision_s": _finite(det.t_collision_s),

@@ -2,7 +2,7 @@
 
 Each recording: the robot at rest (motor off) for a few seconds, then free driving (no
 obstacle) with the motor command recorded (or ``--motor-on/--motor-off``).  Fitted
-(:mod:`detector.profile_fit`): the IMU's mounting tilt, gyro bias and gravity reading
+(:mod:`detector.profiles.fit`): the IMU's mounting tilt, gyro bias and gravity reading
 from the stationary stretch, the drive and pitch response from the driving, and, with
 wheel channels, the wheel radius and the free wheel speed and effort.  What could not
 be fitted is kept from ``--base`` and listed; the profile is validated (written, read
@@ -85,8 +85,8 @@ def _read(args: argparse.Namespace) -> list[Any]:
 
 def run(args: argparse.Namespace) -> int:
     """Fit, write and report; returns the exit code."""
-    from detector.profile_fit import FitOptions, fit_profile
     from detector.profiles import load_profile, save_profile
+    from detector.profiles.fit import FitOptions, fit_profile
 
     out = check_output(args.out, "--out", ".json")
     check_not_input(out, "--out", [Path(r) for r in args.recordings])

@@ -31,7 +31,7 @@ from pathlib import Path
 from typing import Any
 
 from detector.pipeline import METHODS, MODES, default_method
-from detector.wavelets import WAVELET_NAMES
+from detector.spectral.wavelets import WAVELET_NAMES
 from paddysim.commands._bounds import MAX_WORKERS, bounded_float, bounded_int
 from paddysim.commands._output import check_not_input, check_output
 from paddysim.commands.detect import (

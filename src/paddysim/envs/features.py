@@ -1,14 +1,14 @@
 """The env's optional detector features: online detectors fed sample by sample.
 
-:class:`DetectorFeatures` wraps one :class:`detector.paper_rule.OnlineDetector` (the paper's
-rule) and turns its state after each sample into observation rows 0-4 of the features
-(EKF a_x_hat and beta_hat, the detector's own newest band powers, the latched detection
-flag).  The band powers are the ones the detector computed for its rule
+:class:`DetectorFeatures` wraps one :class:`detector.decision.paper_rule.OnlineDetector`
+(the paper's rule) and turns its state after each sample into observation rows 0-4 of the
+features (EKF a_x_hat and beta_hat, the detector's own newest band powers, the latched
+detection flag).  The band powers are the ones the detector computed for its rule
 (``OnlineDetector.latest_powers``): no second wavelet transform.
 
 Row 5 is the stranding risk (issue 9): the newest ``p_stranded`` of the profile's
-:class:`detector.assessment.OnlineAssessment`: :class:`detector.risk.OnlineRisk` fed the
-detections of the profile's default online method
+:class:`detector.assessment.step.OnlineAssessment`: :class:`detector.assessment.risk.OnlineRisk`
+fed the detections of the profile's default online method
 (``detector.pipeline.DEFAULT_ONLINE_METHOD``, which decides within about a second of
 contact, where the paper's rule takes 3.5-4.5 s), or -1 before the first estimate and
 when the profile has no risk model.  Units SI; times in s since the simulator's reset.
@@ -19,9 +19,9 @@ from __future__ import annotations
 import numpy as np
 from numpy.typing import NDArray
 
-from detector.assessment import OnlineAssessment, Sample, WheelSample, risk_model_for
-from detector.model import IAX, IBETA
-from detector.paper_rule import OnlineDetector
+from detector.assessment.step import OnlineAssessment, Sample, WheelSample, risk_model_for
+from detector.decision.paper_rule import OnlineDetector
+from detector.estimation.model import IAX, IBETA
 from detector.profiles import Profile
 
 FloatArray = NDArray[np.float64]
@@ -54,7 +54,7 @@ def idle_features() -> FloatArray:
 
 class RiskFeature:
     """The stranding-risk estimate of the newest online detection (issue 9): the
-    profile's :class:`detector.assessment.OnlineAssessment` (its default online method's
+    profile's :class:`detector.assessment.step.OnlineAssessment` (its default online method's
     detector and its risk model; no stranded-now rule).
 
     Args:

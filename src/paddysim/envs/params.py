@@ -14,7 +14,7 @@ import math
 from dataclasses import MISSING, dataclass, field, fields
 from typing import Any
 
-from detector.wavelets import DEFAULT_WAVELET, get_wavelet
+from detector.spectral.wavelets import DEFAULT_WAVELET, get_wavelet
 from paddysim.physics.params import (
     MAX_RIDGE_HEIGHT_M,
     ORIENTATIONS,

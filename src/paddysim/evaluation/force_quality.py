@@ -22,7 +22,7 @@ from typing import Any
 
 import numpy as np
 
-from detector.model import IBETA, IV
+from detector.estimation.model import IBETA, IV
 from detector.trace import FloatArray
 
 

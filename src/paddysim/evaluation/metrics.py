@@ -18,7 +18,7 @@ is None.
 
 Margin over the clock (:func:`with_clock_margin`): each trial score carries its hit and
 false alarms minus the clock's on that trial (the clock baseline,
-``detector.baselines.ClockDetector``: one alarm a fixed delay after motor start, sensing
+``detector.decision.baselines.ClockDetector``: one alarm a fixed delay after motor start, sensing
 nothing), so each aggregate carries its detection rate and false alarms per trial minus
 the clock's on the same trials.
 
@@ -81,7 +81,9 @@ class TrialScore:
     t_risk_s: float | None = None  # when that estimate was made, s
     t_strand_s: float | None = None  # when the ground-truth stranding rule first fires, s
     risk_lead_s: float | None = None  # t_strand_s - t_risk_s, s (positive: risk known first)
-    t_stranded_now_s: float | None = None  # the stranded-now output (detector.stranded), s
+    t_stranded_now_s: float | None = (
+        None  # the stranded-now output (detector.assessment.stranded), s
+    )
     # stranded trial: stranded-now within STRANDED_NOW_TOLERANCE_S of t_strand_s (1/0);
     # crossing trial: 1 = a stranded-now false alarm; None: no stranded-now rule / wheels
     stranded_now_hit: int | None = None
@@ -152,7 +154,7 @@ class MethodScore:
     # margins over the clock baseline on the same trials (None: the clock was not scored)
     detection_rate_over_clock: float | None = None  # detection_rate - the clock's
     false_alarms_per_trial_over_clock: float | None = None  # false_alarms_per_trial - clock's
-    # the stranded-now output (detector.stranded; trials with wheel channels and a rule)
+    # the stranded-now output (detector.assessment.stranded; trials with wheel channels and a rule)
     stranded_now_trials: int = 0  # trials judged
     stranded_now_detection_rate: float | None = None  # stranded trials detected within 4 s
     stranded_now_false_alarms_per_crossing: float | None = None  # outputs / crossing trials

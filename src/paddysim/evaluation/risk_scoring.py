@@ -1,6 +1,6 @@
 """How good the stranding-risk estimate is, against the simulator's stranded flag.
 
-Per trial, the risk estimate (``detector.risk``) of the detection that hit the contact
+Per trial, the risk estimate (``detector.assessment.risk``) of the detection that hit the contact
 (see :mod:`paddysim.evaluation.metrics`) gives ``p_stranded`` at ``t_risk_s``; the label is the
 trial's ``stranded`` outcome.  Over trials:
 

@@ -21,14 +21,14 @@ from typing import Any
 
 import numpy as np
 
-from detector.assessment import TraceAssessor
+from detector.assessment.step import TraceAssessor
 from detector.decision import Detection, run_online
+from detector.estimation.sensor_correction import corrected
 from detector.io import ReadOptions, read_trace
 from detector.pipeline import CLOCK_METHOD, detect, make_detector
 from detector.profiles import Profile
-from detector.sensor_correction import corrected
+from detector.spectral.wavelets import DEFAULT_WAVELET
 from detector.trace import MOTOR_ON_LEVEL
-from detector.wavelets import DEFAULT_WAVELET
 from paddysim.evaluation.force_quality import ForceQuality, force_quality, robot_mass_kg
 from paddysim.evaluation.metrics import (
     MethodScore,

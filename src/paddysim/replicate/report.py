@@ -10,8 +10,8 @@ from typing import Any
 import numpy as np
 
 from detector.decision import DecisionParams, motor_edges
+from detector.decision.paper_filter import follow_ratio
 from detector.fileio import atomic_path
-from detector.paper_filter import follow_ratio
 from detector.stats import wilson_interval
 from detector.trace import MOTOR_ON_LEVEL
 from paddysim import __version__

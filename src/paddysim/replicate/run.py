@@ -44,8 +44,8 @@ from detector.decision import DecisionParams, DetectionResult
 from detector.fileio import atomic_path, new_directory
 from detector.io import ReadOptions, read_trace
 from detector.profiles import Profile
+from detector.spectral.wavelets import DEFAULT_WAVELET
 from detector.trace import ImuTrace
-from detector.wavelets import DEFAULT_WAVELET
 from paddysim.errors import UsageError
 from paddysim.evaluation.runs import RunSpec, ScoreReport, TrialFile, score_files
 from paddysim.paper import PAPER_OUTCOMES, PAPER_TABLE3
@@ -372,7 +372,7 @@ def default_runs(wavelet: str) -> list[RunSpec]:
 def paper_decision(profile: Profile | None, wavelet: str) -> DecisionParams:
     """The rule of method ``paper`` (the paper's two-accelerometer filter) for ``wavelet``:
     the thresholds Table 3 is measured with."""
-    from detector.paper_filter import PaperFilter
+    from detector.decision.paper_filter import PaperFilter
 
     pf = profile.paper_filter if profile is not None else PaperFilter()
     return pf.decision_for(wavelet)
@@ -464,8 +464,8 @@ def write_figures(
 ) -> tuple[list[Path], list[Fig7Case], list[str]]:
     """Fig. 4-7 and the stranding figure; returns the files, the Fig. 7 cases drawn and
     the fallback notes."""
-    from detector.figures import plot_mother_wavelets
     from detector.pipeline import plot
+    from detector.spectral.figures import plot_mother_wavelets
 
     first: dict[float, Case] = {}
     for c in cases:

@@ -19,10 +19,10 @@ from typing import Any
 import numpy as np
 from tqdm import tqdm
 
+from detector.assessment.risk import FEATURE_NAMES, RiskFeatureParams, RiskModel
 from detector.decision import Detection
 from detector.fileio import atomic_path
 from detector.profiles import PROFILE_DIR
-from detector.risk import FEATURE_NAMES, RiskFeatureParams, RiskModel
 from detector.stats import fit_platt, reliability
 from paddysim.markdown import md_table
 from paddysim.physics.runup import RUN_UP_BANDS_M

@@ -8,7 +8,7 @@ The trials are the cached training and validation trials of the risk model
 horizon after the true contact (``None``: no horizon): (a) the true ridge height; (b) the
 height + the drawn ridge strength, then + every scene and perturbation draw, linear and
 quadratic; (c) ground-truth kinematics over [t_c, t_c + h]; (d) the IMU risk features of
-:mod:`detector.risk` anchored on the true contact; (e) the raw IMU window, 10 Hz.
+:mod:`detector.assessment.risk` anchored on the true contact; (e) the raw IMU window, 10 Hz.
 """
 
 from __future__ import annotations
@@ -22,8 +22,8 @@ from typing import Any
 import numpy as np
 from tqdm import tqdm
 
+from detector.assessment.risk import RiskFeatureParams, risk_features
 from detector.fileio import atomic_path
-from detector.risk import RiskFeatureParams, risk_features
 from detector.stats import bootstrap_ci, brier, nested_cv, quadratic_features, roc_auc
 from paddysim.markdown import md_table
 from paddysim.studies.risk_trials import run_trials, trial_jobs
@@ -133,7 +133,7 @@ GT_NAMES = (
 
 
 def imu_features(tr: dict[str, Any], h: float) -> np.ndarray:
-    """detector.risk's features anchored on the true contact, horizon h (the 1 s bound
+    """detector.assessment.risk's features anchored on the true contact, horizon h (the 1 s bound
     of RiskFeatureParams lifted to h for this experiment)."""
     p = RiskFeatureParams(horizon_s=h, max_horizon_s=max(h, 1.0))
     imu = tr["imu"]

@@ -22,9 +22,9 @@ from typing import Any
 import numpy as np
 from tqdm import tqdm
 
+from detector.assessment.risk import RiskFeatureParams, RiskModel, risk_for_trace
 from detector.decision import Detection, run_online
 from detector.pipeline import make_detector
-from detector.risk import RiskFeatureParams, RiskModel, risk_for_trace
 from detector.stats import brier, fit_logistic, roc_auc
 from detector.trace import MOTOR_ON_LEVEL, ImuTrace
 from paddysim.evaluation.metrics import ScoringParams, match_detections

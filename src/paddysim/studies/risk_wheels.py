@@ -25,16 +25,16 @@ from typing import Any
 
 import numpy as np
 
-from detector.fileio import atomic_path
-from detector.profiles import PROFILE_DIR
-from detector.risk import (
+from detector.assessment.risk import (
     ALL_FEATURE_NAMES,
     WHEEL_FEATURE_NAMES,
     RiskFeatureParams,
     RiskModel,
 )
+from detector.assessment.stranded import StrandedParams, first_fire, stranded_statistics
+from detector.fileio import atomic_path
+from detector.profiles import PROFILE_DIR
 from detector.stats import fit_platt, wilson_interval
-from detector.stranded import StrandedParams, first_fire, stranded_statistics
 from detector.trace import MOTOR_ON_LEVEL
 from paddysim.evaluation.risk_scoring import stranding_fire_time
 from paddysim.markdown import md_table

@@ -8,7 +8,7 @@ from dataclasses import replace
 
 import numpy as np
 
-from detector.baselines import (
+from detector.decision.baselines import (
     AccelThresholdParams,
     BetaThresholdParams,
     ClockParams,
@@ -16,7 +16,7 @@ from detector.baselines import (
     motor_start_s,
 )
 from detector.profiles import Profile
-from detector.wavelets import DEFAULT_WAVELET
+from detector.spectral.wavelets import DEFAULT_WAVELET
 from paddysim.studies.tuning.scoring import objective, run_method, score
 from paddysim.trial.record import TrialRecord
 

@@ -10,7 +10,7 @@ from tqdm import tqdm
 
 from detector.pipeline import METHODS
 from detector.profiles import Profile
-from detector.wavelets import DEFAULT_WAVELET, WAVELET_NAMES
+from detector.spectral.wavelets import DEFAULT_WAVELET, WAVELET_NAMES
 from paddysim.evaluation.metrics import MethodScore
 from paddysim.physics.runup import RUN_UP_BANDS_M, run_up_band
 from paddysim.studies.tuning.scoring import run_method, score

@@ -12,12 +12,12 @@ from typing import Any
 
 import numpy as np
 
-from detector.band_power import band_powers
 from detector.decision import TIMING_FEATURES, DecisionParams
-from detector.model import ModelParams
-from detector.paper_filter import PaperFilter
-from detector.paper_rule import run_filter
-from detector.wavelets import DEFAULT_WAVELET
+from detector.decision.band_power import band_powers
+from detector.decision.paper_filter import PaperFilter
+from detector.decision.paper_rule import run_filter
+from detector.estimation.model import ModelParams
+from detector.spectral.wavelets import DEFAULT_WAVELET
 from paddysim.studies.tuning.rule import (
     RULE_DROP_DB,
     RULE_PEAK_DB,

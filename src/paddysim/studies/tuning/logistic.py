@@ -11,8 +11,13 @@ from dataclasses import replace
 import numpy as np
 
 from detector.decision import Detection
-from detector.features import WindowFeatures, feature_names
-from detector.logistic import AlarmLogic, LogisticParams, fit_standardised_logistic, probability
+from detector.decision.features import WindowFeatures, feature_names
+from detector.decision.logistic import (
+    AlarmLogic,
+    LogisticParams,
+    fit_standardised_logistic,
+    probability,
+)
 from detector.profiles import Profile
 from paddysim.evaluation.metrics import ScoringParams
 from paddysim.studies.tuning.scoring import score, target_objective

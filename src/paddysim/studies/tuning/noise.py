@@ -1,5 +1,5 @@
 """Identifying the detector's filters on tuning trials: the gyro-aided model by maximum
-likelihood of the EKF innovations (:mod:`detector.identify`) and its process noise for
+likelihood of the EKF innovations (:mod:`detector.estimation.identify`) and its process noise for
 detection, and the paper filter's noise by the paper's Fig. 7(a) criterion (the smoothest
 a_x estimate that still follows X')."""
 
@@ -14,14 +14,14 @@ from pathlib import Path
 
 import numpy as np
 
+from detector.decision.paper_filter import FOLLOW_CRITERION, FollowCriterion, follow_ratio
+from detector.decision.paper_rule import run_filter
+from detector.estimation.identify import DEFAULT_FIT, IdentificationResult, identify
+from detector.estimation.model import ModelParams
 from detector.fileio import atomic_path
-from detector.identify import DEFAULT_FIT, IdentificationResult, identify
-from detector.model import ModelParams
-from detector.paper_filter import FOLLOW_CRITERION, FollowCriterion, follow_ratio
-from detector.paper_rule import run_filter
 from detector.profiles import Profile
+from detector.spectral.wavelets import DEFAULT_WAVELET
 from detector.trace import ImuTrace
-from detector.wavelets import DEFAULT_WAVELET
 from paddysim.studies.tuning.scoring import FAILURES, objective, run_method, score
 from paddysim.trial.record import TrialRecord
 from paddysim.trial.stamp import physics_fingerprint
@@ -77,7 +77,7 @@ PAPER_NOISE_GRID = {"q_a": (0.03, 0.1, 0.3, 1.0, 3.0, 10.0), "q_theta": (1e-2, 1
 
 def follow_ratios(trials: Sequence[TrialRecord], model: ModelParams) -> np.ndarray:
     """RMS(a_x_hat - X') / RMS(X') (1) of the two-accelerometer filter ``model`` on each
-    trial (:func:`detector.paper_filter.follow_ratio`); NaN where the filter diverges."""
+    trial (:func:`detector.decision.paper_filter.follow_ratio`); NaN where the filter diverges."""
     out = []
     for tr in trials:
         try:

@@ -11,13 +11,13 @@ from dataclasses import replace
 
 import numpy as np
 
-from detector.band_power import band_powers
 from detector.decision import TIMING_FEATURES, DecisionParams, Detection
-from detector.model import ModelParams
-from detector.paper_filter import PaperFilter
-from detector.paper_rule import apply_rule, collision_time, run_filter
+from detector.decision.band_power import band_powers
+from detector.decision.paper_filter import PaperFilter
+from detector.decision.paper_rule import apply_rule, collision_time, run_filter
+from detector.estimation.model import ModelParams
 from detector.profiles import Profile
-from detector.wavelets import DEFAULT_WAVELET, WAVELET_NAMES
+from detector.spectral.wavelets import DEFAULT_WAVELET, WAVELET_NAMES
 from paddysim.studies.tuning.noise import choose_paper_noise
 from paddysim.studies.tuning.scoring import FAILURES, objective, run_method, score
 from paddysim.trial.record import TrialRecord

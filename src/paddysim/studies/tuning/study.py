@@ -10,7 +10,7 @@ from pathlib import Path
 from typing import Any
 
 from detector.profiles import Profile, profile_to_dict
-from detector.wavelets import DEFAULT_WAVELET, WAVELET_NAMES
+from detector.spectral.wavelets import DEFAULT_WAVELET, WAVELET_NAMES
 from paddysim.engine import profile_record
 from paddysim.studies.tuning.baselines import tune_baselines, tune_clock
 from paddysim.studies.tuning.held_out import LEVER_ROWS, held_out

@@ -11,12 +11,12 @@ from pathlib import Path
 import numpy as np
 from scipy.signal import find_peaks
 
-from detector.band_power import band_powers
+from detector.decision.band_power import band_powers
+from detector.decision.paper_rule import run_filter
 from detector.fileio import atomic_path
-from detector.paper_rule import run_filter
 from detector.pipeline import RULE_METHODS
 from detector.profiles import Profile
-from detector.wavelets import DEFAULT_WAVELET
+from detector.spectral.wavelets import DEFAULT_WAVELET
 from paddysim import __version__
 from paddysim.evaluation.metrics import MethodScore
 from paddysim.markdown import md_table

@@ -1,10 +1,10 @@
 """What follows a detection: its stranding risk and the stranded-now output, in one place.
 
 A detected collision is assessed twice (docs/risk.md): ``p_stranded``, the probability
-that it strands the robot, from the profile's risk model (:mod:`detector.risk`: the wheel
+that it strands the robot, from the profile's risk model (:mod:`detector.assessment.risk`: the wheel
 model ``risk_wheels`` when the recording has wheel channels, else the IMU-only ``risk``),
 and *stranded now*, the first time the robot is judged high-centred or blocked, from the
-profile's ``stranded`` rule (:mod:`detector.stranded`; it needs the wheel channels).
+profile's ``stranded`` rule (:mod:`detector.assessment.stranded`; it needs the wheel channels).
 Every user (``paddysim detect``, ``paddysim score``, the env's risk row, the live stream)
 goes through this module:
 
@@ -24,11 +24,11 @@ from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import Any, Protocol
 
-import detector.risk as risk_module
+import detector.assessment.risk as risk_module
+from detector.assessment.risk import RiskEstimate, RiskModel, risk_for_trace
+from detector.assessment.stranded import OnlineStranded, StrandedParams, stranded_for_trace
 from detector.decision import Detection, OnlineDetecting, accepts_wheels
 from detector.profiles import Profile
-from detector.risk import RiskEstimate, RiskModel, risk_for_trace
-from detector.stranded import OnlineStranded, StrandedParams, stranded_for_trace
 from detector.trace import FloatArray, ImuTrace
 
 #: One sample of the wheel channels: ``(speed_left, speed_right, effort_left,
@@ -165,7 +165,7 @@ def assess(trace: ImuTrace, detections: Sequence[Detection], profile: Profile | 
 
 
 class OnlineRiskEstimating(Protocol):
-    """A causal risk estimator (:class:`detector.risk.OnlineRisk`): fed every sample with
+    """A causal risk estimator (:class:`detector.assessment.risk.OnlineRisk`): fed every sample with
     the detections decided at it, it returns the estimates made at this sample (a
     ``push`` may also declare ``wheels``, :func:`detector.decision.accepts_wheels`)."""
 

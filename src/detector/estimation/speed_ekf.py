@@ -2,7 +2,7 @@
 
 The paper's ``beta`` is a collision force only when the velocity is known (``m beta v``,
 N): from accelerometers alone ``v`` is unobservable (docs/detector.md).  This option adds
-one measurement row to the gyro-aided filter of :mod:`detector.ekf` (same model, same
+one measurement row to the gyro-aided filter of :mod:`detector.estimation.ekf` (same model, same
 process noise, same RK4 prediction):
 
     y_v = r_eff * (omega_left + omega_right) / 2     forward speed from the encoders, m/s
@@ -20,8 +20,9 @@ speed on flat ground).  The drive model's gain is re-based on the free-running g
 ``m beta v = m (b u - c v - a_x tau)``-like excess drag shows as a force; all three
 calibrated on training trials
 (``experiments/score_speed_ekf.py``); with the motor off the row is left out.  The filter
-is :func:`detector.ekf.run_filter` with this row's :class:`detector.ekf.MeasurementModel`
-(one per sample: the row and its noise change with the motor and the load).  The
+is :func:`detector.estimation.ekf.run_filter` with this row's
+:class:`detector.estimation.ekf.MeasurementModel` (one per sample: the row and its noise
+change with the motor and the load).  The
 default paper filter is not changed: this is a separate estimator, selected with the
 profile's optional ``speed_aid`` section (:func:`estimate_speed_aided`).
 """
@@ -34,8 +35,14 @@ from typing import Any
 
 import numpy as np
 
-from detector.ekf import EkfConfig, Estimates, MeasurementModel, SampleMeasurement, run_filter
-from detector.model import IBETA, IV, FloatArray, ModelParams
+from detector.estimation.ekf import (
+    EkfConfig,
+    Estimates,
+    MeasurementModel,
+    SampleMeasurement,
+    run_filter,
+)
+from detector.estimation.model import IBETA, IV, FloatArray, ModelParams
 from detector.trace import MOTOR_ON_LEVEL, ImuTrace
 
 
@@ -88,7 +95,7 @@ def estimate_speed_aided(
     """Run the speed-aided filter over a trace (its wheel channels and motor command).
 
     Without wheel channels (or with the motor off at a sample) the speed row is left out
-    there and the filter is the gyro-aided EKF of :mod:`detector.ekf`.
+    there and the filter is the gyro-aided EKF of :mod:`detector.estimation.ekf`.
 
     Args:
         trace: the recording (accel m/s^2, gyro rad/s, wheels rad/s and N m).

@@ -25,12 +25,12 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.signal import find_peaks
 
-from detector.band_power import BandPowers, band_powers
 from detector.decision import DecisionParams, Detection, DetectionResult, motor_edges
-from detector.ekf import EkfConfig, EkfState, Estimates, estimate, initial_state, step
-from detector.model import IAX, IBETA, FloatArray, ModelParams, measurements_from_arrays
+from detector.decision.band_power import BandPowers, band_powers
+from detector.estimation.ekf import EkfConfig, EkfState, Estimates, estimate, initial_state, step
+from detector.estimation.model import IAX, IBETA, FloatArray, ModelParams, measurements_from_arrays
+from detector.spectral.wavelets import DEFAULT_WAVELET, get_wavelet
 from detector.trace import MOTOR_ON_LEVEL, ImuTrace
-from detector.wavelets import DEFAULT_WAVELET, get_wavelet
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -324,7 +324,7 @@ class PaperDetector:
     """The paper's detector (EKF + wavelet band powers + Table 3 rule).
 
     ``name`` is the method name its results carry: "paper" (the paper's two-accelerometer
-    filter, :mod:`detector.paper_filter`) or "paper-gyro" (the gyro-aided variant).
+    filter, :mod:`detector.decision.paper_filter`) or "paper-gyro" (the gyro-aided variant).
     """
 
     def __init__(

@@ -1,7 +1,7 @@
 """Fast online collision detector: logistic regression over causal window features.
 
 Method ``"logistic"`` of :mod:`detector.pipeline`.  At every sample the
-:class:`~detector.features.WindowFeatures` of the IMU stream (lobe-cancelling baseline
+:class:`~detector.decision.features.WindowFeatures` of the IMU stream (lobe-cancelling baseline
 differences and lobe-template residuals of X', Z', the gyro pitch rate and the
 gyro-integrated pitch) are standardised and combined linearly into the log-odds of "a
 ridge contact began within the last second":
@@ -29,12 +29,12 @@ import numpy as np
 from scipy.optimize import minimize
 from scipy.special import expit
 
-from detector.baselines import CausalDetectorBase, check_ranges
 from detector.decision import Detection
-from detector.features import FeatureParams, WindowFeatures, feature_names
-from detector.model import FloatArray, ModelParams
+from detector.decision.baselines import CausalDetectorBase, check_ranges
+from detector.decision.features import FeatureParams, WindowFeatures, feature_names
+from detector.estimation.model import FloatArray, ModelParams
+from detector.spectral.wavelets import DEFAULT_WAVELET
 from detector.trace import MOTOR_ON_LEVEL
-from detector.wavelets import DEFAULT_WAVELET
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -84,7 +84,7 @@ def fit_standardised_logistic(
     reason in :mod:`detector.stats`).
 
     Args:
-        features: (n, d) feature rows (SI units of :mod:`detector.features`).
+        features: (n, d) feature rows (SI units of :mod:`detector.decision.features`).
         labels: (n,) 0 or 1.
         l2: penalty on the squared weights (standardised units), 1.
 

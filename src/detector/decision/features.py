@@ -29,7 +29,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from detector.model import FloatArray
+from detector.estimation.model import FloatArray
 from detector.trace import MOTOR_ON_LEVEL
 
 _RMS_FLOOR = 1e-6  # SI, floor of an RMS before the log ratio (a constant signal)

@@ -52,7 +52,7 @@ from typing import Any
 import numpy as np
 
 from detector.decision import Detection
-from detector.model import FloatArray
+from detector.estimation.model import FloatArray
 from detector.trace import ImuTrace
 
 FEATURE_NAMES = (

@@ -5,6 +5,14 @@ causal detector a trace sample by sample (:func:`run_online`).
 
 Every method of :mod:`detector.pipeline` (the paper's rule, the baselines, the logistic
 detector) returns these; times in s from the first sample.
+
+The package holds the decision methods beside these types: the paper's rule
+(:mod:`~detector.decision.paper_rule`, on the band powers of
+:mod:`~detector.decision.band_power` and the filter configuration of
+:mod:`~detector.decision.paper_filter`), the baselines (:mod:`~detector.decision.baselines`)
+and the logistic detector (:mod:`~detector.decision.logistic`, on the window features of
+:mod:`~detector.decision.features`).  The types live here, in ``detector.decision``
+itself, so that pickled detections (the studies' detection caches) keep their class path.
 """
 
 from __future__ import annotations
@@ -16,10 +24,10 @@ from typing import Any, Protocol, runtime_checkable
 
 import numpy as np
 
-from detector.ekf import Estimates
-from detector.model import FloatArray
+from detector.estimation.ekf import Estimates
+from detector.estimation.model import FloatArray
+from detector.spectral.wavelets import get_wavelet
 from detector.trace import ImuTrace
-from detector.wavelets import get_wavelet
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -27,7 +35,7 @@ class DecisionParams:
     """Thresholds and windows of the paper's decision rule (tuned on synthetic data).
 
     The paper gives the bands; the thresholds and windows are not in it: defaults are
-    tuned on ``src/detector/synthetic.py`` collision scenarios (see docs/detector.md) and
+    tuned on ``src/detector/estimation/synthetic.py`` collision scenarios (see docs/detector.md) and
     are to be re-tuned on simulated trials, then evaluated on held-out seeds.
     """
 

@@ -4,7 +4,7 @@ benchmarks (not the simulator).
 Two generators, both driven by an explicit seeded ``numpy.random.Generator``:
 
 * :func:`simulate_model` draws a trajectory from the estimator's own stochastic model
-  (``detector.model``) with known noise, for filter-consistency tests (NEES).
+  (``detector.estimation.model``) with known noise, for filter-consistency tests (NEES).
 * :func:`collision_trace` builds the paper's scenario: motor on from 2 s to 14 s of an
   18 s trace at 20 Hz, pitching forced by the star-wheel lobes at 1.33 Hz while the
   robot rolls, and a viscous soft collision (a step in the true beta at t_c).
@@ -22,7 +22,7 @@ from dataclasses import dataclass, replace
 import numpy as np
 import scipy.linalg
 
-from detector.model import (
+from detector.estimation.model import (
     IAX,
     IBETA,
     IOMEGA,

@@ -47,7 +47,7 @@ class ModelParams:
 
     The defaults are physically reasonable placeholders chosen from the paper's text
     (about 0.1 m/s at u_m = 1, pitching at 1.33 Hz) and the MPU-9250 datasheet; the
-    integrator re-identifies them with :func:`detector.identify.identify` on simulated
+    integrator re-identifies them with :func:`detector.estimation.identify.identify` on simulated
     no-obstacle runs. Process-noise entries are continuous-time white-noise
     intensities (power spectral densities); measurement entries are per-sample
     standard deviations.

@@ -12,8 +12,8 @@ from dataclasses import dataclass
 import numpy as np
 
 from detector.decision import DecisionParams, edge_distance
-from detector.model import FloatArray
-from detector.wavelets import (
+from detector.estimation.model import FloatArray
+from detector.spectral.wavelets import (
     DEFAULT_WAVELET,
     DJ,
     J_MAX,
@@ -92,7 +92,7 @@ def scale_average_off_edges(
     At sample n the scales s_j of the band with ``margin * coi_factor * s_j <=
     distance_s[n]`` (the e-folding time of the wavelet at s_j, T&C Table 1) are kept; their
     sum is scaled by the band's total weight over the kept weight (sum of 1/s_j), so that
-    away from every edge it equals :func:`detector.wavelets.scale_average`.  Returns the
+    away from every edge it equals :func:`detector.spectral.wavelets.scale_average`.  Returns the
     power (signal units^2; 0 where no scale is kept) and the usable mask, each shape (N,).
     """
     mask = band_mask(result, band)
@@ -119,7 +119,7 @@ def band_powers(
 ) -> BandPowers:
     """Scale-averaged powers of the estimated a_x (m/s^2) and beta (1/s), dB re variance.
 
-    Scales as in the paper (:data:`detector.wavelets.S0_IN_DT`, ``DJ``), up to the largest
+    Scales as in the paper (:data:`detector.spectral.wavelets.S0_IN_DT`, ``DJ``), up to the largest
     band period.  With the "coi" guard (``decision.guard``) the accel band keeps, at each
     time, only the scales whose cone of influence does not reach a change of the motor
     command ``u`` (shape (N,), required then): :func:`scale_average_off_edges`.

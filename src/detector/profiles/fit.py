@@ -4,14 +4,14 @@ Each recording must hold a **stationary stretch** (the motor off before it start
 least ``FitOptions.min_stationary_s`` after leaving out ``FitOptions.margin_s`` before the
 start) followed by **free driving** (no obstacle) with a known motor command.  Fitted:
 
-1. sensor (:class:`detector.sensor_correction.SensorCorrection`), from the stationary
+1. sensor (:class:`detector.estimation.sensor_correction.SensorCorrection`), from the stationary
    stretches: the rotation that levels the mean specific force (the IMU's mounting tilt),
    the gyro bias, and the magnitude of gravity as the accelerometer reads it (both
    models' ``g``); the accel and gyro noise at rest are reported;
 2. drive and pitch response, from the free driving (after the correction): the
    gyro-aided estimator's model (``model``: ``tau``, ``b``, ``c``, ``alpha_z``,
    ``omega_p``, ``zeta_p`` and the noise intensities, by maximum likelihood,
-   :func:`detector.identify.identify`, as ``experiments/tune_detector.py`` identifies the
+   :func:`detector.estimation.identify.identify`, as ``experiments/tune_detector.py`` identifies the
    simulated robot) and the robot part of the paper filter's model (``paper_filter.model``:
    ``tau``, ``b``, ``c``, ``omega_p``, ``zeta_p``; its noise settings, the rule's operating
    point, are kept);
@@ -38,9 +38,9 @@ from typing import Any
 
 import numpy as np
 
-from detector.identify import identify
+from detector.estimation.identify import identify
+from detector.estimation.sensor_correction import SensorCorrection, levelling_rotation
 from detector.profiles import Profile
-from detector.sensor_correction import SensorCorrection, levelling_rotation
 from detector.trace import MOTOR_ON_LEVEL, ImuTrace
 
 #: The gyro-aided model's fitted fields (those experiments/tune_detector.py fits).

@@ -19,7 +19,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 from scipy.stats import chi2
 
-from detector.wavelets import CWTResult, band_mask, expected_power
+from detector.spectral.wavelets import CWTResult, band_mask, expected_power
 
 FloatArray = NDArray[np.float64]
 BoolArray = NDArray[np.bool_]
@@ -30,7 +30,7 @@ _DOF_REAL = 1.0
 
 #: Background models: "tc" evaluates T&C eq. 16 at each scale's Fourier period (the
 #: paper's method); "filtered" weights eq. 16 by each daughter wavelet's energy
-#: spectrum (:func:`detector.wavelets.expected_power`), exact for stationary AR(1)
+#: spectrum (:func:`detector.spectral.wavelets.expected_power`), exact for stationary AR(1)
 #: noise away from the edges. They agree for slowly varying spectra; for strongly red
 #: noise (alpha >= 0.8) "tc" underestimates the background of the broad Paul and
 #: Mexican-hat wavelets (see docs/detector.md, "Wavelets").
@@ -215,7 +215,7 @@ def scale_average_significance(
 ) -> ScaleAverageSignificance:
     """Red-noise significance of the scale-averaged power over ``band`` (T&C sec. 5b).
 
-    The scale average (:func:`detector.wavelets.scale_average`, T&C eq. 24) of red noise
+    The scale average (:func:`detector.spectral.wavelets.scale_average`, T&C eq. 24) of red noise
     is distributed as (dj dt / (C_delta S_avg)) sigma^2 Pbar chi^2_nu / nu (T&C eq. 26)
     with Pbar = S_avg sum_j P_j / s_j (eq. 27) and
     nu = nu_min n_a S_avg / S_mid sqrt(1 + (n_a dj / dj0)^2) (eq. 28), dj0 from T&C

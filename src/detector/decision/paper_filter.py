@@ -11,7 +11,7 @@ method ``paper-gyro``) leaves the rule nothing to find.
 This module holds the configuration (:class:`PaperFilter`: the model, the rule per mother
 wavelet and the provenance) and the published criterion it is chosen by
 (:func:`follow_ratio`, :data:`FOLLOW_CRITERION`).  The state and observation equations
-are those of :mod:`detector.model` with ``use_gyro = False``.
+are those of :mod:`detector.estimation.model` with ``use_gyro = False``.
 """
 
 from __future__ import annotations
@@ -23,8 +23,8 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from detector.decision import DecisionParams
-from detector.model import ModelParams
-from detector.wavelets import WAVELET_NAMES
+from detector.estimation.model import ModelParams
+from detector.spectral.wavelets import WAVELET_NAMES
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -45,7 +45,7 @@ FOLLOW_CRITERION = FollowCriterion()
 
 #: The two-accelerometer model for simulated trials, used by profile files that have no
 #: ``paper_filter`` section (written before it existed): the paper's drive and pitch
-#: placeholders (:class:`detector.model.ModelParams`: about 0.1 m/s at u_m = 1, pitching
+#: placeholders (:class:`detector.estimation.model.ModelParams`: about 0.1 m/s at u_m = 1, pitching
 #: at 1.33 Hz) with a stiff pitch (small q_theta: the pitch stays near level, so X' is explained by
 #: a_x) and a large a_x process noise (q_a: a_x follows X').  Chosen by
 #: ``paddysim.studies.tuning.noise.choose_paper_noise`` on the no-obstacle training trials
@@ -67,11 +67,11 @@ class PaperFilter:
     """The filter and rule of method ``paper``: X' and Z' only (``use_gyro`` is False).
 
     The defaults are the code defaults (the "synthetic" profile: the filter's own model,
-    tuned on ``src/detector/synthetic.py`` traces); :func:`legacy_paper_filter` is what a profile
-    file without the section gets.
+    tuned on ``src/detector/estimation/synthetic.py`` traces); :func:`legacy_paper_filter`
+    is what a profile file without the section gets.
 
     Attributes:
-        model: the estimator's robot model (:class:`detector.model.ModelParams`).
+        model: the estimator's robot model (:class:`detector.estimation.model.ModelParams`).
         decision: the paper's rule per mother wavelet ("paul", "morlet", "mexhat").
         provenance: how the values were chosen (free-form, JSON).
     """
@@ -96,8 +96,8 @@ def legacy_paper_filter() -> PaperFilter:
     return PaperFilter(
         model=SIMULATED_PAPER_FILTER_MODEL,
         provenance={
-            "source": "detector.paper_filter.SIMULATED_PAPER_FILTER_MODEL (the profile file "
-            "has no paper_filter section); rule: DecisionParams.for_wavelet defaults"
+            "source": "detector.decision.paper_filter.SIMULATED_PAPER_FILTER_MODEL (the profile "
+            "file has no paper_filter section); rule: DecisionParams.for_wavelet defaults"
         },
     )
 

@@ -31,7 +31,7 @@ The rule, at each sample while the motor is on (windows end at the sample):
   blocked for ``blocked_hold_s`` (a climbing robot is loaded too, but it moves on and its
   nose comes down within a few seconds).
 
-Frames and units as in :mod:`detector.risk` (sensor frame, SI; gyro Y' > 0 nose-down).
+Frames and units as in :mod:`detector.assessment.risk` (sensor frame, SI; gyro Y' > 0 nose-down).
 Without wheel channels there is no output (the IMU cannot tell a stuck robot from a
 slowly climbing one).  The thresholds and their provenance are the detector profile's
 ``stranded`` section, fitted by ``experiments/train_risk_wheels.py``.
@@ -46,7 +46,7 @@ from typing import Any
 
 import numpy as np
 
-from detector.model import FloatArray
+from detector.estimation.model import FloatArray
 from detector.trace import MOTOR_ON_LEVEL, ImuTrace
 
 

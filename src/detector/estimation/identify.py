@@ -28,8 +28,8 @@ from dataclasses import dataclass, fields, replace
 import numpy as np
 from scipy.optimize import minimize
 
-from detector.ekf import estimate
-from detector.model import IBETA, ModelParams, measurements_from_arrays
+from detector.estimation.ekf import estimate
+from detector.estimation.model import IBETA, ModelParams, measurements_from_arrays
 from detector.trace import ImuTrace
 
 #: Parameters :func:`identify` can fit, with their search bounds (SI units, see

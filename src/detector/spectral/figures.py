@@ -21,13 +21,13 @@ from matplotlib.figure import Figure
 from numpy.typing import ArrayLike, NDArray
 
 from detector.fileio import atomic_path
-from detector.significance import (
+from detector.spectral.significance import (
     BACKGROUND_MODELS,
     ar1_coefficient,
     power_significance,
     scale_average_significance,
 )
-from detector.wavelets import (
+from detector.spectral.wavelets import (
     DEFAULT_WAVELET,
     J_MAX,
     CWTResult,
@@ -262,7 +262,7 @@ def plot_collision_analysis(
         a_x_meas: measured X' acceleration, m/s^2, shape (N,).
         a_x_hat: estimated X acceleration (level frame), m/s^2, shape (N,).
         beta_hat: estimated collision-force magnitude beta, 1/s, shape (N,).
-        wavelet: a name for :func:`detector.wavelets.get_wavelet` or a mother wavelet.
+        wavelet: a name for :func:`detector.spectral.wavelets.get_wavelet` or a mother wavelet.
         out_path: the PNG to write (suffix .png).
         motor_on_s, motor_off_s, t_contact_s: event times, s, on the axis of ``t``.
         detections_s: detected collision times, s.
@@ -271,7 +271,7 @@ def plot_collision_analysis(
         J: number of scales minus one for the CWT (dj = 1/24, s0 = 2 dt).
         background: red-noise background model for the significance lines, "filtered"
             (default: right for the strongly red 20 Hz estimates) or "tc" (T&C's
-            eq. 16 at the Fourier period); see :mod:`detector.significance`.
+            eq. 16 at the Fourier period); see :mod:`detector.spectral.significance`.
         figsize_in, dpi: figure size in inches and resolution; the PNG is exactly
             round(width * dpi) x round(height * dpi) pixels.
 

@@ -27,13 +27,13 @@ from typing import Any
 
 import numpy as np
 
-from detector.band_power import band_powers
 from detector.decision import Detection, DetectionResult, OnlineDetecting, run_online
-from detector.ekf import EkfConfig, EkfState, Estimates, initial_state, step
-from detector.model import IBETA, FloatArray, ModelParams, measurements_from_arrays
-from detector.paper_rule import run_filter, standard_series
+from detector.decision.band_power import band_powers
+from detector.decision.paper_rule import run_filter, standard_series
+from detector.estimation.ekf import EkfConfig, EkfState, Estimates, initial_state, step
+from detector.estimation.model import IBETA, FloatArray, ModelParams, measurements_from_arrays
+from detector.spectral.wavelets import DEFAULT_WAVELET
 from detector.trace import MOTOR_ON_LEVEL, ImuTrace
-from detector.wavelets import DEFAULT_WAVELET
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -82,7 +82,9 @@ class ClockParams:
     """The clock baseline: one alarm ``delay_s`` after motor start, whatever the IMU says."""
 
     delay_s: float = CLOCK_DELAY_S  # s after motor start; median contact delay (training)
-    provenance: str = "code default (detector.baselines.CLOCK_DELAY_S)"  # how delay_s was set
+    provenance: str = (
+        "code default (detector.decision.baselines.CLOCK_DELAY_S)"  # how delay_s was set
+    )
 
     def __post_init__(self) -> None:
         if not (isinstance(self.delay_s, (int, float)) and math.isfinite(self.delay_s)):
@@ -171,9 +173,10 @@ class _Posterior:
 class _EkfFeed:
     """The EKF run sample by sample (shared by the EKF-based baselines).
 
-    Given the whole trace's batch estimates (``replay``: :func:`detector.ekf.estimate`, whose
-    arithmetic is :func:`detector.ekf.step`'s), it hands them out sample by sample instead
-    of running the filter again: offline detection runs the EKF once.
+    Given the whole trace's batch estimates (``replay``:
+    :func:`detector.estimation.ekf.estimate`, whose arithmetic is
+    :func:`detector.estimation.ekf.step`'s), it hands them out sample by sample instead of
+    running the filter again: offline detection runs the EKF once.
     """
 
     def __init__(

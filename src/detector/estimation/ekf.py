@@ -10,7 +10,7 @@ symmetrisation. See ``docs/detector.md`` for why RK4 and not Van Loan.
 
 Two interfaces that give bit-identical results (the batch loop calls ``step``):
     * :func:`estimate` over a whole recording (:func:`run_filter` with a measurement
-      model per sample, e.g. the speed-aided filter of :mod:`detector.speed_ekf`);
+      model per sample, e.g. the speed-aided filter of :mod:`detector.estimation.speed_ekf`);
     * :func:`initial_state` then :func:`step` (or :func:`predict` + :func:`update`)
       one sample at a time, for online use.
 
@@ -31,7 +31,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from detector.model import (
+from detector.estimation.model import (
     IAX,
     IAZ,
     IBETA,
@@ -179,7 +179,7 @@ class Estimates:
 
     Attributes:
         t: sample times, s, shape (N,).
-        x: posterior states, shape (N, 6) (see :mod:`detector.model` for the order).
+        x: posterior states, shape (N, 6) (see :mod:`detector.estimation.model` for the order).
         P_diag: posterior variances, shape (N, 6).
         innovations: y_k - h(x_prior), shape (N, m).
         S: innovation covariances, shape (N, m, m).
@@ -226,13 +226,13 @@ def _propagate(
 ) -> tuple[FloatArray, FloatArray]:
     """RK4 integration of the mean and the Riccati equation over one sample interval.
 
-    The mean rates are those of :func:`detector.model.dynamics`, inlined as plain floats
+    The mean rates are those of :func:`detector.estimation.model.dynamics`, inlined as plain floats
     (beta is constant during a prediction, d beta/dt = 0); F is re-evaluated at every
     stage (only F[a_x, beta] = -v/tau changes within the interval).  ``dP1``-``dP4`` are
     the RK4 stage slopes of P (not Kalman gains).  One function on purpose (about 70
     lines): it is the filter's hot loop (four stages unrolled, plain floats, no calls),
-    and ``tests/test_ekf.py`` checks it against :func:`detector.model.dynamics` and
-    :func:`detector.model.dynamics_jacobian` integrated by a textbook RK4.
+    and ``tests/test_ekf.py`` checks it against :func:`detector.estimation.model.dynamics` and
+    :func:`detector.estimation.model.dynamics_jacobian` integrated by a textbook RK4.
     """
     p = config.params
     Qc = config.Qc
@@ -390,7 +390,7 @@ def step(state: EkfState, y_k: FloatArray, u_k: float) -> EkfState:
 
     Args:
         state: the previous posterior, or the initial prior for the first sample.
-        y_k: measurement at the new sample, shape (m,) (see :mod:`detector.model`).
+        y_k: measurement at the new sample, shape (m,) (see :mod:`detector.estimation.model`).
         u_k: motor command at the new sample, held until the next one, 1.
     """
     prior = state if state.is_prior else predict(state)
@@ -411,7 +411,7 @@ def estimate(
     """Run the filter over a whole recording.
 
     Args:
-        y: measurements, shape (N, m) (columns as in :func:`detector.model.observe`).
+        y: measurements, shape (N, m) (columns as in :func:`detector.estimation.model.observe`).
         u: motor command per sample, shape (N,).
         dt: sample interval, s.
         params: the robot model.
