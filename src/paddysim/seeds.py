@@ -117,7 +117,8 @@ REGISTRY: tuple[SeedRange, ...] = (
         last=72_999,
         kind="sweep",
         purpose="physics calibration probes: choosing model parameters against the paper's "
-        "outcomes (experiments/knife_edge.py; docs/calibration.md, issue 31)",
+        "outcomes (experiments/knife_edge.py; docs/calibration.md, the physics round of "
+        "docs/notes/calibration.md)",
     ),
     SeedRange(
         name="calibration_check",
@@ -137,7 +138,7 @@ BLOCKS: tuple[SeedRange, ...] = (
         first=34_500,
         last=34_599,
         kind="trial",
-        purpose="issue 18 wheel round's test block (range test), nominal physics, 40-60 mm: "
+        purpose="the wheel round's test block (range test), nominal physics, 40-60 mm: "
         "the wheel and IMU-only risk models, stranded now, the speed-aided EKF",
     ),
     SeedRange(
@@ -152,7 +153,7 @@ BLOCKS: tuple[SeedRange, ...] = (
         first=31_500,
         last=31_559,
         kind="trial",
-        purpose="issue 20: the paper rule's guard and per-event thresholds, scored once "
+        purpose="the paper rule's guard and per-event thresholds, scored once "
         "(range test), nominal physics, 20 at 0 mm and 8 per height 30-60 mm",
     ),
     SeedRange(
@@ -167,15 +168,14 @@ BLOCKS: tuple[SeedRange, ...] = (
         first=50_300,
         last=50_399,
         kind="env",
-        purpose="issue 18 policy table with and without the wheel channels (docs/env.md), "
-        "scored once",
+        purpose="the policy table with and without the wheel channels (docs/env.md), scored once",
     ),
     SeedRange(
         name="env_held_out_wheels_retune",
         first=50_400,
         last=50_499,
         kind="env",
-        purpose="issue 18 policy table after re-tuning the risk thresholds on 100 training "
+        purpose="the policy table after re-tuning the risk thresholds on 100 training "
         "episodes (docs/env.md), scored once",
     ),
     SeedRange(

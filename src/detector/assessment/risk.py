@@ -109,8 +109,8 @@ class RiskFeatureParams:
     pitch_window_s: float = 0.8  # s, window of pitch_up, ending at the evaluation [design]
     end_average_s: float = 0.15  # s, average of the integrated pitch at the end [design]
 
-    #: the issue's bound: the estimate is made no later than 1.0 s after t_c
-    max_horizon_s: float = 1.0  # s [issue 9]
+    #: the task's bound: the estimate is made no later than 1.0 s after t_c (docs/risk.md)
+    max_horizon_s: float = 1.0  # s [task]
 
     def __post_init__(self) -> None:
         if not (

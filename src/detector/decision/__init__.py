@@ -58,18 +58,19 @@ class DecisionParams:
     online_window_s: float = 16.0  # s, sliding past window of the online detector
     online_delay_s: float = 3.0  # s, data needed after a peak before it is accepted
     online_every: int = 1  # samples between re-evaluations of the online rule
-    # Lever A (issue 20): how peaks near a motor edge are kept out.  "fixed": no peak within
-    # guard_s of an edge.  "coi": the accel band's power is averaged, at each time, over the
-    # band's scales whose cone of influence (T&C sec. 3g: e-folding time coi_factor * s,
-    # times coi_margin) does not reach the nearest motor edge, and a peak is accepted once
-    # at least the band's shortest period is outside that cone (Paul: about 1 s after the
-    # edge for the 2 s period, 4 s for the 8 s one): the motor edge is treated as a series
-    # edge.  guard_s is then unused.
+    # Lever A (docs/detector.md "The paper's rule: guard and per-event thresholds"): how
+    # peaks near a motor edge are kept out.  "fixed": no peak within guard_s of an edge.
+    # "coi": the accel band's power is averaged, at each time, over the band's scales whose
+    # cone of influence (T&C sec. 3g: e-folding time coi_factor * s, times coi_margin) does
+    # not reach the nearest motor edge, and a peak is accepted once at least the band's
+    # shortest period is outside that cone (Paul: about 1 s after the edge for the 2 s
+    # period, 4 s for the 8 s one): the motor edge is treated as a series edge.  guard_s
+    # is then unused.
     guard: str = "fixed"
     coi_margin: float = 1.0  # 1, multiple of the e-folding time the "coi" guard keeps off
-    # Lever B (issue 20): peaks closer than edge_window_s to a motor edge are decided with
-    # their own thresholds (edge_peak_db, edge_drop_db; None: the free-driving ones); 0 s:
-    # one threshold pair everywhere
+    # Lever B (the same section): peaks closer than edge_window_s to a motor edge are
+    # decided with their own thresholds (edge_peak_db, edge_drop_db; None: the
+    # free-driving ones); 0 s: one threshold pair everywhere
     edge_window_s: float = 0.0  # s
     edge_peak_db: float | None = None  # dB re var(a_x), peak threshold in the edge windows
     edge_drop_db: float | None = None  # dB, beta drop threshold in the edge windows

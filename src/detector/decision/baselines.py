@@ -10,7 +10,8 @@
   predicts: negative innovations until beta has adapted).
 * :class:`ClockDetector` - the negative control: it senses nothing and alarms once,
   ``delay_s`` after motor start (the median contact delay of the training trials).  A
-  method is worth what it adds over this clock on the same trials (issue 19).
+  method is worth what it adds over this clock on the same trials (docs/detector.md "The
+  clock (`clock`): the negative control every method must beat").
 
 All are causal: offline detection feeds the trace through the online detector,
 so a detection's decision time is the sample at which the alarm was raised. All

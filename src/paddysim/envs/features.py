@@ -6,7 +6,7 @@ features (EKF a_x_hat and beta_hat, the detector's own newest band powers, the l
 detection flag).  The band powers are the ones the detector computed for its rule
 (``OnlineDetector.latest_powers``): no second wavelet transform.
 
-Row 5 is the stranding risk (issue 9): the newest ``p_stranded`` of the profile's
+Row 5 is the stranding risk (docs/risk.md): the newest ``p_stranded`` of the profile's
 :class:`detector.assessment.step.OnlineAssessment`: :class:`detector.assessment.risk.OnlineRisk`
 fed the detections of the profile's default online method
 (``detector.pipeline.DEFAULT_ONLINE_METHOD``, which decides within about a second of
@@ -53,7 +53,7 @@ def idle_features() -> FloatArray:
 
 
 class RiskFeature:
-    """The stranding-risk estimate of the newest online detection (issue 9): the
+    """The stranding-risk estimate of the newest online detection (docs/risk.md): the
     profile's :class:`detector.assessment.step.OnlineAssessment` (its default online method's
     detector and its risk model; no stranded-now rule).
 

@@ -97,13 +97,14 @@ after contact: ``online_delay_s`` = 3 s plus the 0.5-1.5 s lag of the 2-8 s peak
 stays 1; full forward strands 2.2-2.6 s after contact.  The rule treats every change
 of u_m as a motor edge, so a policy whose commands vary all the time suppresses its
 detections.  Full-scale bounds come from the ``imu`` argument (defaults shown).
-Row 15 (issue 9): the newest estimate of :class:`detector.assessment.risk.OnlineRisk` (the
+Row 15 (docs/risk.md): the newest estimate of :class:`detector.assessment.risk.OnlineRisk` (the
 ``paddysim`` detector profile's risk model), fed the detections of the profile's
 default online method, which decides within about a second of contact; -1 before the
 first estimate, and always -1 when the profile has no risk model.
 ``info["p_stranded"]`` holds the same estimate (None before the first) and
 ``info["t_risk"]`` the time it was made, s of control.
-(***) only with ``proprioception=True`` (issue 18), after the detector features when
+(***) only with ``proprioception=True`` (docs/env.md "Proprioception: wheel encoders and
+motor current"), after the detector features when
 those are on, else after row 9 (``sample_layout`` gives the slices): each wheel's
 quadrature encoder speed (count difference over the sample, 0 at the simulator's reset
 sample) and its motor current, A (:class:`paddysim.physics.wheel_sensors.WheelSensorParams`,

@@ -49,7 +49,8 @@ class RidgeCrossingParams:
         metadata=_doc("fixed run-up, m (None: draw from the range)"), default=None
     )
     # m, uniform draw per reset (after the height and the simulator's seed), so that the
-    # contact time tells the policy nothing; the paper's layout is 0.30 m [issue 19]
+    # contact time tells the policy nothing; the paper's layout is 0.30 m [design,
+    # docs/sweeps.md "Run-up"]
     run_up_range_m: tuple[float, float] = field(
         metadata=_doc("uniform run-up range, m (robot front to the ridge)"),
         default=RUN_UP_RANGE_M,
@@ -62,7 +63,7 @@ class RidgeCrossingParams:
     )  # [task]
     # move each episode's limit by its run-up's extra drive time (paddysim.physics.runup), so that
     # every run-up leaves the same time after contact (a long run-up would otherwise time
-    # out mid-crossing, on the ridge, and count as stranded) [task, issue 19]
+    # out mid-crossing, on the ridge, and count as stranded) [task, docs/sweeps.md "Run-up"]
     stretch_time_limit: bool = field(
         metadata=_doc("move the time limit by the run-up's extra drive time"), default=True
     )
@@ -110,12 +111,13 @@ class RidgeCrossingParams:
         metadata=_doc('"paul", "morlet" or "mexhat"'), default=DEFAULT_WAVELET
     )  # [paper]
     # append both wheels' encoder speed and motor current to each sample, and feed them to
-    # the risk row (issue 18: a real gear-motor driver reads both at almost no cost) [task]
+    # the risk row (a real gear-motor driver reads both at almost no cost: docs/model.md
+    # "Wheel sensors") [task]
     proprioception: bool = field(
         metadata=_doc("append the wheel encoders' speed and the motor currents"), default=False
     )
     # samples per observation: the last K per-sample vectors, oldest first; one 20 Hz
-    # sample says little about a collision (issue 11) [task]
+    # sample says little about a collision (docs/env.md "Observation history") [task]
     history: int = field(
         metadata=_doc("IMU samples per observation (frame stack, oldest first)"), default=1
     )

@@ -47,7 +47,8 @@ P95 = 95.0
 class ScoringParams:
     """Matching tolerances around the true contact time, s.
 
-    [design, issue 8]: an estimate more than 0.25 s before contact is not a detection of
+    [design, docs/scoring.md "What a score is"]: an estimate more than 0.25 s before
+    contact is not a detection of
     it, and a robot that reverses within 1.0 s of contact escapes (docs/env.md), so a
     collision estimated more than 1.0 s late is of no use.
     """
@@ -159,7 +160,8 @@ class MethodScore:
     stranded_now_detection_rate: float | None = None  # stranded trials detected within 4 s
     stranded_now_false_alarms_per_crossing: float | None = None  # outputs / crossing trials
     # counts and 95 % Wilson intervals (detector.stats.wilson_interval) behind each rate
-    # (issue 28); an interval is None where its rate is
+    # (docs/scoring.md "Counts, intervals and empty cells"); an interval is None where its
+    # rate is
     hits: int = 0  # trials with contact whose collision was detected
     detection_rate_ci: tuple[float, float] | None = None
     false_alarm_trial_fraction: float | None = None  # false_alarm_trials / n_trials
@@ -200,7 +202,8 @@ def _plain(value: Any) -> Any:
     return list(value) if isinstance(value, tuple) else value
 
 
-#: The counts and intervals behind the rates (issue 28), in ``to_dict``'s per-height
+#: The counts and intervals behind the rates (docs/scoring.md "Counts, intervals and empty
+#: cells"), in ``to_dict``'s per-height
 #: tables too.
 COUNT_KEYS = (
     "hits",
@@ -242,7 +245,7 @@ def match_detections(
 
 
 #: s, a stranded-now output counts as detected within this of the ground-truth stranding
-#: time (issue 18)
+#: time (docs/risk.md "Stranded now")
 STRANDED_NOW_TOLERANCE_S = 4.0
 
 

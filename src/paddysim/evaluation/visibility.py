@@ -15,7 +15,9 @@ from detector.trace import MOTOR_ON_LEVEL, ImuTrace
 class VisibilityParams:
     """Windows of :func:`collision_visibility`."""
 
-    window: float = 2.0  # s, length of the windows before and after t_c [issue 4]
+    # s, length of the windows before and after t_c [design, docs/calibration.md "The X'
+    # visibility measure"]
+    window: float = 2.0
     gap: float = 0.25  # s, the 'before' window ends this long before t_c [est]
 
 

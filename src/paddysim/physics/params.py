@@ -38,7 +38,8 @@ PAPER_RUN_UP_M = 0.30
 #: m, the range a run-up is drawn from (uniform) when it is drawn: from a contact about
 #: 1 s after motor start to one about 9 s after it, so that the contact time after motor
 #: start tells a detector little (a clock alarming at the median delay finds under 20 %
-#: of the collisions within the hit window); the tank holds the longest [issue 19]
+#: of the collisions within the hit window); the tank holds the longest [design,
+#: docs/sweeps.md "Run-up"]
 RUN_UP_RANGE_M = (0.10, 0.80)
 #: m/s, the robot's mean forward speed in free water at u_m = 1 (mean speed before contact
 #: of the paper preset, 0.086-0.092 m/s): the drive time a run-up adds [cal]
@@ -112,7 +113,8 @@ class FloatShape:
       round end is a polygon of facet boxes whose interior vertices lie on the circle of
       radius ``2 r / (1 + cos(step / 2))``, so the outline is within ``+-r (1 - cos(step /
       2)) / (1 + cos(step / 2))`` of the round (0.05 mm for the bow, 0.27 mm for the stern),
-      the end vertices on the round itself [design, issue 31].
+      the end vertices on the round itself [design: docs/notes/calibration.md "The floats
+      from boxes (cheap contacts)"].
     """
 
     collision: Literal["mesh", "primitives"] = "mesh"
@@ -213,7 +215,7 @@ class TankParams:
     # whole motor-on time (18 s, stretched by the longest drawn run-up, 0.80 m, to 23.6 s;
     # +15 % motor speed: about 2.45 m of travel) in free water stops with its front near
     # 3.0 m, short of the end wall; the length leaves the traces of a shorter tank
-    # bit-identical [design, issue 19]
+    # bit-identical [design, docs/sweeps.md "Run-up"]
     length: float = 3.2
     width: float = 0.60  # m [paper]
     wall_height: float = 0.15  # m of wall modelled above the bed (collision only) [est]
@@ -227,8 +229,8 @@ class SimParams:
     # a ridge cell's spring is explicit but its damping implicit (``implicitfast``), which
     # is stable for dt k / c < 2 (here 1.53 for any cell mass, RidgeParams); every contact
     # time constant (bed 30 ms, MuJoCo's default 20 ms) is above 2 dt.  Chosen for speed
-    # (issue 11: 2 ms, then 5.56 ms, then 8.33 ms); the ridge was re-calibrated at each
-    # step, docs/calibration.md [cal]
+    # (2 ms, then 5.56 ms, then 8.33 ms); the ridge was re-calibrated at each step,
+    # docs/notes/calibration.md "Re-calibration for the faster step" [cal]
     timestep: float = 0.05 / 6
     # physics steps per hydrodynamics/sensor update (16.7 ms, 60 Hz: 44x the pitch
     # frequency); the IMU model's oversample must equal 0.05 s / (timestep * substeps) = 3
@@ -250,9 +252,11 @@ class Randomization:
     enabled: bool = True
     # m, (low, high): draw the run-up per trial uniformly in this range from a stream of its
     # own (:mod:`paddysim.physics.runup`); None keeps ``RidgeParams.run_up`` (the paper's layout).
-    # The sweeps, the CLI and the env draw it by default (``RUN_UP_RANGE_M``) [issue 19]
+    # The sweeps, the CLI and the env draw it by default (``RUN_UP_RANGE_M``) [design,
+    # docs/sweeps.md "Run-up"]
     run_up_range: tuple[float, float] | None = None
-    # draw the model errors of ``perturbation`` per trial (paddysim.physics.perturbation) [issue 8]
+    # draw the model errors of ``perturbation`` per trial (paddysim.physics.perturbation)
+    # [design, docs/sweeps.md "Perturbed physics"]
     perturb: bool = False
     perturbation: PerturbationRanges = field(default_factory=lambda: PerturbationRanges())
 
@@ -267,11 +271,13 @@ class PerturbationRanges:
 
     Drawn once per trial when ``Randomization.perturb`` is set, uniformly within each range
     (the IMU noise factor log-uniformly), from a stream of its own (see
-    :mod:`paddysim.physics.perturbation`); rationale of each range in docs/sweeps.md.
+    :mod:`paddysim.physics.perturbation`); rationale of each range in docs/sweeps.md
+    "Perturbed physics" (the fields tagged [design] there: the project's choice of how far
+    a real paddy may differ from the tank).
     """
 
     # +- relative, on both ridge yields (strength; on top of the +-20 % per-seed draw):
-    # hand-packed ridges and field levees of other soils [issue 8]
+    # hand-packed ridges and field levees of other soils [design]
     ridge_strength: float = 0.40
     # factor range on the bed's contact time constant (BedParams.solref[0], stiffness):
     # softer or firmer mud than the glass-bead bed [est]
@@ -279,10 +285,10 @@ class PerturbationRanges:
     # factor range on the lobe-bed friction (BedParams.friction and
     # RobotParams.wheel_friction together: MuJoCo uses the larger of the two) [est]
     bed_friction: tuple[float, float] = (0.75, 1.25)
-    water_depth: tuple[float, float] = (0.040, 0.060)  # m, range [issue 8]
-    imu_tilt: float = 0.05235987755982989  # rad (3 deg), +- on mounting roll and pitch [issue 8]
-    motor_speed: float = 0.15  # +- relative, motor no-load speed (battery, load) [issue 8]
-    # factor range on the IMU white noise (accel, gyro, fused roll/pitch) [issue 8]
+    water_depth: tuple[float, float] = (0.040, 0.060)  # m, range [design]
+    imu_tilt: float = 0.05235987755982989  # rad (3 deg), +- on mounting roll and pitch [design]
+    motor_speed: float = 0.15  # +- relative, motor no-load speed (battery, load) [design]
+    # factor range on the IMU white noise (accel, gyro, fused roll/pitch) [design]
     imu_noise: tuple[float, float] = (0.5, 2.0)
     # factor range on the gearbox's static friction (MotorParams.gear_friction): its
     # lubricant's temperature, wear and the spread between units of small gear motors [est]

@@ -1,4 +1,5 @@
-"""Perturbed physics: per-trial model errors beyond the per-seed randomisation (issue 8).
+"""Perturbed physics: per-trial model errors beyond the per-seed randomisation
+(docs/sweeps.md "Perturbed physics").
 
 A detector tuned on the nominal tank only is not worth shipping: real paddies differ in
 ridge strength, mud stiffness and friction, water depth, how the IMU is mounted, the

@@ -2,7 +2,8 @@
 
 With one fixed run-up (the paper's 0.30 m) the contact comes 3.1-3.5 s after motor start in
 every trial, so a "detector" that only waits that long after motor start scores like a
-sensor (issue 19).  Trials that score a detector therefore draw the run-up per trial,
+sensor (docs/detector.md "The clock (`clock`): the negative control every method must
+beat").  Trials that score a detector therefore draw the run-up per trial,
 uniformly within ``Randomization.run_up_range`` (default
 :data:`paddysim.physics.params.RUN_UP_RANGE_M`, 0.10-0.80 m).
 

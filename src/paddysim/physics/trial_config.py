@@ -36,12 +36,13 @@ class TrialConfig:
     motor_command: float = 1.0  # u_m while on, fraction of the no-load speed [paper: u_m = 1]
     # move motor-off and the trial's end by the run-up's extra drive time over the paper's
     # layout (paddysim.physics.runup.with_run_up), so that every trial drives about as long after
-    # contact as the paper's does; False: the schedule above as given [issue 19]
+    # contact as the paper's does; False: the schedule above as given [design,
+    # docs/sweeps.md "Run-up"]
     stretch_schedule: bool = True
     scene: SceneParams = field(default_factory=SceneParams)
     imu: ImuParams = field(default_factory=ImuParams)
     randomization: Randomization = field(default_factory=Randomization)
-    # the wheel encoders and current sensors [issue 18]
+    # the wheel encoders and current sensors [design, docs/model.md "Wheel sensors"]
     wheel_sensors: WheelSensorParams = field(default_factory=WheelSensorParams)
 
     def __post_init__(self) -> None:

@@ -23,11 +23,12 @@ class WheelSensorParams:
     # stall current; the effort's noise in N m does not depend on it) [est]
     stall_current: float = 1.5
     # std of the current noise as a fraction of the stall current (shunt amplifier noise,
-    # PWM ripple after the driver's filter) [issue 18]
+    # PWM ripple after the driver's filter) [design, docs/model.md "Wheel sensors"]
     current_noise: float = 0.05
     # per-trial sensor errors, left and right: offset as a fraction of the stall current
     # and gain factor; (0, 0) and (1, 1) nominally, set by the perturbed physics
-    # (PerturbationRanges.current_offset / current_gain) [issue 18]
+    # (PerturbationRanges.current_offset / current_gain) [design, docs/sweeps.md
+    # "Perturbed physics"]
     current_offset: tuple[float, float] = (0.0, 0.0)
     current_gain: tuple[float, float] = (1.0, 1.0)
 
