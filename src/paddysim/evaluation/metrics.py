@@ -18,7 +18,7 @@ is None.
 
 Margin over the clock (:func:`with_clock_margin`): each trial score carries its hit and
 false alarms minus the clock's on that trial (the clock baseline,
-``detector.baselines.ClockDetector``: one alarm a fixed delay after motor start, sensing
+``detector.decision.baselines.ClockDetector``: one alarm a fixed delay after motor start, sensing
 nothing), so each aggregate carries its detection rate and false alarms per trial minus
 the clock's on the same trials.
 
@@ -47,7 +47,8 @@ P95 = 95.0
 class ScoringParams:
     """Matching tolerances around the true contact time, s.
 
-    [design, issue 8]: an estimate more than 0.25 s before contact is not a detection of
+    [design, docs/scoring.md "What a score is"]: an estimate more than 0.25 s before
+    contact is not a detection of
     it, and a robot that reverses within 1.0 s of contact escapes (docs/env.md), so a
     collision estimated more than 1.0 s late is of no use.
     """
@@ -81,7 +82,9 @@ class TrialScore:
     t_risk_s: float | None = None  # when that estimate was made, s
     t_strand_s: float | None = None  # when the ground-truth stranding rule first fires, s
     risk_lead_s: float | None = None  # t_strand_s - t_risk_s, s (positive: risk known first)
-    t_stranded_now_s: float | None = None  # the stranded-now output (detector.stranded), s
+    t_stranded_now_s: float | None = (
+        None  # the stranded-now output (detector.assessment.stranded), s
+    )
     # stranded trial: stranded-now within STRANDED_NOW_TOLERANCE_S of t_strand_s (1/0);
     # crossing trial: 1 = a stranded-now false alarm; None: no stranded-now rule / wheels
     stranded_now_hit: int | None = None
@@ -152,12 +155,13 @@ class MethodScore:
     # margins over the clock baseline on the same trials (None: the clock was not scored)
     detection_rate_over_clock: float | None = None  # detection_rate - the clock's
     false_alarms_per_trial_over_clock: float | None = None  # false_alarms_per_trial - clock's
-    # the stranded-now output (detector.stranded; trials with wheel channels and a rule)
+    # the stranded-now output (detector.assessment.stranded; trials with wheel channels and a rule)
     stranded_now_trials: int = 0  # trials judged
     stranded_now_detection_rate: float | None = None  # stranded trials detected within 4 s
     stranded_now_false_alarms_per_crossing: float | None = None  # outputs / crossing trials
     # counts and 95 % Wilson intervals (detector.stats.wilson_interval) behind each rate
-    # (issue 28); an interval is None where its rate is
+    # (docs/scoring.md "Counts, intervals and empty cells"); an interval is None where its
+    # rate is
     hits: int = 0  # trials with contact whose collision was detected
     detection_rate_ci: tuple[float, float] | None = None
     false_alarm_trial_fraction: float | None = None  # false_alarm_trials / n_trials
@@ -198,7 +202,8 @@ def _plain(value: Any) -> Any:
     return list(value) if isinstance(value, tuple) else value
 
 
-#: The counts and intervals behind the rates (issue 28), in ``to_dict``'s per-height
+#: The counts and intervals behind the rates (docs/scoring.md "Counts, intervals and empty
+#: cells"), in ``to_dict``'s per-height
 #: tables too.
 COUNT_KEYS = (
     "hits",
@@ -240,7 +245,7 @@ def match_detections(
 
 
 #: s, a stranded-now output counts as detected within this of the ground-truth stranding
-#: time (issue 18)
+#: time (docs/risk.md "Stranded now")
 STRANDED_NOW_TOLERANCE_S = 4.0
 
 

@@ -5,6 +5,14 @@ causal detector a trace sample by sample (:func:`run_online`).
 
 Every method of :mod:`detector.pipeline` (the paper's rule, the baselines, the logistic
 detector) returns these; times in s from the first sample.
+
+The package holds the decision methods beside these types: the paper's rule
+(:mod:`~detector.decision.paper_rule`, on the band powers of
+:mod:`~detector.decision.band_power` and the filter configuration of
+:mod:`~detector.decision.paper_filter`), the baselines (:mod:`~detector.decision.baselines`)
+and the logistic detector (:mod:`~detector.decision.logistic`, on the window features of
+:mod:`~detector.decision.features`).  The types live here, in ``detector.decision``
+itself, so that pickled detections (the studies' detection caches) keep their class path.
 """
 
 from __future__ import annotations
@@ -16,10 +24,10 @@ from typing import Any, Protocol, runtime_checkable
 
 import numpy as np
 
-from detector.ekf import Estimates
-from detector.model import FloatArray
+from detector.estimation.ekf import Estimates
+from detector.estimation.model import FloatArray
+from detector.spectral.wavelets import get_wavelet
 from detector.trace import ImuTrace
-from detector.wavelets import get_wavelet
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -27,7 +35,7 @@ class DecisionParams:
     """Thresholds and windows of the paper's decision rule (tuned on synthetic data).
 
     The paper gives the bands; the thresholds and windows are not in it: defaults are
-    tuned on ``src/detector/synthetic.py`` collision scenarios (see docs/detector.md) and
+    tuned on ``src/detector/estimation/synthetic.py`` collision scenarios (see docs/detector.md) and
     are to be re-tuned on simulated trials, then evaluated on held-out seeds.
     """
 
@@ -50,18 +58,19 @@ class DecisionParams:
     online_window_s: float = 16.0  # s, sliding past window of the online detector
     online_delay_s: float = 3.0  # s, data needed after a peak before it is accepted
     online_every: int = 1  # samples between re-evaluations of the online rule
-    # Lever A (issue 20): how peaks near a motor edge are kept out.  "fixed": no peak within
-    # guard_s of an edge.  "coi": the accel band's power is averaged, at each time, over the
-    # band's scales whose cone of influence (T&C sec. 3g: e-folding time coi_factor * s,
-    # times coi_margin) does not reach the nearest motor edge, and a peak is accepted once
-    # at least the band's shortest period is outside that cone (Paul: about 1 s after the
-    # edge for the 2 s period, 4 s for the 8 s one): the motor edge is treated as a series
-    # edge.  guard_s is then unused.
+    # Lever A (docs/detector.md "The paper's rule: guard and per-event thresholds"): how
+    # peaks near a motor edge are kept out.  "fixed": no peak within guard_s of an edge.
+    # "coi": the accel band's power is averaged, at each time, over the band's scales whose
+    # cone of influence (T&C sec. 3g: e-folding time coi_factor * s, times coi_margin) does
+    # not reach the nearest motor edge, and a peak is accepted once at least the band's
+    # shortest period is outside that cone (Paul: about 1 s after the edge for the 2 s
+    # period, 4 s for the 8 s one): the motor edge is treated as a series edge.  guard_s
+    # is then unused.
     guard: str = "fixed"
     coi_margin: float = 1.0  # 1, multiple of the e-folding time the "coi" guard keeps off
-    # Lever B (issue 20): peaks closer than edge_window_s to a motor edge are decided with
-    # their own thresholds (edge_peak_db, edge_drop_db; None: the free-driving ones); 0 s:
-    # one threshold pair everywhere
+    # Lever B (the same section): peaks closer than edge_window_s to a motor edge are
+    # decided with their own thresholds (edge_peak_db, edge_drop_db; None: the
+    # free-driving ones); 0 s: one threshold pair everywhere
     edge_window_s: float = 0.0  # s
     edge_peak_db: float | None = None  # dB re var(a_x), peak threshold in the edge windows
     edge_drop_db: float | None = None  # dB, beta drop threshold in the edge windows
