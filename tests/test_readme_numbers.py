@@ -29,7 +29,7 @@ def _main_job() -> list[list[str]]:
     return [p[1:] for p in parts if p and p[0] == "paddysim"]
 
 
-def _caption() -> dict[str, float]:
+def _caption() -> dict[str, float | None]:
     text = " ".join(README.read_text(encoding="utf-8").split())
     patterns = {
         "run_up_mm": r"run-up drawn from the seed, (\d+) mm",
@@ -38,15 +38,20 @@ def _caption() -> dict[str, float]:
         "t_contact": r"true contact ([\d.]+) s",
         "p_stranded": r"p_stranded ([\d.]+) at",
         "t_risk": r"p_stranded [\d.]+ at ([\d.]+) s",
-        "t_stranded": r'"stranded now" at ([\d.]+) s',
+
         "paper_offline": r"offline, puts it at ([\d.]+) s",
     }
-    out = {}
+    out: dict[str, float | None] = {}
     for key, pattern in patterns.items():
         match = re.search(pattern, text)
         assert match, f"README caption lost its {key} ({pattern})"
         out[key] = float(match.group(1))
     out["strands"] = float("this robot strands" in text)
+    assert out["strands"] or "this robot crosses" in text, "README caption lost its outcome"
+    never = '"stranded now" never' in text
+    match = re.search(r'"stranded now" at ([\d.]+) s', text)
+    assert never or match, "README caption lost its stranded-now time"
+    out["t_stranded"] = None if never else float(match.group(1))
     return out
 
 
@@ -76,6 +81,9 @@ def test_main_job_prints_the_caption(tmp_path, capsys) -> None:
     assert f"{first['t_decision_s']:.2f}" == f"{cap['t_decision']:.2f}"
     assert f"{first['p_stranded']:.2f}" == f"{cap['p_stranded']:.2f}"
     assert f"{first['t_risk_s']:.2f}" == f"{cap['t_risk']:.2f}"
-    assert f"{online['t_stranded_s']:.2f}" == f"{cap['t_stranded']:.2f}"
+    if cap["t_stranded"] is None:
+        assert online["t_stranded_s"] is None
+    else:
+        assert f"{online['t_stranded_s']:.2f}" == f"{cap['t_stranded']:.2f}"
     assert f"{paper['detections'][0]['t_collision_s']:.2f}" == f"{cap['paper_offline']:.2f}"
     assert (tmp_path / "trial50.png").stat().st_size > 0

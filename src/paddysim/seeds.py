@@ -168,9 +168,10 @@ BLOCKS: tuple[SeedRange, ...] = (
         first=34_250,
         last=34_369,
         kind="trial",
-        purpose="issue 31 physics round: tune_detector's held-out tables (range test, "
-        "ROUND_OFFSET 3500 + TEST_BLOCK_OFFSET 750), nominal physics, scored once: 20 at "
-        "0 mm and 8 per height 30-60 mm (34250-34309), 40 and 16 with --no-perturb",
+        purpose="the physics round (box floats, 20 mm cells): tune_detector's held-out "
+        "tables (range test, ROUND_OFFSET 3500 + TEST_BLOCK_OFFSET 750), nominal physics, "
+        "scored once: 20 at 0 mm and 8 per height 30-60 mm (34250-34309), 40 and 16 with "
+        "--no-perturb",
     ),
     SeedRange(
         name="tuning_test_perturbed",
@@ -184,7 +185,7 @@ BLOCKS: tuple[SeedRange, ...] = (
         first=34_400,
         last=34_459,
         kind="trial",
-        purpose="issue 31 physics round: the paper rule's guard and per-event thresholds, "
+        purpose="the physics round: the paper rule's guard and per-event thresholds, "
         "scored once (range test), nominal physics, 20 at 0 mm and 8 per height 30-60 mm",
     ),
     SeedRange(
@@ -199,7 +200,7 @@ BLOCKS: tuple[SeedRange, ...] = (
         first=34_750,
         last=34_849,
         kind="trial",
-        purpose="issue 31 physics round's risk test block (range test), nominal physics, "
+        purpose="the physics round's risk test block (range test), nominal physics, "
         "40-60 mm: the wheel and IMU-only risk models, stranded now, scored once",
     ),
     SeedRange(

@@ -117,8 +117,8 @@ class FloatShape:
       from boxes (cheap contacts)"].
     """
 
-    # [design, issue 31: boxes meet the step-cost targets that the mesh misses (first
-    # contact 1.07x against 1.95x free water, docs/calibration.md "Physics round")]
+    # [design: boxes meet the first-contact step-cost target that the mesh misses (1.07x
+    # against 1.95x free water), docs/notes/calibration.md "The floats from boxes"]
     collision: Literal["mesh", "primitives"] = "primitives"
     half_width: float = 0.12  # m, half the float's 240 mm width (y) [paper]
     bottom_z: float = -0.065  # m, float bottom below base_link (20 mm above the bed) [paper]
@@ -134,7 +134,7 @@ class FloatShape:
     # the float's bottom and top, so they cover the float without it; the core's edges
     # stand 0.57 mm (bow side) and 0.81 mm (stern side) proud of the rounds, a keel that
     # made the 50 mm outcome turn on +-0.2 mm of bow position; off: mass only [design,
-    # issue 31: docs/calibration.md "The knife edge is the floats' core edges"]
+    # docs/notes/calibration.md "The knife edge is the floats' core edges"]
     core_collides: bool = False
 
 
@@ -178,7 +178,7 @@ class RidgeParams:
     run_up: float = PAPER_RUN_UP_M
     # m, cell pitch in both horizontal directions [design: 15-25 mm; cal: 20 mm with the
     # smooth floats, the 50 mm stranding rate 0.45 at 20 mm against 0.28 at 25 mm,
-    # calibration block 72000, docs/calibration.md "Physics round"]
+    # calibration block 72000, docs/notes/calibration.md "Physics round"]
     cell_size: float = 0.020
     # Vertical (compaction) spring of each cell: force per cell = stiffness * elastic part,
     # elastic part limited to +- yield_vertical (then it flows plastically).
@@ -190,7 +190,7 @@ class RidgeParams:
     # m, elastic range (yield force = k * yield): 0.858 N per 20 x 19.4 mm cell = 2.2 kPa
     # (a loose, freshly demolded top), hardening to 9 kPa at the largest compaction;
     # surface bearing capacity of loose submerged beads 0.9-4.4 kPa [cal: 0.78 mm with the
-    # smooth box floats, issue 31, calibration block 72000; before: 0.68 mm with 25 mm
+    # smooth box floats, calibration block 72000, docs/calibration.md; before: 0.68 mm with 25 mm
     # cells and the core's keel at the 8.33 ms step, 0.45 mm at 5.56 ms and 0.4 mm at
     # 2 ms (k 1500 N/m); docs/calibration.md]
     yield_vertical: float = 0.00078
@@ -206,7 +206,7 @@ class RidgeParams:
     # resistance still grows as more cells are engaged ahead of the float; 1.0: the
     # bulldozed column stiffens as it is pushed, which with 20 mm cells brings the 50 mm
     # stranding rate to the paper's (0.51 [0.41, 0.61] of 100 trials; 2.0 and 3.0 give no
-    # more at 25 mm: 0.42, 0.37) [cal: issue 31, calibration block 72000]
+    # more at 25 mm: 0.42, 0.37) [cal: calibration block 72000, docs/notes/calibration.md "Adopted"]
     hardening_horizontal: float = 1.0
     max_compaction: float = 0.8  # -, largest vertical plastic compaction as a fraction of h [est]
     # -, the cells' own friction; the effective value of a contact is the larger of the two

@@ -132,7 +132,7 @@ def plan_sets(perturb: bool) -> dict[str, list[TrialSpec]]:
 
 def lever_test_specs() -> list[TrialSpec]:
     """The levers' fresh test block (seed blocks ``levers_test_nominal`` and
-    ``_perturbed`` of the physics round; the issue 20 round used ``paper_levers_test_*``):
+    ``_perturbed`` of the physics round; the levers' first round used ``paper_levers_test_*``):
     the test set's height counts from each block's first seed."""
     counts = {0.0: 20, **{float(h): 8 for h in TEST_CONTACT_HEIGHTS_MM}}
     blocks = {
