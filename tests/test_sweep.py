@@ -2,7 +2,10 @@
 
 The fast fake trial functions below stand in for the simulator: they write a small
 valid MCAP whose ``/imu`` payloads are a deterministic function of the trial's seed.
-They are module-level so that worker processes (spawn, Dask) import them by name.
+They are module-level so that worker processes (spawn, Dask) import them by name; so
+that a worker starts in a fraction of a second, this module imports nothing heavy at its
+top (the report's tables, which load scipy.stats and matplotlib, are imported by the test
+that uses them).
 """
 
 from __future__ import annotations
@@ -31,7 +34,6 @@ from paddysim.sweep.manifest import ManifestRow, read_manifest
 from paddysim.sweep.plan import SweepSpec, TrialPlan
 from paddysim.sweep.record import SweepMismatch, resolve_callable
 from paddysim.sweep.run import run_sweep
-from paddysim.sweep.summary import format_table, outcome_table
 from paddysim.trial.results import TrialSummary
 
 TESTS_DIR = Path(__file__).resolve().parent
@@ -357,6 +359,8 @@ def _row(tid: str, height: float, **kw) -> ManifestRow:
 
 
 def test_outcome_table_counts_and_means() -> None:
+    from paddysim.sweep.summary import format_table, outcome_table
+
     rows = [
         _row("h050_t01", 50.0, stranded=True, t_contact_s=4.0, mean_speed_before_contact_mps=0.1),
         _row("h050_t02", 50.0, cleared=True, t_contact_s=5.0, mean_speed_before_contact_mps=0.08),
