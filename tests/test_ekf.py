@@ -87,6 +87,7 @@ def test_beta_step_is_tracked() -> None:
     assert np.mean(means) == pytest.approx(step_size, rel=0.2)
 
 
+@pytest.mark.heavy
 def test_one_hour_keeps_covariance_symmetric_positive_definite() -> None:
     params = ModelParams()
     n = 72_000

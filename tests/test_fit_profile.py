@@ -58,6 +58,7 @@ def _tilted(trace, rot: Rotation, gyro_bias):
     )
 
 
+@pytest.mark.heavy
 def test_the_fit_recovers_a_mounting_tilt_and_gyro_bias(rng) -> None:
     robot = collision_trace(rng, t_c=None).trace  # rest 0-2 s, free driving 2-14 s
     tilt = Rotation.from_euler("xy", [0.035, 0.05])
@@ -88,6 +89,7 @@ def test_the_fit_recovers_a_mounting_tilt_and_gyro_bias(rng) -> None:
     assert any(line.startswith("wheel radius, free wheel speed") for line in report.not_fitted)
 
 
+@pytest.mark.heavy
 def test_without_a_stationary_stretch_the_sensor_is_not_fitted(rng) -> None:
     robot = collision_trace(rng, t_c=None, motor_on=(0.2, 14.0)).trace
     report = fit_profile([robot], load_profile("paddysim"), name="mine", options=FAST)

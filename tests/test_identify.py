@@ -36,6 +36,7 @@ def _no_obstacle_trace(seed: int, n: int = 1200):
     return sim.trace
 
 
+@pytest.mark.heavy
 def test_identification_recovers_known_parameters() -> None:
     trace = _no_obstacle_trace(4)
     res = identify(trace, use_gyro=True)  # starts from ModelParams() defaults

@@ -8,6 +8,7 @@ Imports under ``if TYPE_CHECKING:`` count too (they are arrows a reader follows)
 from __future__ import annotations
 
 import ast
+import functools
 from pathlib import Path
 
 import pytest
@@ -87,10 +88,17 @@ def _imports(name: str, path: Path, known: set[str]) -> set[str]:
     return out
 
 
-def _graph() -> dict[str, set[str]]:
+@functools.cache
+def _read_graph() -> dict[str, frozenset[str]]:
+    """The graph as read from ``src``, once per session (the source does not change)."""
     modules = _modules()
     known = set(modules)
-    return {name: _imports(name, path, known) for name, path in modules.items()}
+    return {name: frozenset(_imports(name, path, known)) for name, path in modules.items()}
+
+
+def _graph() -> dict[str, set[str]]:
+    """The import graph of ``src``: a fresh copy for each caller to change at will."""
+    return {name: set(targets) for name, targets in _read_graph().items()}
 
 
 def _layer(module: str) -> int | None:

@@ -33,6 +33,7 @@ def test_paper_detector_satisfies_protocols() -> None:
     assert isinstance(det.online(0.05), OnlineDetecting)
 
 
+@pytest.mark.heavy
 def test_offline_paul_finds_collisions_within_tolerance() -> None:
     # Paul (the paper's choice) with the gyro-fused filter, 30 held-out collisions.
     # Measured (docs/detector.md): 24 found, all within 0.1 s, and one trace with an
@@ -74,6 +75,7 @@ def test_other_mothers_time_their_detections(wavelet: str) -> None:
     assert found >= 3
 
 
+@pytest.mark.heavy
 def test_online_decides_after_contact_within_documented_delay() -> None:
     decision = DecisionParams.for_wavelet("paul")
     det = PaperDetector(wavelet="paul", use_gyro=True, decision=decision)

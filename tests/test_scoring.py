@@ -187,6 +187,7 @@ def clock_profile(tmp_path_factory):
     return path
 
 
+@pytest.mark.heavy
 def test_the_clock_is_scored_and_every_row_has_its_margin(
     trial_files, clock_profile, tmp_path, capsys
 ) -> None:

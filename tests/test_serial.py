@@ -119,6 +119,7 @@ def _wait_for(proc: subprocess.Popen, lines: list, text: str, timeout_s: float) 
     raise AssertionError(f"no {text!r} in output within {timeout_s} s: {lines}")
 
 
+@pytest.mark.heavy
 def test_detect_serial_end_to_end_over_a_pty():
     master, slave = os.openpty()
     tty.setraw(slave)
@@ -158,6 +159,7 @@ def test_detect_serial_end_to_end_over_a_pty():
     assert lines[-1][1].startswith("verdict: collision detected at")
 
 
+@pytest.mark.heavy
 @pytest.mark.parametrize(("json_mode", "method"), [(False, "paper"), (True, "cusum")])
 def test_detect_serial_ctrl_c_ends_cleanly(json_mode, method):
     master, slave = os.openpty()

@@ -230,6 +230,7 @@ def test_a_sweep_recorded_under_the_former_module_names_resumes(tmp_path: Path) 
         run_sweep(SMALL, out, workers=1, trial_fn=fake_trial, progress=False)
 
 
+@pytest.mark.heavy
 def test_killed_sweep_resumes_without_redoing_finished_trials(tmp_path: Path) -> None:
     out = tmp_path / "s"
     cmd = [
