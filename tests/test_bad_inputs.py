@@ -212,6 +212,7 @@ def test_the_same_sweep_twice_is_scored_once(sweep_dir, capsys) -> None:
 # -- sweep resume -----------------------------------------------------------------------
 
 
+@pytest.mark.heavy
 def test_resume_reruns_a_half_truncated_trial(tmp_path, capsys) -> None:
     out = tmp_path / "s"
     argv = ["sweep", "--out", str(out), "--heights", "0,50", "--trials", "1", "--duration", "2"]
@@ -236,6 +237,7 @@ def full_schedule_trial(config, seed: int, path: Path):
     return fake_trial(replace(config, duration_s=2.0 + 0.5 * (seed % 5)), seed, path)
 
 
+@pytest.mark.heavy
 def test_resume_checks_a_full_schedule_trial_against_its_own_length(tmp_path, capsys) -> None:
     """Without --duration each trial's length is its own (the run-up stretches it): the
     resume check takes it from the trial's row, and a valid but short file is run again."""
@@ -483,6 +485,7 @@ def test_relative_links_in_the_docs_resolve() -> None:
 # -- replicate: a finished trial that cannot be read ------------------------------------
 
 
+@pytest.mark.heavy
 @pytest.mark.parametrize("damaged_sweep", ["zeroed zstd chunk"], indirect=True)
 def test_replicate_skips_an_unreadable_trial_and_strict_fails(
     damaged_sweep, tmp_path, capsys, monkeypatch

@@ -7,7 +7,8 @@ thresholds were tuned on seeds 100-109; these tests use held-out seeds 0-9.
 
 from __future__ import annotations
 
-from dataclasses import replace
+import functools
+from dataclasses import fields, replace
 
 import numpy as np
 import pytest
@@ -23,8 +24,16 @@ BETA_STEP = 5.0  # 1/s
 TOL_S = 0.25  # s, the issue's timing tolerance
 
 
+@functools.cache
 def _trace(seed: int, t_c: float | None) -> ImuTrace:
-    return collision_trace(np.random.default_rng(seed), t_c=t_c, beta_step=BETA_STEP).trace
+    """The trace of ``seed`` with contact at ``t_c``, made once per session (several tests
+    read the same traces); its arrays are read-only, so no test can change another's."""
+    trace = collision_trace(np.random.default_rng(seed), t_c=t_c, beta_step=BETA_STEP).trace
+    for field in fields(trace):
+        value = getattr(trace, field.name)
+        if isinstance(value, np.ndarray):
+            value.flags.writeable = False
+    return trace
 
 
 def test_paper_detector_satisfies_protocols() -> None:

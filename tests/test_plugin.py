@@ -276,6 +276,7 @@ def make():
 """
 
 
+@pytest.mark.heavy
 def test_workers_score_a_plugin_in_processes_with_the_same_numbers(
     trials, tmp_path, monkeypatch, capsys
 ) -> None:

@@ -51,6 +51,7 @@ def _score(trials, name: str, *extra: str) -> list[str]:
     return ["score", *trials, "--profile", "synthetic", "--detector", f"{name}:make", *extra]
 
 
+@pytest.mark.heavy
 def test_a_sleeping_plugin_is_stopped_at_the_time_limit(trials, tmp_path, monkeypatch, capsys):
     _module(tmp_path, monkeypatch, "sleeper", _plugin("        time.sleep(30)"))
     started = time.monotonic()
@@ -60,6 +61,7 @@ def test_a_sleeping_plugin_is_stopped_at_the_time_limit(trials, tmp_path, monkey
     assert "on trial trial0: over the time limit of 0.5 s per trial" in line
 
 
+@pytest.mark.heavy
 def test_a_slow_plugin_in_a_worker_is_stopped_naming_the_trial(
     trials, tmp_path, monkeypatch, capsys
 ):
@@ -97,6 +99,7 @@ def test_a_plugin_that_kills_its_worker_is_exit_2_naming_a_trial(
     assert "a scoring worker process died while scoring trial trial" in line
 
 
+@pytest.mark.heavy
 def test_a_plugin_that_kills_the_scorer_never_exits_0(trials, tmp_path) -> None:
     (tmp_path / "killer1.py").write_text(_plugin("        os.kill(os.getpid(), 9)"))
     env = {**os.environ, "PYTHONPATH": str(ROOT / "src")}

@@ -151,6 +151,7 @@ def test_seeds_depend_on_identity_not_order() -> None:
 # -- running, determinism, failures ---------------------------------------------------------
 
 
+@pytest.mark.heavy
 def test_small_sweep_in_parallel_writes_complete_manifest(tmp_path: Path) -> None:
     result = run_sweep(SMALL, tmp_path / "s", workers=2, trial_fn=fake_trial, progress=False)
     assert (result.ran, result.skipped, result.failed) == (4, 0, 0)
@@ -168,6 +169,7 @@ def test_small_sweep_in_parallel_writes_complete_manifest(tmp_path: Path) -> Non
     assert not _part_files(tmp_path / "s")
 
 
+@pytest.mark.heavy
 def test_failures_are_recorded_and_retried(tmp_path: Path) -> None:
     out = tmp_path / "s"
     (tmp_path / "crash-h000_t02").touch()
@@ -189,6 +191,7 @@ def test_failures_are_recorded_and_retried(tmp_path: Path) -> None:
     assert [r.summary.status for r in read_manifest(out / "manifest.csv")] == ["ok"] * 4
 
 
+@pytest.mark.heavy
 def test_resume_redoes_missing_files_and_removes_stale_parts(tmp_path: Path) -> None:
     out = tmp_path / "s"
     run_sweep(SMALL, out, workers=2, trial_fn=fake_trial, progress=False)
