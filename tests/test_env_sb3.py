@@ -3,13 +3,18 @@ the episodes of SB3's own DummyVecEnv."""
 
 from __future__ import annotations
 
+import importlib.util
+
 import gymnasium as gym
 import numpy as np
 import pytest
 
 pytestmark = pytest.mark.sim  # every test here steps MuJoCo or uses a fixture that does
 
-pytest.importorskip("stable_baselines3")
+# checked without importing it: stable_baselines3 loads torch, 2 s of every run's collection
+# (the fast tier's included, which deselects these tests); the tests import what they use
+if importlib.util.find_spec("stable_baselines3") is None:
+    pytest.skip("stable_baselines3 is not installed", allow_module_level=True)
 
 
 def test_sb3_vec_env_over_grouped_equals_dummy_vec_env() -> None:
