@@ -69,14 +69,17 @@ def synthetic_trial(rng: np.random.Generator, *, with_angles: bool = True) -> Tr
     return TrialResult(imu=imu, ground_truth=gt, summary=summary, parameters=params)
 
 
-@pytest.fixture
-def trial(rng: np.random.Generator) -> TrialResult:
-    return synthetic_trial(rng)
+@pytest.fixture(scope="module")
+def trial() -> TrialResult:
+    """One trial for the module's tests, which only read it (drawn with the seed of the
+    ``rng`` fixture, which is function-scoped)."""
+    return synthetic_trial(np.random.default_rng(20261213))
 
 
-@pytest.fixture
-def trial_file(tmp_path, trial):
-    path = tmp_path / "trial.mcap"
+@pytest.fixture(scope="module")
+def trial_file(tmp_path_factory, trial):
+    """``trial`` written once for the module's tests, which only read the file."""
+    path = tmp_path_factory.mktemp("recording") / "trial.mcap"
     write_trial_mcap(path, trial)
     return path
 
