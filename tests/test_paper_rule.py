@@ -7,7 +7,8 @@ thresholds were tuned on seeds 100-109; these tests use held-out seeds 0-9.
 
 from __future__ import annotations
 
-from dataclasses import replace
+import functools
+from dataclasses import fields, replace
 
 import numpy as np
 import pytest
@@ -23,8 +24,16 @@ BETA_STEP = 5.0  # 1/s
 TOL_S = 0.25  # s, the issue's timing tolerance
 
 
+@functools.cache
 def _trace(seed: int, t_c: float | None) -> ImuTrace:
-    return collision_trace(np.random.default_rng(seed), t_c=t_c, beta_step=BETA_STEP).trace
+    """The trace of ``seed`` with contact at ``t_c``, made once per session (several tests
+    read the same traces); its arrays are read-only, so no test can change another's."""
+    trace = collision_trace(np.random.default_rng(seed), t_c=t_c, beta_step=BETA_STEP).trace
+    for field in fields(trace):
+        value = getattr(trace, field.name)
+        if isinstance(value, np.ndarray):
+            value.flags.writeable = False
+    return trace
 
 
 def test_paper_detector_satisfies_protocols() -> None:
@@ -33,6 +42,7 @@ def test_paper_detector_satisfies_protocols() -> None:
     assert isinstance(det.online(0.05), OnlineDetecting)
 
 
+@pytest.mark.heavy
 def test_offline_paul_finds_collisions_within_tolerance() -> None:
     # Paul (the paper's choice) with the gyro-fused filter, 30 held-out collisions.
     # Measured (docs/detector.md): 24 found, all within 0.1 s, and one trace with an
@@ -74,6 +84,7 @@ def test_other_mothers_time_their_detections(wavelet: str) -> None:
     assert found >= 3
 
 
+@pytest.mark.heavy
 def test_online_decides_after_contact_within_documented_delay() -> None:
     decision = DecisionParams.for_wavelet("paul")
     det = PaperDetector(wavelet="paul", use_gyro=True, decision=decision)

@@ -2,7 +2,10 @@
 
 The fast fake trial functions below stand in for the simulator: they write a small
 valid MCAP whose ``/imu`` payloads are a deterministic function of the trial's seed.
-They are module-level so that worker processes (spawn, Dask) import them by name.
+They are module-level so that worker processes (spawn, Dask) import them by name; so
+that a worker starts in a fraction of a second, this module imports nothing heavy at its
+top (the report's tables, which load scipy.stats and matplotlib, are imported by the test
+that uses them).
 """
 
 from __future__ import annotations
@@ -31,7 +34,6 @@ from paddysim.sweep.manifest import ManifestRow, read_manifest
 from paddysim.sweep.plan import SweepSpec, TrialPlan
 from paddysim.sweep.record import SweepMismatch, resolve_callable
 from paddysim.sweep.run import run_sweep
-from paddysim.sweep.summary import format_table, outcome_table
 from paddysim.trial.results import TrialSummary
 
 TESTS_DIR = Path(__file__).resolve().parent
@@ -149,6 +151,7 @@ def test_seeds_depend_on_identity_not_order() -> None:
 # -- running, determinism, failures ---------------------------------------------------------
 
 
+@pytest.mark.heavy
 def test_small_sweep_in_parallel_writes_complete_manifest(tmp_path: Path) -> None:
     result = run_sweep(SMALL, tmp_path / "s", workers=2, trial_fn=fake_trial, progress=False)
     assert (result.ran, result.skipped, result.failed) == (4, 0, 0)
@@ -166,6 +169,7 @@ def test_small_sweep_in_parallel_writes_complete_manifest(tmp_path: Path) -> Non
     assert not _part_files(tmp_path / "s")
 
 
+@pytest.mark.heavy
 def test_failures_are_recorded_and_retried(tmp_path: Path) -> None:
     out = tmp_path / "s"
     (tmp_path / "crash-h000_t02").touch()
@@ -187,6 +191,7 @@ def test_failures_are_recorded_and_retried(tmp_path: Path) -> None:
     assert [r.summary.status for r in read_manifest(out / "manifest.csv")] == ["ok"] * 4
 
 
+@pytest.mark.heavy
 def test_resume_redoes_missing_files_and_removes_stale_parts(tmp_path: Path) -> None:
     out = tmp_path / "s"
     run_sweep(SMALL, out, workers=2, trial_fn=fake_trial, progress=False)
@@ -228,6 +233,7 @@ def test_a_sweep_recorded_under_the_former_module_names_resumes(tmp_path: Path) 
         run_sweep(SMALL, out, workers=1, trial_fn=fake_trial, progress=False)
 
 
+@pytest.mark.heavy
 def test_killed_sweep_resumes_without_redoing_finished_trials(tmp_path: Path) -> None:
     out = tmp_path / "s"
     cmd = [
@@ -357,6 +363,8 @@ def _row(tid: str, height: float, **kw) -> ManifestRow:
 
 
 def test_outcome_table_counts_and_means() -> None:
+    from paddysim.sweep.summary import format_table, outcome_table
+
     rows = [
         _row("h050_t01", 50.0, stranded=True, t_contact_s=4.0, mean_speed_before_contact_mps=0.1),
         _row("h050_t02", 50.0, cleared=True, t_contact_s=5.0, mean_speed_before_contact_mps=0.08),
