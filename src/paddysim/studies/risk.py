@@ -253,35 +253,35 @@ def figure(r: Rows, p: np.ndarray, path: Path, title: str) -> None:
     plt.close(fig)
 
 
+#: The held-out risk tables' score columns (after the physics, or the model and physics).
+SCORE_HEADER = (
+    "trials with contact",
+    "estimates",
+    "stranded",
+    "ROC AUC",
+    "Brier",
+    "AUC at 50 mm (n, stranded)",
+    "known by contact + 1.0 s",
+)
+
+
+def score_cells(s: dict[str, Any]) -> list[str]:
+    """The :data:`SCORE_HEADER` cells of one held-out score record."""
+    return [
+        str(s["n_trials"]),
+        str(s["n_estimates"]),
+        str(s["stranded"]),
+        f"{s['auc']:.3f}",
+        f"{s['brier']:.3f}",
+        f"{s['auc_50mm']:.3f} ({s['n_50mm']}, {s['stranded_50mm']})",
+        f"{s['known_by_1s']}/{s['n_trials']} = {s['known_by_1s'] / max(s['n_trials'], 1):.2f}",
+    ]
+
+
 def table_md(res: dict[str, Any]) -> str:
     """The held-out table in Markdown."""
-    header = (
-        "physics",
-        "trials with contact",
-        "estimates",
-        "stranded",
-        "ROC AUC",
-        "Brier",
-        "AUC at 50 mm (n, stranded)",
-        "known by contact + 1.0 s",
-    )
-    rows = []
-    for name in ("nominal", "perturbed", "all"):
-        s = res[name]
-        rows.append(
-            [
-                name,
-                str(s["n_trials"]),
-                str(s["n_estimates"]),
-                str(s["stranded"]),
-                f"{s['auc']:.3f}",
-                f"{s['brier']:.3f}",
-                f"{s['auc_50mm']:.3f} ({s['n_50mm']}, {s['stranded_50mm']})",
-                f"{s['known_by_1s']}/{s['n_trials']} = "
-                f"{s['known_by_1s'] / max(s['n_trials'], 1):.2f}",
-            ]
-        )
-    return md_table(header, rows) + "\n"
+    rows = [[name, *score_cells(res[name])] for name in ("nominal", "perturbed", "all")]
+    return md_table(("physics", *SCORE_HEADER), rows) + "\n"
 
 
 def height_table_md(r: Rows, p: np.ndarray) -> str:

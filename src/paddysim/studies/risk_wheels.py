@@ -39,6 +39,7 @@ from detector.trace import MOTOR_ON_LEVEL
 from paddysim.evaluation.risk_scoring import stranding_fire_time
 from paddysim.markdown import md_table
 from paddysim.studies import risk_trials as tr
+from paddysim.studies.risk import SCORE_HEADER, score_cells
 
 FEATURE_SETS: dict[str, tuple[str, ...]] = {
     "wheels": WHEEL_FEATURE_NAMES,
@@ -191,35 +192,12 @@ def clock_fire(trial: dict[str, Any], det: Any, delay_s: float) -> float | None:
 
 def risk_table_md(res: dict[str, dict[str, Any]]) -> str:
     """The held-out risk table (both models, per physics)."""
-    header = (
-        "model",
-        "physics",
-        "trials with contact",
-        "estimates",
-        "stranded",
-        "ROC AUC",
-        "Brier",
-        "AUC at 50 mm (n, stranded)",
-        "known by contact + 1.0 s",
-    )
-    rows = []
-    for model, per in res.items():
-        for name in ("nominal", "perturbed", "all"):
-            s = per[name]
-            rows.append(
-                [
-                    model,
-                    name,
-                    str(s["n_trials"]),
-                    str(s["n_estimates"]),
-                    str(s["stranded"]),
-                    f"{s['auc']:.3f}",
-                    f"{s['brier']:.3f}",
-                    f"{s['auc_50mm']:.3f} ({s['n_50mm']}, {s['stranded_50mm']})",
-                    f"{s['known_by_1s']}/{s['n_trials']} = "
-                    f"{s['known_by_1s'] / max(s['n_trials'], 1):.2f}",
-                ]
-            )
+    header = ("model", "physics", *SCORE_HEADER)
+    rows = [
+        [model, name, *score_cells(per[name])]
+        for model, per in res.items()
+        for name in ("nominal", "perturbed", "all")
+    ]
     return md_table(header, rows) + "\n"
 
 
