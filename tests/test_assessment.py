@@ -62,7 +62,9 @@ def _samples(trace, wheels=True):
 
 
 def test_online_assessment_gives_the_offline_numbers(trace) -> None:
-    paper = make_detector("paper", profile=PROFILE)  # decides on these synthetic traces
+    # the paper's rule as tuned on synthetic traces decides on this one (the simulator's
+    # profile, tuned on simulated trials, does not); the risk models are the simulator's
+    paper = make_detector("paper-gyro", profile=load_profile("synthetic"))
     online = OnlineAssessment.for_profile(
         PROFILE, trace.dt, detector=paper.online(trace.dt), wheels=True
     )
