@@ -372,29 +372,8 @@ class CausalDetectorBase:
         )
 
 
-class AccelThresholdDetector(CausalDetectorBase):
-    """Conventional raw X' acceleration threshold."""
-
-    name = "accel-threshold"
-
-    def __init__(
-        self,
-        *,
-        params: AccelThresholdParams | None = None,
-        model: ModelParams | None = None,
-        wavelet: str = DEFAULT_WAVELET,
-        use_gyro: bool = False,
-    ) -> None:
-        super().__init__(model=model, wavelet=wavelet, use_gyro=use_gyro)
-        self.params = params if params is not None else AccelThresholdParams()
-
-    def online(self, dt: float) -> OnlineAccelThreshold:
-        """A fresh causal detector."""
-        return OnlineAccelThreshold(dt, self.params)
-
-
-class _EkfBaselineDetector(CausalDetectorBase):
-    """An EKF baseline: its causal detector takes (dt, params, model, use_gyro[, replay])."""
+class _ParamsDetector(CausalDetectorBase):
+    """A baseline with its own parameters: its causal detector takes (dt, params)."""
 
     _online_type: Any = None  # the causal detector's class
     _params_type: Any = None  # its parameters' class (the default: the code's)
@@ -409,6 +388,22 @@ class _EkfBaselineDetector(CausalDetectorBase):
     ) -> None:
         super().__init__(model=model, wavelet=wavelet, use_gyro=use_gyro)
         self.params = params if params is not None else self._params_type()
+
+    def online(self, dt: float) -> Any:
+        """A fresh causal detector."""
+        return self._online_type(dt, self.params)
+
+
+class AccelThresholdDetector(_ParamsDetector):
+    """Conventional raw X' acceleration threshold; ``params``: :class:`AccelThresholdParams`."""
+
+    name = "accel-threshold"
+    _online_type = OnlineAccelThreshold
+    _params_type = AccelThresholdParams
+
+
+class _EkfBaselineDetector(_ParamsDetector):
+    """An EKF baseline: its causal detector takes (dt, params, model, use_gyro[, replay])."""
 
     def online(self, dt: float) -> Any:
         """A fresh causal detector."""
@@ -436,22 +431,10 @@ class CusumDetector(_EkfBaselineDetector):
     _params_type = CusumParams
 
 
-class ClockDetector(CausalDetectorBase):
-    """The clock: one alarm ``delay_s`` after motor start (the negative control)."""
+class ClockDetector(_ParamsDetector):
+    """The clock: one alarm ``delay_s`` after motor start (the negative control);
+    ``params``: :class:`ClockParams`."""
 
     name = "clock"
-
-    def __init__(
-        self,
-        *,
-        params: ClockParams | None = None,
-        model: ModelParams | None = None,
-        wavelet: str = DEFAULT_WAVELET,
-        use_gyro: bool = False,
-    ) -> None:
-        super().__init__(model=model, wavelet=wavelet, use_gyro=use_gyro)
-        self.params = params if params is not None else ClockParams()
-
-    def online(self, dt: float) -> OnlineClock:
-        """A fresh clock."""
-        return OnlineClock(dt, self.params)
+    _online_type = OnlineClock
+    _params_type = ClockParams
