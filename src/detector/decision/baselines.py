@@ -30,9 +30,9 @@ import numpy as np
 
 from detector.decision import Detection, DetectionResult, OnlineDetecting, run_online
 from detector.decision.band_power import band_powers
-from detector.decision.paper_rule import run_filter, standard_series
+from detector.decision.paper_rule import offline_result, run_filter
 from detector.estimation.ekf import EkfConfig, EkfState, Estimates, initial_state, step
-from detector.estimation.model import IBETA, FloatArray, ModelParams, measurements_from_arrays
+from detector.estimation.model import IBETA, FloatArray, ModelParams, measurement_of_sample
 from detector.spectral.wavelets import DEFAULT_WAVELET
 from detector.trace import MOTOR_ON_LEVEL, ImuTrace
 
@@ -196,11 +196,7 @@ class _EkfFeed:
             self._k += 1
             self.state = _Posterior(x=est.x[k], innovation=est.innovations[k], S=est.S[k])
             return self.state
-        y = measurements_from_arrays(
-            np.asarray(accel, dtype=float)[None, :],
-            np.asarray(gyro, dtype=float)[None, :],
-            use_gyro=self.use_gyro,
-        )[0]
+        y = measurement_of_sample(accel, gyro, use_gyro=self.use_gyro)
         self.state = step(self.state, y, float(u_m))
         return self.state
 
@@ -362,14 +358,7 @@ class CausalDetectorBase:
         est = run_filter(trace, self.model, use_gyro=self.use_gyro)
         dets = run_online(self.replaying(trace.dt, est), trace)
         powers = band_powers(est.a_x, est.beta, trace.dt, wavelet=self.wavelet)
-        return DetectionResult(
-            method=self.name,
-            wavelet=self.wavelet,
-            mode="offline",
-            detections=dets,
-            estimates=est,
-            series=standard_series(trace, est, powers),
-        )
+        return offline_result(self.name, self.wavelet, trace, est, dets, powers)
 
 
 class _ParamsDetector(CausalDetectorBase):

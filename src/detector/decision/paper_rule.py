@@ -28,7 +28,14 @@ from scipy.signal import find_peaks
 from detector.decision import DecisionParams, Detection, DetectionResult, motor_edges
 from detector.decision.band_power import BandPowers, band_powers
 from detector.estimation.ekf import EkfConfig, EkfState, Estimates, estimate, initial_state, step
-from detector.estimation.model import IAX, IBETA, FloatArray, ModelParams, measurements_from_arrays
+from detector.estimation.model import (
+    IAX,
+    IBETA,
+    FloatArray,
+    ModelParams,
+    measurement_of_sample,
+    measurements_from_arrays,
+)
 from detector.spectral.wavelets import DEFAULT_WAVELET, get_wavelet
 from detector.trace import MOTOR_ON_LEVEL, ImuTrace
 
@@ -209,6 +216,26 @@ def standard_series(trace: ImuTrace, est: Estimates, powers: BandPowers) -> dict
     }
 
 
+def offline_result(
+    method: str,
+    wavelet: str,
+    trace: ImuTrace,
+    est: Estimates,
+    detections: tuple[Detection, ...],
+    powers: BandPowers,
+) -> DetectionResult:
+    """The :class:`DetectionResult` of an offline detection on ``trace`` (its batch EKF
+    ``est`` and band powers ``powers``), with the :func:`standard_series`."""
+    return DetectionResult(
+        method=method,
+        wavelet=wavelet,
+        mode="offline",
+        detections=detections,
+        estimates=est,
+        series=standard_series(trace, est, powers),
+    )
+
+
 class OnlineDetector:
     """The paper's rule, causal: one IMU sample per :meth:`push`.
 
@@ -262,11 +289,7 @@ class OnlineDetector:
 
     def push(self, t: float, accel: FloatArray, gyro: FloatArray, u_m: float) -> list[Detection]:
         """Add one sample (t s; accel m/s^2 and gyro rad/s in the sensor frame, (3,))."""
-        y = measurements_from_arrays(
-            np.asarray(accel, dtype=float)[None, :],
-            np.asarray(gyro, dtype=float)[None, :],
-            use_gyro=self.use_gyro,
-        )[0]
+        y = measurement_of_sample(accel, gyro, use_gyro=self.use_gyro)
         self._state = step(self._state, y, float(u_m))
         self._t.append(float(t))
         self._u.append(float(u_m))
@@ -355,14 +378,7 @@ class PaperDetector:
             wavelet=self.wavelet,
             decision=self.decision,
         )
-        return DetectionResult(
-            method=self.name,
-            wavelet=self.wavelet,
-            mode="offline",
-            detections=dets,
-            estimates=est,
-            series=standard_series(trace, est, powers),
-        )
+        return offline_result(self.name, self.wavelet, trace, est, dets, powers)
 
     def online(self, dt: float) -> OnlineDetector:
         """A fresh causal detector."""

@@ -236,6 +236,23 @@ def measurements_from_arrays(
     return np.column_stack(cols)
 
 
+def measurement_of_sample(
+    accel: FloatArray, gyro: FloatArray, *, use_gyro: bool = False
+) -> FloatArray:
+    """The measurement row of one IMU sample, shape (m,) (:func:`measurements_from_arrays`
+    on a one-row trace).
+
+    Args:
+        accel: specific force (X', Y', Z'), m/s^2, sensor frame, shape (3,).
+        gyro: angular rate (X', Y', Z'), rad/s, sensor frame, shape (3,).
+    """
+    return measurements_from_arrays(
+        np.asarray(accel, dtype=float)[None, :],
+        np.asarray(gyro, dtype=float)[None, :],
+        use_gyro=use_gyro,
+    )[0]
+
+
 @dataclass(frozen=True, kw_only=True)
 class ObservabilityReport:
     """Local observability along a trajectory (states scaled by sqrt(p0_diag),
