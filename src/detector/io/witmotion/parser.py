@@ -9,7 +9,8 @@ The frame layout and scales are :mod:`detector.io.witmotion.protocol`.
 from __future__ import annotations
 
 import struct
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, fields
+from types import SimpleNamespace
 
 import numpy as np
 
@@ -74,15 +75,9 @@ class ParserStats:
         return self.bad_checksum + self.truncated + self.dropped_frames
 
 
-@dataclass
-class _Counters:
-    frames: int = 0
-    samples: int = 0
-    bad_checksum: int = 0
-    truncated: int = 0
-    garbage_bytes: int = 0
-    other_frames: int = 0
-    dropped_frames: int = 0
+def _zero_counters() -> SimpleNamespace:
+    """The parser's running counters: one per :class:`ParserStats` field, all 0."""
+    return SimpleNamespace(**{f.name: 0 for f in fields(ParserStats)})
 
 
 @dataclass
@@ -109,7 +104,7 @@ class WitFrameParser:
     def __init__(self, scales: WitScales = DEFAULT_SCALES) -> None:
         self._scales = scales
         self._buf = bytearray()
-        self._n = _Counters()
+        self._n = _zero_counters()
         self._partial = _Partial()
 
     @property
