@@ -136,6 +136,13 @@ class RiskFeatureParams:
             if not (0.0 < getattr(self, name) <= self.horizon_s + self.pre_s):
                 raise ValueError(f"RiskFeatureParams.{name} must be in (0, pre_s + horizon_s]")
 
+    def anchors(self, t_collision_s: float) -> tuple[float, float]:
+        """(t_c, t_end), s: the contact time the windows are anchored on
+        (``t_collision_s + contact_offset_s``) and the evaluation time ``t_c + horizon_s``,
+        for a detection's estimated contact time ``t_collision_s``, s."""
+        tc = float(t_collision_s) + self.contact_offset_s
+        return tc, tc + self.horizon_s
+
 
 @dataclass(frozen=True, kw_only=True)
 class RiskModel:
@@ -305,8 +312,7 @@ def risk_features(
         params: the windows.
     """
     p = params
-    tc = float(t_collision_s) + p.contact_offset_s
-    t_end = tc + p.horizon_s
+    tc, t_end = p.anchors(t_collision_s)
     t = np.asarray(t, dtype=float)
     sel = (t >= tc - p.pre_s - _TIME_TOL_S) & (t <= t_end + _TIME_TOL_S)
     tt = t[sel]
@@ -387,8 +393,7 @@ def wheel_risk_features(
         params: the windows.
     """
     p = params
-    tc = float(t_collision_s) + p.contact_offset_s
-    t_end = tc + p.horizon_s
+    tc, t_end = p.anchors(t_collision_s)
     t = np.asarray(t, dtype=float)
     w = np.asarray(speed, dtype=float).mean(axis=1)
     e = np.asarray(effort, dtype=float).mean(axis=1)
