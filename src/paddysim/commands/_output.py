@@ -11,6 +11,17 @@ from detector.fileio import NotARegularFile, check_name_length, output_target
 from paddysim.errors import UsageError
 
 
+def _probe_write(directory: Path) -> OSError | None:
+    """None when a file can really be created in ``directory`` (a temporary file, removed
+    at once: ``os.access`` says yes to root even on read-only mounts), else the error."""
+    try:
+        with tempfile.TemporaryFile(dir=directory):
+            pass
+    except OSError as exc:
+        return exc
+    return None
+
+
 def check_output(path: str | Path, option: str, suffix: str | None = None) -> Path:
     """Return ``path`` as a Path if a file can be written there; else raise UsageError.
 
@@ -35,11 +46,8 @@ def check_output(path: str | Path, option: str, suffix: str | None = None) -> Pa
     parent = target.parent if str(target.parent) else Path(".")
     if not parent.is_dir():
         raise UsageError(f"{option} {path}: directory {parent} does not exist")
-    try:
-        with tempfile.TemporaryFile(dir=parent):
-            pass
-    except OSError as exc:
-        raise UsageError(f"{option} {path}: cannot write in {parent}: {exc.strerror}") from None
+    if (err := _probe_write(parent)) is not None:
+        raise UsageError(f"{option} {path}: cannot write in {parent}: {err.strerror}")
     return out
 
 
@@ -74,12 +82,9 @@ def check_output_dir(path: str | Path, option: str) -> Path:
         where = where.parent
     if not where.is_dir():
         raise UsageError(f"{option} {path}: cannot create output directory: {where} is a file")
-    try:
-        with tempfile.TemporaryFile(dir=where):
-            pass
-    except OSError as exc:
+    if (err := _probe_write(where)) is not None:
         verb = "write to" if where == out else "create"
         raise UsageError(
-            f"{option} {path}: cannot {verb} output directory ({where}: {exc.strerror})"
-        ) from None
+            f"{option} {path}: cannot {verb} output directory ({where}: {err.strerror})"
+        )
     return out
