@@ -39,6 +39,7 @@ from detector.spectral.wavelets import (
     band_mask,
     cwt,
     get_wavelet,
+    require_finite,
     scale_average,
 )
 
@@ -73,10 +74,7 @@ def _as_series(name: str, values: ArrayLike, n: int) -> FloatArray:
     a = np.asarray(values, dtype=np.float64)
     if a.shape != (n,):
         raise ValueError(f"{name} must have shape ({n},) like t, got {a.shape}")
-    finite = np.isfinite(a)
-    if not finite.all():
-        bad = int(np.argmin(finite))
-        raise ValueError(f"{name} has a non-finite value ({a[bad]}) at index {bad}")
+    require_finite(a, f"{name} has a ")
     return a
 
 

@@ -19,7 +19,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 from scipy.stats import chi2
 
-from detector.spectral.wavelets import CWTResult, band_mask, expected_power
+from detector.spectral.wavelets import CWTResult, band_mask, expected_power, require_finite
 
 FloatArray = NDArray[np.float64]
 BoolArray = NDArray[np.bool_]
@@ -50,10 +50,7 @@ def ar1_coefficient(x: ArrayLike) -> float:
         raise ValueError(f"ar1_coefficient: series must be 1-D, got shape {a.shape}")
     if a.size < 3:
         raise ValueError(f"ar1_coefficient: need at least 3 samples, got {a.size}")
-    finite = np.isfinite(a)
-    if not finite.all():
-        bad = int(np.argmin(finite))
-        raise ValueError(f"ar1_coefficient: non-finite value ({a[bad]}) at index {bad}")
+    require_finite(a, "ar1_coefficient: ")
     d = a - a.mean()
     denom = float(d @ d)
     if denom == 0.0:

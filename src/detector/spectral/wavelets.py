@@ -392,6 +392,15 @@ def cone_of_influence(n: int, dt: float, wavelet: MotherWavelet) -> FloatArray:
     return (wavelet.fourier_factor / wavelet.coi_factor) * distance
 
 
+def require_finite(a: FloatArray, prefix: str) -> None:
+    """Raise ValueError ``"<prefix>non-finite value (<value>) at index <i>"`` naming the
+    first NaN or infinity of the 1-D array ``a``; nothing when every value is finite."""
+    finite = np.isfinite(a)
+    if not finite.all():
+        bad = int(np.argmin(finite))
+        raise ValueError(f"{prefix}non-finite value ({a[bad]}) at index {bad}")
+
+
 def _validate_signal(signal: ArrayLike) -> FloatArray:
     if np.iscomplexobj(signal):
         raise ValueError("cwt: signal must be real-valued, got a complex array")
@@ -400,10 +409,7 @@ def _validate_signal(signal: ArrayLike) -> FloatArray:
         raise ValueError(f"cwt: signal must be 1-D, got shape {x.shape}")
     if x.size < 2:
         raise ValueError(f"cwt: signal needs at least 2 samples, got {x.size}")
-    finite = np.isfinite(x)
-    if not finite.all():
-        bad = int(np.argmin(finite))
-        raise ValueError(f"cwt: signal has a non-finite value ({x[bad]}) at index {bad}")
+    require_finite(x, "cwt: signal has a ")
     return x
 
 
