@@ -176,23 +176,11 @@ def run_sweep(
     with contextlib.ExitStack() as stack:
         # Connect first: an unreachable scheduler leaves nothing behind in out_dir.
         client = stack.enter_context(connect_scheduler(scheduler)) if scheduler else None
-        result = _run_plans(spec, plans, out, trial_fn, config_fn, workers, client, progress)
+        with contextlib.ExitStack() as lock:
+            result = _run_locked(
+                spec, plans, out, trial_fn, config_fn, workers, client, progress, lock
+            )
     return dataclasses.replace(result, wall_s=time.perf_counter() - started)
-
-
-def _run_plans(
-    spec: SweepSpec,
-    plans: list[TrialPlan],
-    out: Path,
-    trial_fn: TrialFn,
-    config_fn: Callable[[TrialPlan], Any],
-    workers: int,
-    client: Any,
-    progress: bool,
-) -> SweepResult:
-    """The body of :func:`run_sweep` (``client``: a Dask client, or None for local)."""
-    with contextlib.ExitStack() as lock:
-        return _run_locked(spec, plans, out, trial_fn, config_fn, workers, client, progress, lock)
 
 
 def _run_locked(
@@ -206,7 +194,8 @@ def _run_locked(
     progress: bool,
     lock: contextlib.ExitStack,
 ) -> SweepResult:
-    """:func:`_run_plans` with the directory's lock entered into ``lock``."""
+    """The body of :func:`run_sweep` (``client``: a Dask client, or None for local), with
+    the directory's lock entered into ``lock``."""
     record = make_record(spec, plans, trial_fn, config_fn)
     rows = prepare_directory(out, record, lock, plans)
     rows = {p.trial_id: rows[p.trial_id] for p in plans if p.trial_id in rows}
