@@ -230,18 +230,15 @@ class OnlineAccelThreshold:
         ]
 
 
-class OnlineBetaThreshold:
-    """Causal threshold on the EKF's beta; see :class:`BetaThresholdParams`.
-
-    After an alarm it re-arms only once the smoothed beta has fallen below half the
-    threshold (or the motor stopped); the collision-time estimate is the last time
-    the smoothed beta was below half the threshold.
-    """
+class _EkfOnline:
+    """What an EKF baseline's causal detector starts with: its parameters, the EKF fed
+    sample by sample (:class:`_EkfFeed`, ``replay``: the batch estimates to hand out) and
+    the motor clock; :meth:`_start` then sets the detector's own state."""
 
     def __init__(
         self,
         dt: float,
-        params: BetaThresholdParams,
+        params: BetaThresholdParams | CusumParams,
         model: ModelParams,
         use_gyro: bool,
         replay: Estimates | None = None,
@@ -249,7 +246,25 @@ class OnlineBetaThreshold:
         self.params = params
         self._feed = _EkfFeed(dt, model, use_gyro, replay)
         self._clock = _MotorClock(params.guard_s, params.refractory_s)
-        self._beta: deque[float] = deque(maxlen=max(1, round(params.smooth_s / dt)))
+        self._start(dt)
+
+    def _start(self, dt: float) -> None:
+        """Set the detector's own state (``dt``: the sample interval, s)."""
+        raise NotImplementedError
+
+
+class OnlineBetaThreshold(_EkfOnline):
+    """Causal threshold on the EKF's beta; see :class:`BetaThresholdParams`.
+
+    After an alarm it re-arms only once the smoothed beta has fallen below half the
+    threshold (or the motor stopped); the collision-time estimate is the last time
+    the smoothed beta was below half the threshold.
+    """
+
+    params: BetaThresholdParams
+
+    def _start(self, dt: float) -> None:
+        self._beta: deque[float] = deque(maxlen=max(1, round(self.params.smooth_s / dt)))
         self._t_below = 0.0  # last time the smoothed beta was below half the threshold
         self._armed = True  # re-armed once beta falls below half the threshold (hysteresis)
 
@@ -269,20 +284,12 @@ class OnlineBetaThreshold:
         return [Detection(t_collision_s=self._t_below, t_decision_s=t, strength=beta)]
 
 
-class OnlineCusum:
+class OnlineCusum(_EkfOnline):
     """Causal one-sided CUSUM on the normalised X' innovation; see :class:`CusumParams`."""
 
-    def __init__(
-        self,
-        dt: float,
-        params: CusumParams,
-        model: ModelParams,
-        use_gyro: bool,
-        replay: Estimates | None = None,
-    ) -> None:
-        self.params = params
-        self._feed = _EkfFeed(dt, model, use_gyro, replay)
-        self._clock = _MotorClock(params.guard_s, params.refractory_s)
+    params: CusumParams
+
+    def _start(self, dt: float) -> None:
         self._g = 0.0
         self._t_zero = 0.0  # last time the statistic was zero: the change-time estimate
 
