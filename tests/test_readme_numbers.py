@@ -38,7 +38,6 @@ def _caption() -> dict[str, float | None]:
         "t_contact": r"true contact ([\d.]+) s",
         "p_stranded": r"p_stranded ([\d.]+) at",
         "t_risk": r"p_stranded [\d.]+ at ([\d.]+) s",
-
         "paper_offline": r"offline, puts it at ([\d.]+) s",
     }
     out: dict[str, float | None] = {}
