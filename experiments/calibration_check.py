@@ -29,6 +29,7 @@ from pathlib import Path
 import paddysim  # noqa: F401  (first: the OpenBLAS kernels the traces are tuned with)
 from detector.fileio import atomic_path
 from paddysim.cli import main as paddysim_main
+from paddysim.physics.params import PAPER_RUN_UP_M, RUN_UP_RANGE_M
 from paddysim.seeds import seed_range
 from paddysim.studies.calibration import (
     STRANDING_BANDS,
@@ -38,9 +39,12 @@ from paddysim.studies.calibration import (
     height_table,
     verdict,
 )
+from paddysim.sweep.directory import MANIFEST_FILE
 from paddysim.sweep.manifest import read_manifest
+from paddysim.sweep.plan import MM_PER_M
 
-PAPER_RUN_UP_MM = "300"
+PAPER_RUN_UP_MM = f"{PAPER_RUN_UP_M * MM_PER_M:g}"
+DRAWN_RUN_UP_MM = ",".join(f"{x * MM_PER_M:g}" for x in RUN_UP_RANGE_M)
 BAND_HEIGHT_MM = 50.0
 
 
@@ -66,14 +70,14 @@ def main(argv: list[str] | None = None) -> int:
     if rc == 0 and args.band_trials:
         rc = _sweep(
             args.out / "run_up", f"{BAND_HEIGHT_MM:g}", args.band_trials, args.seed + 1,
-            "100,800", args.workers,
+            DRAWN_RUN_UP_MM, args.workers,
         )  # fmt: skip
     if rc != 0:
         return rc
-    heights_rows = by_height(read_manifest(args.out / "paper" / "manifest.csv"))
+    heights_rows = by_height(read_manifest(args.out / "paper" / MANIFEST_FILE))
     bands = []
     if args.band_trials:
-        bands = by_run_up_band(read_manifest(args.out / "run_up" / "manifest.csv"), BAND_HEIGHT_MM)
+        bands = by_run_up_band(read_manifest(args.out / "run_up" / MANIFEST_FILE), BAND_HEIGHT_MM)
     v = verdict(heights_rows)
     text = [
         f"Paper layout (0.30 m run-up), sweep seed {args.seed}:",

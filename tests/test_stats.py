@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import numpy as np
+import pytest
 
 from detector.stats import (
     bootstrap_ci,
@@ -84,7 +85,5 @@ def test_choose_known_keeps_the_rule_and_says_when_it_cannot(capsys) -> None:
     cands = [(0.896, 0.1, "a"), (0.896, 0.2, "b"), (0.82, 0.9, "c")]
     assert choose_known(cands, "t") == "b"
     assert "no horizon gives an estimate" in capsys.readouterr().err
-    import pytest
-
     with pytest.raises(ValueError, match="no candidate"):
         choose_known([], "t")

@@ -20,8 +20,7 @@ from detector.stats import wilson_interval
 from paddysim.markdown import md_table
 from paddysim.physics.runup import RUN_UP_BANDS_M, run_up_band
 from paddysim.sweep.manifest import ManifestRow
-
-MM_PER_M = 1000.0
+from paddysim.sweep.plan import MM_PER_M
 
 
 @dataclass(frozen=True, kw_only=True)
