@@ -164,12 +164,14 @@ def test_stop_is_a_safe_abort() -> None:
     assert rewards.sum() == pytest.approx(-20.0, abs=1.0)  # no progress, no control cost
 
 
-def test_time_limit_truncates_with_abort_cost() -> None:
+def test_time_limit_is_judged_and_terminal() -> None:
+    """The mission's limit is part of the task: clear of the ridge, the robot timed out
+    (the abort cost) and the episode terminates; it is not truncated."""
     env = RidgeCrossingEnv(
         ridge_height_m=0.05, run_up_m=PAPER_RUN_UP_M, settle_s=0.0, time_limit_s=1.0
     )
     _, rewards, infos, (terminated, truncated) = _run(env, lambda o: FORWARD, seed=3)
-    assert truncated and not terminated
+    assert terminated and not truncated
     assert len(rewards) == 20
     last = infos[-1]
     assert last["timed_out"] and last["end_reason"] == "time_limit"
@@ -188,7 +190,7 @@ def test_time_limit_moves_with_the_run_up() -> None:
             stretch_time_limit=stretch,
         )
         _, rewards, infos, (terminated, truncated) = _run(env, lambda o: FORWARD, seed=3)
-        assert truncated and not terminated and len(rewards) == steps, stretch
+        assert terminated and not truncated and len(rewards) == steps, stretch
         assert infos[-1]["run_up"] == run_up
 
 
@@ -246,7 +248,7 @@ def test_time_limit_on_the_ridge_counts_as_stranded() -> None:
         _, _, terminated, truncated, info = env.step(STOP if pushed else FORWARD)
         if terminated or truncated:
             break
-    assert truncated and not terminated
+    assert terminated and not truncated  # judged stranded: terminal, not a truncation
     assert info["stranded"] and not info["timed_out"] and info["end_reason"] == "stranded"
     assert info["ridge_normal_force"] > 0.05
     assert info["reward_strand"] == -100.0 and info["reward_abort"] == 0.0

@@ -192,10 +192,10 @@ def test_two_async_envs_step_and_reset() -> None:
         assert obs.shape == (2, N_OBS_IMU)
         single = RidgeCrossingEnv(ridge_height_m=0.0, run_up_m=0.30, settle_s=0.5, time_limit_s=0.5)
         np.testing.assert_array_equal(obs[0], single.reset(seed=7)[0])
-        truncated = np.zeros(2, dtype=bool)
-        for _ in range(10):  # the 0.5 s time limit
+        terminated = np.zeros(2, dtype=bool)
+        for _ in range(10):  # the 0.5 s time limit: judged (timed out), terminal
             obs, rewards, terminated, truncated, _ = envs.step(np.ones((2, 2)))
-        assert truncated.all() and not terminated.any()
+        assert terminated.all() and not truncated.any()
         assert rewards.shape == (2,) and np.all(rewards < 0.0)  # forward then timed out
         obs, *_ = envs.step(np.ones((2, 2)))  # next-step autoreset: fresh episodes
         assert obs.shape == (2, N_OBS_IMU) and np.all(np.isfinite(obs))

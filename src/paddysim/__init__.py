@@ -27,6 +27,15 @@ __version__ = "0.1.0"
 #: Gymnasium id of the ridge-crossing task (:mod:`paddysim.envs.ridge_crossing`).
 RIDGE_CROSSING_ID = "paddysim/RidgeCrossing-v0"
 _RIDGE_CROSSING_ENTRY = "paddysim.envs.ridge_crossing:RidgeCrossingEnv"
+#: ``gym.make_vec(RIDGE_CROSSING_ID, n, vectorization_mode="vector_entry_point")``: the
+#: grouped vector env (:func:`paddysim.envs.vector.make_grouped_vector_env`).
+_RIDGE_CROSSING_VECTOR_ENTRY = "paddysim.envs.vector:make_grouped_vector_env"
+#: Gymnasium id of the decision-level task (:mod:`paddysim.envs.decision_task`).
+RIDGE_DECISION_ID = "paddysim/RidgeDecision-v0"
+_RIDGE_DECISION_ENTRY = "paddysim.envs.decision_task:make_decision_env"
+#: Steps of ``TimeLimit`` (= :data:`paddysim.envs.task.MAX_EPISODE_STEPS`, kept here so
+#: that registration imports nothing): 50 s at 20 Hz.
+_MAX_EPISODE_STEPS = 1000
 
 
 def _default_gl_backend() -> None:
@@ -41,7 +50,14 @@ def _register_envs() -> None:
     import gymnasium
 
     if RIDGE_CROSSING_ID not in gymnasium.registry:
-        gymnasium.register(id=RIDGE_CROSSING_ID, entry_point=_RIDGE_CROSSING_ENTRY)
+        gymnasium.register(
+            id=RIDGE_CROSSING_ID,
+            entry_point=_RIDGE_CROSSING_ENTRY,
+            vector_entry_point=_RIDGE_CROSSING_VECTOR_ENTRY,
+            max_episode_steps=_MAX_EPISODE_STEPS,
+        )
+    if RIDGE_DECISION_ID not in gymnasium.registry:
+        gymnasium.register(id=RIDGE_DECISION_ID, entry_point=_RIDGE_DECISION_ENTRY)
 
 
 class _RegisterOnImport:

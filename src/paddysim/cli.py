@@ -30,7 +30,7 @@ DESCRIPTION = (
 )
 
 #: Subcommand modules, in the order ``paddysim --help`` lists them.
-COMMANDS = ("simulate", "sweep", "detect", "score", "fit-profile", "replicate")
+COMMANDS = ("simulate", "sweep", "detect", "score", "fit-profile", "replicate", "policy")
 
 
 class _VersionAction(argparse.Action):

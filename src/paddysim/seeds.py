@@ -105,6 +105,14 @@ REGISTRY: tuple[SeedRange, ...] = (
         purpose="experiments/reaction_budget.py (nothing tuned)",
     ),
     SeedRange(
+        name="env_held_out_policy",
+        first=51_000,
+        last=51_999,
+        kind="env",
+        purpose="the learned-policy benchmark on RidgeDecision-v0 (experiments/"
+        "policy_benchmark.py; docs/env.md), scored once",
+    ),
+    SeedRange(
         name="env_training",
         first=60_000,
         last=69_999,
@@ -133,6 +141,22 @@ REGISTRY: tuple[SeedRange, ...] = (
 #: Blocks inside a range of :data:`REGISTRY` (same kind, nested in one range) that a round
 #: uses on its own, so a later round can tell which seeds of the range were looked at.
 BLOCKS: tuple[SeedRange, ...] = (
+    SeedRange(
+        name="policy_training",
+        first=63_000,
+        last=63_999,
+        kind="env",
+        purpose="learned-policy training runs (run s: first reset seeds 63000 + 100 s ..; "
+        "paddysim.studies.learned_policy)",
+    ),
+    SeedRange(
+        name="policy_validation",
+        first=64_000,
+        last=64_199,
+        kind="env",
+        purpose="learned-policy choices: the pilot's spread, the shipped run, the "
+        "decision-level rules' settings (experiments/policy_benchmark.py)",
+    ),
     SeedRange(
         name="risk_wheels_test_nominal",
         first=34_500,

@@ -132,6 +132,38 @@ def sample_layout(*, detector_features: bool, proprioception: bool) -> dict[str,
     return out
 
 
+#: Rows of the detector features, in order (:data:`OBSERVATION_DOC` rows 10-15).
+DETECTOR_FIELDS = ("a_x_hat", "beta_hat", "a_x_power", "beta_power", "paper_flag", "p_stranded")
+
+
+def observation_structure(*, detector_features: bool, proprioception: bool) -> dict[str, int]:
+    """The sizes of the fields of one per-sample vector, in order (Gymnasium MuJoCo v5's
+    ``observation_structure`` convention: the sizes sum to the sample's length; an
+    observation is ``history`` such samples, oldest first)."""
+    out = {"accel": 3, "gyro": 3, "roll": 1, "pitch": 1, "command": 2}
+    if detector_features:
+        out.update(dict.fromkeys(DETECTOR_FIELDS, 1))
+    if proprioception:
+        out.update({"wheel_speed": 2, "wheel_current": 2})
+    return out
+
+
+def observation_slices(
+    structure: dict[str, int], history: int, sample: int = -1
+) -> dict[str, slice]:
+    """Where each field of ``structure`` sits in the flat observation for sample ``sample``
+    of the ``history`` (0 the oldest, -1 the newest); IndexError outside the history."""
+    if not -history <= sample < history:
+        raise IndexError(f"sample {sample} is outside a history of {history}")
+    width = sum(structure.values())
+    k = (sample % history) * width
+    out = {}
+    for name, size in structure.items():
+        out[name] = slice(k, k + size)
+        k += size
+    return out
+
+
 def wheel_bounds(motor: MotorParams, wheel_sensors: WheelSensorParams) -> FloatArray:
     """Upper bounds of the 4 wheel rows (speed rad/s, current A; the lower are -these)."""
     v = WHEEL_SPEED_BOUND * motor.no_load_speed

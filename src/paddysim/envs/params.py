@@ -58,7 +58,7 @@ class RidgeCrossingParams:
     # the ridge's 350 mm side across or along the path [design]
     orientation: Orientation = field(metadata=_doc('"across" or "along"'), default="across")
     time_limit_s: float = field(
-        metadata=_doc("s of control before truncation (at the paper's 0.30 m run-up)"),
+        metadata=_doc("s of control: the mission's limit, judged, terminal (0.30 m run-up)"),
         default=20.0,
     )  # [task]
     # move each episode's limit by its run-up's extra drive time (paddysim.physics.runup), so that
@@ -190,7 +190,7 @@ class RidgeCrossingParams:
             raise TypeError(
                 f"RidgeCrossingEnv got unknown keyword argument(s) {unknown}; "
                 f"the task keywords are {sorted(names)} plus scene, imu, randomization, "
-                "wheel_sensors, render_mode, width, height"
+                "wheel_sensors, render_mode, width, height, camera, info_keys"
             )
         return cls(**task)
 
@@ -205,7 +205,8 @@ OTHER_ARGUMENTS = (
         "WheelSensorParams()",
         "wheel encoders and current sensors (also sets the proprioception bounds)",
     ),
-    ("render_mode", "None", 'None, "rgb_array" or "human"'),
+    ("render_mode", "None", 'None, "rgb_array", "depth_array" or "human"'),
+    ("camera", '"side"', '"side", "chase", "top" or a ``CameraParams``: the rendered view'),
     ("width", str(DEFAULT_WIDTH), "rendered frame width, pixels"),
     ("height", str(DEFAULT_HEIGHT), "rendered frame height, pixels"),
 )

@@ -22,19 +22,24 @@ RENDERING_DOC = """\
 ## Rendering
 
 ``render_mode="rgb_array"``: :meth:`render` returns an RGB frame (``height`` x
-``width`` x 3, uint8) from a side camera that tracks the robot and shows the ridge
-and the water line (:mod:`paddysim.physics.render`; MuJoCo's offscreen renderer, EGL by
-default on a machine without a display).  ``"human"`` (listed in
-``metadata["render_modes"]`` only when ``DISPLAY`` or ``WAYLAND_DISPLAY`` is set): a
-MuJoCo viewer window, refreshed by each :meth:`render`.  ``metadata["render_fps"]`` is
-the IMU rate (20).  No GL backend: a one-line ``RenderUnavailable`` naming
-``MUJOCO_GL`` at the first :meth:`render`."""
+``width`` x 3, uint8) from a camera that tracks the robot (:mod:`paddysim.physics.render`;
+MuJoCo's offscreen renderer, EGL by default on a machine without a display).
+``"depth_array"``: the same view's depth (``height`` x ``width``, float32, m from the
+camera).  ``camera`` chooses the view: ``"side"`` (default: the ridge and the water line
+from the tank's side), ``"chase"`` (from behind and above the robot) or ``"top"``
+(straight down), or a :class:`paddysim.physics.render.CameraParams` of your own.
+``"human"`` (listed in ``metadata["render_modes"]`` only when ``DISPLAY`` or
+``WAYLAND_DISPLAY`` is set): a MuJoCo viewer window, refreshed by each :meth:`render`.
+``metadata["render_fps"]`` is the IMU rate (20).  No GL backend: a one-line
+``RenderUnavailable`` naming ``MUJOCO_GL`` at the first :meth:`render`."""
 
 
 def render_modes() -> list[str]:
-    """Render modes this machine supports: rgb_array always, human with a display."""
+    """Render modes this machine supports: rgb_array and depth_array always, human with a
+    display."""
     has_display = bool(os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY"))
-    return ["human", "rgb_array"] if has_display else ["rgb_array"]
+    offscreen = ["rgb_array", "depth_array"]
+    return ["human", *offscreen] if has_display else offscreen
 
 
 def check_render_arguments(
@@ -45,10 +50,12 @@ def check_render_arguments(
     if render_mode == "human" and "human" not in modes:
         raise ValueError(
             "render_mode='human' needs a display (DISPLAY or WAYLAND_DISPLAY is unset); "
-            "use 'rgb_array'"
+            "use 'rgb_array' or 'depth_array'"
         )
     if render_mode is not None and render_mode not in modes:
-        raise ValueError(f"render_mode must be None, 'rgb_array' or 'human', got {render_mode!r}")
+        raise ValueError(
+            f"render_mode must be None, 'rgb_array', 'depth_array' or 'human', got {render_mode!r}"
+        )
     if not (isinstance(width, int) and isinstance(height, int) and width > 0 and height > 0):
         raise ValueError(f"width and height must be positive integers, got {width}x{height}")
 
@@ -57,21 +64,35 @@ class EnvView:
     """The env's renderer (``rgb_array``) and viewer (``human``), ``width`` x ``height``
     pixels."""
 
-    def __init__(self, width: int, height: int) -> None:
+    def __init__(self, width: int, height: int, camera: Any = "side") -> None:
+        from paddysim.physics.render import camera_params
+
         self.width, self.height = width, height
+        self.camera = camera_params(camera)  # ValueError naming the presets
         self._renderer: Any = None  # paddysim.physics.render.TrialRenderer, made at the first frame
         self._viewer: Any = None  # mujoco.viewer handle ("human")
         self._viewer_model: Any = None
 
-    def frame(self, sim: Simulator) -> NDArray[np.uint8]:
-        """The current RGB frame of ``sim`` (height x width x 3, uint8)."""
+    def _offscreen(self, sim: Simulator) -> Any:
+        """The offscreen renderer of ``sim``'s model (made at the first use, remade when the
+        model changes)."""
         from paddysim.physics.render import TrialRenderer
 
         if self._renderer is None or self._renderer.model is not sim.model:
             if self._renderer is not None:
                 self._renderer.close()
-            self._renderer = TrialRenderer(sim.model, width=self.width, height=self.height)
-        return self._renderer.frame(sim.data)
+            self._renderer = TrialRenderer(
+                sim.model, width=self.width, height=self.height, camera=self.camera
+            )
+        return self._renderer
+
+    def frame(self, sim: Simulator) -> NDArray[np.uint8]:
+        """The current RGB frame of ``sim`` (height x width x 3, uint8)."""
+        return self._offscreen(sim).frame(sim.data)
+
+    def depth(self, sim: Simulator) -> NDArray[np.float32]:
+        """The current depth image of ``sim`` (height x width, float32, m)."""
+        return self._offscreen(sim).depth(sim.data)
 
     def show(self, sim: Simulator) -> None:
         """Open (or refresh) the MuJoCo viewer window on ``sim``."""

@@ -44,6 +44,8 @@ from paddysim.envs.observation import (
     WHEEL_CURRENT_BOUND,
     WHEEL_SPEED_BOUND,
     Observer,
+    observation_slices,
+    observation_structure,
     sample_layout,
 )
 from paddysim.envs.params import MAX_RIDGE_HEIGHT_M, RidgeCrossingParams, arguments_doc
@@ -61,7 +63,7 @@ from paddysim.envs.task import (
 from paddysim.errors import SimulationDiverged
 from paddysim.physics.imu import ImuParams
 from paddysim.physics.params import Randomization, SceneParams
-from paddysim.physics.render import DEFAULT_HEIGHT, DEFAULT_WIDTH
+from paddysim.physics.render import DEFAULT_HEIGHT, DEFAULT_WIDTH, CameraParams
 from paddysim.physics.simulator import SimState, Simulator
 from paddysim.physics.wheel_sensors import WheelSensorParams
 
@@ -138,6 +140,7 @@ class RidgeCrossingEnv(RewardTerms, gym.Env[FloatArray, FloatArray]):
         render_mode: str | None = None,
         width: int = DEFAULT_WIDTH,
         height: int = DEFAULT_HEIGHT,
+        camera: str | CameraParams = "side",
         info_keys: tuple[str, ...] | list[str] | None = None,
         **task: Any,
     ) -> None:
@@ -167,7 +170,19 @@ class RidgeCrossingEnv(RewardTerms, gym.Env[FloatArray, FloatArray]):
         self.action_space = spaces.Box(-1.0, 1.0, shape=(2,), dtype=np.float64)
         self.observation_space = self.observer.space
         self._sim: Simulator | None = None
-        self._view = EnvView(width, height)
+        self._view = EnvView(width, height, camera)
+        #: Sizes of the fields of one per-sample vector, in order (Gymnasium MuJoCo v5's
+        #: convention); the observation is ``params.history`` such samples, oldest first
+        #: (:meth:`observation_slices`).
+        self.observation_structure = observation_structure(
+            detector_features=self.params.detector_features,
+            proprioception=self.params.proprioception,
+        )
+
+    def observation_slices(self, sample: int = -1) -> dict[str, slice]:
+        """Where each field of :attr:`observation_structure` sits in the flat observation,
+        for sample ``sample`` of the history (0 the oldest, -1 the newest)."""
+        return observation_slices(self.observation_structure, self.params.history, sample)
 
     def available_info_keys(self) -> tuple[str, ...]:
         """Every key ``info`` can hold with these parameters (``info_keys`` chooses among
@@ -232,7 +247,8 @@ class RidgeCrossingEnv(RewardTerms, gym.Env[FloatArray, FloatArray]):
         x = float(state.pos[0])
         dx = x - self._x_prev
         self._x_prev = x
-        flags, terminated, truncated = self.task.episode_end(state, u)
+        flags, terminated = self.task.episode_end(state, u)
+        truncated = False  # the task's time limit is judged and terminal; TimeLimit truncates
         terms = self.reward_terms(dx, u, flags)
         reward = float(sum(terms.values()))
         self._ended = terminated or truncated
@@ -254,11 +270,13 @@ class RidgeCrossingEnv(RewardTerms, gym.Env[FloatArray, FloatArray]):
         arguments, ``reset(seed=...)``); vector envs pickle env factories, not envs."""
         raise TypeError(_NOT_COPYABLE)
 
-    def render(self) -> NDArray[np.uint8] | None:
-        """The current frame (``rgb_array``) or a refreshed viewer (``human``); None without
-        a render mode.  Call after :meth:`reset`."""
+    def render(self) -> NDArray[np.uint8] | NDArray[np.float32] | None:
+        """The current frame (``rgb_array``), its depth (``depth_array``) or a refreshed
+        viewer (``human``); None without a render mode.  Call after :meth:`reset`."""
         if self.render_mode is None:
-            gym.logger.warn("render() called without a render_mode (rgb_array or human)")
+            gym.logger.warn(
+                "render() called without a render_mode (rgb_array, depth_array or human)"
+            )
             return None
         sim = self._sim
         if sim is None:
@@ -266,6 +284,8 @@ class RidgeCrossingEnv(RewardTerms, gym.Env[FloatArray, FloatArray]):
         if self.render_mode == "human":
             self._view.show(sim)
             return None
+        if self.render_mode == "depth_array":
+            return self._view.depth(sim)
         return self._view.frame(sim)
 
     def close(self) -> None:

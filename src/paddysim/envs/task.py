@@ -31,6 +31,10 @@ FloatArray = NDArray[np.float64]
 
 #: The keys of ``reset(options=...)``: this episode's ridge height and run-up, m.
 RESET_OPTIONS = ("ridge_height_m", "run_up_m")
+#: Steps (0.05 s) after which Gymnasium's ``TimeLimit`` truncates an episode of the
+#: registered id: 50 s, twice the longest mission of the default ranges (20 s plus the
+#: 0.80 m run-up's 5.6 s), so the task's own time limit ends every default episode first.
+MAX_EPISODE_STEPS = 1000
 #: m, distance to the side wall at which the robot counts as touching it (its float
 #: corners reach the wall first when it is yawed).
 WALL_CONTACT_MARGIN_M = 0.005
@@ -71,10 +75,12 @@ numbers, so the ``reward_*`` values sum to the reward):
   travel over the step, m (negative when backing off).
 - *ctrl_cost*: ``ctrl_cost_weight * (u_left^2 + u_right^2)`` of the applied commands.
 - *goal_reward*: ``goal_reward`` once, on reaching the goal line.
-- *strand_cost*: ``strand_penalty`` once, on stranding (terminal) or when the time
-  limit finds the robot still touching the ridge.
+- *strand_cost*: ``strand_penalty`` once, on stranding, including a robot the time
+  limit finds still touching the ridge.
 - *abort_cost*: ``abort_penalty`` once, on a safe stop, on leaving the tank's side,
   or when the time limit finds the robot clear of the ridge short of the goal.
+
+Every cost is charged on a terminal step only (never on a truncation).
 
 Defaults make both strategies meaningful (measured, docs/env.md): crossing earns
 about ``100 * 0.8 m + 50 = 128``; stranding about ``100 * 0.3 m - 100 = -70``;
@@ -117,12 +123,22 @@ Termination:
    ``info["diverged"]`` and ``info["error"]``; the observation repeats the last one
    and the reward is the control cost only.
 
-Truncation: after ``time_limit_s`` of control (400 steps by default at the paper's
-0.30 m run-up; with ``stretch_time_limit`` each episode's limit moves by its run-up's
-extra drive time, ``(run_up - 0.30 m) / 0.09 m/s``, as a trial's motor-on time does).  If no
-terminal event happened, the robot gets the strand cost when still touching the
-ridge (``info["stranded"]``, a robot left on the ridge) or else the abort cost
-(``info["timed_out"]``).  ``info["end_reason"]`` names the event in one word."""
+6. *time limit*: after ``time_limit_s`` of control (400 steps by default at the paper's
+   0.30 m run-up; with ``stretch_time_limit`` each episode's limit moves by its run-up's
+   extra drive time, ``(run_up - 0.30 m) / 0.09 m/s``, as a trial's motor-on time does)
+   the mission is over and judged: still touching the ridge, the robot is stranded
+   (``info["stranded"]``, the strand cost: a robot left on the ridge); clear of it short
+   of the goal, it timed out (``info["timed_out"]``, the abort cost).  The limit is part
+   of the task (a trial's motor-on window), so it terminates (Pardo et al., "Time Limits
+   in Reinforcement Learning", ICML 2018): charging a cost *and* truncating would tell a
+   bootstrapping learner the episode could have gone on; truncating without the cost
+   would pay a robot for creeping or dithering until the clock runs out instead of
+   stopping.
+
+Truncation: only Gymnasium's ``TimeLimit`` of the registered id
+(``spec.max_episode_steps`` = :data:`MAX_EPISODE_STEPS`, 50 s: twice the longest
+mission of the default run-up range), which a mission with a longer run-up (``options``)
+can reach; no cost is charged then.  ``info["end_reason"]`` names the event in one word."""
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -365,12 +381,17 @@ class RidgeTask:
         )
         return flags, bool(touching)
 
-    def episode_end(self, state: SimState, u: FloatArray) -> tuple[EndFlags, bool, bool]:
-        """This step's flags, ``terminated`` and ``truncated`` (after ``limit_steps``
-        steps; left on the ridge then, the robot is stranded whatever it commands)."""
+    def episode_end(self, state: SimState, u: FloatArray) -> tuple[EndFlags, bool]:
+        """This step's flags and whether they end the episode (``terminated``).
+
+        The mission's time limit (``limit_steps`` steps) is part of the task: reaching it
+        short of the goal is judged, and terminal.  Left on the ridge, the robot is
+        stranded whatever it commands; clear of the ridge, it timed out (the abort cost).
+        Truncation is not the task's: Gymnasium's ``TimeLimit`` (the registered
+        ``max_episode_steps``) sets it, beyond every mission of the default ranges."""
         flags, touching = self.end_flags(state, u)
-        terminated = flags.reached_goal or flags.stranded or flags.aborted or flags.left_tank
-        truncated = not terminated and self.steps >= self.limit_steps
-        if truncated:
+        ended = flags.reached_goal or flags.stranded or flags.aborted or flags.left_tank
+        if not ended and self.steps >= self.limit_steps:
             flags = replace(flags, stranded=touching, timed_out=not touching)
-        return flags, terminated, truncated
+            ended = True
+        return flags, ended

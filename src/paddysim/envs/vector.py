@@ -227,3 +227,24 @@ class GroupedVectorEnv(VectorEnv):
             proc.join(timeout=10)
         for conn in self._conns:
             conn.close()
+
+
+def make_grouped_vector_env(
+    num_envs: int,
+    *,
+    num_workers: int | None = None,
+    autoreset_mode: AutoresetMode | str = AutoresetMode.NEXT_STEP,
+    **env_kwargs: Any,
+) -> GroupedVectorEnv:
+    """The registered vector entry point of ``paddysim/RidgeCrossing-v0``:
+    ``gym.make_vec("paddysim/RidgeCrossing-v0", num_envs, vectorization_mode=
+    "vector_entry_point", num_workers=2, **env_kwargs)`` gives a
+    :class:`GroupedVectorEnv` of ``num_envs`` envs made with ``env_kwargs`` (each env is
+    the registered one, ``TimeLimit`` included)."""
+    if isinstance(num_envs, bool) or not isinstance(num_envs, int) or num_envs < 1:
+        raise ValueError(f"num_envs must be an integer >= 1, got {num_envs!r}")
+    return GroupedVectorEnv(
+        make_env_fns(num_envs, **env_kwargs),
+        num_workers=num_workers,
+        autoreset_mode=autoreset_mode,
+    )

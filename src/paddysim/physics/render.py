@@ -65,6 +65,29 @@ class CameraParams:
     lead: float = 0.12  # m ahead of the robot (world +X), so the ridge in front is in view
 
 
+#: Named camera placements (the env's ``camera`` argument): ``side`` (the default, the
+#: ridge and the water line from the tank's side), ``chase`` (from behind and above,
+#: looking along the path over the robot to the ridge) and ``top`` (straight down on the
+#: robot and the ridge; the path runs left to right).
+CAMERAS: dict[str, CameraParams] = {
+    "side": CameraParams(),
+    "chase": CameraParams(distance=0.9, azimuth=0.0, elevation=-30.0, lead=0.25),
+    "top": CameraParams(distance=1.4, azimuth=90.0, elevation=-89.0, lead=0.15),
+}
+
+
+def camera_params(camera: str | CameraParams) -> CameraParams:
+    """A camera placement: ``camera`` itself, or the preset of :data:`CAMERAS` it names;
+    ValueError naming the presets otherwise."""
+    if isinstance(camera, CameraParams):
+        return camera
+    if camera not in CAMERAS:
+        raise ValueError(
+            f"camera must be one of {sorted(CAMERAS)} or a CameraParams, got {camera!r}"
+        )
+    return CAMERAS[camera]
+
+
 def gl_backend() -> str:
     """The ``MUJOCO_GL`` value MuJoCo was imported with ('' means its default, GLFW)."""
     return os.environ.get("MUJOCO_GL", "")
@@ -127,6 +150,19 @@ class TrialRenderer:
         self.camera.lookat[:] = [x + p.lead, y, p.lookat_height]
         self._renderer.update_scene(data, camera=self.camera, scene_option=self._option)
         return self._renderer.render().copy()
+
+    def depth(self, data: mujoco.MjData) -> NDArray[np.float32]:
+        """Depth (height, width), float32, m from the camera to the nearest surface drawn at
+        each pixel, in :meth:`frame`'s view (MuJoCo's depth rendering: transparent geoms,
+        the tank walls and the water surface, are drawn too)."""
+        r = self._renderer
+        r.enable_depth_rendering()
+        try:
+            self.frame(data)  # place the camera and the scene as frame() does
+            out = r.render().astype(np.float32, copy=True)
+        finally:
+            r.disable_depth_rendering()
+        return out
 
     def segment(self, data: mujoco.MjData) -> NDArray[np.int32]:
         """Geom id drawn at each pixel (height, width) of :meth:`frame`'s view, -1 where

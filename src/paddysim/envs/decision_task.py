@@ -1,0 +1,151 @@
+"""``paddysim/RidgeDecision-v0``: the ridge crossing as the decision a field robot makes.
+
+The low-level env (``paddysim/RidgeCrossing-v0``: two wheel commands every 0.05 s) leaves
+a learner to discover that driving is full forward and that the only choice is whether
+and when to give up; PPO on it, with or without the wheel channels, never beat full
+forward in 1 M env steps (docs/notes/env.md).  This task keeps the same physics, seeds,
+rewards and episode ends and changes two things:
+
+* the action, :class:`~paddysim.envs.decision_actions.BackOffMacro`: every ``every`` env
+  steps (0.25 s by default) *keep going* (full forward) or *back off* (full reverse for
+  ``back_off_s``, then stop until the episode ends); the decision's env rewards are
+  summed, so an episode's return is the low-level env's return of the same commands;
+* the observation, :class:`DecisionFeatures`: a short vector of what a back-off rule
+  reads (:data:`FEATURES`): the online detector's risk row and its age (the time since
+  the detector decided there was a contact), its collision flag, the wheel channels
+  (encoder speed and motor current, both wheels averaged, over the last 0.25 s and 1 s,
+  as a fraction of the no-load speed and of the stall current), pitch and pitch rate,
+  and the mission clock (the fraction of the time limit used).  No ground truth.
+
+Every term of the reward is the low-level env's (docs/env.md "Rewards"): nothing is
+shaped, so a return here is a return there.  Made by :func:`make_decision_env`, which
+``gym.make("paddysim/RidgeDecision-v0", **kwargs)`` calls.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import gymnasium as gym
+import numpy as np
+from numpy.typing import NDArray
+
+from paddysim.envs.decision_actions import BackOffMacro
+from paddysim.envs.policies import BACK_OFF_S
+
+FloatArray = NDArray[np.float64]
+
+#: The decision observation's rows, in order (name, meaning, unit).
+FEATURES: tuple[tuple[str, str, str], ...] = (
+    ("p_stranded", "newest stranding risk of the online assessment, -1 before the first", "-"),
+    ("risk_age", "time since the first risk estimate (the detected contact), 0 before", "s"),
+    ("collision_flag", "the paper's rule has accepted a collision (0 or 1)", "-"),
+    ("speed_recent", "encoder speed, both wheels, mean over 0.25 s / no-load speed", "-"),
+    ("speed_second", "encoder speed, both wheels, mean over 1 s / no-load speed", "-"),
+    ("current_recent", "motor current, both wheels, mean over 0.25 s / stall current", "-"),
+    ("current_second", "motor current, both wheels, mean over 1 s / stall current", "-"),
+    ("pitch", "fused pitch, newest sample (> 0 nose down)", "rad"),
+    ("pitch_second", "fused pitch, mean over 1 s", "rad"),
+    ("pitch_rate_second", "angular rate about Y', mean over 1 s", "rad/s"),
+    ("mission_used", "fraction of the mission's time limit used", "-"),
+)
+N_FEATURES = len(FEATURES)
+#: Samples of the inner env's history the features read: 1 s at 20 Hz.
+HISTORY = 20
+#: Samples of the "recent" means: 0.25 s, one decision.
+RECENT = 5
+#: s, the cap of ``risk_age`` (longer than any push before the stranding rule ends it).
+MAX_RISK_AGE_S = 10.0
+
+
+class DecisionFeatures(gym.ObservationWrapper):
+    """The :data:`FEATURES` vector of the inner env's newest 1 s of samples.
+
+    The inner env must be made with ``detector_features=True``, ``proprioception=True``
+    and ``history`` >= :data:`HISTORY`; ValueError otherwise.
+    """
+
+    def __init__(self, env: gym.Env) -> None:
+        super().__init__(env)
+        base = env.unwrapped
+        p = base.params
+        if not (p.detector_features and p.proprioception and p.history >= HISTORY):
+            raise ValueError(
+                "DecisionFeatures needs detector_features=True, proprioception=True and "
+                f"history >= {HISTORY}; got {p.detector_features}, {p.proprioception}, "
+                f"{p.history}"
+            )
+        self._width = sum(base.observation_structure.values())
+        self._history = p.history
+        newest = base.observation_slices(-1)
+        self._cols = {name: s.start - newest["accel"].start for name, s in newest.items()}
+        self._no_load = float(base.scene_params.robot.motor.no_load_speed)  # rad/s
+        self._stall = float(base.wheel_sensor_params.stall_current)  # A
+        lo = np.array([-1.0, 0.0, 0.0, -2.0, -2.0, -2.0, -2.0, -np.pi, -np.pi, -35.0, 0.0])
+        hi = np.array([1.0, MAX_RISK_AGE_S, 1.0, 2.0, 2.0, 2.0, 2.0, np.pi, np.pi, 35.0, 1.0])
+        self.observation_space = gym.spaces.Box(lo, hi, dtype=np.float64)
+        self._lo, self._hi = lo, hi
+        self._t_first_risk: float | None = None
+
+    def reset(self, **kwargs: Any) -> tuple[FloatArray, dict[str, Any]]:
+        """Reset the inner env and the features' memory (the first risk estimate's time)."""
+        self._t_first_risk = None
+        return super().reset(**kwargs)
+
+    def observation(self, observation: FloatArray) -> FloatArray:
+        """The features of the inner observation (see :data:`FEATURES`)."""
+        rows = np.asarray(observation, dtype=np.float64).reshape(self._history, self._width)
+        rows = rows[-HISTORY:]
+        c = self._cols
+        base = self.env.unwrapped
+        features = base.observer.features
+        risk = features.risk if features is not None else None
+        p = risk.p_stranded if risk is not None else None
+        t = base.task.steps * base.task.dt
+        if self._t_first_risk is None and risk is not None:
+            self._t_first_risk = risk.t_risk  # s of control when it was made (None before)
+        t_risk = self._t_first_risk
+        speed = rows[:, c["wheel_speed"] : c["wheel_speed"] + 2].mean(axis=1) / self._no_load
+        current = rows[:, c["wheel_current"] : c["wheel_current"] + 2].mean(axis=1) / self._stall
+        pitch = rows[:, c["pitch"]]
+        gyro_y = rows[:, c["gyro"] + 1]
+        limit = max(1, base.task.limit_steps)
+        out = np.array(
+            [
+                -1.0 if p is None else p,
+                0.0 if t_risk is None else min(MAX_RISK_AGE_S, max(0.0, t - t_risk)),
+                rows[-1, c["paper_flag"]],
+                speed[-RECENT:].mean(),
+                speed.mean(),
+                current[-RECENT:].mean(),
+                current.mean(),
+                pitch[-1],
+                pitch.mean(),
+                gyro_y.mean(),
+                min(1.0, base.task.steps / limit),
+            ]
+        )
+        return np.clip(np.nan_to_num(out, nan=0.0), self._lo, self._hi)
+
+
+def make_decision_env(
+    *, every: int = 5, back_off_s: float = BACK_OFF_S, **env_kwargs: Any
+) -> gym.Env:
+    """``paddysim/RidgeDecision-v0``: the registered low-level env (``TimeLimit``
+    included) with the detector features, the wheel channels and a 1 s history, under
+    :class:`BackOffMacro` (``every`` env steps per decision, ``back_off_s`` s of reverse)
+    and :class:`DecisionFeatures`.  ``env_kwargs`` go to the low-level env (its task
+    keywords: heights, run-ups, penalties, ...)."""
+    from paddysim import RIDGE_CROSSING_ID
+
+    fixed = {"detector_features": True, "proprioception": True, "history": HISTORY}
+    clash = sorted(k for k in fixed if k in env_kwargs and env_kwargs[k] != fixed[k])
+    if clash:
+        raise ValueError(f"RidgeDecision-v0 fixes {clash} (to {[fixed[k] for k in clash]})")
+    inner = gym.make(RIDGE_CROSSING_ID, **{**env_kwargs, **fixed})
+    return DecisionFeatures(BackOffMacro(inner, every=every, back_off_s=back_off_s))
+
+
+def decision_slices() -> dict[str, int]:
+    """Row of each :data:`FEATURES` name in the decision observation."""
+    return {name: i for i, (name, _, _) in enumerate(FEATURES)}
