@@ -58,12 +58,14 @@ def test_time_limit_wrapper_truncates_without_a_cost() -> None:
     episode is cut, neither terminated nor charged a cost."""
     env = gym.make(paddysim.RIDGE_CROSSING_ID, ridge_height_m=0.0, max_episode_steps=30)
     env.reset(seed=0)
-    for k in range(30):
+    steps = 0
+    for _ in range(30):
         _, _, terminated, truncated, info = env.step(FORWARD)
+        steps += 1
         assert not terminated
         if truncated:
             break
-    assert truncated and k == 29
+    assert truncated and steps == 30
     assert info["end_reason"] == "" and info["reward_abort"] == 0.0
     assert info["reward_strand"] == 0.0
 
@@ -116,4 +118,6 @@ def test_make_vec_vector_entry_point_is_the_grouped_env() -> None:
     finally:
         envs.close()
     with pytest.raises(ValueError, match="num_envs must be an integer >= 1"):
-        gym.make_vec(paddysim.RIDGE_CROSSING_ID, num_envs=0, vectorization_mode="vector_entry_point")
+        gym.make_vec(
+            paddysim.RIDGE_CROSSING_ID, num_envs=0, vectorization_mode="vector_entry_point"
+        )

@@ -10,6 +10,10 @@ rewards and episode ends and changes two things:
   steps (0.25 s by default) *keep going* (full forward) or *back off* (full reverse for
   ``back_off_s``, then stop until the episode ends); the decision's env rewards are
   summed, so an episode's return is the low-level env's return of the same commands;
+* when: decisions are asked from the detected contact on (:class:`DecisionGate`: the
+  online assessment's first risk estimate, about 0.3-1 s after the first touch); before
+  it the robot drives forward, as every sensible policy does on the run-up, and those
+  steps' rewards are paid with the first decision;
 * the observation, :class:`DecisionFeatures`: a short vector of what a back-off rule
   reads (:data:`FEATURES`): the online detector's risk row and its age (the time since
   the detector decided there was a contact), its collision flag, the wheel channels
@@ -24,13 +28,14 @@ shaped, so a return here is a return there.  Made by :func:`make_decision_env`, 
 
 from __future__ import annotations
 
+import copy
 from typing import Any
 
 import gymnasium as gym
 import numpy as np
 from numpy.typing import NDArray
 
-from paddysim.envs.decision_actions import BackOffMacro
+from paddysim.envs.decision_actions import KEEP, BackOffMacro
 from paddysim.envs.policies import BACK_OFF_S
 
 FloatArray = NDArray[np.float64]
@@ -128,14 +133,68 @@ class DecisionFeatures(gym.ObservationWrapper):
         return np.clip(np.nan_to_num(out, nan=0.0), self._lo, self._hi)
 
 
+def risk_estimate_made(env: gym.Env) -> bool:
+    """True once the online assessment of ``env`` (a RidgeCrossing env with detector
+    features) has made its first stranding-risk estimate: the detected contact."""
+    features = env.unwrapped.observer.features
+    risk = features.risk if features is not None else None
+    return risk is not None and risk.p_stranded is not None
+
+
+class DecisionGate(gym.Wrapper):
+    """Ask for decisions only once there is something to decide on.
+
+    Before the gate opens (``opens(env)`` is False: by default until the online
+    assessment's first risk estimate, i.e. the detected contact) the robot keeps going:
+    :meth:`reset` runs *keep going* decisions until the gate opens, and the first
+    :meth:`step` adds their rewards (and env steps) to its own, so an episode's return is
+    unchanged.  An episode that ends before the gate opens (a crossing the detector never
+    noticed, a stranding before the first estimate) ends at that first step whatever
+    the action.
+    """
+
+    def __init__(self, env: gym.Env, opens: Any = risk_estimate_made) -> None:
+        super().__init__(env)
+        self._opens = opens
+        self._carry = 0.0
+        self._carry_steps = 0
+        self._ended: tuple[bool, bool, dict[str, Any]] | None = None
+
+    def reset(self, **kwargs: Any) -> tuple[FloatArray, dict[str, Any]]:
+        """Reset, then keep going until the gate opens (or the episode ends)."""
+        obs, info = self.env.reset(**kwargs)
+        self._carry, self._carry_steps, self._ended = 0.0, 0, None
+        while not self._opens(self.env):
+            obs, reward, terminated, truncated, info = self.env.step(KEEP)
+            self._carry += float(reward)
+            self._carry_steps += int(info["env_steps"])
+            if terminated or truncated:
+                self._ended = (terminated, truncated, copy.deepcopy(info))
+                break
+        return obs, info
+
+    def step(self, action: Any) -> tuple[FloatArray, float, bool, bool, dict[str, Any]]:
+        """One decision; the first adds the rewards and env steps run before the gate."""
+        carry, steps = self._carry, self._carry_steps
+        self._carry, self._carry_steps = 0.0, 0
+        if self._ended is not None:  # the episode ended before any decision was asked
+            terminated, truncated, info = self._ended
+            obs = self.env.unwrapped.observer.observation()
+            return obs, carry, terminated, truncated, {**info, "env_steps": steps}
+        obs, reward, terminated, truncated, info = self.env.step(action)
+        info = {**info, "env_steps": int(info["env_steps"]) + steps}
+        return obs, float(reward) + carry, terminated, truncated, info
+
+
 def make_decision_env(
-    *, every: int = 5, back_off_s: float = BACK_OFF_S, **env_kwargs: Any
+    *, every: int = 5, back_off_s: float = BACK_OFF_S, gate: bool = True, **env_kwargs: Any
 ) -> gym.Env:
     """``paddysim/RidgeDecision-v0``: the registered low-level env (``TimeLimit``
     included) with the detector features, the wheel channels and a 1 s history, under
     :class:`BackOffMacro` (``every`` env steps per decision, ``back_off_s`` s of reverse)
-    and :class:`DecisionFeatures`.  ``env_kwargs`` go to the low-level env (its task
-    keywords: heights, run-ups, penalties, ...)."""
+    and :class:`DecisionFeatures`, decisions asked from the detected contact on
+    (:class:`DecisionGate`; ``gate=False``: from the start).  ``env_kwargs`` go to the
+    low-level env (its task keywords: heights, run-ups, penalties, ...)."""
     from paddysim import RIDGE_CROSSING_ID
 
     fixed = {"detector_features": True, "proprioception": True, "history": HISTORY}
@@ -143,7 +202,10 @@ def make_decision_env(
     if clash:
         raise ValueError(f"RidgeDecision-v0 fixes {clash} (to {[fixed[k] for k in clash]})")
     inner = gym.make(RIDGE_CROSSING_ID, **{**env_kwargs, **fixed})
-    return DecisionFeatures(BackOffMacro(inner, every=every, back_off_s=back_off_s))
+    env: gym.Env = BackOffMacro(inner, every=every, back_off_s=back_off_s)
+    if gate:
+        env = DecisionGate(env)
+    return DecisionFeatures(env)
 
 
 def decision_slices() -> dict[str, int]:
