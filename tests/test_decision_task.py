@@ -169,6 +169,7 @@ def test_gate_pays_the_run_up_with_the_first_decision() -> None:
     env = gym.make(paddysim.RIDGE_DECISION_ID, ridge_height_m=0.0)
     env.reset(seed=0)
     _, r, terminated, truncated, info = env.step(BACK_OFF)  # too late: the episode is over
+    assert not truncated
     assert terminated and info["end_reason"] == info_low["end_reason"] != ""
     assert r == pytest.approx(total_low, abs=1e-9) and info["env_steps"] == n_low
 
