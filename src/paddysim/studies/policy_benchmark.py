@@ -73,16 +73,29 @@ def oracle(forward: Scores, avoid: Scores) -> Scores:
 
 
 @contextlib.contextmanager
-def _quiet() -> Iterator[None]:
-    """Hide arch's FutureWarning about the RandomState rliable passes it."""
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore", FutureWarning)
-        yield
+def _seeded(rng: np.random.Generator) -> Iterator[np.random.RandomState]:
+    """rliable with reproducible draws from ``rng``: it takes a legacy RandomState (passed
+    on to arch, whose FutureWarning about it is hidden), but its stratified resampling
+    draws from numpy's *global* state (``np.random.choice``), so that is seeded from
+    ``rng`` here and restored afterwards."""
+    saved = np.random.get_state()  # noqa: NPY002 (rliable draws from the global state)
+    np.random.seed(int(rng.integers(0, 2**32 - 1)))  # noqa: NPY002 (as above)
+    try:
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore", FutureWarning)
+            yield np.random.RandomState(int(rng.integers(0, 2**32 - 1)))
+    finally:
+        np.random.set_state(saved)  # noqa: NPY002 (as above)
 
 
-def _random_state(rng: np.random.Generator) -> np.random.RandomState:
-    """rliable's bootstrap takes a legacy RandomState: one seeded from ``rng``."""
-    return np.random.RandomState(int(rng.integers(0, 2**32 - 1)))
+def probability_of_improvement(x: np.ndarray, y: np.ndarray) -> float:
+    """P(X > Y) of ``x`` (runs_x, episodes) over ``y`` (runs_y, episodes): per episode the
+    share of run pairs where X wins (ties count one half), averaged over the episodes.
+    The definition of ``rliable.metrics.probability_of_improvement`` (its Mann-Whitney U
+    over the run pairs), vectorised: the bootstrap calls it thousands of times."""
+    dx = x[:, None, :] - y[None, :, :]  # (runs_x, runs_y, episodes)
+    wins = (dx > 0).sum(axis=(0, 1)) + 0.5 * (dx == 0).sum(axis=(0, 1))
+    return float(np.mean(wins / (x.shape[0] * y.shape[0])))
 
 
 def aggregate(scores: Scores, rng: np.random.Generator) -> dict[str, Any]:
@@ -93,13 +106,13 @@ def aggregate(scores: Scores, rng: np.random.Generator) -> dict[str, Any]:
     def both(x: np.ndarray) -> np.ndarray:
         return np.array([metrics.aggregate_mean(x), metrics.aggregate_iqm(x)])
 
-    with _quiet():
+    with _seeded(rng) as state:
         point, interval = rly.get_interval_estimates(
             {scores.name: scores.returns},
             both,
             task_bootstrap=True,
             reps=REPS,
-            random_state=_random_state(rng),
+            random_state=state,
         )
     p, ci = point[scores.name], interval[scores.name]
     return {
@@ -127,7 +140,6 @@ def compare(
     """Paired comparisons of the learnt runs with forward, the oracle and the back-off:
     mean difference to forward, share of the gap closed, P(learnt > back-off)."""
     from rliable import library as rly
-    from rliable import metrics
 
     stacked = _paired(learnt, forward, best)
 
@@ -136,19 +148,20 @@ def compare(
         gap = float(np.mean(a[..., 2] - a[..., 1]))
         return np.array([d, d / gap if gap > 0 else np.nan])
 
-    with _quiet():
+    with _seeded(rng) as state:
         point, interval = rly.get_interval_estimates(
             {"paired": stacked},
             diff_and_gap,
             task_bootstrap=True,
             reps=REPS,
-            random_state=_random_state(rng),
+            random_state=state,
         )
+    with _seeded(rng) as state:
         poi_point, poi_ci = rly.get_interval_estimates(
             {"poi": [learnt.returns, backoff.returns]},
-            metrics.probability_of_improvement,
+            probability_of_improvement,
             reps=REPS,
-            random_state=_random_state(rng),
+            random_state=state,
         )
     p, ci = point["paired"], interval["paired"]
     return {
