@@ -44,9 +44,14 @@ def _write_json(path: Path, doc: object) -> None:
         Path(tmp).write_text(json.dumps(doc, indent=1) + "\n")
 
 
-def _runs(out: Path) -> list[Path]:
-    runs = sorted(p for p in out.glob("run_*") if (p / "policy.npz").exists())
-    if not runs:
+#: Learnt groups: name -> run directory prefix (``--imu`` trains the IMU-only group).
+GROUPS = {"ppo": "run_", "ppo_imu": "imu_run_"}
+
+
+def _runs(out: Path, group: str = "ppo", required: bool = True) -> list[Path]:
+    prefix = GROUPS[group]
+    runs = sorted(p for p in out.glob(f"{prefix}*") if (p / "policy.npz").exists())
+    if not runs and required:
         sys.exit(f"policy_benchmark: no trained runs in {out} (run the train stage)")
     return runs
 
@@ -59,11 +64,17 @@ def train(args: argparse.Namespace) -> None:
     from paddysim.studies.learned_policy import TrainConfig, export_policy
     from paddysim.studies.learned_policy import train as train_run
 
+    group = "ppo_imu" if args.imu else "ppo"
     for s in args.runs:
-        cfg = TrainConfig(seed=s, max_env_steps=args.max_steps, budget_min=args.budget_min)
+        cfg = TrainConfig(
+            seed=s,
+            max_env_steps=args.max_steps,
+            budget_min=args.budget_min,
+            env_kwargs={"wheels": False} if args.imu else {},
+        )
         result = train_run(cfg)
         policy = export_policy(result, cfg, command=" ".join(sys.argv))
-        d = args.out / f"run_{s}"
+        d = args.out / f"{GROUPS[group]}{s}"
         d.mkdir(parents=True, exist_ok=True)
         policy.save(d / "policy.npz")
         _write_json(
@@ -84,8 +95,11 @@ def train(args: argparse.Namespace) -> None:
 
 
 def _learnt(run: Path, n: int, seed: int, progress: bool) -> list[Episode]:
-    act = MlpPolicy.load(run / "policy.npz").act
-    return run_episodes(run.name, n, seed, decision_actor=act, progress=progress)
+    policy = MlpPolicy.load(run / "policy.npz")
+    kwargs = policy.meta.get("config", {}).get("env_kwargs", {})  # e.g. wheels=False
+    return run_episodes(
+        run.name, n, seed, decision_actor=policy.act, decision_kwargs=kwargs, progress=progress
+    )
 
 
 def validate(args: argparse.Namespace) -> None:
@@ -118,10 +132,13 @@ def evaluate(args: argparse.Namespace) -> None:
     for name in BASELINES:
         eps = run_episodes(name, args.episodes, args.seed, progress=progress)
         doc["policies"][name] = [[asdict(e) for e in eps]]
-    doc["policies"]["ppo"] = [
-        [asdict(e) for e in _learnt(run, args.episodes, args.seed, progress)]
-        for run in _runs(args.out)
-    ]
+    for group in GROUPS:
+        runs = _runs(args.out, group, required=group == "ppo")
+        if runs:
+            doc["policies"][group] = [
+                [asdict(e) for e in _learnt(run, args.episodes, args.seed, progress)]
+                for run in runs
+            ]
     _write_json(args.out / "evaluation.json", doc)
     print(f"evaluated {len(doc['policies'])} policies on {args.episodes} episodes from {args.seed}")
 
@@ -135,7 +152,7 @@ def report(args: argparse.Namespace) -> None:
         n: pb.scores_of(n, [_episodes(r) for r in runs]) for n, runs in ev["policies"].items()
     }
     scores["oracle"] = pb.oracle(scores["forward"], scores["avoid"])
-    order = ["random", "forward", "avoid", "backoff", "ppo", "oracle"]
+    order = ["random", "forward", "avoid", "backoff", *[g for g in GROUPS if g in scores], "oracle"]
     results = {"policies": {}, "comparisons": {}}
     for name in order:
         s = scores[name]
@@ -148,11 +165,12 @@ def report(args: argparse.Namespace) -> None:
             "bands": pb.band_means(s),
             "ends": ends,
         }
-    results["comparisons"]["ppo"] = pb.compare(
-        scores["ppo"], scores["forward"], scores["oracle"], scores["backoff"], rng
-    )
+    for group in (g for g in GROUPS if g in scores):
+        results["comparisons"][group] = pb.compare(
+            scores[group], scores["forward"], scores["oracle"], scores["backoff"], rng
+        )
     curves = {}
-    for run in _runs(args.out):
+    for run in [r for g in GROUPS for r in _runs(args.out, g, required=False)]:
         t = json.loads((run / "training.json").read_text())
         curves[run.name] = [tuple(e) for e in t["episodes"]]
         results.setdefault("training", {})[run.name] = {
@@ -181,6 +199,7 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--validation-seed", type=int, default=VALIDATION_SEED)
     p.add_argument("--bootstrap-seed", type=int, default=0)
     p.add_argument("--ship", action="store_true", help="validate: ship the best run")
+    p.add_argument("--imu", action="store_true", help="train: the IMU-only task (no wheels)")
     p.add_argument("--tiny", action="store_true", help="a one-minute run of the chain")
     p.add_argument("--no-progress", action="store_true")
     args = p.parse_args(argv)

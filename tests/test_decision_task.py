@@ -198,3 +198,17 @@ def test_params_replace_keeps_threshold_monotone_in_the_back_off_length() -> Non
     short = back_off_values(p, RidgeParams(), 1.0).threshold
     long = back_off_values(replace(p), RidgeParams(), 3.0).threshold
     assert short < long  # a longer reverse drive costs more progress
+
+
+@pytest.mark.sim
+def test_imu_only_decision_env_drops_the_wheel_rows() -> None:
+    from paddysim.envs.decision_task import WHEEL_FEATURES, feature_names
+
+    env = gym.make(paddysim.RIDGE_DECISION_ID, wheels=False, ridge_height_m=0.06)
+    obs, _ = env.reset(seed=3)
+    names = feature_names(wheels=False)
+    assert obs.shape == (len(names),) == (N_FEATURES - len(WHEEL_FEATURES),)
+    assert not set(WHEEL_FEATURES) & set(names)
+    assert not env.unwrapped.params.proprioception
+    rows = decision_slices(wheels=False)
+    assert obs[rows["p_stranded"]] >= 0.0  # the gate opened: the IMU-only risk estimate

@@ -55,6 +55,15 @@ FEATURES: tuple[tuple[str, str, str], ...] = (
     ("mission_used", "fraction of the mission's time limit used", "-"),
 )
 N_FEATURES = len(FEATURES)
+#: The rows read from the wheel channels (absent with ``wheels=False``).
+WHEEL_FEATURES = ("speed_recent", "speed_second", "current_recent", "current_second")
+
+
+def feature_names(*, wheels: bool = True) -> tuple[str, ...]:
+    """The observation's rows, in order (without the wheel rows for ``wheels=False``)."""
+    return tuple(n for n, _, _ in FEATURES if wheels or n not in WHEEL_FEATURES)
+
+
 #: Samples of the inner env's history the features read: 1 s at 20 Hz.
 HISTORY = 20
 #: Samples of the "recent" means: 0.25 s, one decision.
@@ -66,20 +75,22 @@ MAX_RISK_AGE_S = 10.0
 class DecisionFeatures(gym.ObservationWrapper):
     """The :data:`FEATURES` vector of the inner env's newest 1 s of samples.
 
-    The inner env must be made with ``detector_features=True``, ``proprioception=True``
-    and ``history`` >= :data:`HISTORY`; ValueError otherwise.
+    The inner env must be made with ``detector_features=True`` and ``history`` >=
+    :data:`HISTORY`; ValueError otherwise.  Without its ``proprioception`` the wheel rows
+    (:data:`WHEEL_FEATURES`) are left out (and the risk row is the IMU-only model's).
     """
 
     def __init__(self, env: gym.Env) -> None:
         super().__init__(env)
         base = env.unwrapped
         p = base.params
-        if not (p.detector_features and p.proprioception and p.history >= HISTORY):
+        if not (p.detector_features and p.history >= HISTORY):
             raise ValueError(
-                "DecisionFeatures needs detector_features=True, proprioception=True and "
-                f"history >= {HISTORY}; got {p.detector_features}, {p.proprioception}, "
-                f"{p.history}"
+                f"DecisionFeatures needs detector_features=True and history >= {HISTORY}; "
+                f"got {p.detector_features}, {p.history}"
             )
+        self.wheels = bool(p.proprioception)
+        self.names = feature_names(wheels=self.wheels)
         self._width = sum(base.observation_structure.values())
         self._history = p.history
         newest = base.observation_slices(-1)
@@ -88,6 +99,9 @@ class DecisionFeatures(gym.ObservationWrapper):
         self._stall = float(base.wheel_sensor_params.stall_current)  # A
         lo = np.array([-1.0, 0.0, 0.0, -2.0, -2.0, -2.0, -2.0, -np.pi, -np.pi, -35.0, 0.0])
         hi = np.array([1.0, MAX_RISK_AGE_S, 1.0, 2.0, 2.0, 2.0, 2.0, np.pi, np.pi, 35.0, 1.0])
+        keep = np.array([n in self.names for n, _, _ in FEATURES])
+        lo, hi = lo[keep], hi[keep]
+        self._keep = keep
         self.observation_space = gym.spaces.Box(lo, hi, dtype=np.float64)
         self._lo, self._hi = lo, hi
         self._t_first_risk: float | None = None
@@ -110,8 +124,12 @@ class DecisionFeatures(gym.ObservationWrapper):
         if self._t_first_risk is None and risk is not None:
             self._t_first_risk = risk.t_risk  # s of control when it was made (None before)
         t_risk = self._t_first_risk
-        speed = rows[:, c["wheel_speed"] : c["wheel_speed"] + 2].mean(axis=1) / self._no_load
-        current = rows[:, c["wheel_current"] : c["wheel_current"] + 2].mean(axis=1) / self._stall
+        if self.wheels:
+            speed = rows[:, c["wheel_speed"] : c["wheel_speed"] + 2].mean(axis=1) / self._no_load
+            current = rows[:, c["wheel_current"] : c["wheel_current"] + 2].mean(axis=1)
+            current = current / self._stall
+        else:
+            speed = current = np.zeros(HISTORY)
         pitch = rows[:, c["pitch"]]
         gyro_y = rows[:, c["gyro"] + 1]
         limit = max(1, base.task.limit_steps)
@@ -130,7 +148,7 @@ class DecisionFeatures(gym.ObservationWrapper):
                 min(1.0, base.task.steps / limit),
             ]
         )
-        return np.clip(np.nan_to_num(out, nan=0.0), self._lo, self._hi)
+        return np.clip(np.nan_to_num(out[self._keep], nan=0.0), self._lo, self._hi)
 
 
 def risk_estimate_made(env: gym.Env) -> bool:
@@ -187,17 +205,23 @@ class DecisionGate(gym.Wrapper):
 
 
 def make_decision_env(
-    *, every: int = 5, back_off_s: float = BACK_OFF_S, gate: bool = True, **env_kwargs: Any
+    *,
+    every: int = 5,
+    back_off_s: float = BACK_OFF_S,
+    gate: bool = True,
+    wheels: bool = True,
+    **env_kwargs: Any,
 ) -> gym.Env:
     """``paddysim/RidgeDecision-v0``: the registered low-level env (``TimeLimit``
     included) with the detector features, the wheel channels and a 1 s history, under
     :class:`BackOffMacro` (``every`` env steps per decision, ``back_off_s`` s of reverse)
     and :class:`DecisionFeatures`, decisions asked from the detected contact on
-    (:class:`DecisionGate`; ``gate=False``: from the start).  ``env_kwargs`` go to the
+    (:class:`DecisionGate`; ``gate=False``: from the start); ``wheels=False`` leaves out
+    the wheel channels (the IMU-only robot: 7 rows).  ``env_kwargs`` go to the
     low-level env (its task keywords: heights, run-ups, penalties, ...)."""
     from paddysim import RIDGE_CROSSING_ID
 
-    fixed = {"detector_features": True, "proprioception": True, "history": HISTORY}
+    fixed = {"detector_features": True, "proprioception": wheels, "history": HISTORY}
     clash = sorted(k for k in fixed if k in env_kwargs and env_kwargs[k] != fixed[k])
     if clash:
         raise ValueError(f"RidgeDecision-v0 fixes {clash} (to {[fixed[k] for k in clash]})")
@@ -208,6 +232,6 @@ def make_decision_env(
     return DecisionFeatures(env)
 
 
-def decision_slices() -> dict[str, int]:
-    """Row of each :data:`FEATURES` name in the decision observation."""
-    return {name: i for i, (name, _, _) in enumerate(FEATURES)}
+def decision_slices(*, wheels: bool = True) -> dict[str, int]:
+    """Row of each feature in the decision observation (:func:`feature_names`)."""
+    return {name: i for i, name in enumerate(feature_names(wheels=wheels))}

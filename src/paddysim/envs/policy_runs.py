@@ -98,16 +98,21 @@ def run_episodes(
     *,
     policy_file: str | None = None,
     decision_actor: Actor | None = None,
+    decision_kwargs: dict[str, Any] | None = None,
     progress: bool = True,
 ) -> list[Episode]:
     """``episodes`` episodes of the policy ``name`` (:data:`POLICY_NAMES`, or any label
-    with ``decision_actor``), episode i reset with ``seed + i``."""
+    with ``decision_actor``), episode i reset with ``seed + i``; ``decision_kwargs``: the
+    decision-level env's keywords (``wheels=False``: the IMU-only task)."""
     if episodes < 1:
         raise ValueError(f"episodes must be >= 1, got {episodes}")
     decision = decision_actor is not None or name in ("backoff", "ppo")
     act = decision_actor or (actor(name, policy_file) if decision else None)
     make = _low_level(name) if not decision else None
-    env = gym.make(RIDGE_DECISION_ID if decision else RIDGE_CROSSING_ID)
+    if decision:
+        env = gym.make(RIDGE_DECISION_ID, **(decision_kwargs or {}))
+    else:
+        env = gym.make(RIDGE_CROSSING_ID)
     out = []
     try:
         for i in tqdm(range(episodes), desc=name, disable=not progress, mininterval=5.0):
