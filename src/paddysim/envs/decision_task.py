@@ -169,11 +169,20 @@ class DecisionGate(gym.Wrapper):
     unchanged.  An episode that ends before the gate opens (a crossing the detector never
     noticed, a stranding before the first estimate) ends at that first step whatever
     the action.
+
+    ``pay_run_up=False`` (for training): the first step's reward leaves out the run-up's
+    rewards and ``info["run_up_reward"]`` holds them.  They come before any decision, so
+    no action changes them: leaving them out changes no policy's value ranking, only
+    removes their spread (the run-up's length) from the first decision's return, which
+    is the decision that matters most.  Evaluations use the default (full returns).
     """
 
-    def __init__(self, env: gym.Env, opens: Any = risk_estimate_made) -> None:
+    def __init__(
+        self, env: gym.Env, opens: Any = risk_estimate_made, pay_run_up: bool = True
+    ) -> None:
         super().__init__(env)
         self._opens = opens
+        self.pay_run_up = pay_run_up
         self._carry = 0.0
         self._carry_steps = 0
         self._ended: tuple[bool, bool, dict[str, Any]] | None = None
@@ -198,10 +207,12 @@ class DecisionGate(gym.Wrapper):
         if self._ended is not None:  # the episode ended before any decision was asked
             terminated, truncated, info = self._ended
             obs = self.env.unwrapped.observer.observation()
-            return obs, carry, terminated, truncated, {**info, "env_steps": steps}
+            info = {**info, "env_steps": steps, "run_up_reward": carry}
+            return obs, carry if self.pay_run_up else 0.0, terminated, truncated, info
         obs, reward, terminated, truncated, info = self.env.step(action)
-        info = {**info, "env_steps": int(info["env_steps"]) + steps}
-        return obs, float(reward) + carry, terminated, truncated, info
+        info = {**info, "env_steps": int(info["env_steps"]) + steps, "run_up_reward": carry}
+        paid = carry if self.pay_run_up else 0.0
+        return obs, float(reward) + paid, terminated, truncated, info
 
 
 def make_decision_env(
@@ -210,6 +221,7 @@ def make_decision_env(
     back_off_s: float = BACK_OFF_S,
     gate: bool = True,
     wheels: bool = True,
+    pay_run_up: bool = True,
     **env_kwargs: Any,
 ) -> gym.Env:
     """``paddysim/RidgeDecision-v0``: the registered low-level env (``TimeLimit``
@@ -217,7 +229,8 @@ def make_decision_env(
     :class:`BackOffMacro` (``every`` env steps per decision, ``back_off_s`` s of reverse)
     and :class:`DecisionFeatures`, decisions asked from the detected contact on
     (:class:`DecisionGate`; ``gate=False``: from the start); ``wheels=False`` leaves out
-    the wheel channels (the IMU-only robot: 7 rows).  ``env_kwargs`` go to the
+    the wheel channels (the IMU-only robot: 7 rows); ``pay_run_up=False`` is the training
+    variant of :class:`DecisionGate`.  ``env_kwargs`` go to the
     low-level env (its task keywords: heights, run-ups, penalties, ...)."""
     from paddysim import RIDGE_CROSSING_ID
 
@@ -228,7 +241,7 @@ def make_decision_env(
     inner = gym.make(RIDGE_CROSSING_ID, **{**env_kwargs, **fixed})
     env: gym.Env = BackOffMacro(inner, every=every, back_off_s=back_off_s)
     if gate:
-        env = DecisionGate(env)
+        env = DecisionGate(env, pay_run_up=pay_run_up)
     return DecisionFeatures(env)
 
 

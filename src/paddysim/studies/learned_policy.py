@@ -1,5 +1,9 @@
 """Train PPO on ``paddysim/RidgeDecision-v0`` and export it for numpy-only inference.
 
+Training leaves the run-up's rewards out of the first decision's reward
+(``pay_run_up=False``: no action changes them, so no ranking of policies changes; it only
+removes their spread, docs/env.md) and adds them back to every recorded episode return.
+
 :func:`train` runs Stable-Baselines3 PPO (the ``rl`` extra) on the decision-level task
 (:mod:`paddysim.envs.decision_task`) with reset seeds from the registry's
 ``policy_training`` block, observations and rewards normalised by ``VecNormalize``, torch
@@ -93,7 +97,7 @@ def _make_venv(cfg: TrainConfig):
     from stable_baselines3.common.vec_env import DummyVecEnv, VecNormalize
 
     def factory() -> gym.Env:
-        env = gym.make(RIDGE_DECISION_ID, every=cfg.every, **cfg.env_kwargs)
+        env = gym.make(RIDGE_DECISION_ID, every=cfg.every, pay_run_up=False, **cfg.env_kwargs)
         return Monitor(env, info_keywords=("end_reason",))
 
     venv = DummyVecEnv([factory] * cfg.n_envs)
@@ -128,19 +132,20 @@ def train(cfg: TrainConfig) -> TrainResult:
         set_forward_bias(model, cfg.p_back_off)
     episodes: list[tuple[int, float, str]] = []
     counts = {"env_steps": 0}
+    run_up: dict[int, float] = {}  # per env: run-up rewards of its current episode
     t0, c0 = time.perf_counter(), time.process_time()
     bar = tqdm(total=cfg.max_env_steps, unit="step", mininterval=10.0, desc=f"seed {cfg.seed}")
 
     class Progress(BaseCallback):
         def _on_step(self) -> bool:
             n = 0
-            for info in self.locals.get("infos", []):
+            for i, info in enumerate(self.locals.get("infos", [])):
                 n += int(info.get("env_steps", 1))
+                run_up[i] = run_up.get(i, 0.0) + float(info.get("run_up_reward", 0.0))
                 ep = info.get("episode")
-                if ep is not None:
-                    episodes.append(
-                        (counts["env_steps"] + n, float(ep["r"]), str(info.get("end_reason")))
-                    )
+                if ep is not None:  # the full return: the run-up's rewards added back
+                    full = float(ep["r"]) + run_up.pop(i)
+                    episodes.append((counts["env_steps"] + n, full, str(info.get("end_reason"))))
             counts["env_steps"] += n
             bar.update(n)
             if episodes and self.n_calls % 64 == 0:
