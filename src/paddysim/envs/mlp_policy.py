@@ -23,6 +23,8 @@ from numpy.typing import NDArray
 
 FloatArray = NDArray[np.float64]
 
+#: The activations between hidden layers.
+_ACTIVATIONS = {"tanh": np.tanh, "relu": lambda x: np.maximum(x, 0.0)}
 #: Where the shipped policies live (package data).
 WEIGHTS_DIR = Path(__file__).parent / "weights"
 
@@ -36,7 +38,9 @@ class MlpPolicy:
         clip_obs: normalised observations are clipped to +-clip_obs.
         epsilon: added to the variance before its square root.
         layers: ``(weight (out, in), bias (out,))`` of each hidden layer, input first.
-        head: ``(weight (actions, in), bias (actions,))`` of the action logits.
+        head: ``(weight (actions, in), bias (actions,))`` of the action scores (PPO's
+            logits or DQN's Q-values: the action is their argmax either way).
+        activation: between the layers, "tanh" (SB3's PPO default) or "relu" (DQN's).
         meta: how the weights were made (env id and keywords, training seed, steps, ...).
     """
 
@@ -47,6 +51,7 @@ class MlpPolicy:
     layers: tuple[tuple[FloatArray, FloatArray], ...]
     head: tuple[FloatArray, FloatArray]
     meta: dict[str, Any] = field(default_factory=dict)
+    activation: str = "tanh"
 
     def __post_init__(self) -> None:
         n = self.obs_mean.shape
@@ -54,6 +59,8 @@ class MlpPolicy:
             raise ValueError(
                 f"obs_mean and obs_var must be (n,) arrays, got {n}, {self.obs_var.shape}"
             )
+        if self.activation not in _ACTIVATIONS:
+            raise ValueError(f"activation must be one of {sorted(_ACTIVATIONS)}")
         width = n[0]
         for i, (w, b) in enumerate((*self.layers, self.head)):
             if w.ndim != 2 or w.shape[1] != width or b.shape != (w.shape[0],):
@@ -75,8 +82,9 @@ class MlpPolicy:
     def logits(self, obs: FloatArray) -> FloatArray:
         """The action logits of one observation."""
         h = self.normalize(obs)
+        act = _ACTIVATIONS[self.activation]
         for w, b in self.layers:
-            h = np.tanh(w @ h + b)
+            h = act(w @ h + b)
         w, b = self.head
         return w @ h + b
 
@@ -95,6 +103,7 @@ class MlpPolicy:
             "head_w": self.head[0],
             "head_b": self.head[1],
             "meta": np.array(json.dumps(self.meta, sort_keys=True)),
+            "activation": np.array(self.activation),
         }
         for i, (w, b) in enumerate(self.layers):
             arrays[f"layer{i}_w"], arrays[f"layer{i}_b"] = w, b
@@ -130,6 +139,7 @@ class MlpPolicy:
                 layers=layers,
                 head=(z["head_w"].astype(np.float64), z["head_b"].astype(np.float64)),
                 meta=json.loads(str(z["meta"])),
+                activation=str(z["activation"]) if "activation" in names else "tanh",
             )
 
 

@@ -44,8 +44,13 @@ class TrainConfig:
         p_back_off: initial P(back off) per decision (the head's bias; SB3's default
             init backs off within a second of nearly every episode).
         every: env steps per decision.
+        algo: "ppo" (SB3's PPO) or "dqn" (SB3's DQN: replay, epsilon-greedy exploration
+            from ``exploration_initial_eps`` to ``exploration_final_eps`` over the first
+            ``exploration_decisions`` decisions; ``buffer_size``,
+            ``learning_starts``, ``gradient_steps``, ``target_update_interval`` its own).
     """
 
+    algo: str = "ppo"
     seed: int = 0
     max_env_steps: int = 400_000
     budget_min: float = 60.0
@@ -61,6 +66,13 @@ class TrainConfig:
     p_back_off: float = 0.02
     every: int = 5
     env_kwargs: dict[str, Any] = field(default_factory=dict)
+    buffer_size: int = 50_000
+    learning_starts: int = 500
+    gradient_steps: int = 4
+    target_update_interval: int = 250
+    exploration_initial_eps: float = 0.1
+    exploration_final_eps: float = 0.01
+    exploration_decisions: int = 10_000
 
 
 @dataclass
@@ -105,31 +117,59 @@ def _make_venv(cfg: TrainConfig):
     return VecNormalize(venv, gamma=cfg.gamma, clip_obs=10.0)
 
 
-def train(cfg: TrainConfig) -> TrainResult:
-    """Train PPO within ``cfg``'s step cap and wall budget (needs the ``rl`` extra)."""
-    import torch
-    from stable_baselines3 import PPO
-    from stable_baselines3.common.callbacks import BaseCallback
+def _model(cfg: TrainConfig, venv: Any) -> Any:
+    """The SB3 model of ``cfg.algo`` on ``venv``."""
+    from stable_baselines3 import DQN, PPO
 
-    torch.set_num_threads(1)
-    venv = _make_venv(cfg)
+    common = {
+        "gamma": cfg.gamma,
+        "learning_rate": cfg.learning_rate,
+        "policy_kwargs": {"net_arch": list(cfg.net_arch)},
+        "seed": cfg.seed,
+        "device": "cpu",
+        "verbose": 0,
+    }
+    if cfg.algo == "dqn":
+        return DQN(
+            "MlpPolicy",
+            venv,
+            buffer_size=cfg.buffer_size,
+            learning_starts=cfg.learning_starts,
+            batch_size=cfg.batch_size,
+            train_freq=1,
+            gradient_steps=cfg.gradient_steps,
+            target_update_interval=cfg.target_update_interval,
+            exploration_initial_eps=cfg.exploration_initial_eps,
+            exploration_final_eps=cfg.exploration_final_eps,
+            # SB3 counts the fraction of learn()'s total_timesteps (10 x the step cap)
+            exploration_fraction=cfg.exploration_decisions / (10 * cfg.max_env_steps),
+            **common,
+        )
+    if cfg.algo != "ppo":
+        raise ValueError(f"algo must be 'ppo' or 'dqn', got {cfg.algo!r}")
     model = PPO(
         "MlpPolicy",
         venv,
         n_steps=cfg.n_steps,
         batch_size=cfg.batch_size,
         n_epochs=cfg.n_epochs,
-        gamma=cfg.gamma,
         gae_lambda=cfg.gae_lambda,
-        learning_rate=cfg.learning_rate,
         ent_coef=cfg.ent_coef,
-        policy_kwargs={"net_arch": list(cfg.net_arch)},
-        seed=cfg.seed,
-        device="cpu",
-        verbose=0,
+        **common,
     )
     if cfg.p_back_off > 0.0:
         set_forward_bias(model, cfg.p_back_off)
+    return model
+
+
+def train(cfg: TrainConfig) -> TrainResult:
+    """Train PPO within ``cfg``'s step cap and wall budget (needs the ``rl`` extra)."""
+    import torch
+    from stable_baselines3.common.callbacks import BaseCallback
+
+    torch.set_num_threads(1)
+    venv = _make_venv(cfg)
+    model = _model(cfg, venv)
     episodes: list[tuple[int, float, str]] = []
     counts = {"env_steps": 0}
     run_up: dict[int, float] = {}  # per env: run-up rewards of its current episode
@@ -174,17 +214,21 @@ def export_policy(result: TrainResult, cfg: TrainConfig, **meta: Any) -> MlpPoli
     import torch
 
     model, venv = result.model, result.venv
-    policy_net = model.policy.mlp_extractor.policy_net
+    if cfg.algo == "dqn":  # q_net: Linear-ReLU ... Linear (the last is the head)
+        modules = list(model.q_net.q_net)
+        net, head, kind, activation = modules[:-1], modules[-1], torch.nn.ReLU, "relu"
+    else:
+        net = list(model.policy.mlp_extractor.policy_net)
+        head, kind, activation = model.policy.action_net, torch.nn.Tanh, "tanh"
     layers = []
-    linear = [m for m in policy_net if isinstance(m, torch.nn.Linear)]
-    acts = [m for m in policy_net if not isinstance(m, torch.nn.Linear)]
-    if not all(isinstance(a, torch.nn.Tanh) for a in acts) or len(acts) != len(linear):
-        raise RuntimeError(f"cannot export {policy_net}: expected Linear-Tanh layers")
+    linear = [m for m in net if isinstance(m, torch.nn.Linear)]
+    acts = [m for m in net if not isinstance(m, torch.nn.Linear)]
+    if not all(isinstance(a, kind) for a in acts) or len(acts) != len(linear):
+        raise RuntimeError(f"cannot export {net}: expected Linear-{kind.__name__} layers")
     for m in linear:
         layers.append(
             (m.weight.detach().double().numpy().copy(), m.bias.detach().double().numpy().copy())
         )
-    head = model.policy.action_net
     rms = venv.obs_rms
     out = MlpPolicy(
         obs_mean=np.asarray(rms.mean, dtype=np.float64).copy(),
@@ -206,6 +250,7 @@ def export_policy(result: TrainResult, cfg: TrainConfig, **meta: Any) -> MlpPoli
             "cpu_s": round(result.cpu_s, 1),
             **meta,
         },
+        activation=activation,
     )
     _check_export(out, model, venv)
     return out
