@@ -192,7 +192,7 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("stage", choices=("train", "validate", "evaluate", "report", "all"))
     p.add_argument("--out", type=Path, default=OUT)
     p.add_argument("--runs", type=int, nargs="+", default=[0, 1, 2], help="training seeds")
-    p.add_argument("--max-steps", type=int, default=300_000, help="env steps per run")
+    p.add_argument("--max-steps", type=int, default=200_000, help="env steps per run")
     p.add_argument("--budget-min", type=float, default=60.0, help="wall minutes per run")
     p.add_argument("--episodes", type=int, default=150, help="evaluation episodes")
     p.add_argument("--seed", type=int, default=TEST_SEED, help="first held-out reset seed")

@@ -31,7 +31,9 @@ from paddysim.seeds import seed_range
 
 @dataclass(frozen=True, kw_only=True)
 class TrainConfig:
-    """One PPO run on the decision-level task [task: chosen on the pilot, docs/env.md].
+    """One run on the decision-level task.  Defaults: the configuration the pilots chose
+    (docs/notes/env.md "Learned policies": of PPO at learning rate 3e-4 / 5e-4 / 1e-3 and
+    DQN, PPO at 1e-3 with entropy 0.01 was the one whose training return still rose).
 
     Attributes:
         seed: SB3's seed (network init, sampling) and the offset of the run's reset seeds.
@@ -52,15 +54,15 @@ class TrainConfig:
 
     algo: str = "ppo"
     seed: int = 0
-    max_env_steps: int = 400_000
+    max_env_steps: int = 200_000
     budget_min: float = 60.0
     n_envs: int = 4
-    n_steps: int = 128
-    batch_size: int = 128
+    n_steps: int = 64
+    batch_size: int = 64
     n_epochs: int = 10
     gamma: float = 0.99
     gae_lambda: float = 0.95
-    learning_rate: float = 3e-4
+    learning_rate: float = 1e-3
     ent_coef: float = 0.01
     net_arch: tuple[int, ...] = (64, 64)
     p_back_off: float = 0.02
