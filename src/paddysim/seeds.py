@@ -211,6 +211,22 @@ BLOCKS: tuple[SeedRange, ...] = (
         purpose="the same block, perturbed physics (nominal seed + 5000)",
     ),
     SeedRange(
+        name="wheel_detector_test_nominal",
+        first=34_900,
+        last=34_999,
+        kind="trial",
+        purpose="the wheel-aware online detector's held-out tables (range test), nominal "
+        "physics, scored once: 20 at 0 mm and 16 per height 30-60 mm, run-ups drawn",
+    ),
+    SeedRange(
+        name="wheel_detector_test_perturbed",
+        first=37_500,
+        last=37_599,
+        kind="trial",
+        purpose="the same block, perturbed physics (39900-39999 is the shipped profile's "
+        "regression check of tests/test_profiles.py)",
+    ),
+    SeedRange(
         name="env_held_out_wheels",
         first=50_300,
         last=50_399,

@@ -269,13 +269,30 @@ def motor_edges(t: FloatArray, u: FloatArray) -> FloatArray:
 
 
 def run_online(detector: OnlineDetecting, trace: ImuTrace) -> tuple[Detection, ...]:
-    """Feed ``trace`` sample by sample to ``detector``; all detections in order."""
+    """Feed ``trace`` sample by sample to ``detector``; all detections in order.  A
+    ``push`` that declares ``wheels`` (:func:`accepts_wheels`) also gets each sample's
+    wheel channels (:meth:`detector.wheels.WheelChannels.sample`, None without them)."""
     if trace.motor is None:
         raise ValueError(
             "the trace has no motor command u_m: give the motor start/stop times "
             "(the readers can infer them)"
         )
     out: list[Detection] = []
+    if accepts_wheels(detector.push):  # a wheel-aware detector: the wheel channels too
+        wheels = trace.wheels
+        push: Callable[..., list[Detection]] = detector.push
+        for k in range(trace.n):
+            w = None if wheels is None else wheels.sample(k)
+            out.extend(
+                push(
+                    float(trace.t[k]),
+                    trace.accel[k],
+                    trace.gyro[k],
+                    float(trace.motor[k]),
+                    **{WHEELS_KEYWORD: w},
+                )
+            )
+        return tuple(out)
     for k in range(trace.n):
         out.extend(
             detector.push(float(trace.t[k]), trace.accel[k], trace.gyro[k], float(trace.motor[k]))

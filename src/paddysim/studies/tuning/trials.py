@@ -145,3 +145,24 @@ def lever_test_specs() -> list[TrialSpec]:
         assert all(s.seed in block for s in specs if s.perturbed == perturbed)
     assert all(s.seed in seed_range("test") for s in specs)
     return specs
+
+
+#: The wheel-aware detector's fresh test block per physics: 20 no-obstacle trials and 16
+#: per contact height, run-ups drawn (seed blocks ``wheel_detector_test_*``).
+WHEEL_TEST_COUNTS = {0.0: 20, **{float(h): 16 for h in TEST_CONTACT_HEIGHTS_MM}}
+
+
+def wheel_test_specs() -> list[TrialSpec]:
+    """The wheel-aware detector's test trials (blocks ``wheel_detector_test_nominal`` and
+    ``_perturbed``, scored once): :data:`WHEEL_TEST_COUNTS` from each block's first seed."""
+    blocks = {
+        False: seed_range("wheel_detector_test_nominal"),
+        True: seed_range("wheel_detector_test_perturbed"),
+    }
+    specs: list[TrialSpec] = []
+    for perturbed, block in blocks.items():
+        part = trial_set(block.first, WHEEL_TEST_COUNTS, perturbed=perturbed)
+        assert all(s.seed in block for s in part)
+        specs += part
+    assert all(s.seed in seed_range("test") for s in specs)
+    return specs

@@ -1,0 +1,183 @@
+"""The wheel-aware online detector (method ``wheel-logistic``): its trials, features and
+labels, the fit on training trials and the choice of its baseline, L2 weight and alarm
+logic on validation trials.
+
+Trials: the tuning study's training and validation sets (:func:`plan_sets`, 0-60 mm with
+no-obstacle trials) and the risk study's (:mod:`paddysim.studies.risk_trials`, 30-70 mm,
+more contacts), nominal and perturbed, run-ups drawn, all from the trial cache; the test
+block is its own (:func:`paddysim.studies.tuning.trials.wheel_test_specs`).
+"""
+
+from __future__ import annotations
+
+import itertools
+from collections.abc import Sequence
+from dataclasses import replace
+from pathlib import Path
+
+import numpy as np
+from tqdm import tqdm
+
+from detector.decision import Detection
+from detector.decision.logistic import LogisticParams, fit_standardised_logistic
+from detector.decision.wheel_features import (
+    WheelFeatureParams,
+    WheelFeatures,
+    wheel_feature_names,
+)
+from paddysim.evaluation.metrics import MethodScore
+from paddysim.studies import risk_trials
+from paddysim.studies.tuning.logistic import choose_lag, logistic_detections
+from paddysim.studies.tuning.scoring import score
+from paddysim.studies.tuning.trials import TUNE_RECORD_KEYS, plan_sets, simulate
+from paddysim.trial.cache import open_cache
+from paddysim.trial.provenance import cache_fingerprints
+from paddysim.trial.record import TrialRecord
+
+#: s after the first touch: samples labelled "contact began within the last second" (the
+#: earliest part of the contact, so the classifier learns the first touch, not the push)
+POSITIVE_S = (0.05, 1.0)
+NEGATIVE_BEFORE_S = 0.25  # s, samples this long before contact (and no-contact trials): 0
+
+#: The baselines tried (training fit, validation choice): harmonics of the two-lobe
+#: phase cycle and the forgetting time constant, s.
+BASELINE_GRID = (
+    {"harmonics": (2,), "tau_s": 4.0},
+    {"harmonics": (1, 2, 4), "tau_s": 4.0},
+    {"harmonics": (1, 2, 3, 4), "tau_s": 2.0},
+)
+L2_GRID = (1e-4, 1e-3, 1e-2)
+#: The alarm logic tried on validation: p_on, n_confirm, rearm_s.
+ALARM_GRID = tuple(
+    itertools.product((0.3, 0.4, 0.5, 0.6, 0.7, 0.8, 0.9), (1, 2, 3, 4), (3.0, 6.0, 12.0))
+)
+
+
+def wheel_objective(agg: MethodScore) -> float:
+    """The wheel-aware detector's targets as one number: rate - 5 x FA/trial - latency
+    excess over 0.45 s (median) and 0.75 s (p95) - 0.05 x median latency (s)."""
+    med = agg.latency_median_s if agg.latency_median_s is not None else 2.0
+    p95 = agg.latency_p95_s if agg.latency_p95_s is not None else 2.0
+    return (
+        (agg.detection_rate or 0.0)
+        - 5.0 * (agg.false_alarms_per_trial or 0.0)
+        - max(0.0, med - 0.45)
+        - max(0.0, p95 - 0.75)
+        - 0.05 * med
+    )
+
+
+def _risk_records(split: str, cache: Path) -> list[TrialRecord]:
+    """The risk study's trials of ``split`` ("train", "val") as tuning records."""
+    trials = open_cache(cache, cache_fingerprints())
+    out = []
+    for job in tqdm(risk_trials.trial_jobs(split), desc=f"risk {split}", unit="trial"):
+        config = risk_trials.trial_config(job.height_mm, job.perturbed)
+        stored = trials.trial(config, job.seed, TUNE_RECORD_KEYS)
+        rec = TrialRecord.from_cache(
+            stored, height_mm=job.height_mm, seed=job.seed, perturbed=job.perturbed
+        )
+        out.append(replace(rec, gt=None))
+    return out
+
+
+def wheel_trial_sets(cache: Path) -> dict[str, list[TrialRecord]]:
+    """The training and validation trials (tuning and risk studies' sets, from ``cache``)."""
+    sets = plan_sets(True)
+    return {
+        "training": simulate(sets["training"], 1, cache, "training")
+        + _risk_records("train", cache),
+        "validation": simulate(sets["validation"], 1, cache, "validation")
+        + _risk_records("val", cache),
+    }
+
+
+def wheel_trial_features(
+    trials: Sequence[TrialRecord], params: WheelFeatureParams
+) -> list[np.ndarray]:
+    """Causal features per sample, (N, d) per trial (NaN rows where there are none)."""
+    names = wheel_feature_names(params)
+    out = []
+    for tr in trials:
+        imu = tr.imu
+        if imu.wheels is None:
+            raise ValueError(f"trial {tr.label} has no wheel channels")
+        wf = WheelFeatures(imu.dt, params)
+        F = np.full((imu.n, len(names)), np.nan)
+        for k in range(imu.n):
+            f = wf.push(imu.accel[k], imu.gyro[k], float(imu.motor[k]), imu.wheels.sample(k))
+            if f is not None:
+                F[k] = f
+        out.append(F)
+    return out
+
+
+def wheel_labels(tr: TrialRecord, F: np.ndarray) -> np.ndarray:
+    """1 in [t_c + POSITIVE_S], 0 before t_c - NEGATIVE_BEFORE_S or without contact, -1 else."""
+    t = tr.imu.t
+    ok = ~np.isnan(F[:, 0])
+    y = np.full(t.size, -1)
+    if tr.t_contact_s is None:
+        y[ok] = 0
+        return y
+    y[ok & (t < tr.t_contact_s - NEGATIVE_BEFORE_S)] = 0
+    y[ok & (t >= tr.t_contact_s + POSITIVE_S[0]) & (t <= tr.t_contact_s + POSITIVE_S[1])] = 1
+    return y
+
+
+def wheel_detections(
+    trials: Sequence[TrialRecord], Fs: Sequence[np.ndarray], params: LogisticParams
+) -> list[list[Detection]]:
+    """The classifier's alarms (the online detector's :class:`AlarmLogic`)."""
+    return logistic_detections(trials, Fs, params)
+
+
+def tune_wheel(
+    train: Sequence[TrialRecord], val: Sequence[TrialRecord]
+) -> tuple[WheelFeatureParams, LogisticParams, dict]:
+    """Fit on training trials; choose the baseline, L2 and the alarm logic on validation."""
+    best: tuple[WheelFeatureParams, LogisticParams] | None = None
+    best_obj, record = -np.inf, {}
+    for grid in BASELINE_GRID:
+        fp = replace(WheelFeatureParams(), **grid)
+        names = wheel_feature_names(fp)
+        Ftr, Fva = wheel_trial_features(train, fp), wheel_trial_features(val, fp)
+        X = np.vstack(Ftr)
+        Y = np.concatenate([wheel_labels(tr, F) for tr, F in zip(train, Ftr, strict=True)])
+        keep = Y >= 0
+        for l2 in L2_GRID:
+            mean, std, w, b = fit_standardised_logistic(X[keep], Y[keep], l2=l2)
+            base = LogisticParams(
+                feature_names=names,
+                mean=tuple(mean.tolist()),
+                std=tuple(std.tolist()),
+                weights=tuple(w.tolist()),
+                bias=b,
+            )
+            for p_on, n_confirm, rearm in ALARM_GRID:
+                prm = replace(
+                    base, p_on=p_on, n_confirm=n_confirm, p_off=min(0.2, p_on), rearm_s=rearm
+                )
+                prm = replace(prm, lag_s=choose_lag(train, Ftr, prm))
+                agg = score(val, wheel_detections(val, Fva, prm), "wheel-logistic", "-", "online")
+                obj = wheel_objective(agg)
+                if obj > best_obj:
+                    best, best_obj = (fp, prm), obj
+                    record = {
+                        "baseline": {
+                            k: list(v) if isinstance(v, tuple) else v for k, v in grid.items()
+                        },
+                        "l2": l2,
+                        "validation": agg.to_dict(),
+                        "objective": obj,
+                    }
+        print(f"  wheel-logistic: baseline {grid} -> best so far {best_obj:+.3f}", flush=True)
+    assert best is not None
+    fp, prm = best
+    record.update(
+        training_trials=len(train),
+        validation_trials=len(val),
+        label_window_s=list(POSITIVE_S),
+        negative_before_s=NEGATIVE_BEFORE_S,
+    )
+    return fp, prm, record
