@@ -28,6 +28,13 @@ looked at once).  Half of the training, validation and test trials use perturbed
 The procedures live in :mod:`paddysim.studies.tuning` (this script parses the arguments,
 calls them and writes the outputs).
 
+``--wheel`` tunes only the wheel-aware online method (``wheel-logistic``) on the cached
+training trials, chooses on validation (:mod:`paddysim.studies.tuning.wheel`), writes the
+profile's ``wheel_features`` and ``wheel_logistic`` sections (every other section as it
+was: IMU-only recordings keep their detections bit for bit) and scores it once, beside the
+clock and ``logistic``, on its fresh test block (seed blocks ``wheel_detector_test_*``);
+the tables go to docs/notes/detector.md.
+
 ``--paper-levers`` runs only the paper rule's two levers on the cached training
 and validation trials (``tune_paper_levers``: the guard that follows the cone of
 influence, per-event thresholds), rewrites only the profile's ``paper_filter`` section and
@@ -71,6 +78,51 @@ def run_paper_levers(args: argparse.Namespace) -> None:
     print(f"wrote {args.out} and {args.docs}")
 
 
+WHEEL_DOCS = (
+    "<!-- tune_detector: wheel-aware detector (generated) -->",
+    "<!-- tune_detector: wheel-aware detector end -->",
+)
+
+
+def run_wheel(args: argparse.Namespace) -> None:
+    """``--wheel``: tune the wheel-aware method, write its two profile sections, score it
+    once on its test block and write the generated tables into the notes."""
+    from paddysim.studies.tuning.trials import wheel_test_specs
+    from paddysim.studies.tuning.wheel import (
+        WHEEL_ROWS,
+        tune_wheel,
+        wheel_held_out,
+        wheel_markdown,
+        wheel_trial_sets,
+    )
+
+    before = profile_to_dict(load_profile(args.out))
+    sets = wheel_trial_sets(args.cache)
+    features, params, record = tune_wheel(sets["training"], sets["validation"])
+    profile = load_profile(args.out)
+    profile = replace(profile, wheel_features=features, wheel_logistic=params)
+    test = simulate(wheel_test_specs(), args.workers, args.cache, "test (wheel)")
+    rows = (*WHEEL_ROWS, *args.wheel_compare)
+    results = wheel_held_out(profile, test, rows)
+    overall = ("all", "nominal", "perturbed")
+    record["held_out"] = {k: v.to_dict() for k, v in results.items() if k.split("/")[1] in overall}
+    record["test_seeds"] = [min(t.seed for t in test), max(t.seed for t in test)]
+    profile = replace(profile, provenance={**profile.provenance, "wheel_logistic": record})
+    after = profile_to_dict(profile)
+    changed = sorted(k for k in after if after[k] != before.get(k))
+    assert set(changed) <= {"wheel_features", "wheel_logistic", "provenance"}, changed
+    save_profile(profile, args.out)
+    block = wheel_markdown(results, test)
+    print(block)
+    write_docs(
+        args.wheel_docs,
+        WHEEL_DOCS[0] + "\n\n" + block + "\n\n" + WHEEL_DOCS[1],
+        WHEEL_DOCS,
+        "The wheel-aware online detector: held-out scores (generated)",
+    )
+    print(f"wrote {args.out} and {args.wheel_docs}")
+
+
 def run_tuning(args: argparse.Namespace) -> None:
     """The whole study: tune, write the profile (keeping its risk section), the docs
     block and the figure."""
@@ -111,9 +163,25 @@ def main(argv: Sequence[str] | None = None) -> None:
         help="only tune the paper rule's guard and per-event thresholds (issue 20), score them "
         "on their test block and rewrite the profile's paper_filter section",
     )
+    ap.add_argument(
+        "--wheel",
+        action="store_true",
+        help="only tune the wheel-aware online method, score it on its test block and write "
+        "the profile's wheel_features and wheel_logistic sections",
+    )
+    ap.add_argument(
+        "--wheel-compare",
+        nargs="*",
+        default=[],
+        metavar="METHOD",
+        help="with --wheel: further registered methods scored beside it",
+    )
+    ap.add_argument("--wheel-docs", type=Path, default=ROOT / "docs" / "notes" / "detector.md")
     args = ap.parse_args(argv)
     try:
-        if args.paper_levers:
+        if args.wheel:
+            run_wheel(args)
+        elif args.paper_levers:
             run_paper_levers(args)
         elif args.refingerprint:
             fingerprint, digest = refingerprint(args.out)

@@ -7,7 +7,9 @@ Methods: "paper" (the paper's two-accelerometer EKF + wavelet band powers + its 
 rule, :mod:`detector.decision.paper_filter`), "paper-gyro" (the same rule on the gyro-aided,
 likelihood-identified filter), "beta-threshold", "accel-threshold" and "cusum" (see
 :mod:`detector.decision.baselines`), the fast online classifier "logistic"
-(:mod:`detector.decision.logistic`) and "clock", the negative control that senses nothing (one
+(:mod:`detector.decision.logistic`), its wheel-aware counterpart "wheel-logistic" (IMU and
+wheel channels with the lobe-phase pattern removed, :mod:`detector.decision.wheel_logistic`)
+and "clock", the negative control that senses nothing (one
 alarm a fixed delay after motor start), each registered in :data:`METHOD_REGISTRY`
 (name -> constructor; :func:`make_detector` builds from it).
 Modes: "offline" (whole trace) and "online" (the causal detector fed sample by
@@ -35,16 +37,20 @@ from detector.decision.baselines import (
 from detector.decision.logistic import LogisticDetector
 from detector.decision.paper_filter import PaperFilter
 from detector.decision.paper_rule import PaperDetector
+from detector.decision.wheel_logistic import WHEEL_METHOD, WheelLogisticDetector
 from detector.estimation.model import ModelParams
 from detector.profiles import Profile
 from detector.sensor import IMU_RATE_HZ
 from detector.spectral.wavelets import DEFAULT_WAVELET, WAVELET_NAMES, get_wavelet
 from detector.trace import MOTOR_ON_LEVEL, ImuTrace
 
-#: The best online method (held-out scores in docs/detector.md): ``paddysim detect
-#: --mode online`` and ``paddysim score --mode online`` without ``--method``.  The
-#: offline default stays the paper's rule.
+#: The best online method for IMU-only recordings (held-out scores in docs/detector.md):
+#: ``paddysim detect --mode online`` and ``paddysim score --mode online`` without
+#: ``--method``.  The offline default stays the paper's rule.
 DEFAULT_ONLINE_METHOD = "logistic"
+#: The online default for recordings with wheel channels, when the profile has its
+#: trained ``wheel_logistic`` section (:func:`default_method`).
+DEFAULT_WHEEL_ONLINE_METHOD = WHEEL_METHOD
 DEFAULT_OFFLINE_METHOD = "paper"
 #: The negative control every method's score is compared with (``detector.decision.baselines``).
 CLOCK_METHOD = "clock"
@@ -57,12 +63,18 @@ MAX_TRACE_SAMPLES = 131_072
 _UNIFORM_RTOL = 0.01  # 1, largest relative deviation of a sample interval from dt
 
 
-def default_method(mode: str) -> str:
+def default_method(mode: str, *, has_wheels: bool = False, profile: Profile | None = None) -> str:
     """The method used without ``--method`` in ``mode`` ("offline": the paper's rule,
-    "online": the best online method); ValueError for an unknown mode."""
+    "online": the best online method: :data:`DEFAULT_WHEEL_ONLINE_METHOD` for a recording
+    with wheel channels (``has_wheels``) under a profile with a ``wheel_logistic``
+    section, else :data:`DEFAULT_ONLINE_METHOD`); ValueError for an unknown mode."""
     if mode not in MODES:
         raise ValueError(f"unknown mode {mode!r}; choose one of {', '.join(MODES)}")
-    return DEFAULT_ONLINE_METHOD if mode == "online" else DEFAULT_OFFLINE_METHOD
+    if mode == "offline":
+        return DEFAULT_OFFLINE_METHOD
+    if has_wheels and profile is not None and profile.wheel_logistic is not None:
+        return DEFAULT_WHEEL_ONLINE_METHOD
+    return DEFAULT_ONLINE_METHOD
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -97,12 +109,14 @@ class Method:
             and ``use_gyro``.
         gyro: ``use_gyro=None`` means the gyro row (else: the profile's choice).
         rule: the method runs the paper's rule (and takes its ``DecisionParams``).
+        wheels: the method needs the wheel channels (it refuses a recording without).
     """
 
     build: Callable[[MethodArgs], Detector]
     paper_filter: bool = False
     gyro: bool = False
     rule: bool = False
+    wheels: bool = False
 
 
 def _section(profile: Profile | None, name: str) -> Any:
@@ -148,6 +162,14 @@ METHOD_REGISTRY: dict[str, Method] = {
             features=_section(a.profile, "features"),
         )
     ),
+    WHEEL_METHOD: Method(
+        build=lambda a: WheelLogisticDetector(
+            **_ekf_kw(a),
+            params=_section(a.profile, "wheel_logistic"),
+            features=_section(a.profile, "wheel_features"),
+        ),
+        wheels=True,
+    ),
     CLOCK_METHOD: Method(
         build=lambda a: ClockDetector(**_ekf_kw(a), params=_section(a.profile, "clock"))
     ),
@@ -155,6 +177,8 @@ METHOD_REGISTRY: dict[str, Method] = {
 METHODS = tuple(METHOD_REGISTRY)
 #: The methods that run the paper's rule (and take its ``DecisionParams``).
 RULE_METHODS = tuple(name for name, m in METHOD_REGISTRY.items() if m.rule)
+#: The methods that need the wheel channels.
+WHEEL_METHODS = tuple(name for name, m in METHOD_REGISTRY.items() if m.wheels)
 
 
 def _resolve(

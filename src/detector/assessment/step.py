@@ -235,17 +235,19 @@ class OnlineAssessment:
             profile: the risk models, the stranded-now rule and (without ``detector``)
                 the default online method's parameters.
             dt: sample interval, s.
-            detector: the causal detector (None: the profile's
-                :data:`detector.pipeline.DEFAULT_ONLINE_METHOD`).
+            detector: the causal detector (None: the profile's default online method
+                for samples with or without the wheel channels,
+                :func:`detector.pipeline.default_method`).
             wheels: the samples carry the wheel channels (the wheel risk model when the
                 profile has one; the stranded-now rule needs them).
             judge_stranded: run the stranded-now rule (when the profile has one and
                 ``wheels``).
         """
         if detector is None:
-            from detector.pipeline import DEFAULT_ONLINE_METHOD, make_detector
+            from detector.pipeline import default_method, make_detector
 
-            detector = make_detector(DEFAULT_ONLINE_METHOD, profile=profile).online(dt)
+            method = default_method("online", has_wheels=wheels, profile=profile)
+            detector = make_detector(method, profile=profile).online(dt)
         model = risk_model_for(profile, has_wheels=wheels)
         rule = _stranded_rule(profile) if judge_stranded and wheels else None
         return cls(

@@ -153,6 +153,7 @@ STRENGTH_UNITS = {
     "accel-threshold": "m/s^2 (drop of the smoothed a_x)",
     "cusum": "1 (CUSUM statistic)",
     "logistic": "1 (probability)",
+    "wheel-logistic": "1 (probability)",
     "clock": "s (the clock's delay)",
 }
 

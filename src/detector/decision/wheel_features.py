@@ -43,12 +43,12 @@ class WheelFeatureParams:
     """The lobe-phase baseline and the feature windows (lengths in s)."""
 
     lobes: int = 8  # 1, lobes per star wheel [design: models/robot.xml, 8 lobes]
-    cycle_lobes: int = 2  # 1, lobes per phase cycle (2: the every-other-lobe pattern too)
-    harmonics: tuple[int, ...] = (1, 2, 4)  # 1, harmonics of the phase cycle fitted; tuned
-    tau_s: float = 4.0  # s, forgetting time constant of the baseline fit; tuned
+    cycle_lobes: int = 1  # 1, lobes per phase cycle (2: the every-other-lobe pattern too)
+    harmonics: tuple[int, ...] = (1, 2)  # 1, harmonics of the phase cycle fitted; tuned
+    tau_s: float = 2.0  # s, forgetting time constant of the baseline fit; tuned
     # 1, prior variance of the harmonic weights over the residual noise's (ridge
     # shrinkage: with a fraction of a cycle learnt the baseline stays near the mean)
-    prior_var: float = 1.0
+    prior_var: float = 0.1  # tuned
     mean_prior_var: float = 1e4  # 1, the same for the mean (a weak prior)
     gap_s: float = 0.6  # s, a sample enters the baseline this long after it was taken
     start_skip_s: float = 0.3  # s, drive start transient kept out of the baseline [design]

@@ -42,6 +42,7 @@ from detector.decision.baselines import (
 from detector.decision.features import FeatureParams
 from detector.decision.logistic import LogisticParams
 from detector.decision.paper_filter import PaperFilter, legacy_paper_filter
+from detector.decision.wheel_features import WheelFeatureParams
 from detector.estimation.model import ModelParams
 from detector.estimation.sensor_correction import SensorCorrection
 from detector.estimation.speed_ekf import SpeedAidParams
@@ -74,6 +75,11 @@ class Profile:
             IMU-only model (and the fallback for recordings without wheel channels).
         risk_wheels: the risk model with wheel-channel features, or None (docs/risk.md).
         stranded: the stranded-now rule (:mod:`detector.assessment.stranded`), or None.
+        wheel_features: the wheel-aware detector's lobe-phase baseline and windows
+            (:mod:`detector.decision.wheel_features`), or None (the code defaults).
+        wheel_logistic: the wheel-aware detector's classifier and alarm logic
+            (:mod:`detector.decision.wheel_logistic`), or None: recordings with wheel
+            channels then keep method ``logistic`` as the online default.
         speed_aid: the speed-aided EKF's wheel-speed row (:mod:`detector.estimation.speed_ekf`), or
             None (docs/detector.md).
         sensor: a fitted levelling rotation and gyro bias applied to every trace before
@@ -98,6 +104,8 @@ class Profile:
     risk: RiskModel | None = None
     risk_wheels: RiskModel | None = None
     stranded: StrandedParams | None = None
+    wheel_features: WheelFeatureParams | None = None
+    wheel_logistic: LogisticParams | None = None
     speed_aid: SpeedAidParams | None = None
     sensor: SensorCorrection | None = None
     provenance: dict[str, Any] = field(default_factory=dict)
@@ -130,6 +138,8 @@ OPTIONAL_SECTIONS: dict[str, type] = {
     "risk": RiskModel,
     "risk_wheels": RiskModel,
     "stranded": StrandedParams,
+    "wheel_features": WheelFeatureParams,
+    "wheel_logistic": LogisticParams,
     "speed_aid": SpeedAidParams,
     "sensor": SensorCorrection,
 }
@@ -249,6 +259,11 @@ def profile_to_dict(profile: Profile) -> dict[str, Any]:
         **{
             key: getattr(profile, key).to_dict()
             for key in ("risk_wheels", "stranded", "speed_aid", "sensor")
+            if getattr(profile, key) is not None
+        },
+        **{
+            key: asdict(getattr(profile, key))
+            for key in ("wheel_features", "wheel_logistic")
             if getattr(profile, key) is not None
         },
         "provenance": profile.provenance,

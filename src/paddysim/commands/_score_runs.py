@@ -7,14 +7,15 @@ from __future__ import annotations
 import argparse
 from typing import Any
 
-from detector.pipeline import METHODS, default_method
+from detector.pipeline import METHODS, WHEEL_METHODS, default_method
 from paddysim.errors import UsageError
 
 
-def _methods(text: str) -> list[str]:
-    """``--method``'s list, each method once, in the given order."""
+def _methods(text: str, has_wheels: bool) -> list[str]:
+    """``--method``'s list, each method once, in the given order ("all": every method,
+    those that need wheel channels only for recordings with them)."""
     if text == "all":
-        return list(METHODS)
+        return [m for m in METHODS if has_wheels or m not in WHEEL_METHODS]
     out = list(dict.fromkeys(m.strip() for m in text.split(",") if m.strip()))
     bad = [m for m in out if m not in METHODS]
     if bad or not out:
@@ -25,13 +26,18 @@ def _methods(text: str) -> list[str]:
     return out
 
 
-def run_specs(args: argparse.Namespace, budget: Any) -> list[Any]:
-    """What to score: --method's methods, the budget's tables, then each --detector."""
+def run_specs(
+    args: argparse.Namespace, budget: Any, *, has_wheels: bool = False, profile: Any = None
+) -> list[Any]:
+    """What to score: --method's methods, the budget's tables, then each --detector.
+    Without ``--method`` and a budget: the default of ``paddysim detect`` in ``--mode``
+    for recordings with (``has_wheels``) or without wheel channels under ``profile``."""
     from paddysim.evaluation.plugin import PluginError, load_factory
     from paddysim.evaluation.runs import RunSpec
 
-    default = default_method(args.mode)  # the same default as paddysim detect
-    names = _methods(args.method or default) if args.method or budget is None else []
+    # the same default as paddysim detect
+    default = default_method(args.mode, has_wheels=has_wheels, profile=profile)
+    names = _methods(args.method or default, has_wheels) if args.method or budget is None else []
     tables = {} if budget is None else {mb.method: mb for mb in budget.methods}
     names += [n for n in tables if n not in names and ":" not in n]
     plugins = list(dict.fromkeys([*args.detector, *(n for n in tables if ":" in n)]))

@@ -22,8 +22,10 @@ the profile's ``stranded`` rule).
 With ``--serial --json`` the output is JSON Lines: ``{"event": "detection", ...}`` per
 detection as it is decided, ``{"event": "risk", ...}`` per risk estimate, then one
 ``{"event": "end", ...}`` object with the keys above.  Without ``--method`` the offline
-default is the paper's rule and the online default the best online method
-(``detector.pipeline.default_method``, which ``paddysim score`` uses too).
+default is the paper's rule and the online default the best online method: the
+wheel-aware ``wheel-logistic`` for a recording with wheel channels (when the profile has
+its section), else ``logistic`` (``detector.pipeline.default_method``, which ``paddysim
+score`` uses too); the output names the method that ran.
 Exit codes: 0 success (with or without detections), 2 bad input, 1 internal error.
 """
 
@@ -93,7 +95,8 @@ def add_parser(subparsers: Any) -> None:
     p.add_argument(
         "--method",
         choices=METHODS,
-        help="detector (default: paper offline, the best online method online); the unit "
+        help="detector (default: paper offline; online the best online method: wheel-logistic "
+        "for a recording with wheel channels, else logistic); the unit "
         "of its strength: "
         + "; ".join(f"{m} {u.split(' (')[0]}" for m, u in STRENGTH_UNITS.items()),
     )
@@ -283,6 +286,7 @@ def run(args: argparse.Namespace) -> int:
         if out is not None:
             check_not_input(out, option, inputs)
     options = _options(args)
+    chosen = args.method is not None
     args.method = _method(args)
     args.loaded_profile = _profile(args)  # fail early on a bad --profile
     if args.serial is not None:
@@ -297,6 +301,10 @@ def run(args: argparse.Namespace) -> int:
         raise UsageError(str(exc)) from None
     trace, _ = match_rate(trace, IMU_RATE_HZ)  # a faster recording: to the tuned rate, noted
     trace = corrected(trace, args.loaded_profile)  # a fitted profile's sensor correction
+    if not chosen and args.mode == "online":  # the recording's channels choose the default
+        args.method = pipeline.default_method(
+            "online", has_wheels=trace.wheels is not None, profile=args.loaded_profile
+        )
     try:
         result = pipeline.detect(
             trace,

@@ -82,7 +82,8 @@ def add_parser(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-ar
         metavar="M[,M...]",
         help=f"methods, comma separated, or 'all' ({', '.join(METHODS)}; default: the "
         "budget's methods, else that of paddysim detect in --mode: paper offline, "
-        f"{default_method('online')} online)",
+        f"online {default_method('online')}, or wheel-logistic when the first recording "
+        "has wheel channels)",
     )
     add_wavelet_and_mode_arguments(p)
     p.add_argument(
@@ -276,7 +277,7 @@ def run(args: argparse.Namespace) -> int:
     from paddysim.evaluation.baseline import compare
     from paddysim.evaluation.limits import all_checks
     from paddysim.evaluation.plugin import PluginError
-    from paddysim.evaluation.runs import score_files
+    from paddysim.evaluation.runs import has_wheel_channels, score_files
 
     if not args.inputs and args.labels is None:
         raise UsageError("give sweep directories or trial files to score, or --labels")
@@ -303,9 +304,12 @@ def run(args: argparse.Namespace) -> int:
         profile = load_profile(args.profile)
     except ValueError as exc:
         raise UsageError(f"--profile: {exc}") from None
-    runs = run_specs(args, budget)
-    refuse_offline_latency(runs, flag_limits, budget, profile)
     files = labelled_files(args) if args.labels is not None else trial_files(args.inputs)
+    # the first recording's channels choose the online default (wheel-aware or IMU-only)
+    # and whether --method all includes the methods that need wheel channels
+    wheels = bool(files) and has_wheel_channels(files[0])
+    runs = run_specs(args, budget, has_wheels=wheels, profile=profile)
+    refuse_offline_latency(runs, flag_limits, budget, profile)
     try:
         report = score_files(
             files,

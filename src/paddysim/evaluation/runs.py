@@ -25,7 +25,7 @@ from detector.assessment.step import TraceAssessor
 from detector.decision import Detection, run_online
 from detector.estimation.sensor_correction import corrected
 from detector.io import ReadOptions, read_trace
-from detector.pipeline import CLOCK_METHOD, detect, make_detector
+from detector.pipeline import CLOCK_METHOD, WHEEL_METHODS, detect, make_detector
 from detector.profiles import Profile
 from detector.spectral.wavelets import DEFAULT_WAVELET
 from detector.trace import MOTOR_ON_LEVEL
@@ -216,6 +216,8 @@ def _score_one_trial(
                 trial=tf.trial,
                 time_limit_s=run.time_limit_s,
             )
+        elif run.method in WHEEL_METHODS and trace.wheels is None:
+            continue  # a wheel-aware method has nothing to run on: not scored on this trial
         else:
             result = detect(
                 trace, method=run.method, wavelet=run.wavelet, mode=run.mode, profile=profile
@@ -367,3 +369,12 @@ def score_files(
 def trial_rows(per_trial: Mapping[str, Sequence[TrialScore]]) -> list[dict[str, Any]]:
     """Flat rows (method + every TrialScore field) for a CSV file."""
     return [{"method": m, **asdict(s)} for m, scores in per_trial.items() for s in scores]
+
+
+def has_wheel_channels(tf: TrialFile) -> bool:
+    """Whether the recording of ``tf`` carries wheel channels (False when unreadable: the
+    scorer reports it when it scores the trial)."""
+    try:
+        return read_trace(tf.path, tf.fmt, tf.options or ReadOptions()).wheels is not None
+    except ValueError:
+        return False

@@ -8,7 +8,7 @@ from collections.abc import Sequence
 
 from tqdm import tqdm
 
-from detector.pipeline import METHODS
+from detector.pipeline import METHODS, WHEEL_METHODS
 from detector.profiles import Profile
 from detector.spectral.wavelets import DEFAULT_WAVELET, WAVELET_NAMES
 from paddysim.evaluation.metrics import MethodScore
@@ -16,11 +16,12 @@ from paddysim.physics.runup import RUN_UP_BANDS_M, run_up_band
 from paddysim.studies.tuning.scoring import run_method, score
 from paddysim.trial.record import TrialRecord
 
-#: (method, wavelet, mode) rows of the held-out tables.
+#: (method, wavelet, mode) rows of the held-out tables (the wheel-aware methods have a
+#: study and a test block of their own: :mod:`paddysim.studies.tuning.wheel`).
 TABLE_ROWS = (
     [("paper", DEFAULT_WAVELET, "offline"), ("paper-gyro", DEFAULT_WAVELET, "offline")]
     + [("paper", w, "online") for w in WAVELET_NAMES]
-    + [(m, DEFAULT_WAVELET, "online") for m in METHODS if m != "paper"]
+    + [(m, DEFAULT_WAVELET, "online") for m in METHODS if m != "paper" and m not in WHEEL_METHODS]
 )
 
 

@@ -25,10 +25,16 @@ from detector.decision.wheel_features import (
     WheelFeatures,
     wheel_feature_names,
 )
+from detector.profiles import Profile
+from detector.spectral.wavelets import DEFAULT_WAVELET
 from paddysim.evaluation.metrics import MethodScore
+from paddysim.markdown import md_table
+from paddysim.physics.params import RUN_UP_RANGE_M
+from paddysim.physics.runup import RUN_UP_BANDS_M, run_up_band
 from paddysim.studies import risk_trials
 from paddysim.studies.tuning.logistic import choose_lag, logistic_detections
-from paddysim.studies.tuning.scoring import score
+from paddysim.studies.tuning.scoring import run_method, score
+from paddysim.studies.tuning.tables import cell
 from paddysim.studies.tuning.trials import TUNE_RECORD_KEYS, plan_sets, simulate
 from paddysim.trial.cache import open_cache
 from paddysim.trial.provenance import cache_fingerprints
@@ -39,17 +45,19 @@ from paddysim.trial.record import TrialRecord
 POSITIVE_S = (0.05, 1.0)
 NEGATIVE_BEFORE_S = 0.25  # s, samples this long before contact (and no-contact trials): 0
 
-#: The baselines tried (training fit, validation choice): harmonics of the two-lobe
-#: phase cycle and the forgetting time constant, s.
+#: The baselines tried (training fit, validation choice; the first is the code default):
+#: harmonics of the phase cycle, its lobes, the forgetting time constant, s.  Measured on
+#: the validation trials before this grid: a two-lobe cycle, a gap of 0.4 s or a weaker
+#: prior (1.0) were worse, and the IMU-only method's window features added nothing.
 BASELINE_GRID = (
-    {"harmonics": (2,), "tau_s": 4.0},
-    {"harmonics": (1, 2, 4), "tau_s": 4.0},
-    {"harmonics": (1, 2, 3, 4), "tau_s": 2.0},
+    {},
+    {"tau_s": 4.0},
+    {"harmonics": (1, 2, 3)},
 )
 L2_GRID = (1e-4, 1e-3, 1e-2)
 #: The alarm logic tried on validation: p_on, n_confirm, rearm_s.
 ALARM_GRID = tuple(
-    itertools.product((0.3, 0.4, 0.5, 0.6, 0.7, 0.8, 0.9), (1, 2, 3, 4), (3.0, 6.0, 12.0))
+    itertools.product((0.6, 0.65, 0.7, 0.75, 0.8, 0.85, 0.9), (1, 2, 3), (3.0, 6.0, 12.0))
 )
 
 
@@ -181,3 +189,89 @@ def tune_wheel(
         negative_before_s=NEGATIVE_BEFORE_S,
     )
     return fp, prm, record
+
+
+#: The methods of the wheel study's held-out tables: the negative control, the IMU-only
+#: online default and the wheel-aware method (others are appended when registered).
+WHEEL_ROWS = ("clock", "logistic", "wheel-logistic")
+#: s, one sample at the simulator's 20 Hz (latencies are also given in samples)
+SAMPLE_S = 0.05
+
+
+def wheel_held_out(
+    profile: Profile, test: Sequence[TrialRecord], methods: Sequence[str] = WHEEL_ROWS
+) -> dict[str, MethodScore]:
+    """Every method (online, the default wavelet) on the test trials: key
+    ``method/group`` for the groups all, nominal, perturbed, each height (``h<mm>``) and
+    each run-up band (:data:`paddysim.physics.runup.RUN_UP_BANDS_M`)."""
+    groups: dict[str, list[int]] = {
+        "all": list(range(len(test))),
+        "nominal": [k for k, t in enumerate(test) if not t.perturbed],
+        "perturbed": [k for k, t in enumerate(test) if t.perturbed],
+    }
+    for h in sorted({t.height_mm for t in test}):
+        groups[f"h{h:g}"] = [k for k, t in enumerate(test) if t.height_mm == h]
+    for band in RUN_UP_BANDS_M:
+        groups[band] = [k for k, t in enumerate(test) if run_up_band(t.run_up_m) == band]
+    out: dict[str, MethodScore] = {}
+    for method in tqdm(methods, desc="held-out", unit="method"):
+        dets = run_method(test, profile, method, DEFAULT_WAVELET, "online")
+        for name, sel in groups.items():
+            if sel:
+                out[f"{method}/{name}"] = score(
+                    [test[k] for k in sel], [dets[k] for k in sel], method, "-", "online"
+                )
+    return out
+
+
+def _cells(s: MethodScore | None) -> list[str]:
+    if s is None:
+        return ["-"] * 5
+    med, p95 = s.latency_median_s, s.latency_p95_s
+    return [
+        cell(s.detection_rate),
+        cell(s.false_alarms_per_trial, ".3f"),
+        cell(med),
+        cell(p95),
+        "-" if med is None or p95 is None else f"{med / SAMPLE_S:.1f} / {p95 / SAMPLE_S:.1f}",
+    ]
+
+
+def wheel_markdown(results: dict[str, MethodScore], test: Sequence[TrialRecord]) -> str:
+    """The held-out tables of the wheel study: per method overall, nominal and
+    perturbed; per height; per run-up band (detection, false alarms per trial, latency
+    after the first touch median and p95, s and samples)."""
+    methods = list(dict.fromkeys(k.split("/")[0] for k in results))
+    head = ["method", "trials", "detection", "FA/trial", "latency median s", "p95 s",
+            "median / p95 samples"]  # fmt: skip
+    n_nom = sum(not t.perturbed for t in test)
+    seeds = sorted(t.seed for t in test)
+    parts = [
+        f"Test seeds {seeds[0]}-{seeds[-1]} (blocks `wheel_detector_test_*`: {len(test)} "
+        f"trials, {n_nom} nominal, {len(test) - n_nom} perturbed, run-ups drawn in "
+        f"{RUN_UP_RANGE_M[0]:.2f}-{RUN_UP_RANGE_M[1]:.2f} m, "
+        f"{sum(t.t_contact_s is None for t in test)} without obstacle), online, scored "
+        "once; latency = decision time - first touch (one sample = 50 ms).",
+    ]
+    for groups, title in (
+        (("all", "nominal", "perturbed"), "physics"),
+        (tuple(g for g in _group_names(results) if g.startswith("h")), "ridge height, mm"),
+        (tuple(RUN_UP_BANDS_M), "run-up band"),
+    ):
+        rows = []
+        for g in groups:
+            for m in methods:
+                s = results.get(f"{m}/{g}")
+                if s is None:
+                    continue
+                label = g[1:] if g.startswith("h") else g
+                if g in RUN_UP_BANDS_M:
+                    lo, hi = RUN_UP_BANDS_M[g]
+                    label = f"{g} ({lo:.2f}-{hi:.2f} m)"
+                rows.append([f"{m} ({label})", str(s.n_trials), *_cells(s)])
+        parts += ["", f"By {title}:", "", md_table(head, rows)]
+    return "\n".join(parts)
+
+
+def _group_names(results: dict[str, MethodScore]) -> list[str]:
+    return list(dict.fromkeys(k.split("/", 1)[1] for k in results))
