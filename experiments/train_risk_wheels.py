@@ -7,9 +7,10 @@ Trials: those of experiments/train_risk.py (same cache, same seeds: training
 channels), and its test block 34750-34849 / 39750-39849 (seed registry ``risk_test``),
 scored once after every choice was made.
 
-1. The online detector (``logistic``, the profile's) runs on every trial; its hit (the
-   scorer's rule) anchors the features, as in train_risk.py (same contact offset: the
-   median timing bias on the training trials).
+1. The online detector (``--method``; default: the profile's online default for
+   recordings with wheel channels, ``wheel-logistic`` when the profile has it) runs on
+   every trial; its hit (the scorer's rule) anchors the features, as in train_risk.py
+   (same contact offset: the median timing bias on the training trials).
 2. Risk: for each feature set (wheels only; IMU + wheels), horizon and L2 penalty, fit on
    the training trials, score on validation (AUC - Brier among the horizons known by
    contact + 1 s in >= 90 % of the validation trials); Platt on validation.
@@ -19,8 +20,11 @@ scored once after every choice was made.
    objective.  The clock null: "stranded" at a fixed
    delay after the detected contact (the delay with the most training hits).
 4. Test block: both risk models (AUC, Brier, 40-60 mm, nominal / perturbed) and the
-   stranded-now rule with its clock null; writes experiments/results/risk_wheels/ and
-   the profile's ``risk_wheels`` and ``stranded`` sections (only those keys).
+   stranded-now rule with its clock null; writes ``--out-dir`` (default
+   experiments/results/risk_wheels/) and the profile's ``risk_wheels`` and ``stranded``
+   sections (only those keys).  ``--test-blocks risk wheel`` also scores the wheel-aware
+   detector's fresh block (``wheel_detector_test_*``, its 40-60 mm trials); ``--figure``
+   draws the reliability diagram of the wheel model on the last test block.
 
 The procedure is :mod:`paddysim.studies.risk_wheels`.
 
@@ -37,6 +41,7 @@ from pathlib import Path
 from typing import Any
 
 from detector.fileio import atomic_path
+from detector.pipeline import default_method
 from detector.profiles import load_profile
 from paddysim.studies import risk_trials as tr
 from paddysim.studies.risk_wheels import (
@@ -47,10 +52,14 @@ from paddysim.studies.risk_wheels import (
     choose_stranded,
     clock_delay,
     detections_cached,
+    feature_rows,
     heldout_risk,
     heldout_stranded,
     in_range,
+    plot_reliability,
+    predict,
     prepare,
+    reliability,
     risk_table_md,
     stranded_table_md,
     write_profile_sections,
@@ -62,6 +71,23 @@ REPO = Path(__file__).resolve().parents[1]
 OUT_DIR = REPO / "experiments" / "results" / "risk_wheels"
 
 
+def _test_trials(block: str, args: argparse.Namespace) -> list[dict[str, Any]]:
+    """The trials of a test block as the risk study's records (with their ``job``)."""
+    if block == "risk":
+        return tr.run_trials(tr.trial_jobs("test"), args.cache, args.workers, "test")
+    from paddysim.studies.tuning.trials import trial_config, wheel_test_specs
+    from paddysim.trial.cache import open_cache
+    from paddysim.trial.provenance import cache_fingerprints
+
+    cache = open_cache(args.cache, cache_fingerprints())
+    out = []
+    for spec in wheel_test_specs():
+        record = cache.trial(trial_config(spec), spec.seed, tr.RISK_RECORD_KEYS)
+        job = tr.Job("test", spec.height_mm, spec.seed, spec.perturbed)
+        out.append({**record, "job": job})
+    return out
+
+
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--workers", type=int, default=2)
@@ -70,13 +96,24 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--no-write-profile", action="store_true")
     ap.add_argument("--out-dir", type=Path, default=OUT_DIR)
     ap.add_argument("--skip-test", action="store_true", help="train and validate only")
+    ap.add_argument("--method", default=None, help="the online detector the features anchor on")
+    ap.add_argument(
+        "--test-blocks",
+        nargs="+",
+        choices=("risk", "wheel"),
+        default=["risk"],
+        help="test blocks: risk (risk_test_*), wheel (wheel_detector_test_*, 40-60 mm)",
+    )
+    ap.add_argument("--figure", type=Path, default=None, help="reliability diagram (PNG)")
     args = ap.parse_args(argv)
     t0 = time.perf_counter()
     profile = load_profile(args.profile)
+    method = args.method or default_method("online", has_wheels=True, profile=profile)
+    print(f"detector: {method}")
     split_data = {}
     for split in ("train", "val"):
         trials = tr.run_trials(tr.trial_jobs(split), args.cache, args.workers, split)
-        dets = detections_cached(trials, profile, args.cache, split)
+        dets = detections_cached(trials, profile, args.cache, split, method)
         split_data[split] = (trials, dets)
     train, d_train = split_data["train"]
     val, d_val = split_data["val"]
@@ -93,8 +130,8 @@ def main(argv: list[str] | None = None) -> int:
         "script": "experiments/train_risk_wheels.py",
         "git_head": git_head(REPO),
         "physics_fingerprint": physics_fingerprint(),
-        "detector_method": "logistic",
-        "detector_signature": tr.detector_signature(profile, "logistic"),
+        "detector_method": method,
+        "detector_signature": tr.detector_signature(profile, method),
         "train_seeds": f"{tr.SEED_BASE['train']}.. (+{tr.PERTURBED_OFFSET} perturbed)",
         "validation_seeds": f"{tr.SEED_BASE['val']}.. (+{tr.PERTURBED_OFFSET} perturbed)",
     }
@@ -105,27 +142,51 @@ def main(argv: list[str] | None = None) -> int:
         "clock_delay_s": clock_best,
     }
     if not args.skip_test:
-        trials = tr.run_trials(tr.trial_jobs("test"), args.cache, args.workers, "test")
-        test, d_te = trials, detections_cached(trials, profile, args.cache, "test")
-        test_in = [i for i, t in enumerate(test) if in_range(t)]
-        test, d_te = [test[i] for i in test_in], [d_te[i] for i in test_in]
-        models = {"IMU only (risk)": profile.risk, "wheels (risk_wheels)": wmodel}
-        held_risk = heldout_risk(test, d_te, models)
-        held_str = heldout_stranded(test, d_te, base, sparams, clock_best)
-        md = risk_table_md(held_risk) + "\n" + stranded_table_md(held_str)
+        md, curves = "", {}
+        for block in args.test_blocks:
+            trials = _test_trials(block, args)
+            test = [t for t in trials if in_range(t)]
+            d_te = detections_cached(test, profile, args.cache, f"test_{block}", method)
+            d_imu = detections_cached(test, profile, args.cache, f"test_{block}", "logistic")
+            # each model on the contact times it is deployed with: the new wheel model on
+            # ``method``'s, the IMU-only model and the previous wheel model on logistic's
+            runs = {
+                f"wheels (risk_wheels, {method} contact)": (wmodel, d_te),
+                "wheels, previous (risk_wheels, logistic contact)": (profile.risk_wheels, d_imu),
+                "IMU only (risk, logistic contact)": (profile.risk, d_imu),
+            }
+            held_risk: dict[str, Any] = {}
+            curves = {}
+            for name, (model, dets) in runs.items():
+                if model is None:
+                    continue
+                held_risk.update(heldout_risk(test, dets, {name: model}))
+                off = model.features.contact_offset_s
+                rows = feature_rows(test, dets, model.horizon_s, off)
+                curves[name] = reliability(predict(model, rows), rows["y"])
+            held_str = heldout_stranded(test, d_te, base, sparams, clock_best)
+            seeds = f"{min(t['job'].seed for t in test)}-{max(t['job'].seed for t in test)}"
+            md += f"\nTest block {block} (seeds {seeds}, 40-60 mm):\n\n"
+            md += risk_table_md(held_risk) + "\n" + stranded_table_md(held_str)
+            result[f"heldout_{block}"] = {
+                "seeds": seeds,
+                "risk": held_risk,
+                "stranded": held_str,
+                "reliability": curves,
+            }
+            provenance[f"heldout_{block}"] = {
+                "seeds": seeds,
+                "risk_wheels": held_risk[f"wheels (risk_wheels, {method} contact)"],
+                "risk": held_risk.get("IMU only (risk, logistic contact)"),
+                "stranded": held_str["stranded now (rule)"],
+            }
         print(md)
-        result["heldout_risk"] = held_risk
-        result["heldout_stranded"] = held_str
-        result["test_seeds"] = f"{tr.SEED_BASE['test']}.. (+{tr.PERTURBED_OFFSET} perturbed)"
         args.out_dir.mkdir(parents=True, exist_ok=True)
         with atomic_path(args.out_dir / "heldout.md") as tmp:
             tmp.write_text(md)
-        provenance["heldout"] = {
-            "seeds": result["test_seeds"],
-            "risk_wheels": held_risk["wheels (risk_wheels)"],
-            "risk": held_risk["IMU only (risk)"],
-            "stranded": held_str["stranded now (rule)"],
-        }
+        if args.figure is not None and curves:
+            title = f"p_stranded on test block {args.test_blocks[-1]} (40-60 mm), {method}"
+            print(f"wrote {plot_reliability(curves, args.figure, title)}")
     args.out_dir.mkdir(parents=True, exist_ok=True)
     with atomic_path(args.out_dir / "result.json") as tmp:
         tmp.write_text(json.dumps(result, indent=1, default=str) + "\n")

@@ -25,7 +25,7 @@ from tqdm import tqdm
 
 from detector.assessment.risk import RiskFeatureParams, RiskModel, risk_for_trace
 from detector.decision import Detection, run_online
-from detector.pipeline import make_detector
+from detector.pipeline import WHEEL_METHODS, make_detector
 from detector.stats import brier, fit_logistic, roc_auc
 from detector.trace import MOTOR_ON_LEVEL, ImuTrace
 from paddysim.evaluation.metrics import ScoringParams, match_detections
@@ -138,7 +138,8 @@ def trial_config(height_mm: float, perturbed: bool) -> TrialConfig:
 
 
 def detector_signature(profile: Any, method: str) -> str:
-    """SHA-256 (16 hex) of the detector parameters the risk features are anchored on."""
+    """SHA-256 (16 hex) of the detector parameters the risk features are anchored on (a
+    wheel-aware method's sections too; the IMU-only methods' signatures as before)."""
     parts = {
         "method": method,
         "model": asdict(profile.model),
@@ -147,6 +148,10 @@ def detector_signature(profile: Any, method: str) -> str:
         "logistic": asdict(profile.logistic),
         "cusum": asdict(profile.cusum),
     }
+    if method in WHEEL_METHODS:
+        for key in ("wheel_features", "wheel_logistic"):
+            section = getattr(profile, key)
+            parts[key] = None if section is None else asdict(section)
     text = json.dumps(parts, sort_keys=True, default=str)
     return hashlib.sha256(text.encode()).hexdigest()[:16]
 
@@ -339,10 +344,12 @@ def fit_risk_model(
 def risk_scores(
     y: np.ndarray, p: np.ndarray, h: np.ndarray, t_known_after_contact: np.ndarray
 ) -> dict[str, Any]:
-    """AUC, Brier, AUC at 50 mm and how many estimates were known by contact + 1 s, of
+    """AUC, Brier, AUC at 50 mm, how many estimates were known by contact + 1 s and the
+    AUC of those (``auc_known_by_1s``), of
     outcomes ``y``, forecasts ``p``, heights ``h`` (mm) and when each was known (s after
     the true contact)."""
     at50 = h == 50.0
+    known = t_known_after_contact <= KNOWN_BY_S + 1e-9
     return {
         "n_estimates": int(y.size),
         "stranded": int(y.sum()),
@@ -351,5 +358,6 @@ def risk_scores(
         "auc_50mm": roc_auc(y[at50], p[at50]),
         "n_50mm": int(at50.sum()),
         "stranded_50mm": int(y[at50].sum()),
-        "known_by_1s": int(np.count_nonzero(t_known_after_contact <= KNOWN_BY_S + 1e-9)),
+        "known_by_1s": int(np.count_nonzero(known)),
+        "auc_known_by_1s": roc_auc(y[known], p[known]),
     }

@@ -70,17 +70,23 @@ N_TO_VALIDATION = 40  # best training candidates compared on validation
 CLOCK_DELAYS_S = tuple(np.arange(1.0, 12.01, 0.25))  # s after the detected contact
 
 
-def detections_cached(trials: list[dict[str, Any]], profile: Any, cache: Path, split: str) -> list:
-    """The matched detection of every trial (:func:`~paddysim.studies.risk_trials.matched`),
-    cached in ``cache`` per detector signature and trial set."""
-    sig = tr.detector_signature(profile, "logistic")
+def detections_cached(
+    trials: list[dict[str, Any]],
+    profile: Any,
+    cache: Path,
+    split: str,
+    method: str = "logistic",
+) -> list:
+    """The matched detection of every trial (:func:`~paddysim.studies.risk_trials.matched`)
+    by the online ``method``, cached in ``cache`` per detector signature and trial set."""
+    sig = tr.detector_signature(profile, method)
     key = hashlib.sha256(
         json.dumps([sig, [(t["job"].seed, t["job"].height_mm) for t in trials]]).encode()
     ).hexdigest()[:16]
     path = cache / f"detections_{split}_{key}.pkl"
     if path.is_file():
         return pickle.loads(path.read_bytes())
-    dets = [tr.matched(t, tr.detections(t, "logistic", profile)) for t in trials]
+    dets = [tr.matched(t, tr.detections(t, method, profile)) for t in trials]
     cache.mkdir(parents=True, exist_ok=True)
     with atomic_path(path) as tmp:
         tmp.write_bytes(pickle.dumps(dets))
@@ -407,3 +413,64 @@ def write_profile_sections(profile: str, wmodel: RiskModel, sparams: StrandedPar
     with atomic_path(path) as tmp:
         tmp.write_text(json.dumps(data, indent=2, sort_keys=True) + "\n")
     return path
+
+
+#: Bins of the reliability diagram (forecast p_stranded, 1).
+RELIABILITY_BINS = (0.0, 0.2, 0.4, 0.6, 0.8, 1.0)
+
+
+def reliability(p: np.ndarray, y: np.ndarray) -> list[dict[str, Any]]:
+    """Per :data:`RELIABILITY_BINS` bin of the forecasts ``p``: the number of forecasts,
+    their mean and the observed stranded fraction of outcomes ``y`` (empty bins left
+    out)."""
+    p, y = np.asarray(p, dtype=float), np.asarray(y, dtype=float)
+    out = []
+    edges = RELIABILITY_BINS
+    for k, (lo, hi) in enumerate(itertools.pairwise(edges)):
+        sel = (p >= lo) & ((p < hi) if k < len(edges) - 2 else (p <= hi))
+        if sel.any():
+            out.append(
+                {
+                    "bin": [lo, hi],
+                    "n": int(sel.sum()),
+                    "mean_p": float(p[sel].mean()),
+                    "observed": float(y[sel].mean()),
+                    "stranded": int(y[sel].sum()),
+                }
+            )
+    return out
+
+
+def plot_reliability(curves: dict[str, list[dict[str, Any]]], out_path: Path, title: str) -> Path:
+    """The reliability diagram of each model's :func:`reliability` bins (PNG, written
+    atomically): observed stranded fraction (95 % Wilson interval) against the mean
+    forecast, the diagonal for perfect calibration."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, ax = plt.subplots(figsize=(4.8, 4.4))
+    ax.plot([0, 1], [0, 1], color="0.6", lw=1, ls="--", label="calibrated")
+    for (name, bins), marker in zip(curves.items(), ("o", "s", "^"), strict=False):
+        x = np.array([b["mean_p"] for b in bins])
+        obs = np.array([b["observed"] for b in bins])
+        ci = np.array([wilson_interval(b["stranded"], b["n"]) for b in bins])
+        ax.errorbar(x, obs, yerr=[obs - ci[:, 0], ci[:, 1] - obs], marker=marker, capsize=3,
+                    label=name)  # fmt: skip
+        for b, xi, oi in zip(bins, x, obs, strict=True):
+            ax.annotate(str(b["n"]), (xi, oi), textcoords="offset points", xytext=(5, -10),
+                        fontsize=7)  # fmt: skip
+    ax.set_xlim(0, 1)
+    ax.set_ylim(0, 1)
+    ax.set_xlabel("forecast p_stranded (bin mean)")
+    ax.set_ylabel("observed stranded fraction")
+    ax.set_title(title, fontsize=9)
+    ax.legend(fontsize=8, loc="upper left")
+    fig.tight_layout()
+    out_path = Path(out_path)
+    out_path.parent.mkdir(parents=True, exist_ok=True)
+    with atomic_path(out_path) as tmp:
+        fig.savefig(tmp, format="png", dpi=120)
+    plt.close(fig)
+    return out_path
