@@ -7,8 +7,10 @@ Methods: "paper" (the paper's two-accelerometer EKF + wavelet band powers + its 
 rule, :mod:`detector.decision.paper_filter`), "paper-gyro" (the same rule on the gyro-aided,
 likelihood-identified filter), "beta-threshold", "accel-threshold" and "cusum" (see
 :mod:`detector.decision.baselines`), the fast online classifier "logistic"
-(:mod:`detector.decision.logistic`) and "clock", the negative control that senses nothing (one
-alarm a fixed delay after motor start), each registered in :data:`METHOD_REGISTRY`
+(:mod:`detector.decision.logistic`), "clock", the negative control that senses nothing (one
+alarm a fixed delay after motor start), and "wheel-dob", the wheel disturbance observer
+(:mod:`detector.decision.wheel_dob`: motor torque minus the lobe-phase model's, for
+recordings with wheel channels), each registered in :data:`METHOD_REGISTRY`
 (name -> constructor; :func:`make_detector` builds from it).
 Modes: "offline" (whole trace) and "online" (the causal detector fed sample by
 sample). The series in the result (estimates and band powers) are always computed
@@ -35,6 +37,7 @@ from detector.decision.baselines import (
 from detector.decision.logistic import LogisticDetector
 from detector.decision.paper_filter import PaperFilter
 from detector.decision.paper_rule import PaperDetector
+from detector.decision.wheel_dob import WheelDobDetector
 from detector.estimation.model import ModelParams
 from detector.profiles import Profile
 from detector.sensor import IMU_RATE_HZ
@@ -48,6 +51,9 @@ DEFAULT_ONLINE_METHOD = "logistic"
 DEFAULT_OFFLINE_METHOD = "paper"
 #: The negative control every method's score is compared with (``detector.decision.baselines``).
 CLOCK_METHOD = "clock"
+#: The wheel disturbance (momentum) observer, the anchor of the wheel-aware methods
+#: (:mod:`detector.decision.wheel_dob`; recordings with wheel channels).
+WHEEL_DOB_METHOD = "wheel-dob"
 MODES = ("offline", "online")
 PAPER_DT_S = 1.0 / IMU_RATE_HZ  # s, the paper's sample interval (the thresholds' rate)
 #: Most samples a trace may have (1.8 h at 20 Hz): the offline wavelet transform and the
@@ -150,6 +156,9 @@ METHOD_REGISTRY: dict[str, Method] = {
     ),
     CLOCK_METHOD: Method(
         build=lambda a: ClockDetector(**_ekf_kw(a), params=_section(a.profile, "clock"))
+    ),
+    WHEEL_DOB_METHOD: Method(
+        build=lambda a: WheelDobDetector(**_ekf_kw(a), params=_section(a.profile, "wheel_dob"))
     ),
 }
 METHODS = tuple(METHOD_REGISTRY)

@@ -211,6 +211,22 @@ BLOCKS: tuple[SeedRange, ...] = (
         purpose="the same block, perturbed physics (nominal seed + 5000)",
     ),
     SeedRange(
+        name="force_test_nominal",
+        first=34_850,
+        last=34_899,
+        kind="trial",
+        purpose="the force observer and the wheel disturbance observer, scored once "
+        "(range test), nominal physics, 10 at 0 mm and 8 per height 30-60 mm "
+        "(paddysim.studies.force_trials; training 14900.., validation 24900..)",
+    ),
+    SeedRange(
+        name="force_test_perturbed",
+        first=39_850,
+        last=39_899,
+        kind="trial",
+        purpose="the same block, perturbed physics (nominal seed + 5000)",
+    ),
+    SeedRange(
         name="env_held_out_wheels",
         first=50_300,
         last=50_399,

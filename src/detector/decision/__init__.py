@@ -154,6 +154,7 @@ STRENGTH_UNITS = {
     "cusum": "1 (CUSUM statistic)",
     "logistic": "1 (probability)",
     "clock": "s (the clock's delay)",
+    "wheel-dob": "N m (smoothed wheel torque residual, both wheels)",
 }
 
 
@@ -269,15 +270,22 @@ def motor_edges(t: FloatArray, u: FloatArray) -> FloatArray:
 
 
 def run_online(detector: OnlineDetecting, trace: ImuTrace) -> tuple[Detection, ...]:
-    """Feed ``trace`` sample by sample to ``detector``; all detections in order."""
+    """Feed ``trace`` sample by sample to ``detector``; all detections in order (a
+    ``push`` that declares ``wheels``, :func:`accepts_wheels`, also gets each sample's
+    wheel channels when the trace has them)."""
     if trace.motor is None:
         raise ValueError(
             "the trace has no motor command u_m: give the motor start/stop times "
             "(the readers can infer them)"
         )
     out: list[Detection] = []
+    # a push that declares ``wheels`` gets the wheel channels (when recorded); every other
+    # keeps its four-argument call
+    wheels = trace.wheels if trace.wheels is not None and accepts_wheels(detector.push) else None
     for k in range(trace.n):
-        out.extend(
-            detector.push(float(trace.t[k]), trace.accel[k], trace.gyro[k], float(trace.motor[k]))
-        )
+        args = (float(trace.t[k]), trace.accel[k], trace.gyro[k], float(trace.motor[k]))
+        if wheels is None:
+            out.extend(detector.push(*args))
+        else:
+            out.extend(detector.push(*args, wheels=wheels.sample(k)))  # type: ignore[call-arg]
     return tuple(out)

@@ -42,6 +42,7 @@ from detector.decision.baselines import (
 from detector.decision.features import FeatureParams
 from detector.decision.logistic import LogisticParams
 from detector.decision.paper_filter import PaperFilter, legacy_paper_filter
+from detector.decision.wheel_dob import WheelDobParams
 from detector.estimation.model import ModelParams
 from detector.estimation.sensor_correction import SensorCorrection
 from detector.estimation.speed_ekf import SpeedAidParams
@@ -76,6 +77,8 @@ class Profile:
         stranded: the stranded-now rule (:mod:`detector.assessment.stranded`), or None.
         speed_aid: the speed-aided EKF's wheel-speed row (:mod:`detector.estimation.speed_ekf`), or
             None (docs/detector.md).
+        wheel_dob: the wheel disturbance observer (:mod:`detector.decision.wheel_dob`), or
+            None: its code defaults.
         sensor: a fitted levelling rotation and gyro bias applied to every trace before
             detection (:mod:`detector.estimation.sensor_correction`, ``paddysim
             fit-profile``), or None.
@@ -99,6 +102,7 @@ class Profile:
     risk_wheels: RiskModel | None = None
     stranded: StrandedParams | None = None
     speed_aid: SpeedAidParams | None = None
+    wheel_dob: WheelDobParams | None = None
     sensor: SensorCorrection | None = None
     provenance: dict[str, Any] = field(default_factory=dict)
 
@@ -131,6 +135,7 @@ OPTIONAL_SECTIONS: dict[str, type] = {
     "risk_wheels": RiskModel,
     "stranded": StrandedParams,
     "speed_aid": SpeedAidParams,
+    "wheel_dob": WheelDobParams,
     "sensor": SensorCorrection,
 }
 PROFILE_KEYS = (
@@ -248,7 +253,7 @@ def profile_to_dict(profile: Profile) -> dict[str, Any]:
         "risk": profile.risk.to_dict() if profile.risk is not None else None,
         **{
             key: getattr(profile, key).to_dict()
-            for key in ("risk_wheels", "stranded", "speed_aid", "sensor")
+            for key in ("risk_wheels", "stranded", "speed_aid", "wheel_dob", "sensor")
             if getattr(profile, key) is not None
         },
         "provenance": profile.provenance,
