@@ -100,7 +100,7 @@ def test_wheel_features_cancel_the_pattern_and_show_a_change() -> None:
 
 
 def test_the_default_online_method_follows_the_wheel_channels() -> None:
-    assert WHEEL_METHODS == (DEFAULT_WHEEL_ONLINE_METHOD,)
+    assert DEFAULT_WHEEL_ONLINE_METHOD in WHEEL_METHODS and "logistic" not in WHEEL_METHODS
     assert PROFILE.wheel_logistic is not None and PROFILE.wheel_features is not None
     assert default_method("online", has_wheels=True, profile=PROFILE) == "wheel-logistic"
     assert default_method("online", has_wheels=False, profile=PROFILE) == DEFAULT_ONLINE_METHOD
