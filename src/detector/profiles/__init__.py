@@ -42,8 +42,8 @@ from detector.decision.baselines import (
 from detector.decision.features import FeatureParams
 from detector.decision.logistic import LogisticParams
 from detector.decision.paper_filter import PaperFilter, legacy_paper_filter
-from detector.decision.wheel_features import WheelFeatureParams
 from detector.decision.wheel_dob import WheelDobParams
+from detector.decision.wheel_features import WheelFeatureParams
 from detector.estimation.model import ModelParams
 from detector.estimation.sensor_correction import SensorCorrection
 from detector.estimation.speed_ekf import SpeedAidParams
