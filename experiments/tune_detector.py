@@ -90,6 +90,7 @@ def run_wheel(args: argparse.Namespace) -> None:
     from paddysim.studies.tuning.trials import wheel_test_specs
     from paddysim.studies.tuning.wheel import (
         WHEEL_ROWS,
+        brief,
         tune_wheel,
         wheel_held_out,
         wheel_markdown,
@@ -105,7 +106,7 @@ def run_wheel(args: argparse.Namespace) -> None:
     rows = (*WHEEL_ROWS, *args.wheel_compare)
     results = wheel_held_out(profile, test, rows)
     overall = ("all", "nominal", "perturbed")
-    record["held_out"] = {k: v.to_dict() for k, v in results.items() if k.split("/")[1] in overall}
+    record["held_out"] = {k: brief(v) for k, v in results.items() if k.split("/")[1] in overall}
     record["test_seeds"] = [min(t.seed for t in test), max(t.seed for t in test)]
     profile = replace(profile, provenance={**profile.provenance, "wheel_logistic": record})
     after = profile_to_dict(profile)

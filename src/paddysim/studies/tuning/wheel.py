@@ -61,6 +61,23 @@ ALARM_GRID = tuple(
 )
 
 
+#: The fields of a score kept in the profile's provenance (the docs hold the tables).
+BRIEF_FIELDS = (
+    "n_trials",
+    "contact_trials",
+    "detection_rate",
+    "false_alarms_per_trial",
+    "latency_median_s",
+    "latency_p95_s",
+    "timing_error_median_s",
+)
+
+
+def brief(agg: MethodScore) -> dict[str, float | int | None]:
+    """The :data:`BRIEF_FIELDS` of a score."""
+    return {k: getattr(agg, k) for k in BRIEF_FIELDS}
+
+
 def wheel_objective(agg: MethodScore) -> float:
     """The wheel-aware detector's targets as one number: rate - 5 x FA/trial - latency
     excess over 0.45 s (median) and 0.75 s (p95) - 0.05 x median latency (s)."""
@@ -176,7 +193,7 @@ def tune_wheel(
                             k: list(v) if isinstance(v, tuple) else v for k, v in grid.items()
                         },
                         "l2": l2,
-                        "validation": agg.to_dict(),
+                        "validation": brief(agg),
                         "objective": obj,
                     }
         print(f"  wheel-logistic: baseline {grid} -> best so far {best_obj:+.3f}", flush=True)
