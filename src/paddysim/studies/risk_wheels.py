@@ -45,13 +45,9 @@ FEATURE_SETS: dict[str, tuple[str, ...]] = {
     "wheels": WHEEL_FEATURE_NAMES,
     "imu+wheels": ALL_FEATURE_NAMES,
 }
-HORIZONS_S = (
-    0.5,
-    0.6,
-    0.7,
-    0.75,
-    0.8,
-)  # s after the offset contact time (<= 1.0 s after detection)
+# s after the offset contact time (<= 1.0 s after detection; 0.9 and 1.0 s fit only a
+# detector whose contact offset is <= 0.1 s and 0 s: the wheel-aware one's)
+HORIZONS_S = (0.5, 0.6, 0.7, 0.75, 0.8, 0.9, 1.0)
 L2_GRID = (0.1, 1.0, 10.0, 30.0)
 HEIGHT_RANGE_MM = (40.0, 60.0)  # the scored range
 STRANDED_TOLERANCE_S = 4.0  # s, |stranded-now - ground-truth stranding| of a detection
