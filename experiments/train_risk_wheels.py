@@ -174,7 +174,8 @@ def main(argv: list[str] | None = None) -> int:
                 "stranded": held_str,
                 "reliability": curves,
             }
-            provenance[f"heldout_{block}"] = {
+            # the risk study's block under the key the earlier rounds used
+            provenance["heldout" if block == "risk" else f"heldout_{block}"] = {
                 "seeds": seeds,
                 "risk_wheels": held_risk[f"wheels (risk_wheels, {method} contact)"],
                 "risk": held_risk.get("IMU only (risk, logistic contact)"),

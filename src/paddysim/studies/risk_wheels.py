@@ -462,7 +462,7 @@ def plot_reliability(curves: dict[str, list[dict[str, Any]]], out_path: Path, ti
     ax.set_xlabel("forecast p_stranded (bin mean)")
     ax.set_ylabel("observed stranded fraction")
     ax.set_title(title, fontsize=9)
-    ax.legend(fontsize=8, loc="upper left")
+    ax.legend(fontsize=7, loc="lower right")
     fig.tight_layout()
     out_path = Path(out_path)
     out_path.parent.mkdir(parents=True, exist_ok=True)
