@@ -2,18 +2,35 @@
 
 from __future__ import annotations
 
+from dataclasses import replace
+
 import numpy as np
 
 from detector.estimation.synthetic import collision_trace
+from detector.wheels import WheelChannels
 from paddysim.physics.ground_truth import GroundTruthSeries
 from paddysim.trial.mcap_file import write_trial_mcap
 from paddysim.trial.results import TrialResult, TrialSummary
 
 
-def write_synthetic_trial(path, rng, t_c: float | None, height_mm: float) -> None:
-    """A synthetic trace with known contact time, written as a paddysim trial MCAP."""
+def write_synthetic_trial(
+    path, rng, t_c: float | None, height_mm: float, *, wheels: bool = False
+) -> None:
+    """A synthetic trace with known contact time, written as a paddysim trial MCAP
+    (``wheels``: with wheel channels, the wheels turning at 1.05 rad/s under 0.4 N m)."""
     syn = collision_trace(rng, t_c=t_c, beta_step=5.0)  # the detector tests' clear collision
     imu = syn.trace
+    if wheels:
+        n = imu.n
+        speed = np.full((n, 2), 1.05)
+        imu = replace(
+            imu,
+            wheels=WheelChannels(
+                position=np.cumsum(speed, axis=0) * imu.dt,
+                velocity=speed,
+                effort=np.full((n, 2), 0.4) + 0.01 * rng.standard_normal((n, 2)),
+            ),
+        )
     m = 10
     t = np.linspace(0.0, imu.t[-1], m)
     z3, z1 = np.zeros((m, 3)), np.zeros(m)

@@ -10,7 +10,7 @@ import pytest
 
 from _trial_files import write_synthetic_trial
 from detector.decision import Detection
-from detector.pipeline import DEFAULT_ONLINE_METHOD, METHODS, default_method
+from detector.pipeline import DEFAULT_ONLINE_METHOD, METHODS, WHEEL_METHODS, default_method
 from paddysim.cli import main
 from paddysim.evaluation.metrics import (
     ScoringParams,
@@ -198,7 +198,7 @@ def test_the_clock_is_scored_and_every_row_has_its_margin(
     out = json.loads(capsys.readouterr().out)
     assert rc == 0 and out["clock"] == {"delay_s": 6.0, "provenance": "t"}
     by = {m["method"]: m for m in out["methods"]}
-    assert set(by) == set(METHODS)
+    assert set(by) == set(METHODS) - set(WHEEL_METHODS)  # no wheel channels in these files
     clock = by["clock"]
     assert clock["detection_rate"] == 1.0
     assert clock["false_alarms_per_trial"] == pytest.approx(1 / 3)

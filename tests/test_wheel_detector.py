@@ -164,6 +164,40 @@ def test_imu_only_detections_do_not_see_the_wheel_channels() -> None:
 
 
 @pytest.fixture(scope="module")
+def recordings(tmp_path_factory) -> dict[str, object]:
+    """The same synthetic trial written with and without wheel channels (trial MCAPs)."""
+    from _trial_files import write_synthetic_trial
+
+    d = tmp_path_factory.mktemp("wheels")
+    out = {}
+    for name, wheels in (("wheels", True), ("imu", False)):
+        out[name] = d / f"{name}.mcap"
+        write_synthetic_trial(out[name], np.random.default_rng(3), 8.0, 50.0, wheels=wheels)
+    return out
+
+
+@pytest.mark.parametrize(("name", "method"), [("wheels", "wheel-logistic"), ("imu", "logistic")])
+def test_the_cli_says_which_online_method_ran(recordings, capsys, name, method) -> None:
+    """paddysim detect and score without --method: the recording's channels choose."""
+    import json
+
+    from paddysim.cli import main
+
+    path = str(recordings[name])
+    assert main(["detect", path, "--mode", "online", "--json"]) == 0
+    assert json.loads(capsys.readouterr().out)["method"] == method
+    assert main(["detect", path, "--mode", "online"]) == 0
+    assert f"method {method}," in capsys.readouterr().out
+    assert main(["score", path, "--mode", "online", "--json"]) == 0
+    methods = [m["method"] for m in json.loads(capsys.readouterr().out)["methods"]]
+    assert methods == [method]
+    assert main(["score", path, "--mode", "online", "--method", "all", "--json"]) == 0
+    methods = {m["method"] for m in json.loads(capsys.readouterr().out)["methods"]}
+    assert ("wheel-logistic" in methods) == (name == "wheels")
+    assert ("wheel-dob" in methods) == (name == "wheels")
+
+
+@pytest.fixture(scope="module")
 def fresh() -> dict[float, object]:
     """Two fresh trials with drawn run-ups: 45 mm and no obstacle (nominal physics)."""
     from paddysim.studies.tuning.trials import TrialSpec, trial_config
