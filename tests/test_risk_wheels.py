@@ -58,9 +58,11 @@ def test_fresh_seeds_are_default_run_seeds() -> None:
 
 def _dets(imu) -> tuple[Detection, ...]:
     from detector.decision import run_online
-    from detector.pipeline import DEFAULT_ONLINE_METHOD, make_detector
+    from detector.pipeline import default_method, make_detector
 
-    return run_online(make_detector(DEFAULT_ONLINE_METHOD, profile=PROFILE).online(imu.dt), imu)
+    # the online default of the recording's channels (the wheel model is anchored on it)
+    method = default_method("online", has_wheels=imu.wheels is not None, profile=PROFILE)
+    return run_online(make_detector(method, profile=PROFILE).online(imu.dt), imu)
 
 
 @pytest.mark.sim
@@ -290,6 +292,7 @@ def test_profile_accepts_and_refuses_the_new_sections() -> None:
 def test_shipped_wheel_outputs_match_the_physics_and_the_detector() -> None:
     """Fails when the physics or the detector changed since risk_wheels and stranded were
     fitted (re-run experiments/train_risk_wheels.py)."""
+    from detector.pipeline import default_method
     from paddysim.studies.risk_trials import detector_signature
     from paddysim.trial.provenance import physics_fingerprint
 
@@ -299,7 +302,10 @@ def test_shipped_wheel_outputs_match_the_physics_and_the_detector() -> None:
         assert prov["physics_fingerprint"] == physics_fingerprint(), (
             "the physics changed: re-run experiments/train_risk_wheels.py"
         )
-        assert prov["detector_signature"] == detector_signature(PROFILE, "logistic"), (
+        # anchored on the online default for recordings with wheel channels
+        method = default_method("online", has_wheels=True, profile=PROFILE)
+        assert prov["detector_method"] == method
+        assert prov["detector_signature"] == detector_signature(PROFILE, method), (
             "the detector profile changed: re-run experiments/train_risk_wheels.py"
         )
     assert PROFILE.risk_wheels.horizon_s + PROFILE.risk_wheels.features.contact_offset_s <= 1.0
