@@ -128,18 +128,25 @@ def validate(args: argparse.Namespace) -> None:
 
 def evaluate(args: argparse.Namespace) -> None:
     progress = not args.no_progress
+    path = args.out / "evaluation.json"
     doc = {"seed": args.seed, "episodes": args.episodes, "policies": {}}
-    for name in BASELINES:
-        eps = run_episodes(name, args.episodes, args.seed, progress=progress)
-        doc["policies"][name] = [[asdict(e) for e in eps]]
-    for group in GROUPS:
-        runs = _runs(args.out, group, required=group == "ppo")
-        if runs:
-            doc["policies"][group] = [
-                [asdict(e) for e in _learnt(run, args.episodes, args.seed, progress)]
-                for run in runs
-            ]
-    _write_json(args.out / "evaluation.json", doc)
+    if path.exists():  # an earlier part (--only): keep it when it scored the same episodes
+        old = json.loads(path.read_text())
+        if (old["seed"], old["episodes"]) == (args.seed, args.episodes):
+            doc = old
+    if args.only in (None, "baselines"):
+        for name in BASELINES:
+            eps = run_episodes(name, args.episodes, args.seed, progress=progress)
+            doc["policies"][name] = [[asdict(e) for e in eps]]
+    if args.only in (None, "learnt"):
+        for group in GROUPS:
+            runs = _runs(args.out, group, required=group == "ppo")
+            if runs:
+                doc["policies"][group] = [
+                    [asdict(e) for e in _learnt(run, args.episodes, args.seed, progress)]
+                    for run in runs
+                ]
+    _write_json(path, doc)
     print(f"evaluated {len(doc['policies'])} policies on {args.episodes} episodes from {args.seed}")
 
 
@@ -200,6 +207,9 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--bootstrap-seed", type=int, default=0)
     p.add_argument("--ship", action="store_true", help="validate: ship the best run")
     p.add_argument("--imu", action="store_true", help="train: the IMU-only task (no wheels)")
+    p.add_argument(
+        "--only", choices=("baselines", "learnt"), help="evaluate: one part (merged into the file)"
+    )
     p.add_argument("--tiny", action="store_true", help="a one-minute run of the chain")
     p.add_argument("--no-progress", action="store_true")
     args = p.parse_args(argv)
