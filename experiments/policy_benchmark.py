@@ -22,6 +22,7 @@ import argparse
 import json
 import shutil
 import sys
+from concurrent.futures import ProcessPoolExecutor
 from dataclasses import asdict
 from pathlib import Path
 
@@ -139,13 +140,15 @@ def evaluate(args: argparse.Namespace) -> None:
             eps = run_episodes(name, args.episodes, args.seed, progress=progress)
             doc["policies"][name] = [[asdict(e) for e in eps]]
     if args.only in (None, "learnt"):
-        for group in GROUPS:
-            runs = _runs(args.out, group, required=group == "ppo")
-            if runs:
-                doc["policies"][group] = [
-                    [asdict(e) for e in _learnt(run, args.episodes, args.seed, progress)]
-                    for run in runs
-                ]
+        jobs = [(g, r) for g in GROUPS for r in _runs(args.out, g, required=g == "ppo")]
+        for group in {g for g, _ in jobs}:
+            doc["policies"][group] = []
+        with ProcessPoolExecutor(max_workers=args.workers) as pool:  # one run per worker
+            n = len(jobs)
+            runs = [r for _, r in jobs]
+            done = pool.map(_learnt, runs, [args.episodes] * n, [args.seed] * n, [False] * n)
+            for (group, _), eps in zip(jobs, done, strict=True):
+                doc["policies"].setdefault(group, []).append([asdict(e) for e in eps])
     _write_json(path, doc)
     print(f"evaluated {len(doc['policies'])} policies on {args.episodes} episodes from {args.seed}")
 
@@ -205,6 +208,7 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--seed", type=int, default=TEST_SEED, help="first held-out reset seed")
     p.add_argument("--validation-seed", type=int, default=VALIDATION_SEED)
     p.add_argument("--bootstrap-seed", type=int, default=0)
+    p.add_argument("--workers", type=int, default=1, help="evaluate: processes for the runs")
     p.add_argument("--ship", action="store_true", help="validate: ship the best run")
     p.add_argument("--imu", action="store_true", help="train: the IMU-only task (no wheels)")
     p.add_argument(
