@@ -58,8 +58,9 @@ class WheelDobParams:
     # N m per wheel, free-running effort: the prior baseline [cal: median over the free
     # driving of the training trials 14900-14921 / 19900-19921]
     effort_free: float = 0.436
-    # N m, prior std of the smoothed residual of both wheels [cal: the same trials]
-    sigma_free: float = 0.22
+    # N m, prior std of the smoothed residual of both wheels [cal: the same trials, at
+    # the tuned smooth_s]
+    sigma_free: float = 0.09
     settle_s: float = 0.5  # s after motor start before learning: the start transient [design]
     guard_s: float = 1.0  # s after motor start before an alarm may be raised; tuned
     forget_s: float = 10.0  # s, forgetting time of the baseline's least squares [design]

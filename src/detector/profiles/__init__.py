@@ -43,6 +43,7 @@ from detector.decision.features import FeatureParams
 from detector.decision.logistic import LogisticParams
 from detector.decision.paper_filter import PaperFilter, legacy_paper_filter
 from detector.decision.wheel_dob import WheelDobParams
+from detector.estimation.force_observer import ForceObserverParams
 from detector.estimation.model import ModelParams
 from detector.estimation.sensor_correction import SensorCorrection
 from detector.estimation.speed_ekf import SpeedAidParams
@@ -79,6 +80,8 @@ class Profile:
             None (docs/detector.md).
         wheel_dob: the wheel disturbance observer (:mod:`detector.decision.wheel_dob`), or
             None: its code defaults.
+        force_observer: the force observer (:mod:`detector.estimation.force_observer`), or
+            None: its code defaults.
         sensor: a fitted levelling rotation and gyro bias applied to every trace before
             detection (:mod:`detector.estimation.sensor_correction`, ``paddysim
             fit-profile``), or None.
@@ -103,6 +106,7 @@ class Profile:
     stranded: StrandedParams | None = None
     speed_aid: SpeedAidParams | None = None
     wheel_dob: WheelDobParams | None = None
+    force_observer: ForceObserverParams | None = None
     sensor: SensorCorrection | None = None
     provenance: dict[str, Any] = field(default_factory=dict)
 
@@ -136,6 +140,7 @@ OPTIONAL_SECTIONS: dict[str, type] = {
     "stranded": StrandedParams,
     "speed_aid": SpeedAidParams,
     "wheel_dob": WheelDobParams,
+    "force_observer": ForceObserverParams,
     "sensor": SensorCorrection,
 }
 PROFILE_KEYS = (
@@ -253,7 +258,14 @@ def profile_to_dict(profile: Profile) -> dict[str, Any]:
         "risk": profile.risk.to_dict() if profile.risk is not None else None,
         **{
             key: getattr(profile, key).to_dict()
-            for key in ("risk_wheels", "stranded", "speed_aid", "wheel_dob", "sensor")
+            for key in (
+                "risk_wheels",
+                "stranded",
+                "speed_aid",
+                "wheel_dob",
+                "force_observer",
+                "sensor",
+            )
             if getattr(profile, key) is not None
         },
         "provenance": profile.provenance,
