@@ -7,42 +7,8 @@ from dataclasses import replace
 import numpy as np
 import pytest
 
+from _wheel_traces import PARAMS, PUSH_AT_S, PUSHING_S, pushed_trace
 from detector.estimation.force_observer import ForceObserverParams, estimate_force
-from detector.estimation.synthetic import collision_trace
-from detector.wheels import WheelChannels
-
-PARAMS = ForceObserverParams()
-PUSH_AT_S = 14.0  # s
-DURATION_S = 30.0  # s, motor on 2-28 s
-PUSHING_S = (PUSH_AT_S + 1.0, 27.0)  # s, the settled push (the 1 s average has filled)
-
-
-def pushed_trace(
-    rng: np.random.Generator,
-    push_n: float,
-    current_offset: float = 0.0,
-    scatter_nm: float = 0.05,
-    noise_nm: float = 0.05,
-):
-    """A synthetic trace whose wheels follow a velocity servo (the observer's own law,
-    with a free-driving torque 0.1 N m off its prior and lobe-impact scatter of
-    ``scatter_nm`` in torque and speed together): from ``PUSH_AT_S`` a constant push of
-    ``push_n`` adds ``push_n * lever / 2`` to each wheel's torque and slows it by that
-    torque over the servo's slope; current noise ``noise_nm``; ``current_offset`` N m
-    added to both currents."""
-    base = collision_trace(rng, t_c=None, duration=DURATION_S, motor_on=(2.0, 28.0)).trace
-    t, on = base.t, base.motor > 0.5
-    n = t.size
-    tau_free = PARAMS.effort_free + 0.1
-    load = np.where(t >= PUSH_AT_S, 0.5 * push_n * PARAMS.lever_m, 0.0)
-    scatter = rng.normal(0.0, scatter_nm, size=(n, 2))  # lobe impacts
-    tau = tau_free + load[:, None] + scatter
-    speed = PARAMS.free_speed_radps + (tau - tau_free) / PARAMS.servo_slope
-    effort = tau + current_offset + rng.normal(0.0, noise_nm, size=(n, 2))
-    speed = np.where(on[:, None], speed, 0.0)
-    effort = np.where(on[:, None], effort, 0.0)
-    angle = np.cumsum(speed * base.dt, axis=0)
-    return replace(base, wheels=WheelChannels(position=angle, velocity=speed, effort=effort))
 
 
 @pytest.mark.parametrize("push_n", [5.0, 10.0])

@@ -13,8 +13,9 @@ phase**, ``n_lobes`` times the wheel angle (the angle is the encoder's speed int
 the encoder count); ``baseline_w``: the free-driving load torque as a function of the
 lobe phase, a Fourier series of ``n_harmonics`` harmonics learnt by recursive least
 squares (forgetting time ``forget_s``) from the trial's own free driving: while the motor
-is on, past ``settle_s`` after motor start and while no push is suspected (the residual
-under half the threshold).  It starts from the profile's free-running effort
+is on, past ``settle_s`` after motor start, for ``learn_s`` whatever the residual (the
+prior can be off by more than the threshold: the perturbed gearbox friction is +-50 %),
+then while no push is suspected (the residual under half the threshold).  It starts from the profile's free-running effort
 (``effort_free``, training trials), so it predicts before it has learnt.
 
 The residual of both wheels, ``r = r_left + r_right``, is averaged over the trailing
@@ -63,6 +64,7 @@ class WheelDobParams:
     sigma_free: float = 0.09
     settle_s: float = 0.5  # s after motor start before learning: the start transient [design]
     guard_s: float = 1.0  # s after motor start before an alarm may be raised; tuned
+    learn_s: float = 0.0  # s of learning after settle_s whatever the residual; tuned
     forget_s: float = 10.0  # s, forgetting time of the baseline's least squares [design]
     smooth_s: float = 1.0  # s, trailing average of the residual; tuned
     k_sigma: float = 3.0  # 1, threshold in units of sigma; tuned
@@ -83,6 +85,7 @@ class WheelDobParams:
                 "effort_free",
                 "settle_s",
                 "guard_s",
+                "learn_s",
                 "min_residual",
                 "refractory_s",
             ),
@@ -206,7 +209,8 @@ class OnlineWheelDob:
         since = t - self._t_start
         threshold = self.threshold()
         settled = since >= p.settle_s
-        if self._learning and settled and r < 0.5 * threshold:
+        free = r < 0.5 * threshold or since < p.settle_s + p.learn_s
+        if self._learning and settled and free:
             for w in range(2):
                 self._baselines[w].learn(phases[w], float(effort[w] - p.inertia * accel_w[w]))
             if len(self._smooth) == self._smooth.maxlen:

@@ -33,9 +33,13 @@ own smoothed estimate is under ``freeze_n`` (a push stops the learning; it resum
 ``resume_s`` under half of it; a sample is learnt only ``learn_delay_s`` later, if no
 push was found meanwhile), with exponential forgetting (``forget_s``); the
 profile's priors (``effort_free``, ``free_speed_radps``, ``servo_slope``) weigh
-``prior_samples`` samples.  A push that starts within ``settle_s + learn_s`` of motor
-start is partly learnt as free driving (a run-up under ~0.2 m).  The output is the trailing ``smooth_s`` average (the force a user can act on,
-not the lobe-impact spikes); 0 with the motor off; NaN without wheel channels.
+``prior_samples`` samples.  A push that starts within ``settle_s + learn_delay_s +
+learn_s`` of motor start is partly learnt as free driving (a run-up under ~0.2 m).
+
+The output is the estimate per sample (it carries the lobe-impact spikes, as the true
+force does); its trailing ``smooth_s`` average (:attr:`ForceObserver.smoothed`, the
+``/force_observer/push`` topic of ``paddysim detect --write-mcap``) is the force a user
+can act on.  0 with the motor off; NaN without wheel channels.
 """
 
 from __future__ import annotations
@@ -49,8 +53,6 @@ import numpy as np
 
 from detector.estimation.model import FloatArray
 from detector.trace import MOTOR_ON_LEVEL, ImuTrace
-
-G = 9.80665  # m/s^2, standard gravity
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -276,3 +278,19 @@ def estimate_force(trace: ImuTrace, params: ForceObserverParams) -> FloatArray:
             None if pitch is None else float(pitch[k]),
         )
     return out
+
+
+def trailing_mean(x: FloatArray, n: int) -> FloatArray:
+    """The trailing ``n``-sample moving average of ``x`` (the first samples average what
+    there is), shape of ``x``."""
+    x = np.asarray(x, dtype=float)
+    c = np.cumsum(np.concatenate(([0.0], x)))
+    k = np.arange(1, x.size + 1)
+    lo = np.maximum(k - n, 0)
+    return (c[k] - c[lo]) / (k - lo)
+
+
+def smoothed_force(estimate: FloatArray, dt: float, params: ForceObserverParams) -> FloatArray:
+    """The trailing ``smooth_s`` average of a force estimate (N, samples ``dt`` s apart):
+    the force a user can act on, N."""
+    return trailing_mean(estimate, max(1, round(params.smooth_s / dt)))

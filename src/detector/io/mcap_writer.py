@@ -18,6 +18,10 @@ Topics (CDR, ``ros2msg`` schemas from :mod:`detector.io.ros2_msgs`, profile ros2
   stranding (the profile's risk model), logged when it was estimated;
 - ``/detector/stranded_now`` (std_msgs/msg/Float64): 0 / 1 at every sample, 1 from the
   stranded-now time on (only for recordings the stranded-now rule judges);
+- ``/detector/push_force`` and ``/detector/push_force_smoothed`` (std_msgs/msg/Float64):
+  the force observer's estimate of the ridge's push on the robot at every sample, N,
+  positive against the heading, and its trailing 1 s average (only for recordings with
+  wheel channels; :mod:`detector.estimation.force_observer`);
 - with a ROS input (MCAP, rosbag2): every input topic and metadata record, copied as
   they are, instead of the re-encoded ``/imu`` and ``/motor/command``;
 - metadata record ``detector.run``: method, wavelet, mode, source, t0_stamp_s, warnings.
@@ -251,6 +255,7 @@ def write_detection_mcap(
     input_metadata: dict[str, dict[str, str]] | None = None,
     risks: list[Any] | None = None,
     t_stranded_s: float | bool | None = False,
+    push_force: dict[str, Any] | None = None,
 ) -> None:
     """Write ``trace`` and a ``detector.pipeline.DetectionResult`` to ``out_path`` (atomic).
 
@@ -262,7 +267,8 @@ def write_detection_mcap(
     on ``/imu`` and ``/motor/command``; ``input_metadata`` its metadata records (kept but
     ``detector.run``).  ``risks``: one risk estimate per detection (``p_stranded``,
     ``t_risk_s``; None entries or list: no risk model).  ``t_stranded_s``: the
-    stranded-now time (s; None: never; False: not judged, no topic).
+    stranded-now time (s; None: never; False: not judged, no topic).  ``push_force``:
+    topic suffix -> a push estimate per sample of ``trace`` (N; None: no topics).
     """
     series = dict(getattr(result, "series", {}) or {})
     t_series = np.asarray(series.pop("t", trace.t), dtype=float)
@@ -301,6 +307,16 @@ def write_detection_mcap(
                     topic=f"{DETECTOR_PREFIX}stranded_now",
                     schema=FLOAT64,
                     message={"data": 1.0 if stuck else 0.0},
+                )
+            )
+    for name, values in sorted((push_force or {}).items()):
+        for t, v in zip(trace.t, np.asarray(values, dtype=float), strict=True):
+            records.append(
+                Ros2Record(
+                    ns=stamp_ns(base + float(t)),
+                    topic=f"{DETECTOR_PREFIX}{name}",
+                    schema=FLOAT64,
+                    message={"data": float(v)},
                 )
             )
     metadata = {

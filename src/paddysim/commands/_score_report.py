@@ -21,6 +21,8 @@ def json_report(
         }
     return {
         "methods": [s.to_dict() for s in report.methods],
+        # the physics of the first touch: median sustained-push onset after contact, s
+        "push_onset_median_s": push_onset_median_s(report),
         "window": {"early_s": params.early_tolerance_s, "late_s": params.late_tolerance_s},
         "clock": {"delay_s": profile.clock.delay_s, "provenance": profile.clock.provenance},
         "failures": failures,
@@ -41,6 +43,21 @@ def json_report(
         "skipped": report.skipped,
         "provenance": output_provenance(),
     }
+
+
+def push_onset_median_s(report: Any) -> float | None:
+    """Median over the scored trials of (sustained-push onset - contact), s
+    (:mod:`paddysim.evaluation.push_onset`; the same for every method: the first run's
+    trial scores), or None where no trial has one."""
+    import numpy as np
+
+    scores = next(iter(report.per_trial.values()), [])
+    onsets = [
+        s.t_push_s - s.t_contact_s
+        for s in scores
+        if s.t_push_s is not None and s.t_contact_s is not None
+    ]
+    return float(np.median(onsets)) if onsets else None
 
 
 def change_dict(c: Any) -> dict[str, Any]:

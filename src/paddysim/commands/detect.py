@@ -352,6 +352,17 @@ def _write_mcap(
     except ReadError as exc:
         raise UsageError(str(exc)) from None
     stranded = found.stranded
+    push = None
+    if trace.wheels is not None:  # the force observer (recordings with wheel channels)
+        from detector.estimation.force_observer import (
+            ForceObserverParams,
+            estimate_force,
+            smoothed_force,
+        )
+
+        params = args.loaded_profile.force_observer or ForceObserverParams()
+        force = estimate_force(trace, params)
+        push = {"push_force": force, "push_force_smoothed": smoothed_force(force, trace.dt, params)}
     write_detection_mcap(
         out,
         trace,
@@ -361,6 +372,7 @@ def _write_mcap(
         input_metadata=metadata,
         risks=list(found.risks),
         t_stranded_s=stranded.t_stranded_s if stranded.judged else False,  # False: no topic
+        push_force=push,
     )
 
 

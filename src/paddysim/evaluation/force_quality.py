@@ -33,6 +33,7 @@ from typing import Any
 
 import numpy as np
 
+from detector.estimation.force_observer import trailing_mean
 from detector.estimation.model import IBETA, IV
 from detector.trace import FloatArray
 
@@ -83,16 +84,8 @@ class WindowQuality:
 FORCE_OBSERVER = "force_observer"
 #: The EKF's ``m beta v`` (today's estimate: ``corr``, ``lag_s``).
 EKF = "ekf"
-
-
-def trailing_mean(x: FloatArray, n: int) -> FloatArray:
-    """The trailing ``n``-sample moving average of ``x`` (the first samples average what
-    there is), shape of ``x``."""
-    x = np.asarray(x, dtype=float)
-    c = np.cumsum(np.concatenate(([0.0], x)))
-    k = np.arange(1, x.size + 1)
-    lo = np.maximum(k - n, 0)
-    return (c[k] - c[lo]) / (k - lo)
+#: The speed-aided EKF's ``m beta v`` (:mod:`detector.estimation.speed_ekf`).
+SPEED_AIDED_EKF = "speed_aided_ekf"
 
 
 def contact_window(

@@ -90,6 +90,11 @@ class TrialScore:
     stranded_now_hit: int | None = None
     hit_over_clock: int | None = None  # hit (1/0) - the clock's hit (None: no contact / clock)
     false_alarms_over_clock: int | None = None  # false_alarms - the clock's on this trial
+    latency_samples: float | None = None  # latency_s in sample intervals of the trace
+    # the sustained-push onset (paddysim.evaluation.push_onset), s, and the decision's
+    # latency from it, s (negative: decided before the push was sustained)
+    t_push_s: float | None = None
+    latency_from_push_s: float | None = None
 
 
 #: The metrics of a :class:`MethodScore` that limits refer to (None where undefined).
@@ -175,6 +180,12 @@ class MethodScore:
     # why the latency metrics are None although there are hits (an offline method decides
     # once the recording has ended), else None
     no_latency_reason: str | None = None
+    # latency in sample intervals (one is 50 ms at 20 Hz) and from the sustained-push
+    # onset (docs/scoring.md "Latency in samples and from the push")
+    latency_median_samples: float | None = None
+    latency_p95_samples: float | None = None
+    latency_from_push_median_s: float | None = None
+    latency_from_push_p95_s: float | None = None
     heights: dict[float, MethodScore] = field(default_factory=dict)
 
     @property
@@ -191,7 +202,7 @@ class MethodScore:
         """JSON-ready dict; ``heights`` keyed by the height in mm as text ("50")."""
         out = {f.name: _plain(getattr(self, f.name)) for f in fields(self) if f.name != "heights"}
         out["heights"] = {
-            f"{h:g}": {m: _plain(getattr(s, m)) for m in (*METRICS, *COUNT_KEYS)}
+            f"{h:g}": {m: _plain(getattr(s, m)) for m in (*METRICS, *COUNT_KEYS, *LATENCY_KEYS)}
             for h, s in sorted(self.heights.items())
         }
         return out
@@ -217,6 +228,14 @@ COUNT_KEYS = (
     "stranded_now_false_alarm_trials",
     "stranded_now_false_alarms_per_crossing_ci",
     "no_latency_reason",
+)
+
+#: The latency in samples and from the push onset, in ``to_dict``'s per-height tables too.
+LATENCY_KEYS = (
+    "latency_median_samples",
+    "latency_p95_samples",
+    "latency_from_push_median_s",
+    "latency_from_push_p95_s",
 )
 
 #: Why an offline method has no latency.
@@ -274,16 +293,23 @@ def score_trial(
     stranded: bool | None = None,
     t_strand_s: float | None = None,
     risk: Callable[[Detection], Any] | None = None,
+    dt_s: float | None = None,
+    t_push_s: float | None = None,
 ) -> TrialScore:
     """Score one detector's detections on one trial.
 
     ``drive_s``: the trial's motor-on duration, s; ``stranded`` and ``t_strand_s``: its
     outcome and when the stranding rule fired (s); ``risk``: gives the stranding-risk
-    estimate (``p_stranded``, ``t_risk_s``) of the hit, or None.
+    estimate (``p_stranded``, ``t_risk_s``) of the hit, or None; ``dt_s``: the trace's
+    sample interval, s (the latency in samples); ``t_push_s``: the sustained-push onset,
+    s (:mod:`paddysim.evaluation.push_onset`; the latency from it).
     """
     hit, false = match_detections(detections, t_contact, params)
     est = None if hit is None or risk is None else risk(hit)
     t_risk = None if est is None else float(est.t_risk_s)
+    decided = hit is not None and not math.isnan(hit.t_decision_s)
+    latency = hit.t_decision_s - t_contact if decided else None  # type: ignore[union-attr,operator]
+    from_push = hit.t_decision_s - t_push_s if decided and t_push_s is not None else None  # type: ignore[union-attr]
     return TrialScore(
         trial=trial,
         height_mm=height_mm,
@@ -303,6 +329,9 @@ def score_trial(
         t_risk_s=t_risk,
         t_strand_s=t_strand_s,
         risk_lead_s=None if t_risk is None or t_strand_s is None else t_strand_s - t_risk,
+        latency_samples=None if latency is None or not dt_s else latency / dt_s,
+        t_push_s=t_push_s,
+        latency_from_push_s=from_push,
     )
 
 
@@ -342,6 +371,8 @@ def _aggregate_one(method: str, wavelet: str, mode: str, scores: Sequence[TrialS
     errors = [s.timing_error_s for s in hits if s.timing_error_s is not None]
     abs_errors = [abs(e) for e in errors]
     latencies = [s.latency_s for s in hits if s.latency_s is not None]
+    in_samples = [s.latency_samples for s in hits if s.latency_samples is not None]
+    from_push = [s.latency_from_push_s for s in hits if s.latency_from_push_s is not None]
     false = sum(s.false_alarms for s in scores)
     motor = [s.drive_s for s in scores]
     motor_min = (
@@ -374,6 +405,10 @@ def _aggregate_one(method: str, wavelet: str, mode: str, scores: Sequence[TrialS
         latency_p90_s=_stat(latencies, lambda a: np.percentile(a, 90.0)),
         latency_p95_s=_stat(latencies, lambda a: np.percentile(a, P95)),
         latency_max_s=_stat(latencies, np.max),
+        latency_median_samples=_stat(in_samples, np.median),
+        latency_p95_samples=_stat(in_samples, lambda a: np.percentile(a, P95)),
+        latency_from_push_median_s=_stat(from_push, np.median),
+        latency_from_push_p95_s=_stat(from_push, lambda a: np.percentile(a, P95)),
         **_risk_metrics(scores),
         **_margins(scores),
         **_stranded_now_metrics(scores),

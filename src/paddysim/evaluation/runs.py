@@ -23,13 +23,22 @@ import numpy as np
 
 from detector.assessment.step import TraceAssessor
 from detector.decision import Detection, run_online
+from detector.estimation.force_observer import ForceObserverParams, estimate_force
 from detector.estimation.sensor_correction import corrected
+from detector.estimation.speed_ekf import estimate_speed_aided, force_estimate
 from detector.io import ReadOptions, read_trace
 from detector.pipeline import CLOCK_METHOD, detect, make_detector
 from detector.profiles import Profile
 from detector.spectral.wavelets import DEFAULT_WAVELET
 from detector.trace import MOTOR_ON_LEVEL
-from paddysim.evaluation.force_quality import ForceQuality, force_quality, robot_mass_kg
+from paddysim.evaluation.force_quality import (
+    FORCE_OBSERVER,
+    SPEED_AIDED_EKF,
+    ForceQuality,
+    cleared_time,
+    force_quality,
+    robot_mass_kg,
+)
 from paddysim.evaluation.metrics import (
     MethodScore,
     ScoringParams,
@@ -40,6 +49,7 @@ from paddysim.evaluation.metrics import (
     with_clock_margin,
 )
 from paddysim.evaluation.plugin import TIME_LIMIT_S, PluginError, cached_factory, run_plugin
+from paddysim.evaluation.push_onset import trial_push_onset
 from paddysim.evaluation.risk_scoring import stranding_fire_time
 from paddysim.trial.record import NoTrialMetadata, TrialRecord
 
@@ -158,19 +168,52 @@ def strand_time(truth: TrialRecord) -> float | None:
     return stranding_fire_time(dict(truth.gt), truth.motor_on_s, truth.motor_off_s)
 
 
-def _estimation(tf: TrialFile, truth: TrialRecord, result: Any) -> ForceQuality | None:
+def push_estimates(trace: Any, profile: Profile | None, mass_kg: float) -> dict[str, Any]:
+    """The wheel-aware push estimates of a trace, N (name -> series at the IMU times):
+    the force observer and, with the profile's ``speed_aid``, the speed-aided EKF's
+    ``m beta v``; {} without wheel channels."""
+    if trace.wheels is None:
+        return {}
+    params = profile.force_observer if profile is not None else None
+    out = {FORCE_OBSERVER: estimate_force(trace, params or ForceObserverParams())}
+    if profile is not None and profile.speed_aid is not None:
+        est = estimate_speed_aided(
+            trace, profile.model, profile.speed_aid, use_gyro=profile.use_gyro
+        )
+        out[SPEED_AIDED_EKF] = force_estimate(est, mass_kg)
+    return out
+
+
+def _estimation(
+    tf: TrialFile, truth: TrialRecord, result: Any, trace: Any, profile: Profile | None
+) -> ForceQuality | None:
     mass = robot_mass_kg({"parameters": truth.parameters})
     if mass is None or result is None or result.estimates is None:
         return None
+    gt = dict(truth.gt or {})
+    t = result.estimates.t
+    others = push_estimates(trace, profile, mass) if tf.t_contact_s is not None else {}
     return force_quality(
         trial=tf.trial,
         height_mm=tf.height_mm,
-        t=result.estimates.t,
+        t=t,
         states=result.estimates.x,
         mass_kg=mass,
-        gt=dict(truth.gt or {}),
+        gt=gt,
         had_contact=tf.t_contact_s is not None,
+        t_contact_s=tf.t_contact_s,
+        t_cleared_s=cleared_time(gt, dict(truth.parameters)),
+        others={name: np.interp(t, trace.t, x) for name, x in others.items()},
     )
+
+
+def _push_onset(tf: TrialFile, truth: TrialRecord | None) -> float | None:
+    """The trial's sustained-push onset, s (:mod:`paddysim.evaluation.push_onset`; None:
+    no contact, no ground truth or no robot mass recorded)."""
+    if truth is None or truth.gt is None or tf.t_contact_s is None:
+        return None
+    mass = robot_mass_kg({"parameters": truth.parameters})
+    return None if mass is None else trial_push_onset(dict(truth.gt), tf.t_contact_s, mass)
 
 
 def decides_at_end(run: RunSpec, profile: Profile | None) -> bool:
@@ -201,10 +244,15 @@ def _score_one_trial(
     assessor = TraceAssessor(trace, profile)
     risk = assessor.risk if assessor.risk_model is not None else None
     ground_truth = not tf.labelled and (risk is not None or assessor.judged) and tf.stranded
-    needs_truth = not tf.labelled and (bool(ground_truth) or estimation)
-    truth = TrialRecord.from_file(tf.path) if needs_truth else None
+    # a simulated trial's truth: the stranding time, the push onset, the force estimate
+    truth = None if tf.labelled else TrialRecord.from_file(tf.path)
     t_strand = strand_time(truth) if ground_truth and truth is not None else None
-    common = {"drive_s": drive_time_s(trace.motor, trace.dt), "stranded": tf.stranded}
+    common = {
+        "drive_s": drive_time_s(trace.motor, trace.dt),
+        "stranded": tf.stranded,
+        "dt_s": trace.dt,
+        "t_push_s": _push_onset(tf, truth),
+    }
     out: dict[str, TrialScore] = {}
     first_result = None
     for run in runs:
@@ -250,7 +298,7 @@ def _score_one_trial(
         if first_result is None:
             first_result = detect(trace, method="paper", mode="offline", profile=profile)
         assert truth is not None  # read above: estimation on a simulated trial
-        quality = _estimation(tf, truth, first_result)
+        quality = _estimation(tf, truth, first_result, trace, profile)
     return out, quality
 
 
