@@ -15,8 +15,11 @@ lobe phase, a Fourier series of ``n_harmonics`` harmonics learnt by recursive le
 squares (forgetting time ``forget_s``) from the trial's own free driving: while the motor
 is on, past ``settle_s`` after motor start, for ``learn_s`` whatever the residual (the
 prior can be off by more than the threshold: the perturbed gearbox friction is +-50 %),
-then while no push is suspected (the residual under half the threshold).  It starts from the profile's free-running effort
-(``effort_free``, training trials), so it predicts before it has learnt.
+then while no push is suspected (the residual under half the threshold).  It starts
+from the profile's free-running effort (``effort_free``, training trials), so it
+predicts before it has learnt; a free-driving torque off that prior by more than half
+the threshold is then learnt only from its low samples (``learn_s`` = 0, the validated
+choice: the residual stays high and alarms early, a false alarm of the baseline).
 
 The residual of both wheels, ``r = r_left + r_right``, is averaged over the trailing
 ``smooth_s``; an alarm is raised when it exceeds ``max(k_sigma * sigma, min_residual)``,
