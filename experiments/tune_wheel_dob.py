@@ -7,7 +7,8 @@
 2. Calibrate on training: the free-running effort per wheel (median over free driving:
    motor on > 1 s, before contact) and the free-driving spread of the smoothed residual
    (the median of the observer's own sigma at contact or motor stop).
-3. Grid on training: k_sigma x smooth_s x refractory_s x learn_s; objective detection rate minus
+3. Grid on training: k_sigma x smooth_s x refractory_s x learn_s x guard_s; objective
+   detection rate minus
    false alarms per trial (the scorer's rules, ``paddysim.evaluation.metrics``); the best
    three go to validation, where the best objective is chosen.
 Prints the grid and the choice as JSON (the profile's ``wheel_dob`` section records it).
@@ -35,10 +36,11 @@ from paddysim.trial.record import TrialRecord
 
 REPO = Path(__file__).resolve().parents[1]
 TRIALS = REPO / "experiments" / "results" / "force_observer" / "trials"
-K_SIGMA = (2.0, 2.5, 3.0, 3.5, 4.0, 5.0)
+K_SIGMA = (2.5, 3.0, 3.5, 4.0, 5.0)
 SMOOTH_S = (0.5, 1.0, 1.5)
-REFRACTORY_S = (3.0, 30.0)
+REFRACTORY_S = (30.0,)  # one alarm per motor run (3 s: more false alarms in every round)
 LEARN_S = (0.0, 1.0, 2.0)
+GUARD_S = (1.0, 2.0, 3.0)
 FREE_AFTER_START_S = 1.0  # s, free driving starts this long after motor start
 
 
@@ -107,13 +109,16 @@ def main(argv: list[str] | None = None) -> int:
     effort_free, sigma_free = calibrate(train)
     base = WheelDobParams(effort_free=round(effort_free, 3), sigma_free=round(sigma_free, 2))
     grid = []
-    for k, sm, ref, ls in itertools.product(K_SIGMA, SMOOTH_S, REFRACTORY_S, LEARN_S):
-        cand = {"k_sigma": k, "smooth_s": sm, "refractory_s": ref, "learn_s": ls}
+    grid_axes = (K_SIGMA, SMOOTH_S, REFRACTORY_S, LEARN_S, GUARD_S)
+    for k, sm, ref, ls, gs in itertools.product(*grid_axes):
+        cand = {"k_sigma": k, "smooth_s": sm, "refractory_s": ref, "learn_s": ls, "guard_s": gs}
         grid.append({**cand, **evaluate(train, replace(base, **cand))})
     grid.sort(key=lambda g: -g["obj"])
     chosen = []
     for g in grid[:3]:
-        cand = {key: g[key] for key in ("k_sigma", "smooth_s", "refractory_s", "learn_s")}
+        cand = {
+            key: g[key] for key in ("k_sigma", "smooth_s", "refractory_s", "learn_s", "guard_s")
+        }
         v = evaluate(val, replace(base, **cand))
         chosen.append({**g, **{f"val_{key}": value for key, value in v.items()}})
     best = max(chosen, key=lambda c: c["val_obj"])

@@ -71,3 +71,27 @@ def test_score_json_has_the_force_and_latency_keys(tmp_path, capsys) -> None:
     assert dob["latency_median_samples"] == pytest.approx(dob["latency_median_s"] / 0.05)
     assert all("latency_median_samples" in m for m in out["methods"])
     assert PUSH_AT_S > 0
+
+
+def _topics(path) -> set[str]:
+    from mcap.reader import make_reader
+
+    with open(path, "rb") as f:
+        summary = make_reader(f).get_summary()
+    return {c.topic for c in summary.channels.values()}
+
+
+def test_detect_write_mcap_has_the_push_force_topics(tmp_path, capsys) -> None:
+    pushed, plain = tmp_path / "pushed.mcap", tmp_path / "imu_only.mcap"
+    write_pushed_trial(pushed, np.random.default_rng(11), push_n=5.0)
+    write_synthetic_trial(plain, np.random.default_rng(42), 8.0, 50.0)
+    out_w, out_i = tmp_path / "out_w.mcap", tmp_path / "out_i.mcap"
+    assert main(["detect", str(pushed), "--mode", "online", "--write-mcap", str(out_w)]) == 0
+    assert main(["detect", str(plain), "--mode", "online", "--write-mcap", str(out_i)]) == 0
+    capsys.readouterr()
+    push = {"/detector/push_force", "/detector/push_force_smoothed"}
+    assert push <= _topics(out_w)
+    assert not push & _topics(out_i)  # an IMU-only recording: no force topics
+    from detector.io import ReadOptions, read_trace
+
+    assert read_trace(out_w, "mcap", ReadOptions()).n > 0  # the output reads back

@@ -66,7 +66,15 @@ class WheelDobParams:
     # the tuned smooth_s]
     sigma_free: float = 0.09
     settle_s: float = 0.5  # s after motor start before learning: the start transient [design]
-    guard_s: float = 1.0  # s after motor start before an alarm may be raised; tuned
+    # samples the prior free-running effort weighs in the baseline, and the harmonics' zero
+    # prior (RLS's unit noise: the prior constant known to 0.1 N m, the harmonics to 0.3 N m
+    # against a per-sample effort std of ~0.2 N m would be 4 and 0.44; a weaker prior was
+    # measured worse on validation, docs/notes/detector.md) [design]
+    prior_samples: float = 100.0
+    harmonic_prior_samples: float = 100.0 / 9.0
+    # s after motor start before an alarm may be raised (and not before settle_s +
+    # learn_s); tuned
+    guard_s: float = 1.0
     learn_s: float = 0.0  # s of learning after settle_s whatever the residual; tuned
     forget_s: float = 10.0  # s, forgetting time of the baseline's least squares [design]
     smooth_s: float = 1.0  # s, trailing average of the residual; tuned
@@ -82,7 +90,14 @@ class WheelDobParams:
                 raise ValueError(f"WheelDobParams.{name} must be a whole number, got {value}")
         check_ranges(
             self,
-            positive=("sigma_free", "forget_s", "smooth_s", "k_sigma"),
+            positive=(
+                "sigma_free",
+                "forget_s",
+                "smooth_s",
+                "k_sigma",
+                "prior_samples",
+                "harmonic_prior_samples",
+            ),
             nonnegative=(
                 "inertia",
                 "effort_free",
@@ -109,15 +124,26 @@ class LobeBaseline:
         n_harmonics: harmonics of the lobe phase (0: a constant).
         prior: the constant term's starting value, N m.
         forgetting: the RLS forgetting factor per sample, in (0, 1].
+        prior_samples: how many samples (of unit noise variance, RLS's scale) the prior
+            constant weighs.
+        harmonic_prior_samples: ... and the harmonics' zero prior.
     """
 
-    def __init__(self, n_harmonics: int, prior: float, forgetting: float) -> None:
+    def __init__(
+        self,
+        n_harmonics: int,
+        prior: float,
+        forgetting: float,
+        prior_samples: float = 100.0,
+        harmonic_prior_samples: float = 100.0 / 9.0,
+    ) -> None:
         n = 1 + 2 * n_harmonics
         self._h = np.arange(1, n_harmonics + 1, dtype=float)
         self.theta = np.zeros(n)
         self.theta[0] = prior
-        # prior covariance: the constant known to ~0.1 N m, the harmonics unknown (~0.3 N m)
-        self._p = np.diag([0.01] + [0.09] * (n - 1))
+        # prior covariance in units of the effort's per-sample variance (RLS's unit noise):
+        # the inverse of the number of samples each prior is worth
+        self._p = np.diag([1.0 / prior_samples] + [1.0 / harmonic_prior_samples] * (n - 1))
         self._lam = forgetting
 
     def _regressor(self, phase: float) -> FloatArray:
@@ -152,7 +178,14 @@ class OnlineWheelDob:
         p = self.params
         self._t_start: float | None = None
         self._baselines = [
-            LobeBaseline(p.n_harmonics, p.effort_free, self._forgetting) for _ in range(2)
+            LobeBaseline(
+                p.n_harmonics,
+                p.effort_free,
+                self._forgetting,
+                p.prior_samples,
+                p.harmonic_prior_samples,
+            )
+            for _ in range(2)
         ]
         self._angle = np.zeros(2)
         self._speed_prev: FloatArray | None = None
@@ -224,7 +257,11 @@ class OnlineWheelDob:
         if r < 0.5 * threshold:
             self._t_below = t
             self._armed = True
-        allowed = since >= p.guard_s and t - self._t_last_alarm >= p.refractory_s
+        # no alarm before the baseline has had its unconditional learning (guard_s alone
+        # let a prior off by more than the threshold alarm at guard_s: measured on the
+        # perturbed training trials, gearbox friction x1.25-1.5)
+        start = max(p.guard_s, p.settle_s + p.learn_s)
+        allowed = since >= start and t - self._t_last_alarm >= p.refractory_s
         if not (allowed and self._armed) or r < threshold:
             return []
         self._t_last_alarm = t

@@ -134,6 +134,13 @@ def print_table(args: argparse.Namespace, report: Any, params: Any, profile: Any
             f"contact): median correlation {_fmt(est['corr_median'])}, median lag "
             f"{_fmt(est['lag_median_s'])} s"
         )
+        if est["corr_smoothed_median"] is not None:  # recordings with wheel channels
+            print(
+                "force observer vs true ridge force over the contact window: median "
+                f"correlation of the 1 s averages {_fmt(est['corr_smoothed_median'])}, "
+                "median relative error of the mean push over the first 2 s "
+                f"{_fmt(est['mean_force_rel_error_median'])}"
+            )
 
 
 def _print_reasons(methods: list[Any]) -> None:
