@@ -13,9 +13,13 @@ phase**, ``n_lobes`` times the wheel angle (the angle is the encoder's speed int
 the encoder count); ``baseline_w``: the free-driving load torque as a function of the
 lobe phase, a Fourier series of ``n_harmonics`` harmonics learnt by recursive least
 squares (forgetting time ``forget_s``) from the trial's own free driving: while the motor
-is on, past ``settle_s`` after motor start and while no push is suspected (the residual
-under half the threshold).  It starts from the profile's free-running effort
-(``effort_free``, training trials), so it predicts before it has learnt.
+is on, past ``settle_s`` after motor start, for ``learn_s`` whatever the residual (the
+prior can be off by more than the threshold: the perturbed gearbox friction is +-50 %),
+then while no push is suspected (the residual under half the threshold).  It starts
+from the profile's free-running effort (``effort_free``, training trials), so it
+predicts before it has learnt; a free-driving torque off that prior by more than half
+the threshold is then learnt only from its low samples (``learn_s`` = 0, the validated
+choice: the residual stays high and alarms early, a false alarm of the baseline).
 
 The residual of both wheels, ``r = r_left + r_right``, is averaged over the trailing
 ``smooth_s``; an alarm is raised when it exceeds ``max(k_sigma * sigma, min_residual)``,
@@ -58,10 +62,20 @@ class WheelDobParams:
     # N m per wheel, free-running effort: the prior baseline [cal: median over the free
     # driving of the training trials 14900-14921 / 19900-19921]
     effort_free: float = 0.436
-    # N m, prior std of the smoothed residual of both wheels [cal: the same trials]
-    sigma_free: float = 0.22
+    # N m, prior std of the smoothed residual of both wheels [cal: the same trials, at
+    # the tuned smooth_s]
+    sigma_free: float = 0.09
     settle_s: float = 0.5  # s after motor start before learning: the start transient [design]
-    guard_s: float = 1.0  # s after motor start before an alarm may be raised; tuned
+    # samples the prior free-running effort weighs in the baseline, and the harmonics' zero
+    # prior (RLS's unit noise: the prior constant known to 0.1 N m, the harmonics to 0.3 N m
+    # against a per-sample effort std of ~0.2 N m would be 4 and 0.44; a weaker prior was
+    # measured worse on validation, docs/notes/detector.md) [design]
+    prior_samples: float = 100.0
+    harmonic_prior_samples: float = 100.0 / 9.0
+    # s after motor start before an alarm may be raised (and not before settle_s +
+    # learn_s); tuned
+    guard_s: float = 1.0
+    learn_s: float = 0.0  # s of learning after settle_s whatever the residual; tuned
     forget_s: float = 10.0  # s, forgetting time of the baseline's least squares [design]
     smooth_s: float = 1.0  # s, trailing average of the residual; tuned
     k_sigma: float = 3.0  # 1, threshold in units of sigma; tuned
@@ -76,12 +90,20 @@ class WheelDobParams:
                 raise ValueError(f"WheelDobParams.{name} must be a whole number, got {value}")
         check_ranges(
             self,
-            positive=("sigma_free", "forget_s", "smooth_s", "k_sigma"),
+            positive=(
+                "sigma_free",
+                "forget_s",
+                "smooth_s",
+                "k_sigma",
+                "prior_samples",
+                "harmonic_prior_samples",
+            ),
             nonnegative=(
                 "inertia",
                 "effort_free",
                 "settle_s",
                 "guard_s",
+                "learn_s",
                 "min_residual",
                 "refractory_s",
             ),
@@ -102,15 +124,26 @@ class LobeBaseline:
         n_harmonics: harmonics of the lobe phase (0: a constant).
         prior: the constant term's starting value, N m.
         forgetting: the RLS forgetting factor per sample, in (0, 1].
+        prior_samples: how many samples (of unit noise variance, RLS's scale) the prior
+            constant weighs.
+        harmonic_prior_samples: ... and the harmonics' zero prior.
     """
 
-    def __init__(self, n_harmonics: int, prior: float, forgetting: float) -> None:
+    def __init__(
+        self,
+        n_harmonics: int,
+        prior: float,
+        forgetting: float,
+        prior_samples: float = 100.0,
+        harmonic_prior_samples: float = 100.0 / 9.0,
+    ) -> None:
         n = 1 + 2 * n_harmonics
         self._h = np.arange(1, n_harmonics + 1, dtype=float)
         self.theta = np.zeros(n)
         self.theta[0] = prior
-        # prior covariance: the constant known to ~0.1 N m, the harmonics unknown (~0.3 N m)
-        self._p = np.diag([0.01] + [0.09] * (n - 1))
+        # prior covariance in units of the effort's per-sample variance (RLS's unit noise):
+        # the inverse of the number of samples each prior is worth
+        self._p = np.diag([1.0 / prior_samples] + [1.0 / harmonic_prior_samples] * (n - 1))
         self._lam = forgetting
 
     def _regressor(self, phase: float) -> FloatArray:
@@ -145,7 +178,14 @@ class OnlineWheelDob:
         p = self.params
         self._t_start: float | None = None
         self._baselines = [
-            LobeBaseline(p.n_harmonics, p.effort_free, self._forgetting) for _ in range(2)
+            LobeBaseline(
+                p.n_harmonics,
+                p.effort_free,
+                self._forgetting,
+                p.prior_samples,
+                p.harmonic_prior_samples,
+            )
+            for _ in range(2)
         ]
         self._angle = np.zeros(2)
         self._speed_prev: FloatArray | None = None
@@ -205,7 +245,8 @@ class OnlineWheelDob:
         since = t - self._t_start
         threshold = self.threshold()
         settled = since >= p.settle_s
-        if self._learning and settled and r < 0.5 * threshold:
+        free = r < 0.5 * threshold or since < p.settle_s + p.learn_s
+        if self._learning and settled and free:
             for w in range(2):
                 self._baselines[w].learn(phases[w], float(effort[w] - p.inertia * accel_w[w]))
             if len(self._smooth) == self._smooth.maxlen:
@@ -216,7 +257,11 @@ class OnlineWheelDob:
         if r < 0.5 * threshold:
             self._t_below = t
             self._armed = True
-        allowed = since >= p.guard_s and t - self._t_last_alarm >= p.refractory_s
+        # no alarm before the baseline has had its unconditional learning (guard_s alone
+        # let a prior off by more than the threshold alarm at guard_s: measured on the
+        # perturbed training trials, gearbox friction x1.25-1.5)
+        start = max(p.guard_s, p.settle_s + p.learn_s)
+        allowed = since >= start and t - self._t_last_alarm >= p.refractory_s
         if not (allowed and self._armed) or r < threshold:
             return []
         self._t_last_alarm = t
