@@ -208,21 +208,39 @@ def collision_trace(
     surge_force = surge_amplitude * math.hypot(1.0, p.omega_p * p.tau) / p.tau
     z = np.zeros(N_STATE)
     phase = rng.uniform(0.0, 2.0 * math.pi)
+    # every substep's noise in one draw (the generator's stream and final state are those
+    # of one draw per substep), mapped by L in a stack of matrix-vector products: numpy
+    # computes each as it computes L @ w (a batched matrix product would sum in another
+    # order, and the trace would not be bit-identical)
+    noise = rng.standard_normal(((n - 1) * n_sub, N_STATE))
+    drive_noise = np.matmul(L, noise[:, :, np.newaxis])[:, :, 0]
     zs = np.empty((n, N_STATE))
     zs[0] = z
+    # the scalar terms in Python floats: the same IEEE operations in the same order as on
+    # numpy scalars, at a fraction of the cost
+    tau = p.tau
+    beta_on = float(beta_step)
+    phase_gain = h * 2.0 * math.pi * PITCH_HZ
+    j = 0
     for k in range(1, n):
+        drive = Gamma * u[k - 1]
         for i in range(n_sub):
             t = (k - 1) * dt + i * h
-            z[IBETA] = beta_step if (t_c is not None and t >= t_c) else 0.0
-            speed = max(z[IV], 0.0) / v_nom
-            bilinear = -h * z[IBETA] * z[IV] / p.tau
-            lobes = h * force * speed * math.sin(phase)
-            surge = h * surge_force * speed * math.sin(phase)
-            phase += h * 2.0 * math.pi * PITCH_HZ * speed
-            z = Phi @ z + Gamma * u[k - 1] + L @ rng.standard_normal(N_STATE)
-            z[IAX] += bilinear
-            z[IOMEGA] += lobes
-            z[IAX] += surge
+            beta = beta_on if (t_c is not None and t >= t_c) else 0.0
+            z[IBETA] = beta
+            v = z.item(IV)
+            speed = max(v, 0.0) / v_nom
+            bilinear = -h * beta * v / tau
+            s = math.sin(phase)
+            lobes = h * force * speed * s
+            surge = h * surge_force * speed * s
+            phase += phase_gain * speed
+            z = Phi.dot(z)  # Phi @ z + Gamma u + L w, added in that order
+            z += drive
+            z += drive_noise[j]
+            j += 1
+            z[IAX] = z.item(IAX) + bilinear + surge
+            z[IOMEGA] = z.item(IOMEGA) + lobes
         zs[k] = z
     accel, gyro, angles = _measure(zs, p, rng, p.r_gyro)
     trace = ImuTrace(
