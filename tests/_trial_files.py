@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from detector.estimation.synthetic import collision_trace
+from _synthetic import collision_trace
 from paddysim.physics.ground_truth import GroundTruthSeries
 from paddysim.trial.mcap_file import write_trial_mcap
 from paddysim.trial.results import TrialResult, TrialSummary

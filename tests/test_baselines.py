@@ -12,6 +12,7 @@ from dataclasses import replace
 import numpy as np
 import pytest
 
+from _synthetic import collision_trace
 from detector.decision import Detector, OnlineDetecting, run_online
 from detector.decision.baselines import (
     CLOCK_DELAY_S,
@@ -23,7 +24,6 @@ from detector.decision.baselines import (
     CusumDetector,
     motor_start_s,
 )
-from detector.estimation.synthetic import collision_trace
 from detector.pipeline import detect
 from detector.profiles import load_profile
 

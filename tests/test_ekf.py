@@ -8,9 +8,10 @@ import numpy as np
 import pytest
 from scipy.stats import chi2
 
+from _synthetic import collision_trace
 from detector.estimation.ekf import EkfConfig, estimate, initial_state, predict, step, update
 from detector.estimation.model import IBETA, ModelParams, measurements_from_arrays
-from detector.estimation.synthetic import collision_trace, motor_profile, simulate_model
+from detector.estimation.synthetic import motor_profile, simulate_model
 
 DT = 0.05
 

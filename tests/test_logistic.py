@@ -7,6 +7,7 @@ import math
 import numpy as np
 import pytest
 
+from _synthetic import collision_trace
 from detector.decision import run_online
 from detector.decision.features import FeatureParams, WindowFeatures, feature_names, lobe_period
 from detector.decision.logistic import (
@@ -17,7 +18,6 @@ from detector.decision.logistic import (
     fit_standardised_logistic,
     probability,
 )
-from detector.estimation.synthetic import collision_trace
 from detector.pipeline import DEFAULT_ONLINE_METHOD, METHODS, detect
 from detector.profiles import load_profile
 

@@ -8,6 +8,7 @@ from dataclasses import replace
 import numpy as np
 import pytest
 
+from _synthetic import collision_trace
 from detector.decision import run_online
 from detector.decision.paper_filter import (
     FOLLOW_CRITERION,
@@ -16,7 +17,6 @@ from detector.decision.paper_filter import (
     follow_ratio,
     legacy_paper_filter,
 )
-from detector.estimation.synthetic import collision_trace
 from detector.pipeline import METHODS, RULE_METHODS, detect, make_detector
 from detector.profiles import Profile, load_profile, profile_from_dict, profile_to_dict
 from paddysim.seeds import seed_range

@@ -13,9 +13,9 @@ from dataclasses import fields, replace
 import numpy as np
 import pytest
 
+from _synthetic import collision_trace
 from detector.decision import DecisionParams, Detector, OnlineDetecting, motor_edges, run_online
 from detector.decision.paper_rule import PaperDetector
-from detector.estimation.synthetic import collision_trace
 from detector.trace import ImuTrace
 
 SEEDS = range(10)

@@ -10,8 +10,8 @@ import numpy as np
 import pytest
 from scipy.stats import binom, poisson
 
+from _synthetic import collision_trace
 from detector.decision import run_online
-from detector.estimation.synthetic import collision_trace
 from detector.pipeline import detect, make_detector
 from detector.profiles import (
     Profile,

@@ -11,8 +11,8 @@ import numpy as np
 import pytest
 from scipy.signal import resample_poly
 
+from _synthetic import collision_trace
 from detector import pipeline
-from detector.estimation.synthetic import collision_trace
 from detector.io.rate import match_rate
 from detector.profiles import load_profile
 from paddysim.cli import main

@@ -173,7 +173,7 @@ def test_formats_are_detected_from_content(tmp_path, trace):
 def quantised_collision_trace(seed: int = 1) -> ImuTrace:
     """The detector tests' collision scenario (src/detector/estimation/synthetic.py), on
     register counts."""
-    from detector.estimation.synthetic import collision_trace
+    from _synthetic import collision_trace
 
     tr = collision_trace(np.random.default_rng(seed), t_c=8.0).trace
     s = DEFAULT_SCALES
