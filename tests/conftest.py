@@ -5,10 +5,19 @@ from __future__ import annotations
 import functools
 import importlib.abc
 import importlib.util
+import os
 import sys
 from collections.abc import Callable, Generator
 from types import ModuleType
 from typing import Any
+
+# One OpenBLAS thread (unless the caller chose a number), read when numpy loads, so set
+# before it; the sweep workers the tests spawn inherit it.  The tests' matrices are 6 x 6
+# to a few hundred rows, where OpenBLAS's threads only add their start-up and wait: on the
+# 2 shared cores a 6 x 6 scipy.linalg.expm took 3 ms with them and 0.02 ms without, and the
+# fast tier 93 s of CPU instead of 79 s.  The results are the same bits either way (traces,
+# filter estimates, detections and scores compared by digest; docs/testing.md).
+os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
 
 # isort: off
 # paddysim first: it asks OpenBLAS for the kernels the traces are tuned with (read when numpy
