@@ -55,11 +55,22 @@ def test_detects_clear_collision_after_contact(cls) -> None:
         assert d.t_collision_s <= d.t_decision_s
 
 
+def _quiet_without_collision(cls, seeds: range) -> None:
+    det = cls(use_gyro=True)
+    for seed in seeds:
+        assert det.detect(_trace(seed, None)).detections == (), seed
+
+
+@pytest.mark.heavy
 @pytest.mark.parametrize("cls", DETECTORS)
 def test_quiet_without_collision(cls) -> None:
-    det = cls(use_gyro=True)
-    for seed in range(5):
-        assert det.detect(_trace(seed, None)).detections == ()
+    _quiet_without_collision(cls, range(5))
+
+
+@pytest.mark.parametrize("cls", DETECTORS)
+def test_quiet_without_collision_first_seeds(cls) -> None:
+    """The fast tier's part of the test above: its first two seeds."""
+    _quiet_without_collision(cls, range(2))
 
 
 @pytest.mark.parametrize("cls", DETECTORS)

@@ -37,6 +37,9 @@ FUZZ = settings(
 )
 #: For the generated nested documents (slower to draw): fewer examples.
 FUZZ_DOCS = settings(FUZZ, max_examples=30)
+#: The fast tier's runs of the two slowest fuzz tests (each also runs in full as ``heavy``).
+FUZZ_FAST = settings(FUZZ, max_examples=20)
+FUZZ_DOCS_FAST = settings(FUZZ, max_examples=8)
 NAMES = {"methods": METHODS, "modes": MODES, "wavelets": WAVELET_NAMES}
 _counter = itertools.count()
 
@@ -101,9 +104,24 @@ def _apply(data: bytes, kind: str, where: float, n: int) -> bytes:
     return data[:at] + bytes(len(data[at : at + width])) + data[at + width :]
 
 
+_DAMAGE = st.lists(_damage(), min_size=1, max_size=3)
+
+
+@pytest.mark.heavy
 @FUZZ
-@given(damage=st.lists(_damage(), min_size=1, max_size=3))
+@given(damage=_DAMAGE)
 def test_damaged_trial_reads_correctly_or_raises_read_error(trial, damage) -> None:
+    _damaged_trial_reads_correctly_or_raises_read_error(trial, damage)
+
+
+@FUZZ_FAST
+@given(damage=_DAMAGE)
+def test_damaged_trial_reads_correctly_or_raises_read_error_fast(trial, damage) -> None:
+    """The test above with fewer examples, for the fast tier."""
+    _damaged_trial_reads_correctly_or_raises_read_error(trial, damage)
+
+
+def _damaged_trial_reads_correctly_or_raises_read_error(trial, damage) -> None:
     directory, data, expected = trial.directory, trial.data, trial.expected
     for kind, where, n in damage:
         data = _apply(data, kind, where, n)
@@ -179,16 +197,29 @@ def _set(obj, path, value, *, delete=False):
     return obj
 
 
-@FUZZ_DOCS
-@given(
-    edits=st.lists(
-        st.tuples(st.sampled_from(SHIPPED_PATHS), _JSON, st.sampled_from(["set", "delete"])),
-        min_size=1,
-        max_size=3,
-    ),
-    extra=st.none() | st.tuples(st.text(min_size=1, max_size=6), _JSON),
+_EDITS = st.lists(
+    st.tuples(st.sampled_from(SHIPPED_PATHS), _JSON, st.sampled_from(["set", "delete"])),
+    min_size=1,
+    max_size=3,
 )
+_EXTRA = st.none() | st.tuples(st.text(min_size=1, max_size=6), _JSON)
+
+
+@pytest.mark.heavy
+@FUZZ_DOCS
+@given(edits=_EDITS, extra=_EXTRA)
 def test_mutated_profile_loads_or_raises_profile_error(tmp_path, edits, extra) -> None:
+    _mutated_profile_loads_or_raises_profile_error(tmp_path, edits, extra)
+
+
+@FUZZ_DOCS_FAST
+@given(edits=_EDITS, extra=_EXTRA)
+def test_mutated_profile_loads_or_raises_profile_error_fast(tmp_path, edits, extra) -> None:
+    """The test above with fewer examples, for the fast tier."""
+    _mutated_profile_loads_or_raises_profile_error(tmp_path, edits, extra)
+
+
+def _mutated_profile_loads_or_raises_profile_error(tmp_path, edits, extra) -> None:
     data = SHIPPED
     for path, value, op in edits:
         try:

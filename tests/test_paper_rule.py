@@ -60,13 +60,24 @@ def test_offline_paul_finds_collisions_within_tolerance() -> None:
     assert wrong <= 1
 
 
-@pytest.mark.parametrize("wavelet", ["paul", "morlet"])
-def test_no_detection_without_collision(wavelet: str) -> None:
+def _no_detection_without_collision(wavelet: str, seeds: range) -> None:
     # (The Mexican hat's oscillating power gives false peaks: 3 of 10 held-out
     # no-collision traces; it is not held to this test, see docs/detector.md.)
     det = PaperDetector(wavelet=wavelet, use_gyro=True)
-    for seed in SEEDS:
-        assert det.detect(_trace(seed, None)).detections == ()
+    for seed in seeds:
+        assert det.detect(_trace(seed, None)).detections == (), seed
+
+
+@pytest.mark.heavy
+@pytest.mark.parametrize("wavelet", ["paul", "morlet"])
+def test_no_detection_without_collision(wavelet: str) -> None:
+    _no_detection_without_collision(wavelet, SEEDS)
+
+
+@pytest.mark.parametrize("wavelet", ["paul", "morlet"])
+def test_no_detection_without_collision_first_seeds(wavelet: str) -> None:
+    """The fast tier's part of the test above: its first three held-out seeds."""
+    _no_detection_without_collision(wavelet, SEEDS[:3])
 
 
 @pytest.mark.parametrize("wavelet", ["morlet", "mexhat"])
