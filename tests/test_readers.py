@@ -88,14 +88,11 @@ def write_csv(path: Path, trace: ImuTrace, *, accel_unit: str = "g", motor: bool
         a_scale, w_scale = 1.0, 1.0
     if motor:
         heads.append("u_m")
-    lines = [",".join(heads)]
-    for k in range(trace.n):
-        row = [float(trace.t[k])]
-        row += [float(v) * a_scale for v in trace.accel[k]]
-        row += [float(v) * w_scale for v in trace.gyro[k]]
-        if motor:
-            row.append(float(trace.motor[k]))
-        lines.append(",".join(repr(v) for v in row))
+    columns = [trace.t[:, np.newaxis], trace.accel * a_scale, trace.gyro * w_scale]
+    if motor:
+        columns.append(trace.motor[:, np.newaxis])
+    rows = np.column_stack(columns).astype(float).tolist()  # Python floats, for repr
+    lines = [",".join(heads), *(",".join(map(repr, row)) for row in rows)]
     path.write_text("\n".join(lines) + "\n")
 
 
