@@ -37,6 +37,32 @@ def measured(trials):
     return json.loads(buf.getvalue())
 
 
+#: The budget the baseline tests start from (their first run scores with it).
+LIMITS = "[paper]\nmin_detection_rate = 0.5\nmax_abs_error_median_s = 5\n"
+
+
+@pytest.fixture(scope="module")
+def budgeted_run(trials, tmp_path_factory):
+    """``score --json --budget`` (LIMITS) on the trials: (exit code, output), run once for
+    the tests whose first step it is."""
+    import contextlib
+    import io
+
+    budget = tmp_path_factory.mktemp("budgeted") / "budget.toml"
+    budget.write_text(LIMITS)
+    buf = io.StringIO()
+    with contextlib.redirect_stdout(buf):
+        rc = main(["score", *trials, "--profile", "synthetic", "--json", "--budget", str(budget)])
+    return rc, buf.getvalue()
+
+
+@pytest.fixture
+def budgeted(budgeted_run) -> tuple[int, dict]:
+    """:func:`budgeted_run` with the output parsed afresh for each test."""
+    rc, out = budgeted_run
+    return rc, json.loads(out)
+
+
 def _budget(tmp_path, text: str):
     path = tmp_path / "budget.toml"
     path.write_text(text)
@@ -110,9 +136,9 @@ def test_summary_markdown_has_the_table_intervals_and_budget_lines(
     assert "- **FAIL**: paper: abs_error_median_s" in text
 
 
-def test_baseline_of_the_same_run_exits_0(trials, tmp_path, capsys) -> None:
-    budget = _budget(tmp_path, "[paper]\nmin_detection_rate = 0.5\nmax_abs_error_median_s = 5\n")
-    rc, first = _score(capsys, trials, "--budget", budget)
+def test_baseline_of_the_same_run_exits_0(trials, budgeted, tmp_path, capsys) -> None:
+    budget = _budget(tmp_path, LIMITS)
+    rc, first = budgeted
     base = tmp_path / "base.json"
     base.write_text(json.dumps(first))
     rc2, again = _score(capsys, trials, "--budget", budget, "--baseline", str(base))
@@ -134,9 +160,9 @@ def _better(first: dict, metric: str, delta: float) -> dict:
     return better
 
 
-def test_a_better_baseline_exits_1_naming_the_metric(trials, tmp_path, capsys) -> None:
-    budget = _budget(tmp_path, "[paper]\nmin_detection_rate = 0.5\nmax_abs_error_median_s = 5\n")
-    rc, first = _score(capsys, trials, "--budget", budget)
+def test_a_better_baseline_exits_1_naming_the_metric(trials, budgeted, tmp_path, capsys) -> None:
+    budget = _budget(tmp_path, LIMITS)
+    rc, first = budgeted
     assert rc == 0
     base = tmp_path / "better.json"
     base.write_text(json.dumps(_better(first, "abs_error_median_s", -0.05)))
@@ -153,9 +179,9 @@ def test_a_better_baseline_exits_1_naming_the_metric(trials, tmp_path, capsys) -
     assert "FAIL: baseline: paper: abs_error_median_s" in text
 
 
-def test_the_budget_tolerance_allows_a_small_worsening(trials, tmp_path, capsys) -> None:
-    limits = "[paper]\nmin_detection_rate = 0.5\nmax_abs_error_median_s = 5\n"
-    rc, first = _score(capsys, trials, "--budget", _budget(tmp_path, limits))
+def test_the_budget_tolerance_allows_a_small_worsening(trials, budgeted, tmp_path, capsys) -> None:
+    limits = LIMITS
+    _rc, first = budgeted
     base = tmp_path / "better.json"
     base.write_text(json.dumps(_better(first, "abs_error_median_s", -0.05)))
     tolerant = _budget(tmp_path, limits + "[tolerance]\nabs_error_median_s = 0.06\n")

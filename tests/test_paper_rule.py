@@ -36,6 +36,14 @@ def _trace(seed: int, t_c: float | None) -> ImuTrace:
     return trace
 
 
+@functools.cache
+def _online_paul(seed: int, t_c: float | None) -> tuple:
+    """The gyro-fused Paul detector's online detections on ``_trace(seed, t_c)``, made once
+    (two tests start from them; a tuple of frozen detections)."""
+    trace = _trace(seed, t_c)
+    return tuple(run_online(PaperDetector(wavelet="paul", use_gyro=True).online(trace.dt), trace))
+
+
 def test_paper_detector_satisfies_protocols() -> None:
     det = PaperDetector()
     assert isinstance(det, Detector)
@@ -116,7 +124,7 @@ def test_online_decides_after_contact_within_documented_delay() -> None:
 def test_online_never_uses_future_samples() -> None:
     det = PaperDetector(wavelet="paul", use_gyro=True)
     trace = _trace(3, 8.0)
-    full = run_online(det.online(trace.dt), trace)
+    full = _online_paul(3, 8.0)
     assert full, "the scenario should produce a detection"
     cut_times = [full[0].t_decision_s - trace.dt, full[0].t_decision_s, 9.0, 15.0]
     for t_cut in cut_times:
@@ -178,8 +186,8 @@ def test_pipeline_online_paper_matches_online_detector() -> None:
 
     trace = _trace(3, 8.0)
     result = detect(trace, mode="online", use_gyro=True)
-    det = PaperDetector(use_gyro=True)
-    assert result.detections == run_online(det.online(trace.dt), trace)
+    assert PaperDetector(use_gyro=True).wavelet == "paul"  # the detector of _online_paul
+    assert result.detections == _online_paul(3, 8.0)
 
 
 def test_pipeline_rejects_bad_input() -> None:
