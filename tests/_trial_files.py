@@ -6,7 +6,7 @@ from dataclasses import replace
 
 import numpy as np
 
-from detector.estimation.synthetic import collision_trace
+from _synthetic import collision_trace
 from detector.wheels import WheelChannels
 from paddysim.physics.ground_truth import GroundTruthSeries
 from paddysim.trial.mcap_file import write_trial_mcap

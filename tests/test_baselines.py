@@ -12,6 +12,7 @@ from dataclasses import replace
 import numpy as np
 import pytest
 
+from _synthetic import collision_trace
 from detector.decision import Detector, OnlineDetecting, run_online
 from detector.decision.baselines import (
     CLOCK_DELAY_S,
@@ -23,7 +24,6 @@ from detector.decision.baselines import (
     CusumDetector,
     motor_start_s,
 )
-from detector.estimation.synthetic import collision_trace
 from detector.pipeline import detect
 from detector.profiles import load_profile
 
@@ -55,11 +55,22 @@ def test_detects_clear_collision_after_contact(cls) -> None:
         assert d.t_collision_s <= d.t_decision_s
 
 
+def _quiet_without_collision(cls, seeds: range) -> None:
+    det = cls(use_gyro=True)
+    for seed in seeds:
+        assert det.detect(_trace(seed, None)).detections == (), seed
+
+
+@pytest.mark.heavy
 @pytest.mark.parametrize("cls", DETECTORS)
 def test_quiet_without_collision(cls) -> None:
-    det = cls(use_gyro=True)
-    for seed in range(5):
-        assert det.detect(_trace(seed, None)).detections == ()
+    _quiet_without_collision(cls, range(5))
+
+
+@pytest.mark.parametrize("cls", DETECTORS)
+def test_quiet_without_collision_first_seeds(cls) -> None:
+    """The fast tier's part of the test above: its first two seeds."""
+    _quiet_without_collision(cls, range(2))
 
 
 @pytest.mark.parametrize("cls", DETECTORS)
