@@ -13,9 +13,9 @@ from dataclasses import fields, replace
 import numpy as np
 import pytest
 
+from _synthetic import collision_trace
 from detector.decision import DecisionParams, Detector, OnlineDetecting, motor_edges, run_online
 from detector.decision.paper_rule import PaperDetector
-from detector.estimation.synthetic import collision_trace
 from detector.trace import ImuTrace
 
 SEEDS = range(10)
@@ -34,6 +34,14 @@ def _trace(seed: int, t_c: float | None) -> ImuTrace:
         if isinstance(value, np.ndarray):
             value.flags.writeable = False
     return trace
+
+
+@functools.cache
+def _online_paul(seed: int, t_c: float | None) -> tuple:
+    """The gyro-fused Paul detector's online detections on ``_trace(seed, t_c)``, made once
+    (two tests start from them; a tuple of frozen detections)."""
+    trace = _trace(seed, t_c)
+    return tuple(run_online(PaperDetector(wavelet="paul", use_gyro=True).online(trace.dt), trace))
 
 
 def test_paper_detector_satisfies_protocols() -> None:
@@ -60,13 +68,24 @@ def test_offline_paul_finds_collisions_within_tolerance() -> None:
     assert wrong <= 1
 
 
-@pytest.mark.parametrize("wavelet", ["paul", "morlet"])
-def test_no_detection_without_collision(wavelet: str) -> None:
+def _no_detection_without_collision(wavelet: str, seeds: range) -> None:
     # (The Mexican hat's oscillating power gives false peaks: 3 of 10 held-out
     # no-collision traces; it is not held to this test, see docs/detector.md.)
     det = PaperDetector(wavelet=wavelet, use_gyro=True)
-    for seed in SEEDS:
-        assert det.detect(_trace(seed, None)).detections == ()
+    for seed in seeds:
+        assert det.detect(_trace(seed, None)).detections == (), seed
+
+
+@pytest.mark.heavy
+@pytest.mark.parametrize("wavelet", ["paul", "morlet"])
+def test_no_detection_without_collision(wavelet: str) -> None:
+    _no_detection_without_collision(wavelet, SEEDS)
+
+
+@pytest.mark.parametrize("wavelet", ["paul", "morlet"])
+def test_no_detection_without_collision_first_seeds(wavelet: str) -> None:
+    """The fast tier's part of the test above: its first three held-out seeds."""
+    _no_detection_without_collision(wavelet, SEEDS[:3])
 
 
 @pytest.mark.parametrize("wavelet", ["morlet", "mexhat"])
@@ -105,7 +124,7 @@ def test_online_decides_after_contact_within_documented_delay() -> None:
 def test_online_never_uses_future_samples() -> None:
     det = PaperDetector(wavelet="paul", use_gyro=True)
     trace = _trace(3, 8.0)
-    full = run_online(det.online(trace.dt), trace)
+    full = _online_paul(3, 8.0)
     assert full, "the scenario should produce a detection"
     cut_times = [full[0].t_decision_s - trace.dt, full[0].t_decision_s, 9.0, 15.0]
     for t_cut in cut_times:
@@ -167,8 +186,8 @@ def test_pipeline_online_paper_matches_online_detector() -> None:
 
     trace = _trace(3, 8.0)
     result = detect(trace, mode="online", use_gyro=True)
-    det = PaperDetector(use_gyro=True)
-    assert result.detections == run_online(det.online(trace.dt), trace)
+    assert PaperDetector(use_gyro=True).wavelet == "paul"  # the detector of _online_paul
+    assert result.detections == _online_paul(3, 8.0)
 
 
 def test_pipeline_rejects_bad_input() -> None:
