@@ -74,7 +74,12 @@ def train(args: argparse.Namespace) -> None:
             env_kwargs={"wheels": False} if args.imu else {},
         )
         result = train_run(cfg)
-        policy = export_policy(result, cfg, command=" ".join(sys.argv))
+        imu = " --imu" if args.imu else ""
+        command = (
+            f"python experiments/policy_benchmark.py train --runs {s}{imu} "
+            f"--max-steps {args.max_steps}"
+        )
+        policy = export_policy(result, cfg, command=command)
         d = args.out / f"{GROUPS[group]}{s}"
         d.mkdir(parents=True, exist_ok=True)
         policy.save(d / "policy.npz")
