@@ -36,7 +36,7 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:  # type: ignore[
         description="Run policies on paddysim/RidgeCrossing-v0 (random, forward, avoid) and "
         "paddysim/RidgeDecision-v0 (backoff, ppo) on the same seeded episodes.",
     )
-    sub = p.add_subparsers(dest="policy_command", required=True)
+    sub = p.add_subparsers(dest="policy_command", required=True, help="what to do")
     e = sub.add_parser(
         "evaluate",
         help="mean return of a policy over N episodes",
