@@ -126,8 +126,18 @@ def rng() -> np.random.Generator:
 
 
 def pytest_sessionstart(session: pytest.Session) -> None:
-    """First line of every run, quiet or not: the engine the numbers below were made on."""
+    """First line of every run, quiet or not: the engine the numbers below were made on.
+
+    Also: a suite started in the background of a non-interactive shell (``cmd &``) has
+    SIGINT ignored, and every CLI process a test starts would inherit that, so the Ctrl-C
+    tests (tests/test_serial.py, tests/test_sweep_lock.py) would wait in vain; Python's
+    own handler is put back, which the children's exec resets to the default."""
+    import signal
+
     from paddysim.engine import blas_cores, engine_versions
+
+    if signal.getsignal(signal.SIGINT) == signal.SIG_IGN:
+        signal.signal(signal.SIGINT, signal.default_int_handler)
 
     reporter = session.config.pluginmanager.get_plugin("terminalreporter")
     if reporter is not None:
