@@ -87,3 +87,17 @@ def test_choose_known_keeps_the_rule_and_says_when_it_cannot(capsys) -> None:
     assert "no horizon gives an estimate" in capsys.readouterr().err
     with pytest.raises(ValueError, match="no candidate"):
         choose_known([], "t")
+
+
+def test_t_interval_is_scipys_student_t_interval() -> None:
+    from scipy import stats as sps
+
+    from detector.stats import t_interval
+
+    x = [3.0, 5.0, 4.0, 9.0, 1.0]
+    mean, lo, hi = t_interval(x)
+    want = sps.t.interval(0.95, len(x) - 1, loc=np.mean(x), scale=sps.sem(x))
+    assert mean == pytest.approx(np.mean(x)) and (lo, hi) == pytest.approx(want)
+    assert t_interval([2.0]) == (2.0, None, None)
+    with pytest.raises(ValueError, match="at least one value"):
+        t_interval([])

@@ -23,6 +23,7 @@ import numpy as np
 from scipy.optimize import minimize
 from scipy.special import expit, log_expit
 from scipy.stats import binomtest, rankdata
+from scipy.stats import t as student_t
 
 from detector.trace import FloatArray
 
@@ -138,6 +139,23 @@ def wilson_interval(k: int, n: int, *, confidence: float = 0.95) -> tuple[float,
         return (float("nan"), float("nan"))
     ci = binomtest(k, n).proportion_ci(confidence_level=confidence, method="wilson")
     return float(ci.low), float(ci.high)
+
+
+def t_interval(
+    values: list[float] | FloatArray, *, confidence: float = 0.95
+) -> tuple[float, float | None, float | None]:
+    """Mean of ``values`` and its Student-t interval (None bounds for a single value;
+    ValueError for none)."""
+    x = [float(v) for v in values]
+    n = len(x)
+    if n == 0:
+        raise ValueError("t_interval needs at least one value")
+    mean = math.fsum(x) / n
+    if n < 2:
+        return mean, None, None
+    sd = math.sqrt(math.fsum((v - mean) ** 2 for v in x) / (n - 1))
+    half = float(student_t.ppf(0.5 + confidence / 2, n - 1)) * sd / math.sqrt(n)
+    return mean, mean - half, mean + half
 
 
 # -- cross-validation and the bootstrap (the stranding-risk information bound) ----------

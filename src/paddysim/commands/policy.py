@@ -14,7 +14,6 @@ from __future__ import annotations
 
 import argparse
 import json
-import math
 from collections import Counter
 from pathlib import Path
 
@@ -64,15 +63,9 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:  # type: ignore[
 
 def mean_interval(values: list[float]) -> tuple[float, float | None, float | None]:
     """Mean and 95 % Student-t interval of ``values`` (None bounds for one value)."""
-    from scipy import stats
+    from detector.stats import t_interval
 
-    n = len(values)
-    mean = math.fsum(values) / n
-    if n < 2:
-        return mean, None, None
-    sd = math.sqrt(math.fsum((v - mean) ** 2 for v in values) / (n - 1))
-    half = float(stats.t.ppf(0.975, n - 1)) * sd / math.sqrt(n)
-    return mean, mean - half, mean + half
+    return t_interval(values)
 
 
 def run(args: argparse.Namespace) -> int:

@@ -177,19 +177,17 @@ def compare(
 def band_means(scores: Scores) -> list[dict[str, Any]]:
     """Mean return per height band with a 95 % Student-t interval over the band's
     episodes (each episode's mean over the runs)."""
-    from scipy import stats
+    from detector.stats import t_interval
 
     per_episode = scores.returns.mean(axis=0)
     out = []
     for lo, hi in BANDS_MM:
         x = per_episode[(scores.heights_mm >= lo) & (scores.heights_mm < hi)]
-        n = len(x)
-        if n == 0:
+        if len(x) == 0:
             out.append({"n": 0, "mean": None, "ci": [None, None]})
             continue
-        m = float(np.mean(x))
-        half = float(stats.t.ppf(0.975, n - 1) * np.std(x, ddof=1) / math.sqrt(n)) if n > 1 else 0.0
-        out.append({"n": n, "mean": m, "ci": [m - half, m + half] if n > 1 else [None, None]})
+        m, ci_lo, ci_hi = t_interval(x)
+        out.append({"n": len(x), "mean": m, "ci": [ci_lo, ci_hi]})
     return out
 
 
