@@ -117,7 +117,7 @@ def test_shipped_policy_loads_and_acts_without_torch() -> None:
 
 
 def test_feature_table_names_are_unique() -> None:
-    names = [n for n, _, _ in FEATURES]
+    names = [f.name for f in FEATURES]
     assert len(set(names)) == len(names) == N_FEATURES
     assert decision_slices()["p_stranded"] == 0  # the rule reads row 0
 

@@ -29,7 +29,7 @@ shaped, so a return here is a return there.  Made by :func:`make_decision_env`, 
 from __future__ import annotations
 
 import copy
-from typing import Any
+from typing import Any, NamedTuple
 
 import gymnasium as gym
 import numpy as np
@@ -40,19 +40,65 @@ from paddysim.envs.policies import BACK_OFF_S
 
 FloatArray = NDArray[np.float64]
 
-#: The decision observation's rows, in order (name, meaning, unit).
-FEATURES: tuple[tuple[str, str, str], ...] = (
-    ("p_stranded", "newest stranding risk of the online assessment, -1 before the first", "-"),
-    ("risk_age", "time since the first risk estimate (the detected contact), 0 before", "s"),
-    ("collision_flag", "the paper's rule has accepted a collision (0 or 1)", "-"),
-    ("speed_recent", "encoder speed, both wheels, mean over 0.25 s / no-load speed", "-"),
-    ("speed_second", "encoder speed, both wheels, mean over 1 s / no-load speed", "-"),
-    ("current_recent", "motor current, both wheels, mean over 0.25 s / stall current", "-"),
-    ("current_second", "motor current, both wheels, mean over 1 s / stall current", "-"),
-    ("pitch", "fused pitch, newest sample (> 0 nose down)", "rad"),
-    ("pitch_second", "fused pitch, mean over 1 s", "rad"),
-    ("pitch_rate_second", "angular rate about Y', mean over 1 s", "rad/s"),
-    ("mission_used", "fraction of the mission's time limit used", "-"),
+#: s, the cap of ``risk_age`` (longer than any push before the stranding rule ends it).
+MAX_RISK_AGE_S = 10.0
+
+
+class Feature(NamedTuple):
+    """One row of the decision observation: name, meaning, unit and its bounds."""
+
+    name: str
+    meaning: str
+    unit: str
+    low: float
+    high: float
+
+
+#: The decision observation's rows, in order.
+FEATURES: tuple[Feature, ...] = (
+    Feature(
+        "p_stranded",
+        "newest stranding risk of the online assessment, -1 before the first",
+        "-",
+        -1.0,
+        1.0,
+    ),
+    Feature(
+        "risk_age",
+        "time since the first risk estimate (the detected contact), 0 before",
+        "s",
+        0.0,
+        MAX_RISK_AGE_S,
+    ),
+    Feature("collision_flag", "the paper's rule has accepted a collision (0 or 1)", "-", 0.0, 1.0),
+    Feature(
+        "speed_recent",
+        "encoder speed, both wheels, mean over 0.25 s / no-load speed",
+        "-",
+        -2.0,
+        2.0,
+    ),
+    Feature(
+        "speed_second", "encoder speed, both wheels, mean over 1 s / no-load speed", "-", -2.0, 2.0
+    ),
+    Feature(
+        "current_recent",
+        "motor current, both wheels, mean over 0.25 s / stall current",
+        "-",
+        -2.0,
+        2.0,
+    ),
+    Feature(
+        "current_second",
+        "motor current, both wheels, mean over 1 s / stall current",
+        "-",
+        -2.0,
+        2.0,
+    ),
+    Feature("pitch", "fused pitch, newest sample (> 0 nose down)", "rad", -np.pi, np.pi),
+    Feature("pitch_second", "fused pitch, mean over 1 s", "rad", -np.pi, np.pi),
+    Feature("pitch_rate_second", "angular rate about Y', mean over 1 s", "rad/s", -35.0, 35.0),
+    Feature("mission_used", "fraction of the mission's time limit used", "-", 0.0, 1.0),
 )
 N_FEATURES = len(FEATURES)
 #: The rows read from the wheel channels (absent with ``wheels=False``).
@@ -61,15 +107,13 @@ WHEEL_FEATURES = ("speed_recent", "speed_second", "current_recent", "current_sec
 
 def feature_names(*, wheels: bool = True) -> tuple[str, ...]:
     """The observation's rows, in order (without the wheel rows for ``wheels=False``)."""
-    return tuple(n for n, _, _ in FEATURES if wheels or n not in WHEEL_FEATURES)
+    return tuple(f.name for f in FEATURES if wheels or f.name not in WHEEL_FEATURES)
 
 
 #: Samples of the inner env's history the features read: 1 s at 20 Hz.
 HISTORY = 20
 #: Samples of the "recent" means: 0.25 s, one decision.
 RECENT = 5
-#: s, the cap of ``risk_age`` (longer than any push before the stranding rule ends it).
-MAX_RISK_AGE_S = 10.0
 
 
 class DecisionFeatures(gym.ObservationWrapper):
@@ -97,10 +141,9 @@ class DecisionFeatures(gym.ObservationWrapper):
         self._cols = {name: s.start - newest["accel"].start for name, s in newest.items()}
         self._no_load = float(base.scene_params.robot.motor.no_load_speed)  # rad/s
         self._stall = float(base.wheel_sensor_params.stall_current)  # A
-        lo = np.array([-1.0, 0.0, 0.0, -2.0, -2.0, -2.0, -2.0, -np.pi, -np.pi, -35.0, 0.0])
-        hi = np.array([1.0, MAX_RISK_AGE_S, 1.0, 2.0, 2.0, 2.0, 2.0, np.pi, np.pi, 35.0, 1.0])
-        keep = np.array([n in self.names for n, _, _ in FEATURES])
-        lo, hi = lo[keep], hi[keep]
+        keep = np.array([f.name in self.names for f in FEATURES])
+        lo = np.array([f.low for f in FEATURES])[keep]
+        hi = np.array([f.high for f in FEATURES])[keep]
         self._keep = keep
         self.observation_space = gym.spaces.Box(lo, hi, dtype=np.float64)
         self._lo, self._hi = lo, hi
