@@ -94,10 +94,10 @@ def scripted_policies(back_off_s: float = BACK_OFF_S) -> dict[str, Policy]:
     }
 
 
-def run_episode(
+def run_episode_info(
     env: gym.Env, policy: Policy, seed: int, height_m: float | None = None
-) -> tuple[float, str]:
-    """Return and end reason of one episode (height from the env's range when None)."""
+) -> tuple[float, dict[str, Any]]:
+    """Return and last ``info`` of one episode (height from the env's range when None)."""
     options = None if height_m is None else {"ridge_height_m": height_m}
     obs, info = env.reset(seed=seed, options=options)
     total = 0.0
@@ -105,7 +105,15 @@ def run_episode(
         obs, reward, terminated, truncated, info = env.step(policy(obs, info))
         total += float(reward)
         if terminated or truncated:
-            return total, info["end_reason"]
+            return total, info
+
+
+def run_episode(
+    env: gym.Env, policy: Policy, seed: int, height_m: float | None = None
+) -> tuple[float, str]:
+    """Return and end reason of one episode (height from the env's range when None)."""
+    total, info = run_episode_info(env, policy, seed, height_m)
+    return total, info["end_reason"]
 
 
 def summarize(results: list[tuple[float, str]]) -> dict[str, Any]:

@@ -32,7 +32,7 @@ from tqdm import tqdm
 from paddysim import RIDGE_CROSSING_ID, RIDGE_DECISION_ID
 from paddysim.envs.backoff_rule import RiskThresholdRule, back_off_values
 from paddysim.envs.params import RidgeCrossingParams
-from paddysim.envs.policies import BACK_OFF_S, FORWARD, back_off_policy
+from paddysim.envs.policies import BACK_OFF_S, FORWARD, back_off_policy, run_episode_info
 from paddysim.physics.params import RidgeParams
 
 #: The names ``paddysim policy evaluate`` takes.
@@ -117,15 +117,11 @@ def run_episodes(
     try:
         for i in tqdm(range(episodes), desc=name, disable=not progress, mininterval=5.0):
             s = seed + i
-            obs, info = env.reset(seed=s)
-            policy = make(s) if make is not None else None
-            total = 0.0
-            while True:
-                action = act(obs) if act is not None else policy(obs, info)  # type: ignore[misc]
-                obs, reward, terminated, truncated, info = env.step(action)
-                total += float(reward)
-                if terminated or truncated:
-                    break
+            if make is not None:
+                policy = make(s)
+            else:  # a decision-level actor reads the observation only
+                policy = lambda obs, info: act(obs)  # noqa: E731
+            total, info = run_episode_info(env, policy, s)
             out.append(
                 Episode(
                     seed=s,
