@@ -11,7 +11,8 @@ training episodes in ``OUT/run_<s>/``.  ``validate``: every run on the
 ``policy_validation`` seeds; the pilot's spread says how many runs a +-4 interval needs;
 ``--ship`` copies the best run's weights to the package (``paddysim policy evaluate ppo``).
 ``evaluate``: random, forward, avoid, backoff and every run on the ``env_held_out_policy``
-seeds (from 51100: 51000-51001 served a smoke check), the same episodes for all.
+seeds (from 51250: 51000-51001 served a smoke check, 51100-51249 scored the 200 k-step
+runs once, docs/notes/env.md), the same episodes for all.
 ``report``: ``OUT/tables.md`` and ``OUT/learning_curves.png`` (rliable's IQM and
 stratified-bootstrap intervals, :mod:`paddysim.studies.policy_benchmark`).
 """
@@ -34,7 +35,7 @@ from paddysim.seeds import seed_range
 from paddysim.studies import policy_benchmark as pb
 
 OUT = Path(__file__).resolve().parent / "results" / "policy_benchmark"
-TEST_SEED = seed_range("env_held_out_policy").first + 100
+TEST_SEED = seed_range("env_held_out_policy").first + 250
 VALIDATION_SEED = seed_range("policy_validation").first
 SHIPPED = WEIGHTS_DIR / "ridge_decision_ppo.npz"
 BASELINES = ("random", "forward", "avoid", "backoff")
@@ -207,7 +208,7 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("stage", choices=("train", "validate", "evaluate", "report", "all"))
     p.add_argument("--out", type=Path, default=OUT)
     p.add_argument("--runs", type=int, nargs="+", default=[0, 1, 2], help="training seeds")
-    p.add_argument("--max-steps", type=int, default=200_000, help="env steps per run")
+    p.add_argument("--max-steps", type=int, default=800_000, help="env steps per run")
     p.add_argument("--budget-min", type=float, default=60.0, help="wall minutes per run")
     p.add_argument("--episodes", type=int, default=150, help="evaluation episodes")
     p.add_argument("--seed", type=int, default=TEST_SEED, help="first held-out reset seed")

@@ -146,3 +146,20 @@ def test_benchmark_chain_on_a_tiny_budget(tmp_path) -> None:
     assert validation["best"] == "run_0" and validation["runs_needed"] >= 3
     training = json.loads((tmp_path / "run_0" / "training.json").read_text())
     assert training["env_steps"] >= 1500 and training["episodes"]
+
+
+def test_learning_rate_schedule_follows_env_steps() -> None:
+    from paddysim.studies.learned_policy import EnvStepSchedule, TrainConfig
+
+    cfg = TrainConfig(learning_rate=1e-3, max_env_steps=1000)
+    lr = EnvStepSchedule(cfg)
+    assert lr(1.0) == pytest.approx(1e-3)
+    lr.steps = 250  # SB3's progress argument is ignored: env steps decide
+    assert lr(1.0) == pytest.approx(7.5e-4) and lr(0.0) == pytest.approx(7.5e-4)
+    lr.steps = 1200
+    assert lr(0.5) == 0.0
+    flat = EnvStepSchedule(TrainConfig(lr_schedule="constant", max_env_steps=1000))
+    flat.steps = 900
+    assert flat(0.1) == pytest.approx(1e-3)
+    with pytest.raises(ValueError, match="lr_schedule"):
+        EnvStepSchedule(TrainConfig(lr_schedule="cosine"))

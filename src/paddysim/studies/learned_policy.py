@@ -43,6 +43,9 @@ class TrainConfig:
         n_envs: envs in one process (``DummyVecEnv``).
         n_steps: decisions per env per update; batch_size, n_epochs, gamma, gae_lambda,
             learning_rate, ent_coef, net_arch: PPO's.
+        lr_schedule: "constant", or "linear": the learning rate falls linearly in the env
+            steps taken, from ``learning_rate`` to 0 at ``max_env_steps`` (the usual PPO
+            schedule; the policy at the end of the budget is then the settled one).
         p_back_off: initial P(back off) per decision (the head's bias; SB3's default
             init backs off within a second of nearly every episode).
         every: env steps per decision.
@@ -54,7 +57,7 @@ class TrainConfig:
 
     algo: str = "ppo"
     seed: int = 0
-    max_env_steps: int = 200_000
+    max_env_steps: int = 800_000
     budget_min: float = 60.0
     n_envs: int = 4
     n_steps: int = 64
@@ -63,6 +66,7 @@ class TrainConfig:
     gamma: float = 0.99
     gae_lambda: float = 0.95
     learning_rate: float = 1e-3
+    lr_schedule: str = "linear"
     ent_coef: float = 0.01
     net_arch: tuple[int, ...] = (64, 64)
     p_back_off: float = 0.02
@@ -119,13 +123,36 @@ def _make_venv(cfg: TrainConfig):
     return VecNormalize(venv, gamma=cfg.gamma, clip_obs=10.0)
 
 
-def _model(cfg: TrainConfig, venv: Any) -> Any:
-    """The SB3 model of ``cfg.algo`` on ``venv``."""
+class EnvStepSchedule:
+    """The learning rate of ``cfg.lr_schedule`` as a function of the env steps taken
+    (``steps``, set by the training callback), not of SB3's ``progress_remaining``: SB3
+    counts decisions against ``learn()``'s nominal total, and a decision covers a varying
+    number of env steps."""
+
+    def __init__(self, cfg: TrainConfig) -> None:
+        if cfg.lr_schedule not in ("constant", "linear"):
+            raise ValueError(f"lr_schedule must be 'constant' or 'linear', got {cfg.lr_schedule!r}")
+        self.start, self.cap, self.linear = (
+            cfg.learning_rate,
+            cfg.max_env_steps,
+            cfg.lr_schedule == "linear",
+        )
+        self.steps = 0
+
+    def __call__(self, _progress_remaining: float) -> float:
+        if not self.linear:
+            return self.start
+        return self.start * max(0.0, 1.0 - self.steps / self.cap)
+
+
+def _model(cfg: TrainConfig, venv: Any, lr: EnvStepSchedule | None = None) -> Any:
+    """The SB3 model of ``cfg.algo`` on ``venv``, its learning rate ``lr`` (default: the
+    schedule of ``cfg``)."""
     from stable_baselines3 import DQN, PPO
 
     common = {
         "gamma": cfg.gamma,
-        "learning_rate": cfg.learning_rate,
+        "learning_rate": lr if lr is not None else EnvStepSchedule(cfg),
         "policy_kwargs": {"net_arch": list(cfg.net_arch)},
         "seed": cfg.seed,
         "device": "cpu",
@@ -171,7 +198,8 @@ def train(cfg: TrainConfig) -> TrainResult:
 
     torch.set_num_threads(1)
     venv = _make_venv(cfg)
-    model = _model(cfg, venv)
+    lr = EnvStepSchedule(cfg)
+    model = _model(cfg, venv, lr)
     episodes: list[tuple[int, float, str]] = []
     counts = {"env_steps": 0}
     run_up: dict[int, float] = {}  # per env: run-up rewards of its current episode
@@ -189,6 +217,7 @@ def train(cfg: TrainConfig) -> TrainResult:
                     full = float(ep["r"]) + run_up.pop(i)
                     episodes.append((counts["env_steps"] + n, full, str(info.get("end_reason"))))
             counts["env_steps"] += n
+            lr.steps = counts["env_steps"]
             bar.update(n)
             if episodes and self.n_calls % 64 == 0:
                 recent = np.mean([r for _, r, _ in episodes[-100:]])
