@@ -146,7 +146,8 @@ def evaluate(args: argparse.Namespace) -> None:
             eps = run_episodes(name, args.episodes, args.seed, progress=progress)
             doc["policies"][name] = [[asdict(e) for e in eps]]
     if args.only in (None, "learnt"):
-        jobs = [(g, r) for g in GROUPS for r in _runs(args.out, g, required=g == "ppo")]
+        groups = [args.group] if args.group else list(GROUPS)
+        jobs = [(g, r) for g in groups for r in _runs(args.out, g, required=g == "ppo")]
         for group in {g for g, _ in jobs}:
             doc["policies"][group] = []
         with ProcessPoolExecutor(max_workers=args.workers) as pool:  # one run per worker
@@ -219,6 +220,9 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--imu", action="store_true", help="train: the IMU-only task (no wheels)")
     p.add_argument(
         "--only", choices=("baselines", "learnt"), help="evaluate: one part (merged into the file)"
+    )
+    p.add_argument(
+        "--group", choices=tuple(GROUPS), help="evaluate --only learnt: one group's runs"
     )
     p.add_argument("--tiny", action="store_true", help="a one-minute run of the chain")
     p.add_argument("--no-progress", action="store_true")
