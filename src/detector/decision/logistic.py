@@ -147,25 +147,28 @@ def probability(features: FloatArray, params: LogisticParams) -> FloatArray:
     return expit(((np.asarray(features, dtype=float) - mean) / std) @ w + params.bias)
 
 
-class OnlineLogistic:
-    """The causal logistic detector (one IMU sample per :meth:`push`)."""
+class LogisticDecision:
+    """The decision of both logistic methods on a feature vector: its probability under
+    ``params`` and the alarm logic (:class:`AlarmLogic`); the feature windows are each
+    method's own (``logistic``: IMU windows, ``wheel-logistic``: wheel residuals).
 
-    def __init__(self, dt: float, params: LogisticParams, features: FeatureParams) -> None:
-        names = feature_names(features)
+    ``names``: the feature names those windows make; ValueError with ``retune`` when the
+    fitted weights name other features.
+    """
+
+    def __init__(
+        self, dt: float, params: LogisticParams, names: tuple[str, ...], retune: str
+    ) -> None:
         if params.weights and tuple(params.feature_names) != names:
-            raise ValueError(
-                "LogisticParams were fitted on other features than FeatureParams make: "
-                "re-tune the profile (experiments/tune_detector.py)"
-            )
+            raise ValueError(retune)
         self.params = params
-        self._features = WindowFeatures(dt, features)
         self._alarm = AlarmLogic(dt, params)
         self.features: FloatArray | None = None  # the latest feature vector (None: not armed)
         self.probability = 0.0  # the latest p(contact within the last second)
 
-    def push(self, t: float, accel: FloatArray, gyro: FloatArray, u_m: float) -> list[Detection]:
-        """Add one sample (t s; accel m/s^2 and gyro rad/s in the sensor frame, (3,))."""
-        f = self._features.push(accel, gyro, u_m)
+    def decide(self, t: float, f: FloatArray | None, u_m: float) -> list[Detection]:
+        """The detections at sample time ``t`` s given its feature vector ``f`` (None:
+        not armed) and motor command ``u_m``."""
         self.features = f
         p = None
         if f is not None and self.params.weights:
@@ -175,24 +178,48 @@ class OnlineLogistic:
         return [] if det is None else [det]
 
 
+class OnlineLogistic(LogisticDecision):
+    """The causal logistic detector (one IMU sample per :meth:`push`)."""
+
+    def __init__(self, dt: float, params: LogisticParams, features: FeatureParams) -> None:
+        super().__init__(
+            dt,
+            params,
+            feature_names(features),
+            "LogisticParams were fitted on other features than FeatureParams make: "
+            "re-tune the profile (experiments/tune_detector.py)",
+        )
+        self._features = WindowFeatures(dt, features)
+
+    def push(self, t: float, accel: FloatArray, gyro: FloatArray, u_m: float) -> list[Detection]:
+        """Add one sample (t s; accel m/s^2 and gyro rad/s in the sensor frame, (3,))."""
+        return self.decide(t, self._features.push(accel, gyro, u_m), u_m)
+
+
 class LogisticDetector(CausalDetectorBase):
-    """Detector protocol wrapper (offline = the online detector over the whole trace)."""
+    """Detector protocol wrapper (offline = the online detector over the whole trace).
+
+    Subclasses name their own feature parameters (``feature_params``) and online
+    detector (``online_type``, built as ``online_type(dt, params, features)``).
+    """
 
     name = "logistic"
+    feature_params: type = FeatureParams
+    online_type: type = OnlineLogistic
 
     def __init__(
         self,
         *,
         params: LogisticParams | None = None,
-        features: FeatureParams | None = None,
+        features: object | None = None,
         model: ModelParams | None = None,
         wavelet: str = DEFAULT_WAVELET,
         use_gyro: bool = False,
     ) -> None:
         super().__init__(model=model, wavelet=wavelet, use_gyro=use_gyro)
         self.params = params if params is not None else LogisticParams()
-        self.features = features if features is not None else FeatureParams()
+        self.features = features if features is not None else self.feature_params()
 
-    def online(self, dt: float) -> OnlineLogistic:
+    def online(self, dt: float) -> LogisticDecision:
         """A fresh causal detector."""
-        return OnlineLogistic(dt, self.params, self.features)
+        return self.online_type(dt, self.params, self.features)

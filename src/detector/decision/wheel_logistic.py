@@ -20,15 +20,13 @@ Recordings without wheel channels keep method ``logistic``
 from __future__ import annotations
 
 from detector.decision import Detection, DetectionResult, run_online
-from detector.decision.baselines import CausalDetectorBase
-from detector.decision.logistic import AlarmLogic, LogisticParams, probability
+from detector.decision.logistic import LogisticDecision, LogisticDetector, LogisticParams
 from detector.decision.wheel_features import (
     WheelFeatureParams,
     WheelFeatures,
     wheel_feature_names,
 )
-from detector.estimation.model import FloatArray, ModelParams
-from detector.spectral.wavelets import DEFAULT_WAVELET
+from detector.estimation.model import FloatArray
 from detector.trace import ImuTrace
 
 WHEEL_METHOD = "wheel-logistic"
@@ -39,21 +37,18 @@ NO_WHEELS = (
 )
 
 
-class OnlineWheelLogistic:
+class OnlineWheelLogistic(LogisticDecision):
     """The causal wheel-aware detector (one IMU sample and its wheel channels per push)."""
 
     def __init__(self, dt: float, params: LogisticParams, features: WheelFeatureParams) -> None:
-        names = wheel_feature_names(features)
-        if params.weights and tuple(params.feature_names) != names:
-            raise ValueError(
-                "the wheel_logistic weights were fitted on other features than "
-                "wheel_features make: re-tune the profile (paddysim.studies.tuning.wheel)"
-            )
-        self.params = params
+        super().__init__(
+            dt,
+            params,
+            wheel_feature_names(features),
+            "the wheel_logistic weights were fitted on other features than "
+            "wheel_features make: re-tune the profile (paddysim.studies.tuning.wheel)",
+        )
         self._features = WheelFeatures(dt, features)
-        self._alarm = AlarmLogic(dt, params)
-        self.features: FloatArray | None = None  # the latest feature vector (None: not armed)
-        self.probability = 0.0  # the latest p(contact within the last second)
 
     def push(
         self,
@@ -67,37 +62,16 @@ class OnlineWheelLogistic:
         ``(speed_left, speed_right, effort_left, effort_right)``, rad/s and N m)."""
         if wheels is None:
             raise ValueError(NO_WHEELS)
-        f = self._features.push(accel, gyro, u_m, wheels)
-        self.features = f
-        p = None
-        if f is not None and self.params.weights:
-            p = float(probability(f, self.params))
-        self.probability = 0.0 if p is None else p
-        det = self._alarm.update(t, p, u_m)
-        return [] if det is None else [det]
+        return self.decide(t, self._features.push(accel, gyro, u_m, wheels), u_m)
 
 
-class WheelLogisticDetector(CausalDetectorBase):
-    """Detector protocol wrapper (offline = the online detector over the whole trace)."""
+class WheelLogisticDetector(LogisticDetector):
+    """Detector protocol wrapper (offline = the online detector over the whole trace;
+    ``features``: :class:`WheelFeatureParams`)."""
 
     name = WHEEL_METHOD
-
-    def __init__(
-        self,
-        *,
-        params: LogisticParams | None = None,
-        features: WheelFeatureParams | None = None,
-        model: ModelParams | None = None,
-        wavelet: str = DEFAULT_WAVELET,
-        use_gyro: bool = False,
-    ) -> None:
-        super().__init__(model=model, wavelet=wavelet, use_gyro=use_gyro)
-        self.params = params if params is not None else LogisticParams()
-        self.features = features if features is not None else WheelFeatureParams()
-
-    def online(self, dt: float) -> OnlineWheelLogistic:
-        """A fresh causal detector."""
-        return OnlineWheelLogistic(dt, self.params, self.features)
+    feature_params = WheelFeatureParams
+    online_type = OnlineWheelLogistic
 
     def detect(self, trace: ImuTrace) -> DetectionResult:
         """The online detector over the whole trace (ValueError without wheel channels)."""
