@@ -5,7 +5,7 @@ logic on validation trials."""
 from __future__ import annotations
 
 import itertools
-from collections.abc import Sequence
+from collections.abc import Iterable, Sequence
 from dataclasses import replace
 
 import numpy as np
@@ -29,31 +29,42 @@ POSITIVE_S = (0.15, 1.0)  # s after contact: samples labelled "contact within th
 NEGATIVE_BEFORE_S = 0.25  # s, samples this long before contact (and no-contact trials): 0
 
 
+def feature_rows(n: int, d: int, rows: Iterable[np.ndarray | None]) -> np.ndarray:
+    """(n, d) feature matrix of one trial from its n per-sample ``rows`` (NaN where None)."""
+    F = np.full((n, d), np.nan)
+    for k, f in enumerate(rows):
+        if f is not None:
+            F[k] = f
+    return F
+
+
 def trial_features(trials: Sequence[TrialRecord], profile: Profile) -> list[np.ndarray]:
     """Causal features per sample, (N, d) per trial (NaN rows where there are none)."""
     out = []
     names = feature_names(profile.features)
     for tr in trials:
-        wf = WindowFeatures(tr.imu.dt, profile.features)
-        F = np.full((tr.imu.n, len(names)), np.nan)
-        for k in range(tr.imu.n):
-            f = wf.push(tr.imu.accel[k], tr.imu.gyro[k], float(tr.imu.motor[k]))
-            if f is not None:
-                F[k] = f
-        out.append(F)
+        wf, imu = WindowFeatures(tr.imu.dt, profile.features), tr.imu
+        rows = (wf.push(imu.accel[k], imu.gyro[k], float(imu.motor[k])) for k in range(imu.n))
+        out.append(feature_rows(imu.n, len(names), rows))
     return out
 
 
-def sample_labels(tr: TrialRecord, F: np.ndarray) -> np.ndarray:
-    """1 in [t_c + POSITIVE_S], 0 before t_c - NEGATIVE_BEFORE_S or without contact, -1 else."""
+def sample_labels(
+    tr: TrialRecord,
+    F: np.ndarray,
+    positive_s: tuple[float, float] = POSITIVE_S,
+    negative_before_s: float = NEGATIVE_BEFORE_S,
+) -> np.ndarray:
+    """1 in [t_c + positive_s], 0 before t_c - negative_before_s or without contact, -1
+    else (or where ``F`` has no features); s."""
     t = tr.imu.t
     ok = ~np.isnan(F[:, 0])
     y = np.full(t.size, -1)
     if tr.t_contact_s is None:
         y[ok] = 0
         return y
-    y[ok & (t < tr.t_contact_s - NEGATIVE_BEFORE_S)] = 0
-    y[ok & (t >= tr.t_contact_s + POSITIVE_S[0]) & (t <= tr.t_contact_s + POSITIVE_S[1])] = 1
+    y[ok & (t < tr.t_contact_s - negative_before_s)] = 0
+    y[ok & (t >= tr.t_contact_s + positive_s[0]) & (t <= tr.t_contact_s + positive_s[1])] = 1
     return y
 
 

@@ -55,15 +55,24 @@ def objective(agg: MethodScore) -> float:
     return (agg.detection_rate or 0.0) - (agg.false_alarms_per_trial or 0.0) - 0.5 * err
 
 
-def target_objective(agg: MethodScore) -> float:
-    """The fast detector's targets as one number: rate - 3 x FA/trial - latency excess over 0.5 s
-    (median) and 1.0 s (p95) - 0.05 x median latency (s; prefers the faster of equals)."""
+def latency_objective(
+    agg: MethodScore, *, fa_weight: float, median_s: float, p95_s: float
+) -> float:
+    """An online detector's targets as one number: rate - ``fa_weight`` x FA/trial -
+    latency excess over ``median_s`` (median) and ``p95_s`` (p95) - 0.05 x median latency
+    (s; prefers the faster of equals; a missing latency counts as 2 s)."""
     med = agg.latency_median_s if agg.latency_median_s is not None else 2.0
     p95 = agg.latency_p95_s if agg.latency_p95_s is not None else 2.0
     return (
         (agg.detection_rate or 0.0)
-        - 3.0 * (agg.false_alarms_per_trial or 0.0)
-        - max(0.0, med - 0.5)
-        - max(0.0, p95 - 1.0)
+        - fa_weight * (agg.false_alarms_per_trial or 0.0)
+        - max(0.0, med - median_s)
+        - max(0.0, p95 - p95_s)
         - 0.05 * med
     )
+
+
+def target_objective(agg: MethodScore) -> float:
+    """The fast detector's targets as one number: rate - 3 x FA/trial - latency excess over 0.5 s
+    (median) and 1.0 s (p95) - 0.05 x median latency (s)."""
+    return latency_objective(agg, fa_weight=3.0, median_s=0.5, p95_s=1.0)

@@ -18,7 +18,6 @@ from pathlib import Path
 import numpy as np
 from tqdm import tqdm
 
-from detector.decision import Detection
 from detector.decision.logistic import LogisticParams, fit_standardised_logistic
 from detector.decision.wheel_features import (
     WheelFeatureParams,
@@ -32,8 +31,13 @@ from paddysim.markdown import md_table
 from paddysim.physics.params import RUN_UP_RANGE_M
 from paddysim.physics.runup import RUN_UP_BANDS_M, run_up_band
 from paddysim.studies import risk_trials
-from paddysim.studies.tuning.logistic import choose_lag, logistic_detections
-from paddysim.studies.tuning.scoring import run_method, score
+from paddysim.studies.tuning.logistic import (
+    choose_lag,
+    feature_rows,
+    logistic_detections,
+    sample_labels,
+)
+from paddysim.studies.tuning.scoring import latency_objective, run_method, score
 from paddysim.studies.tuning.tables import cell
 from paddysim.studies.tuning.trials import TUNE_RECORD_KEYS, plan_sets, simulate
 from paddysim.trial.cache import open_cache
@@ -81,15 +85,7 @@ def brief(agg: MethodScore) -> dict[str, float | int | None]:
 def wheel_objective(agg: MethodScore) -> float:
     """The wheel-aware detector's targets as one number: rate - 5 x FA/trial - latency
     excess over 0.45 s (median) and 0.75 s (p95) - 0.05 x median latency (s)."""
-    med = agg.latency_median_s if agg.latency_median_s is not None else 2.0
-    p95 = agg.latency_p95_s if agg.latency_p95_s is not None else 2.0
-    return (
-        (agg.detection_rate or 0.0)
-        - 5.0 * (agg.false_alarms_per_trial or 0.0)
-        - max(0.0, med - 0.45)
-        - max(0.0, p95 - 0.75)
-        - 0.05 * med
-    )
+    return latency_objective(agg, fa_weight=5.0, median_s=0.45, p95_s=0.75)
 
 
 def _risk_records(split: str, cache: Path) -> list[TrialRecord]:
@@ -128,33 +124,18 @@ def wheel_trial_features(
         if imu.wheels is None:
             raise ValueError(f"trial {tr.label} has no wheel channels")
         wf = WheelFeatures(imu.dt, params)
-        F = np.full((imu.n, len(names)), np.nan)
-        for k in range(imu.n):
-            f = wf.push(imu.accel[k], imu.gyro[k], float(imu.motor[k]), imu.wheels.sample(k))
-            if f is not None:
-                F[k] = f
-        out.append(F)
+        rows = (
+            wf.push(imu.accel[k], imu.gyro[k], float(imu.motor[k]), imu.wheels.sample(k))
+            for k in range(imu.n)
+        )
+        out.append(feature_rows(imu.n, len(names), rows))
     return out
 
 
 def wheel_labels(tr: TrialRecord, F: np.ndarray) -> np.ndarray:
-    """1 in [t_c + POSITIVE_S], 0 before t_c - NEGATIVE_BEFORE_S or without contact, -1 else."""
-    t = tr.imu.t
-    ok = ~np.isnan(F[:, 0])
-    y = np.full(t.size, -1)
-    if tr.t_contact_s is None:
-        y[ok] = 0
-        return y
-    y[ok & (t < tr.t_contact_s - NEGATIVE_BEFORE_S)] = 0
-    y[ok & (t >= tr.t_contact_s + POSITIVE_S[0]) & (t <= tr.t_contact_s + POSITIVE_S[1])] = 1
-    return y
-
-
-def wheel_detections(
-    trials: Sequence[TrialRecord], Fs: Sequence[np.ndarray], params: LogisticParams
-) -> list[list[Detection]]:
-    """The classifier's alarms (the online detector's :class:`AlarmLogic`)."""
-    return logistic_detections(trials, Fs, params)
+    """The sample labels (:func:`~paddysim.studies.tuning.logistic.sample_labels`) with
+    this method's positive window :data:`POSITIVE_S`."""
+    return sample_labels(tr, F, POSITIVE_S, NEGATIVE_BEFORE_S)
 
 
 def tune_wheel(
@@ -184,7 +165,8 @@ def tune_wheel(
                     base, p_on=p_on, n_confirm=n_confirm, p_off=min(0.2, p_on), rearm_s=rearm
                 )
                 prm = replace(prm, lag_s=choose_lag(train, Ftr, prm))
-                agg = score(val, wheel_detections(val, Fva, prm), "wheel-logistic", "-", "online")
+                dets = logistic_detections(val, Fva, prm)
+                agg = score(val, dets, "wheel-logistic", "-", "online")
                 obj = wheel_objective(agg)
                 if obj > best_obj:
                     best, best_obj = (fp, prm), obj
