@@ -229,8 +229,9 @@ def _propagate(
     The mean rates are those of :func:`detector.estimation.model.dynamics`, inlined as plain floats
     (beta is constant during a prediction, d beta/dt = 0); F is re-evaluated at every
     stage (only F[a_x, beta] = -v/tau changes within the interval).  ``dP1``-``dP4`` are
-    the RK4 stage slopes of P (not Kalman gains).  One function on purpose (about 70
-    lines): it is the filter's hot loop (four stages unrolled, plain floats, no calls),
+    the RK4 stage slopes of P (not Kalman gains).  One function on purpose: it is the
+    filter's hot loop (plain floats, no calls; stages 2-4 share one loop body, which
+    timed the same as four unrolled stages and gives the same bits),
     and ``tests/test_ekf.py`` checks it against :func:`detector.estimation.model.dynamics` and
     :func:`detector.estimation.model.dynamics_jacobian` integrated by a textbook RK4.
     """
@@ -254,30 +255,24 @@ def _propagate(
         M = F @ P
         dP1 = M + M.T
         dP1 += Qc
-        s2 = (v + hh * d1[0], a_x + hh * d1[1], a_z + hh * d1[2], th + hh * d1[3], om + hh * d1[4])
-        d2 = (s2[1], bu - k * s2[0] - s2[1] * inv_tau, -al * s2[2], s2[4], -w2 * s2[3] - zw * s2[4])
-        F[IAX, IBETA] = -s2[0] * inv_tau
-        Pa = dP1 * hh
-        Pa += P
-        M = F @ Pa
-        dP2 = M + M.T
-        dP2 += Qc
-        s3 = (v + hh * d2[0], a_x + hh * d2[1], a_z + hh * d2[2], th + hh * d2[3], om + hh * d2[4])
-        d3 = (s3[1], bu - k * s3[0] - s3[1] * inv_tau, -al * s3[2], s3[4], -w2 * s3[3] - zw * s3[4])
-        F[IAX, IBETA] = -s3[0] * inv_tau
-        Pa = dP2 * hh
-        Pa += P
-        M = F @ Pa
-        dP3 = M + M.T
-        dP3 += Qc
-        s4 = (v + h * d3[0], a_x + h * d3[1], a_z + h * d3[2], th + h * d3[3], om + h * d3[4])
-        d4 = (s4[1], bu - k * s4[0] - s4[1] * inv_tau, -al * s4[2], s4[4], -w2 * s4[3] - zw * s4[4])
-        F[IAX, IBETA] = -s4[0] * inv_tau
-        Pa = dP3 * h
-        Pa += P
-        M = F @ Pa
-        dP4 = M + M.T
-        dP4 += Qc
+        d, dP, slopes = d1, dP1, []
+        for c in (hh, hh, h):  # stages 2-4: the state and P a step c along the last slope
+            sc = (v + c * d[0], a_x + c * d[1], a_z + c * d[2], th + c * d[3], om + c * d[4])
+            d = (
+                sc[1],
+                bu - k * sc[0] - sc[1] * inv_tau,
+                -al * sc[2],
+                sc[4],
+                -w2 * sc[3] - zw * sc[4],
+            )
+            F[IAX, IBETA] = -sc[0] * inv_tau
+            Pa = dP * c
+            Pa += P
+            M = F @ Pa
+            dP = M + M.T
+            dP += Qc
+            slopes.append((d, dP))
+        (d2, dP2), (d3, dP3), (d4, dP4) = slopes
         h6 = h / 6.0
         v += h6 * (d1[0] + 2.0 * (d2[0] + d3[0]) + d4[0])
         a_x += h6 * (d1[1] + 2.0 * (d2[1] + d3[1]) + d4[1])
