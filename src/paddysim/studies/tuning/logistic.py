@@ -111,6 +111,35 @@ def choose_lag(trials, Fs, params: LogisticParams) -> float:
     return float(np.round(lags[int(np.argmax(hits))], 3))
 
 
+def fit_params(names: tuple[str, ...], X: np.ndarray, Y: np.ndarray, l2: float) -> LogisticParams:
+    """The classifier fitted (:func:`fit_standardised_logistic`, L2 weight ``l2``) on the
+    labelled rows of features ``X`` (N, d) and labels ``Y`` (N,; -1: not labelled), with
+    the default alarm logic."""
+    keep = Y >= 0
+    mean, std, w, b = fit_standardised_logistic(X[keep], Y[keep], l2=l2)
+    return LogisticParams(
+        feature_names=names,
+        mean=tuple(mean.tolist()),
+        std=tuple(std.tolist()),
+        weights=tuple(w.tolist()),
+        bias=b,
+    )
+
+
+def alarm_params(
+    base: LogisticParams,
+    p_on: float,
+    n_confirm: int,
+    rearm_s: float,
+    train: Sequence[TrialRecord],
+    Ftr: Sequence[np.ndarray],
+) -> LogisticParams:
+    """``base`` with one candidate alarm logic (``p_off`` = min(0.2, ``p_on``)) and the
+    lag :func:`choose_lag` finds for it on the training trials."""
+    prm = replace(base, p_on=p_on, n_confirm=n_confirm, p_off=min(0.2, p_on), rearm_s=rearm_s)
+    return replace(prm, lag_s=choose_lag(train, Ftr, prm))
+
+
 def tune_logistic(
     profile: Profile, train: Sequence[TrialRecord], val: Sequence[TrialRecord]
 ) -> tuple[LogisticParams, dict]:
@@ -119,22 +148,13 @@ def tune_logistic(
     Ftr, Fva = trial_features(train, profile), trial_features(val, profile)
     X = np.vstack(Ftr)
     Y = np.concatenate([sample_labels(tr, F) for tr, F in zip(train, Ftr, strict=True)])
-    keep = Y >= 0
     best, best_obj, record = None, -np.inf, {}
     for l2 in (1e-4, 1e-3, 1e-2):
-        mean, std, w, b = fit_standardised_logistic(X[keep], Y[keep], l2=l2)
-        base = LogisticParams(
-            feature_names=names,
-            mean=tuple(mean.tolist()),
-            std=tuple(std.tolist()),
-            weights=tuple(w.tolist()),
-            bias=b,
-        )
+        base = fit_params(names, X, Y, l2)
         for p_on, n_confirm, rearm in itertools.product(
             (0.3, 0.4, 0.5, 0.6, 0.7), (1, 2, 3, 5), (3.0, 6.0, 12.0)
         ):
-            prm = replace(base, p_on=p_on, n_confirm=n_confirm, p_off=min(0.2, p_on), rearm_s=rearm)
-            prm = replace(prm, lag_s=choose_lag(train, Ftr, prm))
+            prm = alarm_params(base, p_on, n_confirm, rearm, train, Ftr)
             agg = score(val, logistic_detections(val, Fva, prm), "logistic", "-", "online")
             if target_objective(agg) > best_obj:
                 best, best_obj = prm, target_objective(agg)
@@ -145,7 +165,7 @@ def tune_logistic(
         f"rearm {best.rearm_s:g} s, lag {best.lag_s:.2f} s -> validation {best_obj:+.3f}"
     )
     record.update(
-        training_samples=int(keep.sum()),
+        training_samples=int((Y >= 0).sum()),
         positive_samples=int((Y == 1).sum()),
         label_window_s=list(POSITIVE_S),
         negative_before_s=NEGATIVE_BEFORE_S,

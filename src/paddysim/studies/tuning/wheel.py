@@ -18,7 +18,7 @@ from pathlib import Path
 import numpy as np
 from tqdm import tqdm
 
-from detector.decision.logistic import LogisticParams, fit_standardised_logistic
+from detector.decision.logistic import LogisticParams
 from detector.decision.wheel_features import (
     WheelFeatureParams,
     WheelFeatures,
@@ -32,8 +32,9 @@ from paddysim.physics.params import RUN_UP_RANGE_M
 from paddysim.physics.runup import RUN_UP_BANDS_M, run_up_band
 from paddysim.studies import risk_trials
 from paddysim.studies.tuning.logistic import (
-    choose_lag,
+    alarm_params,
     feature_rows,
+    fit_params,
     logistic_detections,
     sample_labels,
 )
@@ -150,21 +151,10 @@ def tune_wheel(
         Ftr, Fva = wheel_trial_features(train, fp), wheel_trial_features(val, fp)
         X = np.vstack(Ftr)
         Y = np.concatenate([wheel_labels(tr, F) for tr, F in zip(train, Ftr, strict=True)])
-        keep = Y >= 0
         for l2 in L2_GRID:
-            mean, std, w, b = fit_standardised_logistic(X[keep], Y[keep], l2=l2)
-            base = LogisticParams(
-                feature_names=names,
-                mean=tuple(mean.tolist()),
-                std=tuple(std.tolist()),
-                weights=tuple(w.tolist()),
-                bias=b,
-            )
+            base = fit_params(names, X, Y, l2)
             for p_on, n_confirm, rearm in ALARM_GRID:
-                prm = replace(
-                    base, p_on=p_on, n_confirm=n_confirm, p_off=min(0.2, p_on), rearm_s=rearm
-                )
-                prm = replace(prm, lag_s=choose_lag(train, Ftr, prm))
+                prm = alarm_params(base, p_on, n_confirm, rearm, train, Ftr)
                 dets = logistic_detections(val, Fva, prm)
                 agg = score(val, dets, "wheel-logistic", "-", "online")
                 obj = wheel_objective(agg)
