@@ -37,24 +37,28 @@ import math
 import os
 import sys
 import tempfile
-from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
 from detector import pipeline
-from detector.assessment.risk import RiskEstimate
-from detector.assessment.step import Assessment, OnlineAssessment, StrandedNow, assess
-from detector.decision import STRENGTH_UNITS, Detection, DetectionResult
+from detector.assessment.step import Assessment, StrandedNow, assess
+from detector.decision import STRENGTH_UNITS, DetectionResult
 from detector.estimation.sensor_correction import corrected
 from detector.fileio import atomic_path
 from detector.io import FORMATS, ReadError, ReadOptions, parse_mount, read_trace
 from detector.io.rate import match_rate
-from detector.io.streaming import LiveRecord
 from detector.profiles import Profile
 from detector.sensor import IMU_RATE_HZ
 from detector.spectral.wavelets import DEFAULT_WAVELET, WAVELET_NAMES
 from detector.trace import ImuTrace
 from paddysim.commands._bounds import MAX_RATE_HZ, MIN_RATE_HZ, bounded_int
+from paddysim.commands._detect_output import (
+    describe,
+    detection_dict,
+    finite,
+    summary_dict,
+    verdict,
+)
 from paddysim.commands._output import check_not_input, check_output
 from paddysim.errors import UsageError
 from paddysim.trial.mcap_file import TRIAL_METADATA
@@ -126,45 +130,6 @@ def add_parser(subparsers: Any) -> None:
         help=f"serial baud rate, {MIN_BAUD}-{MAX_BAUD} (default {DEFAULT_BAUD})",
     )
     p.set_defaults(func=run)
-
-
-@dataclass(frozen=True, kw_only=True)
-class _LiveResult:
-    """A DetectionResult-like record of a live session (for ``--write-mcap``)."""
-
-    method: str
-    wavelet: str
-    mode: str
-    detections: tuple[Detection, ...]
-    series: dict[str, Any] = field(default_factory=dict)
-    warnings: tuple[str, ...] = ()
-
-
-def _finite(v: Any) -> float | None:
-    if v is None:
-        return None
-    f = float(v)
-    return f if math.isfinite(f) else None
-
-
-def detection_dict(
-    det: Detection, risk: RiskEstimate | None = None, *, online: bool = False
-) -> dict[str, Any]:
-    """The JSON form of a detection (s from the first sample; None when undefined).
-
-    Online detections also carry ``p_stranded`` and ``t_risk_s`` from ``risk`` (a
-    :class:`detector.assessment.risk.RiskEstimate`, or None without a risk model).
-    """
-    out: dict[str, Any] = {
-        "t_collision_s": _finite(det.t_collision_s),
-        "t_decision_s": _finite(getattr(det, "t_decision_s", None)),
-        "strength": _finite(getattr(det, "strength", None)),
-    }
-    if online:
-        out["p_stranded"] = None if risk is None else _finite(risk.p_stranded)
-        out["t_risk_s"] = None if risk is None else _finite(risk.t_risk_s)
-        out["risk_uses_wheels"] = None if risk is None else bool(risk.uses_wheels)
-    return out
 
 
 def add_wavelet_and_mode_arguments(p: argparse.ArgumentParser) -> None:
@@ -292,7 +257,9 @@ def run(args: argparse.Namespace) -> int:
     if args.serial is not None:
         if plot_out is not None:
             raise UsageError("--plot is not available with --serial")
-        return _run_serial(args, options, mcap_out)
+        from paddysim.commands.detect_live import run_serial
+
+        return run_serial(args, options, mcap_out)
     if not (Path(args.file).is_file() or Path(args.file).is_dir()):
         raise UsageError(f"no such file or directory: {args.file}")
     try:
@@ -333,9 +300,9 @@ def run(args: argparse.Namespace) -> int:
     ]
     stranded = online_found.stranded if online_found is not None else None
     if args.json:
-        summary = _summary(args, float(trace.t0_stamp_s), detections, warnings)
+        summary = summary_dict(args, float(trace.t0_stamp_s), detections, warnings)
         if stranded is not None:
-            summary["t_stranded_s"] = _finite(stranded.t_stranded_s)
+            summary["t_stranded_s"] = finite(stranded.t_stranded_s)
         print(json.dumps(summary))
     else:
         stranded_line = _describe_stranded(trace, stranded) if stranded is not None else None
@@ -412,47 +379,6 @@ def _plot(result: DetectionResult, trace: ImuTrace, out: Path, t_contact_s: floa
         os.replace(staged, tmp)
 
 
-def _summary(
-    args: argparse.Namespace, t0_stamp_s: float | None, detections: list, warnings: list
-) -> dict[str, Any]:
-    from paddysim.trial.stamp import output_provenance
-
-    return {
-        "file": args.file if args.file is not None else args.serial,
-        "method": args.method,
-        "wavelet": args.wavelet,
-        "mode": "online" if args.serial is not None else args.mode,
-        "t0_stamp_s": t0_stamp_s,
-        "detections": detections,
-        "warnings": list(warnings),
-        "provenance": output_provenance(),
-    }
-
-
-def _describe(det: dict[str, Any], online: bool, method: str = "") -> str:
-    parts = [f"collision at {det['t_collision_s']:.2f} s"]
-    if online and det["t_decision_s"] is not None:
-        parts.append(f"decided at {det['t_decision_s']:.2f} s")
-    if det["strength"] is not None:
-        unit = STRENGTH_UNITS.get(method, "").split(" (")[0]
-        parts.append(f"strength {det['strength']:.3g} {unit}".rstrip())
-    if det.get("p_stranded") is not None:
-        parts.append(_describe_risk(det))
-    return ", ".join(parts)
-
-
-def _describe_risk(est: dict[str, Any]) -> str:
-    return f"p_stranded {est['p_stranded']:.2f} (estimated at {est['t_risk_s']:.2f} s)"
-
-
-def _verdict(detections: list[dict[str, float | None]]) -> str:
-    if not detections:
-        return "verdict: no collision detected"
-    first = detections[0]["t_collision_s"]
-    more = f" ({len(detections)} detections)" if len(detections) > 1 else ""
-    return f"verdict: collision detected at {first:.2f} s{more}"
-
-
 def _print_human(
     args: argparse.Namespace,
     trace: ImuTrace,
@@ -469,22 +395,12 @@ def _print_human(
         f"(method {args.method}, wavelet {args.wavelet}, {args.mode})"
     )
     for det in detections:
-        print(f"  {_describe(det, args.mode == 'online', args.method)}")
+        print(f"  {describe(det, args.mode == 'online', args.method)}")
     if t_contact_s is not None:
         print(f"ground truth ({TRIAL_METADATA}): contact at {t_contact_s:.2f} s")
     if stranded_line is not None:
         print(stranded_line)
-    print(_verdict(detections))
-
-
-def _online_assessment(args: argparse.Namespace, rate_hz: float) -> OnlineAssessment:
-    """The live assessment for samples 1 / rate_hz apart: the causal detector of
-    ``--method`` (``Detector.online(dt)``) and the profile's IMU-only risk model."""
-    detector = pipeline.make_detector(
-        args.method, wavelet=args.wavelet, use_gyro=args.use_gyro, profile=args.loaded_profile
-    )
-    dt = 1.0 / rate_hz
-    return OnlineAssessment.for_profile(args.loaded_profile, dt, detector=detector.online(dt))
+    print(verdict(detections))
 
 
 def _profile(args: argparse.Namespace) -> Profile:
@@ -495,108 +411,3 @@ def _profile(args: argparse.Namespace) -> Profile:
         return load_profile(args.profile)
     except ValueError as exc:
         raise UsageError(f"--profile: {exc}") from None
-
-
-def _run_serial(args: argparse.Namespace, options: ReadOptions, mcap_out: Path | None) -> int:
-    """The live loop (:func:`detector.io.streaming.run_stream`) with its printing."""
-    from detector.io.serial_stream import SampleStream, open_serial, serial_reader
-    from detector.io.streaming import run_stream
-
-    rate = options.rate_hz or IMU_RATE_HZ
-    try:
-        port = open_serial(args.serial, args.baud)
-    except ReadError as exc:
-        raise UsageError(str(exc)) from None
-    warnings: list[str] = []
-    if args.loaded_profile.sensor is not None:
-        _warn(args, warnings, "the profile's sensor correction is not applied to live streams")
-    if options.motor_on_s is None and options.motor_off_s is None:
-        _warn(
-            args, warnings, "live input without --motor-on/--motor-off: motor assumed on (u_m = 1)"
-        )
-    assessment = _online_assessment(args, rate)
-    stream = SampleStream(serial_reader(port), rate_hz=rate, mount=options.mount)
-    banner = f"{args.serial}: listening at {args.baud} baud, {rate:g} Hz (Ctrl-C ends)"
-    print(banner, file=sys.stderr if args.json else sys.stdout, flush=True)
-    try:
-        record = run_stream(
-            stream,
-            assessment,
-            motor_on_s=options.motor_on_s,
-            motor_off_s=options.motor_off_s,
-            on_detection=lambda det: _live_event(args, "detection", detection_dict(det)),
-            on_risk=lambda est: _live_event(args, "risk", _risk_dict(est)),
-        )
-    finally:
-        port.close()
-    if stream.stats.problems or stream.stats.garbage_bytes:
-        from detector.io.witmotion.parser import stats_warning
-
-        warning = stats_warning(stream.stats)
-        if warning:
-            _warn(args, warnings, warning)
-    if mcap_out is not None:
-        _write_live_mcap(args, record, stream.t0_wall_s, warnings, mcap_out)
-    detections = _live_detections(record)
-    if args.json:
-        summary = _summary(args, stream.t0_wall_s, detections, warnings)
-        print(json.dumps({"event": "end", **summary}))
-    else:
-        print(f"end of stream after {record.n} samples")
-        print(_verdict(detections))
-    return 0
-
-
-def _warn(args: argparse.Namespace, warnings: list[str], text: str) -> None:
-    warnings.append(text)
-    if not args.json:
-        print(f"paddysim: warning: {text}", file=sys.stderr)
-
-
-def _risk_dict(est: RiskEstimate) -> dict[str, float | None]:
-    return {
-        "t_collision_s": _finite(est.t_collision_s),
-        "p_stranded": _finite(est.p_stranded),
-        "t_risk_s": _finite(est.t_risk_s),
-    }
-
-
-def _live_event(args: argparse.Namespace, event: str, d: dict[str, Any]) -> None:
-    """Print a live detection or risk estimate as it is made (JSON Lines with --json)."""
-    if args.json:
-        print(json.dumps({"event": event, **d}), flush=True)
-    elif event == "detection":
-        print(f"  {_describe(d, True, args.method)}", flush=True)
-    else:
-        print(f"  collision at {d['t_collision_s']:.2f} s: {_describe_risk(d)}", flush=True)
-
-
-def _live_detections(record: LiveRecord) -> list[dict[str, Any]]:
-    """The session's detections, each with its risk estimate (matched on t_collision_s)."""
-    by_time = {float(r.t_collision_s): r for r in record.risks}
-    return [
-        detection_dict(d, by_time.get(float(d.t_collision_s)), online=True)
-        for d in record.detections
-    ]
-
-
-def _write_live_mcap(
-    args: argparse.Namespace,
-    record: LiveRecord,
-    t0_wall_s: float | None,
-    warnings: list[str],
-    out: Path,
-) -> None:
-    trace = record.trace(t0_stamp_s=t0_wall_s or 0.0, source=args.serial)
-    if trace is None:
-        return
-    from detector.io.mcap_writer import write_detection_mcap
-
-    live = _LiveResult(
-        method=args.method,
-        wavelet=args.wavelet,
-        mode="online",
-        detections=tuple(record.detections),
-        warnings=tuple(warnings),
-    )
-    write_detection_mcap(out, trace, live, source=args.serial)

@@ -19,6 +19,7 @@ import numpy as np
 from gymnasium import spaces
 from numpy.typing import NDArray
 
+from paddysim.envs.docstring import class_doc
 from paddysim.envs.features import BAND_DB_RANGE
 from paddysim.envs.info import (
     INFO_KEY_ERROR,
@@ -40,7 +41,6 @@ from paddysim.envs.observation import (
     OBS_GYRO,
     OBS_PITCH,
     OBS_ROLL,
-    OBSERVATION_DOC,
     WHEEL_CURRENT_BOUND,
     WHEEL_SPEED_BOUND,
     Observer,
@@ -48,12 +48,10 @@ from paddysim.envs.observation import (
     observation_structure,
     sample_layout,
 )
-from paddysim.envs.params import MAX_RIDGE_HEIGHT_M, RidgeCrossingParams, arguments_doc
-from paddysim.envs.rendering import RENDERING_DOC, EnvView, check_render_arguments, render_modes
+from paddysim.envs.params import MAX_RIDGE_HEIGHT_M, RidgeCrossingParams
+from paddysim.envs.rendering import EnvView, check_render_arguments, render_modes
 from paddysim.envs.task import (
     RESET_OPTIONS,
-    TASK_DESCRIPTION,
-    TASK_DOC,
     WALL_CONTACT_MARGIN_M,
     EndFlags,
     EpisodeDraw,
@@ -341,23 +339,4 @@ _NOT_COPYABLE = (
 )
 
 
-def _indent(text: str, prefix: str) -> str:
-    return "\n".join(prefix + line if line else line for line in text.splitlines())
-
-
-def _class_doc(template: str) -> str:
-    """The class docstring: ``template`` with each section's placeholder replaced by the
-    section, written beside the code it describes."""
-    sections = {
-        "TASK_DESCRIPTION": TASK_DESCRIPTION,
-        "OBSERVATION_DOC": OBSERVATION_DOC,
-        "TASK_DOC": TASK_DOC,
-        "ARGUMENTS_DOC": arguments_doc(),
-        "RENDERING_DOC": RENDERING_DOC,
-    }
-    for name, text in sections.items():
-        template = template.replace("    " + name, _indent(text, "    "))
-    return template
-
-
-RidgeCrossingEnv.__doc__ = _class_doc(RidgeCrossingEnv.__doc__ or "")
+RidgeCrossingEnv.__doc__ = class_doc(RidgeCrossingEnv.__doc__ or "")
