@@ -43,6 +43,7 @@ from mcap.stream_reader import StreamReader, breakup_chunk
 from mcap_ros2.decoder import DecoderFactory
 
 from detector.io import ros_topics
+from detector.io.cdr_fixed_decode import FixedCdrDecoderFactory
 from detector.io.checks import (
     DEFAULT_LIMITS,
     CheckLimits,
@@ -194,7 +195,7 @@ def _open_reader(stream: IO[bytes], path: Path) -> McapReader:
         return make_reader(
             stream,
             validate_crcs=True,
-            decoder_factories=[DecoderFactory(), JsonDecoderFactory()],
+            decoder_factories=[FixedCdrDecoderFactory(), DecoderFactory(), JsonDecoderFactory()],
         )
     except CORRUPT_MCAP_ERRORS as exc:
         raise _corrupt(path.name, exc) from exc
