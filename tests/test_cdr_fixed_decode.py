@@ -13,10 +13,11 @@ from mcap.records import Schema
 from mcap_ros2._dynamic import serialize_dynamic
 from mcap_ros2.decoder import DecoderFactory
 
-from detector.estimation.synthetic import collision_trace
+from _wheel_traces import pushed_trace
 from detector.io import ros2_msgs
 from detector.io.cdr_fixed_decode import DECODERS, FixedCdrDecoderFactory
 from detector.io.mcap_writer import Ros2Record, imu_records, stamp_ns, write_ros2_mcap
+from detector.io.wheel_io import joint_state_records
 
 
 def tree(obj):
@@ -85,6 +86,7 @@ def test_the_fixed_decoders_are_the_four_fixed_layouts() -> None:
         ros2_msgs.FLOAT64,
         ros2_msgs.WRENCH_STAMPED,
         ros2_msgs.ODOMETRY,
+        ros2_msgs.JOINT_STATE,
     }
 
 
@@ -96,6 +98,23 @@ def test_each_layout_decodes_as_the_dynamic_decoder(frame: str) -> None:
         fixed, dynamic = _decoders(name)
         assert tree(fixed(data)) == tree(dynamic(data)), name
         assert tree(DECODERS[name](data)) == tree(dynamic(data)), name  # no fallback
+
+
+@pytest.mark.parametrize("frame", ["", "a", "ab", "abc", "imu_link"])
+def test_joint_states_of_every_shape_decode_as_the_dynamic_decoder(frame: str) -> None:
+    header = {"stamp": {"sec": 3, "nanosec": 7}, "frame_id": frame}
+    fixed, dynamic = _decoders(ros2_msgs.JOINT_STATE)
+    for names, n in ((["wheel_left", frame], 2), ([frame], 1), ([], 0), ([frame, "ab"], 0)):
+        msg = {
+            "header": header,
+            "name": names,
+            "position": [0.5 * k for k in range(n)],
+            "velocity": [-1.5] * n,
+            "effort": [2.0 + k for k in range(len(names))],
+        }
+        data = _encode(ros2_msgs.JOINT_STATE, msg)
+        want = tree(dynamic(data))
+        assert tree(fixed(data)) == want == tree(DECODERS[ros2_msgs.JOINT_STATE](data)), msg
 
 
 def test_end_padding_is_accepted_and_other_sizes_go_to_the_dynamic_decoder() -> None:
@@ -132,16 +151,17 @@ def test_other_channels_are_left_to_the_next_factory() -> None:
     factory = FixedCdrDecoderFactory()
     assert factory.decoder_for("json", _schema(ros2_msgs.IMU)) is None
     assert factory.decoder_for("cdr", None) is None
-    assert factory.decoder_for("cdr", _schema(ros2_msgs.JOINT_STATE)) is None
+    assert factory.decoder_for("cdr", _schema(ros2_msgs.STRING)) is None
     other = Schema(id=1, name=ros2_msgs.IMU, encoding="ros1msg", data=b"")
     assert factory.decoder_for("cdr", other) is None
 
 
 def test_every_message_of_a_written_file_decodes_as_the_dynamic_decoder(rng, tmp_path) -> None:
-    trace = collision_trace(rng, t_c=4.0, duration=8.0).trace
+    trace = pushed_trace(rng, push_n=5.0)  # with wheel channels
     t0 = float(trace.t0_stamp_s)
     records = [
         *imu_records(trace),
+        *joint_state_records(trace),
         *[
             Ros2Record(stamp_ns(t0 + t), "/motor/command", ros2_msgs.FLOAT64, {"data": float(u)})
             for t, u in zip(trace.t.tolist(), trace.motor.tolist(), strict=True)
@@ -156,6 +176,6 @@ def test_every_message_of_a_written_file_decodes_as_the_dynamic_decoder(rng, tmp
             return [(c.topic, tree(m)) for _s, c, _r, m in reader.iter_decoded_messages()]
 
     fixed, dynamic = decoded(FixedCdrDecoderFactory()), decoded(DecoderFactory())
-    assert len(fixed) == 2 * trace.n > 0
+    assert len(fixed) == 3 * trace.n > 0
     assert fixed == dynamic
     assert np.isfinite(trace.accel).all()

@@ -1,11 +1,12 @@
 """Fast CDR decoders for the fixed-layout ROS 2 messages a trace and its ground truth are
 read from: ``sensor_msgs/msg/Imu``, ``std_msgs/msg/Float64``,
-``geometry_msgs/msg/WrenchStamped`` and ``nav_msgs/msg/Odometry``.
+``geometry_msgs/msg/WrenchStamped``, ``nav_msgs/msg/Odometry`` and
+``sensor_msgs/msg/JointState``.
 
 ``mcap_ros2``'s dynamic decoder walks the message definition field by field in Python
 (about 65 us per Imu message); reading a trial's trace and ground truth was most of the
-cost of scoring it.  Once their strings' lengths are read these messages have a fixed
-layout, so each is one ``struct.unpack_from`` (the inverse of
+cost of scoring it.  Once their strings' and sequences' lengths are read these messages
+have a fixed layout, so each is a few ``struct.unpack_from`` calls (the inverse of
 :mod:`detector.io.cdr_fixed`'s encoders).  The decoded messages have the attributes of
 ``mcap_ros2``'s (``msg.header.stamp.sec``, ``msg.linear_acceleration.x``,
 ``msg.orientation_covariance[0]``, ...) with the same values, bit for bit
@@ -128,12 +129,51 @@ def _float64(data: bytes | memoryview) -> SimpleNamespace:
     return SimpleNamespace(data=_doubles(data, _FLOAT64, 0)[0])
 
 
+def _count(data: bytes | memoryview, offset: int) -> tuple[int, int]:
+    """A sequence's uint32 length at body ``offset`` (aligned to 4) and the offset after."""
+    offset += -offset % 4
+    if _BODY + offset + 4 > len(data):
+        raise _Layout
+    return _UINT32.unpack_from(data, _BODY + offset)[0], offset + 4
+
+
+def _joint_state(data: bytes | memoryview) -> SimpleNamespace:
+    """``sensor_msgs/msg/JointState``: its header, ``name`` and three float64 sequences
+    (each double aligned to 8; an empty sequence has no padding after its count)."""
+    header, offset = _header(data)
+    n, offset = _count(data, offset)
+    names = []
+    for _ in range(n):
+        name, offset = _string(data, offset)
+        names.append(name)
+    arrays = []
+    for _ in range(3):
+        n, offset = _count(data, offset)
+        if n:
+            offset += -offset % 8
+            end = _BODY + offset + 8 * n
+            if end > len(data):
+                raise _Layout
+            arrays.append(list(struct.unpack_from(f"<{n}d", data, _BODY + offset)))
+            offset += 8 * n
+        else:
+            arrays.append([])
+    end = _BODY + offset
+    if not end <= len(data) <= end + _MAX_END_PADDING:
+        raise _Layout
+    position, velocity, effort = arrays
+    return SimpleNamespace(
+        header=header, name=names, position=position, velocity=velocity, effort=effort
+    )
+
+
 #: The fixed-layout decoders, by schema name.
 DECODERS: dict[str, Callable[[bytes | memoryview], SimpleNamespace]] = {
     "sensor_msgs/msg/Imu": _imu,
     "std_msgs/msg/Float64": _float64,
     "geometry_msgs/msg/WrenchStamped": _wrench_stamped,
     "nav_msgs/msg/Odometry": _odometry,
+    "sensor_msgs/msg/JointState": _joint_state,
 }
 
 
