@@ -8,6 +8,10 @@ import pytest
 from paddysim.envs.policy_runs import Episode
 from paddysim.studies import policy_benchmark as pb
 
+#: Bootstrap samples in these tests (the benchmark's pb.REPS = 2000: the same code, a
+#: coarser interval; what is checked holds for any number of samples).
+REPS = 300
+
 
 def _eps(returns: list[float], heights_mm: list[float], end: str = "goal") -> list[Episode]:
     return [
@@ -37,12 +41,12 @@ def test_aggregate_interval_covers_the_point_and_iqm_ignores_outliers() -> None:
     x = rng.normal(100.0, 5.0, size=(3, 60))
     x[0, :3] = -1000.0  # a few disasters pull the mean, not the IQM
     s = pb.Scores("ppo", x, np.full(60, 30.0), (("goal",) * 60,) * 3)
-    agg = pb.aggregate(s, np.random.default_rng(1))
+    agg = pb.aggregate(s, np.random.default_rng(1), reps=REPS)
     assert agg["mean_ci"][0] <= agg["mean"] <= agg["mean_ci"][1]
     assert agg["iqm_ci"][0] <= agg["iqm"] <= agg["iqm_ci"][1]
     assert agg["iqm"] == pytest.approx(100.0, abs=2.0) and agg["mean"] < 90.0
     assert agg["runs"] == 3 and len(agg["run_means"]) == 3
-    again = pb.aggregate(s, np.random.default_rng(1))
+    again = pb.aggregate(s, np.random.default_rng(1), reps=REPS)
     assert again == agg  # the same generator seed, the same intervals
 
 
@@ -59,6 +63,7 @@ def test_compare_paired_gap_and_probability_of_improvement() -> None:
         mk("oracle", orc_r),
         mk("backoff", fwd_r),
         np.random.default_rng(0),
+        reps=REPS,
     )
     n_high = int(np.sum(h >= 55.0))
     assert c["minus_forward"] == pytest.approx(45.0 * n_high / 40)

@@ -98,8 +98,9 @@ def probability_of_improvement(x: np.ndarray, y: np.ndarray) -> float:
     return float(np.mean(wins / (x.shape[0] * y.shape[0])))
 
 
-def aggregate(scores: Scores, rng: np.random.Generator) -> dict[str, Any]:
-    """Mean and IQM with 95 % stratified-bootstrap intervals (runs and episodes)."""
+def aggregate(scores: Scores, rng: np.random.Generator, *, reps: int = REPS) -> dict[str, Any]:
+    """Mean and IQM with 95 % stratified-bootstrap intervals (runs and episodes; ``reps``
+    bootstrap samples)."""
     from rliable import library as rly
     from rliable import metrics
 
@@ -111,7 +112,7 @@ def aggregate(scores: Scores, rng: np.random.Generator) -> dict[str, Any]:
             {scores.name: scores.returns},
             both,
             task_bootstrap=True,
-            reps=REPS,
+            reps=reps,
             random_state=state,
         )
     p, ci = point[scores.name], interval[scores.name]
@@ -135,10 +136,17 @@ def _paired(learnt: Scores, *others: Scores) -> np.ndarray:
 
 
 def compare(
-    learnt: Scores, forward: Scores, best: Scores, backoff: Scores, rng: np.random.Generator
+    learnt: Scores,
+    forward: Scores,
+    best: Scores,
+    backoff: Scores,
+    rng: np.random.Generator,
+    *,
+    reps: int = REPS,
 ) -> dict[str, Any]:
     """Paired comparisons of the learnt runs with forward, the oracle and the back-off:
-    mean difference to forward, share of the gap closed, P(learnt > back-off)."""
+    mean difference to forward, share of the gap closed, P(learnt > back-off) (``reps``
+    bootstrap samples each)."""
     from rliable import library as rly
 
     stacked = _paired(learnt, forward, best)
@@ -153,14 +161,14 @@ def compare(
             {"paired": stacked},
             diff_and_gap,
             task_bootstrap=True,
-            reps=REPS,
+            reps=reps,
             random_state=state,
         )
     with _seeded(rng) as state:
         poi_point, poi_ci = rly.get_interval_estimates(
             {"poi": [learnt.returns, backoff.returns]},
             probability_of_improvement,
-            reps=REPS,
+            reps=reps,
             random_state=state,
         )
     p, ci = point["paired"], interval["paired"]
