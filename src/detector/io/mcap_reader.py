@@ -36,7 +36,7 @@ from pathlib import Path
 from typing import IO, Any
 
 import zstandard
-from mcap.exceptions import McapError
+from mcap.exceptions import DecoderNotFoundError, McapError
 from mcap.reader import McapReader, make_reader
 from mcap.records import Channel, Chunk, DataEnd, Message, Schema
 from mcap.stream_reader import StreamReader, breakup_chunk
@@ -51,6 +51,7 @@ from detector.io.checks import (
     ReadError,
 )
 from detector.io.json_msgs import JsonDecoderFactory
+from detector.io.mcap_indexed import indexed_messages
 from detector.io.ros_topics import ChannelInfo
 from detector.trace import ImuTrace
 
@@ -195,7 +196,7 @@ def _open_reader(stream: IO[bytes], path: Path) -> McapReader:
         return make_reader(
             stream,
             validate_crcs=True,
-            decoder_factories=[FixedCdrDecoderFactory(), DecoderFactory(), JsonDecoderFactory()],
+            decoder_factories=_decoder_factories(),
         )
     except CORRUPT_MCAP_ERRORS as exc:
         raise _corrupt(path.name, exc) from exc
@@ -231,12 +232,42 @@ def _open_file(p: Path) -> IO[bytes]:
         raise ReadError(f"cannot open {p}: {exc.strerror}") from exc
 
 
-def _decoded(reader: McapReader, topics: list[str], name: str):
+def _decoder_factories() -> list[Any]:
+    """The message decoders, first match wins: the fixed-layout CDR ones, mcap_ros2's, JSON."""
+    return [FixedCdrDecoderFactory(), DecoderFactory(), JsonDecoderFactory()]
+
+
+def _decoded(reader: McapReader, topics: list[str], name: str, stream: IO[bytes]):
+    """``(schema, channel, message, decoded)`` of ``topics`` in log-time order, read
+    through the message indexes (:mod:`detector.io.mcap_indexed`) when the file has
+    them, else by the library's reader."""
     # The CDR decoder parses the schema text on first use and, fed a corrupt one, may
     # raise anything (its own InvalidSpecification, TypeError, ...) and print to stderr.
     try:
         with contextlib.redirect_stderr(io.StringIO()):
-            yield from reader.iter_decoded_messages(topics=topics, log_time_order=True)
+            source = indexed_messages(reader, stream, topics)
+            if source is None:
+                yield from reader.iter_decoded_messages(topics=topics, log_time_order=True)
+                return
+            factories, decoders = _decoder_factories(), {}
+            for schema, channel, message in source:
+                decode = decoders.get(channel.id)
+                if decode is None:
+                    decode = next(
+                        (
+                            d
+                            for f in factories
+                            if (d := f.decoder_for(channel.message_encoding, schema)) is not None
+                        ),
+                        None,
+                    )
+                    if decode is None:
+                        raise DecoderNotFoundError(
+                            f"no decoder factory supplied for message encoding "
+                            f"{channel.message_encoding}, schema {schema}"
+                        )
+                    decoders[channel.id] = decode
+                yield schema, channel, message, decode(message.data)
     except Exception as exc:
         raise _corrupt(name, exc) from exc
 
@@ -253,6 +284,7 @@ class McapFile:
 
     path: Path
     reader: McapReader
+    stream: IO[bytes]
 
     @property
     def name(self) -> str:
@@ -276,7 +308,7 @@ class McapFile:
 
     def messages(self, topics: list[str]) -> Iterator[tuple[str, int, Any]]:
         """``(topic, log time in ns, decoded message)`` of ``topics``, in log-time order."""
-        for _schema, channel, message, msg in _decoded(self.reader, topics, self.name):
+        for _schema, channel, message, msg in _decoded(self.reader, topics, self.name, self.stream):
             yield channel.topic, message.log_time, msg
 
 
@@ -285,7 +317,7 @@ def open_mcap(path: str | os.PathLike[str]) -> Iterator[McapFile]:
     """Open ``path`` as an MCAP file after checking its integrity (:func:`verify_mcap`)."""
     p = Path(path)
     with _open_file(p) as f:
-        yield McapFile(path=p, reader=_open_reader(f, p))
+        yield McapFile(path=p, reader=_open_reader(f, p), stream=f)
 
 
 def read_mcap(
@@ -340,7 +372,7 @@ def read_mcap(
         _check_encodings([c for c in channels if c.topic == choice.imu], name)
         decoded = (
             (channel.topic, message.log_time, msg, int(channel.id))
-            for _schema, channel, message, msg in _decoded(reader, choice.topics, name)
+            for _schema, channel, message, msg in _decoded(reader, choice.topics, name, f)
         )
         msgs = ros_topics.collect(decoded, choice)
     if msgs.rows:
