@@ -36,10 +36,12 @@ from pathlib import Path
 from typing import IO, Any
 
 import zstandard
+from mcap.data_stream import ReadDataStream
 from mcap.exceptions import DecoderNotFoundError, McapError
+from mcap.opcode import Opcode
 from mcap.reader import McapReader, make_reader
 from mcap.records import Channel, Chunk, DataEnd, Message, Schema
-from mcap.stream_reader import StreamReader, breakup_chunk
+from mcap.stream_reader import StreamReader, get_chunk_data_stream
 from mcap_ros2.decoder import DecoderFactory
 
 from detector.io import ros_topics
@@ -150,6 +152,38 @@ def _verified(resolved: str, _ino: int, size: int, _mtime_ns: int) -> McapExtent
     return extent
 
 
+#: A chunk's record header (opcode, length) and a message's channel id and sequence,
+#: before its log time (MCAP specification, "Message").
+_RECORD_HEAD = struct.Struct("<BQ")
+_LOG_TIME = struct.Struct("<Q")
+_MESSAGE_FIELDS = 2 + 4 + 8 + 8  # channel id, sequence, log time, publish time
+
+
+def chunk_records(chunk: Chunk) -> Iterator[Schema | Channel | int]:
+    """The records of a chunk, decompressed with its CRC checked: its schemas and
+    channels (parsed by the ``mcap`` library) and, for each message, its log time, ns
+    (the rest of a message is not parsed: a verification reads every record's bounds,
+    not its payload).  ValueError when a record runs past the chunk's end."""
+    stream, length = get_chunk_data_stream(chunk, validate_crc=True)
+    data = stream.read(length)
+    pos = 0
+    while pos < length:
+        if pos + _RECORD_HEAD.size > length:
+            raise ValueError(f"chunk record header past the chunk's end (offset {pos})")
+        opcode, size = _RECORD_HEAD.unpack_from(data, pos)
+        body, end = pos + _RECORD_HEAD.size, pos + _RECORD_HEAD.size + size
+        if end > length:
+            raise ValueError(f"chunk record of {size} bytes past the chunk's end (offset {pos})")
+        if opcode == Opcode.MESSAGE:
+            if size < _MESSAGE_FIELDS:
+                raise ValueError(f"message record of {size} bytes (offset {pos})")
+            yield _LOG_TIME.unpack_from(data, body + 6)[0]
+        elif opcode in (Opcode.SCHEMA, Opcode.CHANNEL):
+            fields = ReadDataStream(io.BytesIO(data[body:end]))
+            yield Schema.read(fields) if opcode == Opcode.SCHEMA else Channel.read(fields)
+        pos = end
+
+
 def _scan(f: IO[bytes], size: int) -> tuple[McapExtent, str]:
     """One pass over every record; (extent, "" or what of the summary differs)."""
     reader = StreamReader(f, emit_chunks=True, validate_crcs=True, record_size_limit=size)
@@ -159,16 +193,17 @@ def _scan(f: IO[bytes], size: int) -> tuple[McapExtent, str]:
     for record in reader.records:
         if isinstance(record, DataEnd):
             target = summary
-        inner = breakup_chunk(record, validate_crc=True) if isinstance(record, Chunk) else [record]
+        inner = chunk_records(record) if isinstance(record, Chunk) else [record]
         for rec in inner:
             if isinstance(rec, Schema):
                 target["schemas"].setdefault(rec.id, rec)
             elif isinstance(rec, Channel):
                 target["channels"].setdefault(rec.id, rec)
-            elif isinstance(rec, Message):
+            elif isinstance(rec, (Message, int)):  # a chunk's messages: their log times
+                t = rec.log_time if isinstance(rec, Message) else rec
                 count += 1
-                start = rec.log_time if start is None else min(start, rec.log_time)
-                end = rec.log_time if end is None else max(end, rec.log_time)
+                start = t if start is None else min(start, t)
+                end = t if end is None else max(end, t)
     differing = [
         kind
         for kind in ("schemas", "channels")
