@@ -5,7 +5,7 @@ logic on validation trials."""
 from __future__ import annotations
 
 import itertools
-from collections.abc import Sequence
+from collections.abc import Iterable, Sequence
 from dataclasses import replace
 
 import numpy as np
@@ -29,31 +29,42 @@ POSITIVE_S = (0.15, 1.0)  # s after contact: samples labelled "contact within th
 NEGATIVE_BEFORE_S = 0.25  # s, samples this long before contact (and no-contact trials): 0
 
 
+def feature_rows(n: int, d: int, rows: Iterable[np.ndarray | None]) -> np.ndarray:
+    """(n, d) feature matrix of one trial from its n per-sample ``rows`` (NaN where None)."""
+    F = np.full((n, d), np.nan)
+    for k, f in enumerate(rows):
+        if f is not None:
+            F[k] = f
+    return F
+
+
 def trial_features(trials: Sequence[TrialRecord], profile: Profile) -> list[np.ndarray]:
     """Causal features per sample, (N, d) per trial (NaN rows where there are none)."""
     out = []
     names = feature_names(profile.features)
     for tr in trials:
-        wf = WindowFeatures(tr.imu.dt, profile.features)
-        F = np.full((tr.imu.n, len(names)), np.nan)
-        for k in range(tr.imu.n):
-            f = wf.push(tr.imu.accel[k], tr.imu.gyro[k], float(tr.imu.motor[k]))
-            if f is not None:
-                F[k] = f
-        out.append(F)
+        wf, imu = WindowFeatures(tr.imu.dt, profile.features), tr.imu
+        rows = (wf.push(imu.accel[k], imu.gyro[k], float(imu.motor[k])) for k in range(imu.n))
+        out.append(feature_rows(imu.n, len(names), rows))
     return out
 
 
-def sample_labels(tr: TrialRecord, F: np.ndarray) -> np.ndarray:
-    """1 in [t_c + POSITIVE_S], 0 before t_c - NEGATIVE_BEFORE_S or without contact, -1 else."""
+def sample_labels(
+    tr: TrialRecord,
+    F: np.ndarray,
+    positive_s: tuple[float, float] = POSITIVE_S,
+    negative_before_s: float = NEGATIVE_BEFORE_S,
+) -> np.ndarray:
+    """1 in [t_c + positive_s], 0 before t_c - negative_before_s or without contact, -1
+    else (or where ``F`` has no features); s."""
     t = tr.imu.t
     ok = ~np.isnan(F[:, 0])
     y = np.full(t.size, -1)
     if tr.t_contact_s is None:
         y[ok] = 0
         return y
-    y[ok & (t < tr.t_contact_s - NEGATIVE_BEFORE_S)] = 0
-    y[ok & (t >= tr.t_contact_s + POSITIVE_S[0]) & (t <= tr.t_contact_s + POSITIVE_S[1])] = 1
+    y[ok & (t < tr.t_contact_s - negative_before_s)] = 0
+    y[ok & (t >= tr.t_contact_s + positive_s[0]) & (t <= tr.t_contact_s + positive_s[1])] = 1
     return y
 
 
@@ -100,6 +111,35 @@ def choose_lag(trials, Fs, params: LogisticParams) -> float:
     return float(np.round(lags[int(np.argmax(hits))], 3))
 
 
+def fit_params(names: tuple[str, ...], X: np.ndarray, Y: np.ndarray, l2: float) -> LogisticParams:
+    """The classifier fitted (:func:`fit_standardised_logistic`, L2 weight ``l2``) on the
+    labelled rows of features ``X`` (N, d) and labels ``Y`` (N,; -1: not labelled), with
+    the default alarm logic."""
+    keep = Y >= 0
+    mean, std, w, b = fit_standardised_logistic(X[keep], Y[keep], l2=l2)
+    return LogisticParams(
+        feature_names=names,
+        mean=tuple(mean.tolist()),
+        std=tuple(std.tolist()),
+        weights=tuple(w.tolist()),
+        bias=b,
+    )
+
+
+def alarm_params(
+    base: LogisticParams,
+    p_on: float,
+    n_confirm: int,
+    rearm_s: float,
+    train: Sequence[TrialRecord],
+    Ftr: Sequence[np.ndarray],
+) -> LogisticParams:
+    """``base`` with one candidate alarm logic (``p_off`` = min(0.2, ``p_on``)) and the
+    lag :func:`choose_lag` finds for it on the training trials."""
+    prm = replace(base, p_on=p_on, n_confirm=n_confirm, p_off=min(0.2, p_on), rearm_s=rearm_s)
+    return replace(prm, lag_s=choose_lag(train, Ftr, prm))
+
+
 def tune_logistic(
     profile: Profile, train: Sequence[TrialRecord], val: Sequence[TrialRecord]
 ) -> tuple[LogisticParams, dict]:
@@ -108,22 +148,13 @@ def tune_logistic(
     Ftr, Fva = trial_features(train, profile), trial_features(val, profile)
     X = np.vstack(Ftr)
     Y = np.concatenate([sample_labels(tr, F) for tr, F in zip(train, Ftr, strict=True)])
-    keep = Y >= 0
     best, best_obj, record = None, -np.inf, {}
     for l2 in (1e-4, 1e-3, 1e-2):
-        mean, std, w, b = fit_standardised_logistic(X[keep], Y[keep], l2=l2)
-        base = LogisticParams(
-            feature_names=names,
-            mean=tuple(mean.tolist()),
-            std=tuple(std.tolist()),
-            weights=tuple(w.tolist()),
-            bias=b,
-        )
+        base = fit_params(names, X, Y, l2)
         for p_on, n_confirm, rearm in itertools.product(
             (0.3, 0.4, 0.5, 0.6, 0.7), (1, 2, 3, 5), (3.0, 6.0, 12.0)
         ):
-            prm = replace(base, p_on=p_on, n_confirm=n_confirm, p_off=min(0.2, p_on), rearm_s=rearm)
-            prm = replace(prm, lag_s=choose_lag(train, Ftr, prm))
+            prm = alarm_params(base, p_on, n_confirm, rearm, train, Ftr)
             agg = score(val, logistic_detections(val, Fva, prm), "logistic", "-", "online")
             if target_objective(agg) > best_obj:
                 best, best_obj = prm, target_objective(agg)
@@ -134,7 +165,7 @@ def tune_logistic(
         f"rearm {best.rearm_s:g} s, lag {best.lag_s:.2f} s -> validation {best_obj:+.3f}"
     )
     record.update(
-        training_samples=int(keep.sum()),
+        training_samples=int((Y >= 0).sum()),
         positive_samples=int((Y == 1).sum()),
         label_window_s=list(POSITIVE_S),
         negative_before_s=NEGATIVE_BEFORE_S,
