@@ -7,6 +7,7 @@ import pytest
 from mcap_ros2._dynamic import serialize_dynamic
 from scipy.spatial.transform import Rotation
 
+from _ros_cases import joint_state_messages
 from detector.io import ros2_msgs
 from detector.io.cdr_fixed import ENCODERS, encode_float64_rows, encode_stamped_rows
 from detector.io.mcap_writer import Ros2Record, imu_records, ros_time, stamp_ns
@@ -173,14 +174,7 @@ def test_strings_of_every_length_align_like_the_dynamic_encoder(frame: str) -> N
         dyn = serialize_dynamic(name, ros2_msgs.DEFINITIONS[name])[name]
         assert ENCODERS[name](msg) == dyn(msg), name
     dyn = serialize_dynamic(ros2_msgs.JOINT_STATE, ros2_msgs.DEFINITIONS[ros2_msgs.JOINT_STATE])
-    for names, n in ((["wheel_left", frame], 2), ([frame], 1), ([], 0), ([frame, "ab"], 0)):
-        msg = {
-            "header": header,
-            "name": names,
-            "position": [0.5 * k for k in range(n)],
-            "velocity": [-1.5] * n,
-            "effort": [2.0 + k for k in range(len(names))],
-        }
+    for msg in joint_state_messages(header, frame):
         assert ENCODERS[ros2_msgs.JOINT_STATE](msg) == dyn[ros2_msgs.JOINT_STATE](msg), msg
 
 

@@ -13,6 +13,7 @@ from mcap.records import Schema
 from mcap_ros2._dynamic import serialize_dynamic
 from mcap_ros2.decoder import DecoderFactory
 
+from _ros_cases import joint_state_messages
 from _wheel_traces import pushed_trace
 from detector.io import ros2_msgs
 from detector.io.cdr_fixed_decode import DECODERS, FixedCdrDecoderFactory
@@ -104,14 +105,7 @@ def test_each_layout_decodes_as_the_dynamic_decoder(frame: str) -> None:
 def test_joint_states_of_every_shape_decode_as_the_dynamic_decoder(frame: str) -> None:
     header = {"stamp": {"sec": 3, "nanosec": 7}, "frame_id": frame}
     fixed, dynamic = _decoders(ros2_msgs.JOINT_STATE)
-    for names, n in ((["wheel_left", frame], 2), ([frame], 1), ([], 0), ([frame, "ab"], 0)):
-        msg = {
-            "header": header,
-            "name": names,
-            "position": [0.5 * k for k in range(n)],
-            "velocity": [-1.5] * n,
-            "effort": [2.0 + k for k in range(len(names))],
-        }
+    for msg in joint_state_messages(header, frame):
         data = _encode(ros2_msgs.JOINT_STATE, msg)
         want = tree(dynamic(data))
         assert tree(fixed(data)) == want == tree(DECODERS[ros2_msgs.JOINT_STATE](data)), msg
