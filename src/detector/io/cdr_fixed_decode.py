@@ -66,12 +66,16 @@ def _header(data: bytes | memoryview) -> tuple[SimpleNamespace, int]:
     ), offset
 
 
+def _check_end(data: bytes | memoryview, end: int) -> None:
+    """The message ends at byte ``end``, or at most :data:`_MAX_END_PADDING` after it."""
+    if not end <= len(data) <= end + _MAX_END_PADDING:
+        raise _Layout
+
+
 def _doubles(data: bytes | memoryview, layout: struct.Struct, offset: int) -> tuple[float, ...]:
     """``layout``'s doubles at body ``offset`` (aligned to 8), the message's last field."""
     offset += -offset % 8
-    end = _BODY + offset + layout.size
-    if not end <= len(data) <= end + _MAX_END_PADDING:
-        raise _Layout
+    _check_end(data, _BODY + offset + layout.size)
     return layout.unpack_from(data, _BODY + offset)
 
 
@@ -158,9 +162,7 @@ def _joint_state(data: bytes | memoryview) -> SimpleNamespace:
             offset += 8 * n
         else:
             arrays.append([])
-    end = _BODY + offset
-    if not end <= len(data) <= end + _MAX_END_PADDING:
-        raise _Layout
+    _check_end(data, _BODY + offset)
     position, velocity, effort = arrays
     return SimpleNamespace(
         header=header, name=names, position=position, velocity=velocity, effort=effort

@@ -36,12 +36,10 @@ from pathlib import Path
 from typing import IO, Any
 
 import zstandard
-from mcap.data_stream import ReadDataStream
-from mcap.exceptions import DecoderNotFoundError, McapError
-from mcap.opcode import Opcode
-from mcap.reader import McapReader, make_reader
+from mcap.exceptions import McapError
+from mcap.reader import McapReader
 from mcap.records import Channel, Chunk, DataEnd, Message, Schema
-from mcap.stream_reader import StreamReader, get_chunk_data_stream
+from mcap.stream_reader import StreamReader
 from mcap_ros2.decoder import DecoderFactory
 
 from detector.io import ros_topics
@@ -53,7 +51,7 @@ from detector.io.checks import (
     ReadError,
 )
 from detector.io.json_msgs import JsonDecoderFactory
-from detector.io.mcap_indexed import indexed_messages
+from detector.io.mcap_chunks import IndexedReader, chunk_records
 from detector.io.ros_topics import ChannelInfo
 from detector.trace import ImuTrace
 
@@ -152,38 +150,6 @@ def _verified(resolved: str, _ino: int, size: int, _mtime_ns: int) -> McapExtent
     return extent
 
 
-#: A chunk's record header (opcode, length) and a message's channel id and sequence,
-#: before its log time (MCAP specification, "Message").
-_RECORD_HEAD = struct.Struct("<BQ")
-_LOG_TIME = struct.Struct("<Q")
-_MESSAGE_FIELDS = 2 + 4 + 8 + 8  # channel id, sequence, log time, publish time
-
-
-def chunk_records(chunk: Chunk) -> Iterator[Schema | Channel | int]:
-    """The records of a chunk, decompressed with its CRC checked: its schemas and
-    channels (parsed by the ``mcap`` library) and, for each message, its log time, ns
-    (the rest of a message is not parsed: a verification reads every record's bounds,
-    not its payload).  ValueError when a record runs past the chunk's end."""
-    stream, length = get_chunk_data_stream(chunk, validate_crc=True)
-    data = stream.read(length)
-    pos = 0
-    while pos < length:
-        if pos + _RECORD_HEAD.size > length:
-            raise ValueError(f"chunk record header past the chunk's end (offset {pos})")
-        opcode, size = _RECORD_HEAD.unpack_from(data, pos)
-        body, end = pos + _RECORD_HEAD.size, pos + _RECORD_HEAD.size + size
-        if end > length:
-            raise ValueError(f"chunk record of {size} bytes past the chunk's end (offset {pos})")
-        if opcode == Opcode.MESSAGE:
-            if size < _MESSAGE_FIELDS:
-                raise ValueError(f"message record of {size} bytes (offset {pos})")
-            yield _LOG_TIME.unpack_from(data, body + 6)[0]
-        elif opcode in (Opcode.SCHEMA, Opcode.CHANNEL):
-            fields = ReadDataStream(io.BytesIO(data[body:end]))
-            yield Schema.read(fields) if opcode == Opcode.SCHEMA else Channel.read(fields)
-        pos = end
-
-
 def _scan(f: IO[bytes], size: int) -> tuple[McapExtent, str]:
     """One pass over every record; (extent, "" or what of the summary differs)."""
     reader = StreamReader(f, emit_chunks=True, validate_crcs=True, record_size_limit=size)
@@ -228,10 +194,11 @@ def _open_reader(stream: IO[bytes], path: Path) -> McapReader:
     verify_mcap(path)
     stream.seek(0)
     try:
-        return make_reader(
+        # the library's seeking reader, reading topics through the message indexes
+        return IndexedReader(
             stream,
             validate_crcs=True,
-            decoder_factories=_decoder_factories(),
+            decoder_factories=[FixedCdrDecoderFactory(), DecoderFactory(), JsonDecoderFactory()],
         )
     except CORRUPT_MCAP_ERRORS as exc:
         raise _corrupt(path.name, exc) from exc
@@ -267,42 +234,12 @@ def _open_file(p: Path) -> IO[bytes]:
         raise ReadError(f"cannot open {p}: {exc.strerror}") from exc
 
 
-def _decoder_factories() -> list[Any]:
-    """The message decoders, first match wins: the fixed-layout CDR ones, mcap_ros2's, JSON."""
-    return [FixedCdrDecoderFactory(), DecoderFactory(), JsonDecoderFactory()]
-
-
-def _decoded(reader: McapReader, topics: list[str], name: str, stream: IO[bytes]):
-    """``(schema, channel, message, decoded)`` of ``topics`` in log-time order, read
-    through the message indexes (:mod:`detector.io.mcap_indexed`) when the file has
-    them, else by the library's reader."""
+def _decoded(reader: McapReader, topics: list[str], name: str):
     # The CDR decoder parses the schema text on first use and, fed a corrupt one, may
     # raise anything (its own InvalidSpecification, TypeError, ...) and print to stderr.
     try:
         with contextlib.redirect_stderr(io.StringIO()):
-            source = indexed_messages(reader, stream, topics)
-            if source is None:
-                yield from reader.iter_decoded_messages(topics=topics, log_time_order=True)
-                return
-            factories, decoders = _decoder_factories(), {}
-            for schema, channel, message in source:
-                decode = decoders.get(channel.id)
-                if decode is None:
-                    decode = next(
-                        (
-                            d
-                            for f in factories
-                            if (d := f.decoder_for(channel.message_encoding, schema)) is not None
-                        ),
-                        None,
-                    )
-                    if decode is None:
-                        raise DecoderNotFoundError(
-                            f"no decoder factory supplied for message encoding "
-                            f"{channel.message_encoding}, schema {schema}"
-                        )
-                    decoders[channel.id] = decode
-                yield schema, channel, message, decode(message.data)
+            yield from reader.iter_decoded_messages(topics=topics, log_time_order=True)
     except Exception as exc:
         raise _corrupt(name, exc) from exc
 
@@ -319,7 +256,6 @@ class McapFile:
 
     path: Path
     reader: McapReader
-    stream: IO[bytes]
 
     @property
     def name(self) -> str:
@@ -343,7 +279,7 @@ class McapFile:
 
     def messages(self, topics: list[str]) -> Iterator[tuple[str, int, Any]]:
         """``(topic, log time in ns, decoded message)`` of ``topics``, in log-time order."""
-        for _schema, channel, message, msg in _decoded(self.reader, topics, self.name, self.stream):
+        for _schema, channel, message, msg in _decoded(self.reader, topics, self.name):
             yield channel.topic, message.log_time, msg
 
 
@@ -352,7 +288,7 @@ def open_mcap(path: str | os.PathLike[str]) -> Iterator[McapFile]:
     """Open ``path`` as an MCAP file after checking its integrity (:func:`verify_mcap`)."""
     p = Path(path)
     with _open_file(p) as f:
-        yield McapFile(path=p, reader=_open_reader(f, p), stream=f)
+        yield McapFile(path=p, reader=_open_reader(f, p))
 
 
 def read_mcap(
@@ -407,7 +343,7 @@ def read_mcap(
         _check_encodings([c for c in channels if c.topic == choice.imu], name)
         decoded = (
             (channel.topic, message.log_time, msg, int(channel.id))
-            for _schema, channel, message, msg in _decoded(reader, choice.topics, name, f)
+            for _schema, channel, message, msg in _decoded(reader, choice.topics, name)
         )
         msgs = ros_topics.collect(decoded, choice)
     if msgs.rows:

@@ -7,7 +7,7 @@ import pytest
 from mcap.reader import make_reader
 from mcap.writer import CompressionType, IndexType, Writer
 
-from detector.io.mcap_indexed import indexed_messages
+from detector.io.mcap_chunks import IndexedReader, indexed_messages
 
 
 def _key(item) -> tuple:
@@ -39,11 +39,16 @@ def _write(path, messages, *, flush_at=(), index_types=IndexType.ALL, chunk_size
 
 
 def _both(path, topics):
+    """The library's messages, those read through the indexes (None: no indexes), and
+    those of the IndexedReader (which falls back to the library without them)."""
     with open(path, "rb") as f:
         reader = make_reader(f)
         want = [_key(x) for x in reader.iter_messages(topics=topics, log_time_order=True)]
-        source = indexed_messages(reader, f, topics)
+        source = indexed_messages(reader.get_summary(), f, topics, validate_crc=True)
         got = None if source is None else [_key(x) for x in source]
+    with open(path, "rb") as f:
+        indexed = IndexedReader(f, validate_crcs=True, decoder_factories=())
+        assert [_key(x) for x in indexed.iter_messages(topics, log_time_order=True)] == want
     return want, got
 
 
@@ -89,3 +94,15 @@ def test_a_file_without_message_indexes_is_left_to_the_library(tmp_path, rng) ->
     _write(path, _interleaved(rng, 20), index_types=IndexType.CHUNK)
     want, got = _both(path, ["/imu"])
     assert got is None and len(want) > 0
+
+
+def test_reads_with_time_bounds_or_in_reverse_are_the_librarys(tmp_path, rng) -> None:
+    path = tmp_path / "d.mcap"
+    _write(path, _interleaved(rng, 100), chunk_size=2000)
+    for kwargs in ({"reverse": True}, {"starting_at": 30_000, "ending_before": 60_000}):
+        with open(path, "rb") as f:
+            want = [_key(x) for x in make_reader(f).iter_messages(["/imu"], **kwargs)]
+        with open(path, "rb") as f:
+            reader = IndexedReader(f, validate_crcs=True, decoder_factories=())
+            got = [_key(x) for x in reader.iter_messages(["/imu"], **kwargs)]
+        assert got == want and len(got) > 0, kwargs
