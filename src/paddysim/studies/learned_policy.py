@@ -145,14 +145,14 @@ class EnvStepSchedule:
         return self.start * max(0.0, 1.0 - self.steps / self.cap)
 
 
-def _model(cfg: TrainConfig, venv: Any, lr: EnvStepSchedule | None = None) -> Any:
-    """The SB3 model of ``cfg.algo`` on ``venv``, its learning rate ``lr`` (default: the
-    schedule of ``cfg``)."""
+def _model(cfg: TrainConfig, venv: Any, lr: EnvStepSchedule) -> Any:
+    """The SB3 model of ``cfg.algo`` on ``venv``, its learning rate ``lr`` (the training
+    callback moves its ``steps``)."""
     from stable_baselines3 import DQN, PPO
 
     common = {
         "gamma": cfg.gamma,
-        "learning_rate": lr if lr is not None else EnvStepSchedule(cfg),
+        "learning_rate": lr,
         "policy_kwargs": {"net_arch": list(cfg.net_arch)},
         "seed": cfg.seed,
         "device": "cpu",
